@@ -1,0 +1,106 @@
+"""Command line: ``python -m framework <command>`` (also installed as ``framework``).
+
+Exit codes: 0 success, 2 bad input (file, config key, value, name),
+3 a run diverged, 1 any other framework error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from .exceptions import FrameworkError
+
+EPILOG = "exit codes: 0 success, 2 bad input, 3 a run diverged"
+
+
+def _format_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    widths = [max(len(str(x)) for x in column) for column in zip(header, *rows)]
+    lines = ["  ".join(str(x).ljust(w) for x, w in zip(header, widths))]
+    lines.append("  ".join("-" * w for w in widths))
+    lines += ["  ".join(str(x).ljust(w) for x, w in zip(row, widths)) for row in rows]
+    return "\n".join(lines)
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from .studies.reproduce import PAPER_CONFIG, reproduce
+
+    metrics = reproduce(Path(args.out), Path(args.config) if args.config else PAPER_CONFIG,
+                        duration=args.duration, workers=args.workers)
+    joints = metrics["joints"]
+    rows = []
+    for label, key in (("CTC (TOSM)", "ctc"), ("proposed (TOSM)", "proposed")):
+        rows.append([f"tracking rms [rad] {label}"] + [f"{x:.4g}" for x in metrics["tracking"][key]["rms"]])
+    for label, key in (("TOSM", "tosm"), ("SOSM", "sosm")):
+        v = metrics["velocity"][key]
+        rows.append([f"velocity rms [rad/s] {label}"] + [f"{x:.4g}" for x in v["rms"]])
+        rows.append([f"chattering [rad/s] {label}"] + [f"{x:.4g}" for x in v["chattering"]])
+    print(_format_table(["metric (t ≥ %g s)" % metrics["settings"]["simulation"]["metrics_start"]] + joints, rows))
+    print(f"wrote {args.out}/metrics.json, velocity.png, tracking_error.png and one .npz per run")
+    if metrics["diverged"]:
+        for label, message in metrics["diverged"].items():
+            print(f"error: run {label}: {message}", file=sys.stderr)
+        return 3
+    return 0
+
+
+def _gamma_sweep(args: argparse.Namespace) -> int:
+    from .studies.gamma_sweep import gamma_sweep
+
+    gammas = [float(x) for x in args.values.split(",")]
+    rows = gamma_sweep(Path(args.out), gammas, workers=args.workers)
+    table = [[("—" if r["gamma"] is None else f"{r['gamma']:g}"), r["controller"]]
+             + [f"{x:.4g}" for x in r["rms"]] + [" ".join(f"{x:.3f}" for x in r["ratio_to_ctc"])]
+             for r in rows]
+    print(_format_table(["Γ [1/s]", "controller", "rms joint1 [rad]", "rms joint2 [rad]", "ratio to CTC"],
+                        table))
+    print(f"wrote {args.out}/gamma_sweep.json")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="framework",
+        description="CTC + Chebyshev ONN + TOSM observer for robot manipulators (Pinocchio).",
+        epilog=EPILOG,
+    )
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    reproduce = commands.add_parser(
+        "reproduce", help="reproduce the paper's simulation (Figs. 4-5, metrics.json)", epilog=EPILOG,
+        description="Run CTC and the proposed controller with the TOSM and SOSM observers on the "
+                    "paper's 2-DOF arm and write metrics.json, velocity.png, tracking_error.png "
+                    "and the time series of every run.")
+    reproduce.add_argument("--out", default="results/reproduce", help="output directory (default: %(default)s)")
+    reproduce.add_argument("--config", help="robot config (default: robots/paper_2dof.toml)")
+    reproduce.add_argument("--duration", type=float, help="override the run length [s]")
+    reproduce.add_argument("--workers", type=int, help="processes to use (default: all cores)")
+    reproduce.set_defaults(handler=_reproduce)
+
+    sweep = commands.add_parser("gamma-sweep", help="tracking error of the proposed controller against Γ",
+                                epilog=EPILOG)
+    sweep.add_argument("--values", default="0.1,1,5,20,50,100,200,500", help="comma-separated Γ values [1/s]")
+    sweep.add_argument("--out", default="results/gamma_sweep", help="output directory (default: %(default)s)")
+    sweep.add_argument("--workers", type=int, help="processes to use (default: all cores)")
+    sweep.set_defaults(handler=_gamma_sweep)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    try:
+        return args.handler(args)
+    except FrameworkError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return err.exit_code
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,254 @@
+"""Robot configs: ``robots/*.toml`` read with :mod:`tomllib` into frozen dataclasses.
+
+Every table and key is checked: an unknown key, a wrong type, a missing
+required value or a non-positive gain is a :class:`ConfigError` naming the
+file and the dotted key. Per-joint values may be given as one number (the
+same for every joint) or as a list with one entry per joint; their length is
+checked against the robot when the run is built. Values left out take the
+defaults below; ``None`` means "derive it from the robot" where a derivation
+exists (see ``defaults.py``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Union
+
+from .exceptions import ConfigError
+
+PerJoint = Union[float, tuple[float, ...]]
+
+
+def _positive(**meta):
+    return {"positive": True, **meta}
+
+
+@dataclass(frozen=True)
+class RobotSection:
+    """Which robot: a URDF file (relative to the config file) or an example-robot-data name."""
+
+    urdf: str | None = None
+    example_robot_data: str | None = None
+    package_dirs: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class SimulationSection:
+    """Time discretisation and run length."""
+
+    duration: float = field(default=20.0, metadata=_positive())  # [s]
+    plant_step: float = field(default=1e-4, metadata=_positive())  # RK4 step [s]
+    control_period: float = field(default=1e-4, metadata=_positive())  # sampling = control [s]
+    metrics_start: float = 1.0  # metrics use t ≥ this [s]
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class InitialStateSection:
+    """State at t = 0, relative to the reference."""
+
+    position_error: PerJoint = 0.0  # q(0) = q_d(0) ⊕ this [rad or m]
+    velocity: PerJoint = 0.0  # q̇(0) [rad/s or m/s]
+    observer_velocity: PerJoint = 0.0  # initial velocity estimate [rad/s]; x̂1(0) = y(0), ẑ(0) = 0
+
+
+@dataclass(frozen=True)
+class TrajectorySection:
+    """Reference motion in joint coordinates: θ = offset + amplitude sin(ω t + phase)."""
+
+    kind: str = "sinusoid"
+    amplitude: PerJoint | None = None  # [rad or m]
+    angular_frequency: PerJoint | None = None  # ω [rad/s]
+    phase: PerJoint | None = None  # [rad]
+    offset: PerJoint | None = None  # [rad or m]
+
+
+@dataclass(frozen=True)
+class ControllerSection:
+    """Computed-torque gains."""
+
+    kp: PerJoint = field(default=20.0, metadata=_positive())  # K_e [1/s²]
+    kd: PerJoint = field(default=100.0, metadata=_positive())  # K_v [1/s]
+
+
+@dataclass(frozen=True)
+class OnnSection:
+    """The Chebyshev ONN of the proposed controller."""
+
+    basis: str = "diagonal"  # diagonal | tensor | total-degree
+    order: int = field(default=10, metadata=_positive())  # highest Chebyshev order n
+    learning_rate: float = field(default=0.5, metadata=_positive())  # η
+    sliding_gain: PerJoint = field(default=100.0, metadata=_positive())  # Γ [1/s]
+    error_range: float = field(default=1.0, metadata=_positive())  # e scaled from [−r, r] [rad]
+    error_rate_range: float = field(default=1.0, metadata=_positive())  # ė from [−r, r] [rad/s]
+
+
+@dataclass(frozen=True)
+class TosmSection:
+    """TOSM observer gains (NOTES item 2); None: derived from the robot."""
+
+    k1: PerJoint | None = field(default=None, metadata=_positive())
+    k2: PerJoint | None = field(default=None, metadata=_positive())
+    k3: PerJoint | None = field(default=None, metadata=_positive())
+    discretisation: str = "taylor"  # taylor | euler (observers/sliding_mode.py)
+
+
+@dataclass(frozen=True)
+class SosmSection:
+    """SOSM (super-twisting) observer gains (NOTES item 3); None: derived."""
+
+    k1: PerJoint | None = field(default=None, metadata=_positive())
+    k2: PerJoint | None = field(default=None, metadata=_positive())
+    discretisation: str = "taylor"  # taylor | euler
+
+
+@dataclass(frozen=True)
+class FiniteDifferenceSection:
+    """Finite-difference baseline."""
+
+    cutoff_frequency: float = field(default=50.0, metadata=_positive())  # low-pass f_c [Hz]
+
+
+@dataclass(frozen=True)
+class ObserversSection:
+    """Gains of every observer."""
+
+    uncertainty_bound: float | None = field(default=None, metadata=_positive())  # L [rad/s³]
+    tosm: TosmSection = TosmSection()
+    sosm: SosmSection = SosmSection()
+    finite_difference: FiniteDifferenceSection = FiniteDifferenceSection()
+
+
+@dataclass(frozen=True)
+class UncertaintySection:
+    """What the plant adds and the controller does not know; 0 switches a term off."""
+
+    position_friction: PerJoint = 0.0  # paper's F_f = c q² [N·m/rad²]
+    velocity_sine_amplitude: PerJoint = 0.0  # paper's τ_c = A sin(ω q̇) [N·m]
+    velocity_sine_frequency: PerJoint = 2.0  # ω [s/rad]
+
+
+@dataclass(frozen=True)
+class Config:
+    """A whole robot config."""
+
+    robot: RobotSection = RobotSection()
+    simulation: SimulationSection = SimulationSection()
+    initial_state: InitialStateSection = InitialStateSection()
+    trajectory: TrajectorySection = TrajectorySection()
+    controller: ControllerSection = ControllerSection()
+    onn: OnnSection = OnnSection()
+    observers: ObserversSection = ObserversSection()
+    uncertainty: UncertaintySection = UncertaintySection()
+    name: str = ""
+    path: Path | None = None  # the file it was read from
+
+
+# -- reading ----------------------------------------------------------------
+
+def load_config(path: str | Path) -> Config:
+    """Read and check a robot config file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError("config file not found", file=path)
+    try:
+        with path.open("rb") as stream:
+            table = tomllib.load(stream)
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"not valid TOML: {err}", file=path) from None
+    config = from_dict(table, file=path)
+    return dataclasses.replace(config, name=config.name or path.stem, path=path.resolve())
+
+
+def from_dict(table: dict[str, Any], *, file: object = "<dict>") -> Config:
+    """Build a Config from nested dicts (as TOML gives them), checking everything."""
+    return _build(Config, table, file, prefix="", exclude=("path",))
+
+
+def _build(cls, table: Any, file, prefix: str, exclude: tuple[str, ...] = ()):
+    if not isinstance(table, dict):
+        raise ConfigError(f"expected a table, got {type(table).__name__}", file=file, key=prefix.rstrip("."))
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.name not in exclude}
+    unknown = sorted(set(table) - set(fields))
+    if unknown:
+        where = prefix.rstrip(".") or "top level"
+        raise ConfigError(
+            f"unknown key(s) {unknown} in [{where}]; valid keys are {sorted(fields)}",
+            file=file, key=prefix + unknown[0],
+        )
+    values = {}
+    for name, value in table.items():
+        key = prefix + name
+        hint = hints[name]
+        if dataclasses.is_dataclass(hint):
+            values[name] = _build(hint, value, file, key + ".")
+            continue
+        converted = _coerce(value, hint, key, file)
+        if fields[name].metadata.get("positive") and converted is not None:
+            numbers = converted if isinstance(converted, tuple) else (converted,)
+            if not all(x > 0 for x in numbers):
+                raise ConfigError(f"must be positive, got {value!r}", file=file, key=key)
+        values[name] = converted
+    return cls(**values)
+
+
+def _coerce(value: Any, hint: Any, key: str, file):
+    """Check ``value`` against a type hint; return it converted (lists → tuples, ints → floats)."""
+    options = typing.get_args(hint) if typing.get_origin(hint) in (Union, types.UnionType) else (hint,)
+    for option in options:
+        ok, converted = _try(value, option)
+        if ok:
+            return converted
+    raise ConfigError(f"expected {_describe(hint)}, got {value!r}", file=file, key=key)
+
+
+def _try(value: Any, option: Any) -> tuple[bool, Any]:
+    if option is type(None):
+        return False, None  # TOML has no null; None is only ever a default
+    if option is float:
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            return True, float(value)
+        return False, None
+    if option in (int, str, bool):
+        ok = isinstance(value, option) and not (option is int and isinstance(value, bool))
+        return ok, value
+    if typing.get_origin(option) is tuple:
+        (item,) = typing.get_args(option)[:1]
+        if not isinstance(value, list) or not value:
+            return False, None
+        items = [_try(v, item) for v in value]
+        if all(ok for ok, _ in items):
+            return True, tuple(v for _, v in items)
+        return False, None
+    raise TypeError(f"unsupported config type {option}")
+
+
+def _describe(hint: Any) -> str:
+    names = {float: "a number", int: "an integer", str: "a string", bool: "true or false"}
+    options = typing.get_args(hint) if typing.get_origin(hint) in (Union, types.UnionType) else (hint,)
+    parts = []
+    for option in options:
+        if option is type(None):
+            continue
+        if typing.get_origin(option) is tuple:
+            item = typing.get_args(option)[0]
+            parts.append(f"a non-empty list of {names[item].split(' ', 1)[1]}s")
+        else:
+            parts.append(names[option])
+    return " or ".join(parts)
+
+
+def per_joint(value: PerJoint, nv: int, key: str, file: object = None) -> tuple[float, ...]:
+    """Expand a scalar to ``nv`` entries, or check a list has ``nv`` entries."""
+    if isinstance(value, tuple):
+        if len(value) != nv:
+            raise ConfigError(f"expected {nv} entries (one per degree of freedom), got {len(value)}",
+                              file=file, key=key)
+        return value
+    return (float(value),) * nv

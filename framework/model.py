@@ -1,0 +1,182 @@
+"""RobotModel: the one place where Pinocchio's model and data live.
+
+Controllers, observers and the plant receive a :class:`RobotModel` and call
+its methods with NumPy arrays; none of them touches ``pin.Data``. Every
+method returns a fresh array, so a caller may keep the result.
+
+Configurations ``q`` have ``nq`` entries and velocities ``v`` have ``nv``;
+they differ for continuous joints (``q`` holds ``(cos θ, sin θ)``), so
+positions are always moved with :meth:`integrate` and compared with
+:meth:`difference`, never with ``+`` and ``-``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import ModelError
+
+
+@dataclass(frozen=True)
+class ModelSource:
+    """Where a model came from, so that viewers can load its visuals."""
+
+    urdf: Path | None = None
+    package_dirs: tuple[Path, ...] = ()
+    name: str = ""
+
+
+class RobotModel:
+    """Rigid-body dynamics of a fixed-base robot, over Pinocchio.
+
+    Args:
+        model: A Pinocchio model.
+        source: Where it came from (URDF path, package directories, name).
+    """
+
+    def __init__(self, model: pin.Model, source: ModelSource | None = None):
+        self.model = model
+        self.data = model.createData()
+        self.source = source or ModelSource(name=model.name)
+        joints = [j for j in range(1, model.njoints) if model.joints[j].nv > 0]
+        self.joint_names: tuple[str, ...] = tuple(model.names[j] for j in joints)
+        # Name of the joint owning each velocity coordinate (for error messages).
+        self.dof_names: tuple[str, ...] = tuple(
+            model.names[j] for j in joints for _ in range(model.joints[j].nv)
+        )
+        # Name of the joint owning each configuration coordinate.
+        self.configuration_names: tuple[str, ...] = tuple(
+            model.names[j] for j in joints for _ in range(model.joints[j].nq)
+        )
+
+    # -- construction -----------------------------------------------------
+    @classmethod
+    def from_urdf(
+        cls, path: str | Path, package_dirs: tuple[str | Path, ...] = ()
+    ) -> "RobotModel":
+        """Build the model of a URDF file (meshes are not needed for dynamics)."""
+        path = Path(path)
+        if not path.is_file():
+            raise ModelError(f"URDF file not found: {path}")
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError) as err:
+            raise ModelError(f"{path}: Pinocchio cannot read this URDF: {err}") from None
+        source = ModelSource(path, tuple(Path(p) for p in package_dirs), model.name)
+        return cls(model, source)
+
+    # -- sizes and limits -------------------------------------------------
+    @property
+    def nq(self) -> int:
+        """Size of a configuration vector."""
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        """Number of degrees of freedom (size of velocities and torques)."""
+        return self.model.nv
+
+    @property
+    def gravity_vector(self) -> np.ndarray:
+        """Linear gravity acceleration in the world frame [m/s²]."""
+        return self.model.gravity.linear.copy()
+
+    @property
+    def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper configuration limits (size nq) from the URDF."""
+        return self.model.lowerPositionLimit.copy(), self.model.upperPositionLimit.copy()
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        """Joint velocity limits (size nv) from the URDF [rad/s or m/s]."""
+        return self.model.velocityLimit.copy()
+
+    @property
+    def effort_limits(self) -> np.ndarray:
+        """Joint effort limits (size nv) from the URDF [N·m or N]."""
+        return self.model.effortLimit.copy()
+
+    # -- configuration space ----------------------------------------------
+    def neutral(self) -> np.ndarray:
+        """The neutral configuration (all joint angles zero)."""
+        return pin.neutral(self.model)
+
+    def integrate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Configuration reached from ``q`` moving with velocity ``v`` for one unit of time."""
+        return pin.integrate(self.model, q, v)
+
+    def difference(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+        """Tangent vector ``q1 ⊖ q0`` (size nv): the velocity taking q0 to q1 in unit time."""
+        return pin.difference(self.model, q0, q1)
+
+    def configuration(self, joint_coordinates: np.ndarray) -> np.ndarray:
+        """Configuration of given joint coordinates (angles [rad], displacements [m]).
+
+        For revolute and prismatic joints this is the identity; a continuous
+        joint's angle θ becomes ``(cos θ, sin θ)``.
+        """
+        return pin.integrate(self.model, pin.neutral(self.model), joint_coordinates)
+
+    def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
+        """A configuration drawn uniformly within the limits (±π where unbounded)."""
+        lower, upper = self.position_limits
+        theta = np.empty(self.nv)
+        for j in range(1, self.model.njoints):
+            joint = self.model.joints[j]
+            if joint.nv == 0:
+                continue
+            iq, iv = joint.idx_q, joint.idx_v
+            lo, hi = lower[iq], upper[iq]
+            if joint.nq != joint.nv or not (np.isfinite(lo) and np.isfinite(hi)) or hi - lo > 1e3:
+                lo, hi = -np.pi, np.pi
+            theta[iv] = rng.uniform(lo, hi)
+        return self.configuration(theta)
+
+    # -- dynamics ---------------------------------------------------------
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Joint-space inertia matrix M(q) by CRBA, symmetrised [kg·m²]."""
+        upper = np.triu(pin.crba(self.model, self.data, q))
+        return upper + np.triu(upper, 1).T
+
+    def coriolis_matrix(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Coriolis matrix C(q, v), with Ṁ − 2C skew-symmetric."""
+        return pin.computeCoriolisMatrix(self.model, self.data, q, v).copy()
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """Generalised gravity torque G(q) [N·m]."""
+        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+
+    def nonlinear_effects(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """H(q, v) = C(q, v) v + G(q) [N·m]."""
+        return pin.nonLinearEffects(self.model, self.data, q, v).copy()
+
+    def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Torque M(q) a + H(q, v) by RNEA [N·m]."""
+        return pin.rnea(self.model, self.data, q, v, a).copy()
+
+    def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Acceleration M(q)⁻¹ (tau − H(q, v)) by ABA [rad/s²]."""
+        return pin.aba(self.model, self.data, q, v, tau).copy()
+
+    def mass_matrix_inverse(self, q: np.ndarray) -> np.ndarray:
+        """M(q)⁻¹ by Pinocchio's dedicated algorithm, symmetrised."""
+        upper = np.triu(pin.computeMinverse(self.model, self.data, q))
+        return upper + np.triu(upper, 1).T
+
+    # -- kinematics (for viewers and plots) --------------------------------
+    def frame_position(self, q: np.ndarray, frame: str) -> np.ndarray:
+        """World position [m] of a named frame at configuration q."""
+        if not self.model.existFrame(frame):
+            names = [f.name for f in self.model.frames]
+            raise ModelError(f'"{frame}" is not a frame of the model; frames are {names}')
+        fid = self.model.getFrameId(frame)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[fid].translation.copy()
+
+    def copy(self) -> "RobotModel":
+        """An independent copy (its own Pinocchio model and data)."""
+        return RobotModel(self.model.copy(), self.source)

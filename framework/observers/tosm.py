@@ -1,0 +1,53 @@
+"""Third-order sliding-mode (TOSM) observer, eq. (5) of the paper.
+
+Read as in NOTES item 2 (Levant's non-recursive second-order
+differentiator with the nominal model as a feed-forward), per joint, with
+e1 = y ⊖ x̂1 the output error:
+
+    x̂1' = x̂2 + k1 |e1|^(2/3) sign(e1)
+    x̂2' = f(y, x̂2, τ) + k2 |e1|^(1/3) sign(e1) + ẑ
+    ẑ'  = k3 sign(e1)
+
+f(y, x̂2, τ) = M⁻¹(y)(τ − H(y, x̂2)) is the nominal forward dynamics. Once
+e1 and its derivative vanish, ẑ equals the lumped uncertainty φ of eq. (3)
+in acceleration units (eq. 8). Discretisation: see ``sliding_mode.py``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..model import RobotModel
+from .sliding_mode import SlidingModeObserver, per_dof
+
+
+class TosmObserver(SlidingModeObserver):
+    """Third-order sliding-mode velocity and uncertainty observer.
+
+    Args:
+        model: The controller's (nominal) model, used for f(y, x̂2, τ).
+        k1: Gain on |e1|^(2/3) per joint [rad^(1/3)/s].
+        k2: Gain on |e1|^(1/3) per joint [rad^(2/3)/s²].
+        k3: Gain on sign(e1) per joint [rad/s³].
+        discretisation: ``taylor`` (default) or ``euler``.
+    """
+
+    estimates_uncertainty = True
+
+    def __init__(
+        self,
+        model: RobotModel,
+        k1: float | Sequence[float],
+        k2: float | Sequence[float],
+        k3: float | Sequence[float],
+        discretisation: str = "taylor",
+    ):
+        self.k1, self.k2, self.k3 = (per_dof(k, model.nv) for k in (k1, k2, k3))
+        super().__init__(model, discretisation)
+
+    def injections(self, e1):
+        sign = np.sign(e1)
+        cube_root = np.cbrt(np.abs(e1))
+        return self.k1 * cube_root * cube_root * sign, self.k2 * cube_root * sign, self.k3 * sign

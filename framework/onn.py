@@ -1,0 +1,158 @@
+"""Chebyshev orthogonal neural network (ONN), section IV–V of the paper.
+
+The network maps an input X ∈ R^m, scaled onto [−1, 1] (eq. 17 as
+corrected in NOTES item 4, and clipped), to outputs y = Wᵀ Ψ(X) (eq. 21).
+Each hidden node is a product of one-dimensional Chebyshev polynomials of
+the first kind, Ψ_i(X) = Π_k T_{α_ik}(x_k) (eq. 13), where the multi-index
+α_i says which order each input takes. Three choices of the node set:
+
+* ``diagonal``: α_i = (i, i, …, i) for i = 0..n — the paper's literal
+  reading of eq. (13), n + 1 nodes;
+* ``tensor``: every α with entries in 0..n — the full orthogonal product
+  basis of Yang and Tseng (1996), (n + 1)^m nodes;
+* ``total-degree``: every α with Σ α_k ≤ n — C(n + m, m) nodes.
+
+Each output column j is trained on its own (eq. 22–23):
+W_j' = η s_j Ψ with s = ė + Γ e, integrated with explicit Euler.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from .exceptions import ConfigError
+
+BASES = ("diagonal", "tensor", "total-degree")
+
+#: Refuse bases larger than this: the weight update is O(nodes · outputs) per tick.
+MAX_NODES = 20000
+
+
+def chebyshev_table(x: np.ndarray, order: int) -> np.ndarray:
+    """T_0(x) … T_order(x) by the recursion T_{i+1} = 2x T_i − T_{i−1} (eq. 19).
+
+    Args:
+        x: Points, any shape.
+        order: Highest order n ≥ 0.
+
+    Returns:
+        Array of shape ``(order + 1,) + x.shape``.
+    """
+    x = np.asarray(x, dtype=float)
+    table = np.empty((order + 1,) + x.shape)
+    table[0] = 1.0
+    if order >= 1:
+        table[1] = x
+    for i in range(1, order):
+        table[i + 1] = 2.0 * x * table[i] - table[i - 1]
+    return table
+
+
+def node_count(basis: str, n_inputs: int, order: int) -> int:
+    """Number of hidden nodes a basis has, by its closed form."""
+    if basis == "diagonal":
+        return order + 1
+    if basis == "tensor":
+        return (order + 1) ** n_inputs
+    if basis == "total-degree":
+        return math.comb(order + n_inputs, n_inputs)
+    raise ConfigError(f'basis "{basis}" is not one of {list(BASES)}')
+
+
+def multi_indices(basis: str, n_inputs: int, order: int) -> np.ndarray:
+    """The orders α_i (one row per node, one column per input) of a basis."""
+    count = node_count(basis, n_inputs, order)
+    if count > MAX_NODES:
+        raise ConfigError(
+            f'basis "{basis}" with {n_inputs} inputs and order {order} has {count} nodes '
+            f"(more than {MAX_NODES}); use a lower order, the total-degree basis or per-joint networks"
+        )
+    if basis == "diagonal":
+        return np.repeat(np.arange(order + 1)[:, None], n_inputs, axis=1)
+    grid = itertools.product(range(order + 1), repeat=n_inputs)
+    if basis == "tensor":
+        return np.array(list(grid), dtype=int).reshape(-1, n_inputs)
+    return np.array([a for a in grid if sum(a) <= order], dtype=int).reshape(-1, n_inputs)
+
+
+class ChebyshevBasis:
+    """Hidden layer: Ψ_i(X) = Π_k T_{α_ik}(x_k) on inputs already in [−1, 1].
+
+    Args:
+        basis: ``diagonal``, ``tensor`` or ``total-degree``.
+        n_inputs: Input dimension m.
+        order: Highest polynomial order n.
+    """
+
+    def __init__(self, basis: str, n_inputs: int, order: int):
+        self.name = basis
+        self.order = order
+        self.indices = multi_indices(basis, n_inputs, order)
+        self._columns = np.arange(n_inputs)
+        self._orders = np.arange(order + 1)[:, None]
+
+    @property
+    def size(self) -> int:
+        """Number of hidden nodes."""
+        return self.indices.shape[0]
+
+    def evaluate(self, x: np.ndarray) -> np.ndarray:
+        """Ψ(x) for one input x ∈ [−1, 1]^m; returns (nodes,).
+
+        On [−1, 1], T_i(x) = cos(i arccos x) is the recursion's polynomial in
+        closed form (tests check the two agree to 1e-12) and costs one call
+        instead of ``order`` array operations.
+        """
+        table = np.cos(self._orders * np.arccos(x))  # (order+1, m)
+        return table[self.indices, self._columns].prod(axis=1)
+
+
+def scale_to_unit(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Map [a, b] onto [−1, 1] by (2x − (a + b)) / (b − a), then clip (NOTES item 4)."""
+    return np.clip((2.0 * x - (lower + upper)) / (upper - lower), -1.0, 1.0)
+
+
+class OrthogonalNeuralNetwork:
+    """Single-hidden-layer Chebyshev network with per-output gradient learning.
+
+    Args:
+        basis: Hidden layer.
+        input_lower: a per input (the physical range [a, b] of each input).
+        input_upper: b per input.
+        n_outputs: Number of outputs (joints).
+        learning_rate: η [output units per (s · learning-error unit)].
+    """
+
+    def __init__(
+        self,
+        basis: ChebyshevBasis,
+        input_lower: Sequence[float],
+        input_upper: Sequence[float],
+        n_outputs: int,
+        learning_rate: float,
+    ):
+        self.basis = basis
+        self.input_lower = np.asarray(input_lower, dtype=float)
+        self.input_upper = np.asarray(input_upper, dtype=float)
+        self.n_outputs = n_outputs
+        self.learning_rate = float(learning_rate)
+        self.reset()
+
+    def reset(self) -> None:
+        """Zero the weights: the network starts knowing nothing."""
+        self.weights = np.zeros((self.basis.size, self.n_outputs))  # W
+
+    def step(self, x: np.ndarray, learning_error: np.ndarray, dt: float) -> np.ndarray:
+        """Output for input ``x``, then one Euler step of W' = η Ψ sᵀ over ``dt`` [s].
+
+        Returns:
+            The output Wᵀ Ψ(x) with the weights as they were before the update.
+        """
+        psi = self.basis.evaluate(scale_to_unit(x, self.input_lower, self.input_upper))
+        output = psi @ self.weights
+        self.weights += (dt * self.learning_rate) * np.outer(psi, learning_error)
+        return output

@@ -1,0 +1,201 @@
+"""The closed loop: plant → sensor → observer → controller, one tick at a time.
+
+One control tick k, at time t_k = k · control_period:
+
+1. the controller turns the sample y_k, the observer's estimate and the
+   reference at t_k into a torque τ_k;
+2. the tick is logged;
+3. the plant integrates ``substeps`` RK4 steps with τ_k held;
+4. the sensor samples y_{k+1}, and the observer advances to t_{k+1}
+   with (y_{k+1}, τ_k).
+
+The control period must be a whole multiple of the plant step.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .controllers.controller import Controller, ReferencePoint
+from .exceptions import ConfigError, SimulationDiverged
+from .observers.observer import Observer
+from .plant import Plant
+from .sensor import PositionSensor
+from .trajectories import Trajectory
+
+#: A state component beyond this magnitude counts as diverged [rad, rad/s].
+DIVERGENCE_BOUND = 1e6
+
+
+def substeps_per_tick(control_period: float, plant_step: float) -> int:
+    """How many plant steps make one control period; an error unless a whole number."""
+    if not (control_period > 0 and plant_step > 0):
+        raise ConfigError(
+            f"control_period ({control_period}) and plant_step ({plant_step}) must be positive",
+            key="simulation",
+        )
+    ratio = control_period / plant_step
+    count = round(ratio)
+    if count < 1 or abs(ratio - count) > 1e-9 * ratio:
+        raise ConfigError(
+            f"control_period = {control_period} s is not a whole multiple of "
+            f"plant_step = {plant_step} s (ratio {ratio:.9g})",
+            key="simulation.control_period",
+        )
+    return count
+
+
+@dataclass
+class SimulationLog:
+    """Time series of one run, one row per control tick."""
+
+    time: np.ndarray  # [s] (T,)
+    position: np.ndarray  # true q (T, nq)
+    velocity: np.ndarray  # true q̇ [rad/s] (T, nv)
+    reference_position: np.ndarray  # q_d (T, nq)
+    reference_velocity: np.ndarray  # q̇_d [rad/s] (T, nv)
+    measured_position: np.ndarray  # y (T, nq)
+    velocity_estimate: np.ndarray  # q̇̂ [rad/s] (T, nv)
+    uncertainty_estimate: np.ndarray  # ẑ [rad/s²] (T, nv)
+    torque: np.ndarray  # τ [N·m] (T, nv)
+    tracking_error: np.ndarray  # q_d ⊖ q [rad] (T, nv)
+    joint_names: tuple[str, ...] = ()
+    diverged: SimulationDiverged | None = None
+    meta: dict = field(default_factory=dict)
+
+    @classmethod
+    def allocate(cls, ticks: int, nq: int, nv: int, joint_names: tuple[str, ...]) -> "SimulationLog":
+        """Empty arrays for ``ticks`` rows."""
+        def q_rows():
+            return np.full((ticks, nq), np.nan)
+
+        def v_rows():
+            return np.full((ticks, nv), np.nan)
+
+        return cls(np.full(ticks, np.nan), q_rows(), v_rows(), q_rows(), v_rows(), q_rows(),
+                   v_rows(), v_rows(), v_rows(), v_rows(), joint_names)
+
+    def truncate(self, ticks: int) -> None:
+        """Keep only the first ``ticks`` rows (after a divergence)."""
+        for name in self.array_names():
+            setattr(self, name, getattr(self, name)[:ticks])
+
+    @staticmethod
+    def array_names() -> tuple[str, ...]:
+        """Names of the time-series fields."""
+        return ("time", "position", "velocity", "reference_position", "reference_velocity",
+                "measured_position", "velocity_estimate", "uncertainty_estimate", "torque",
+                "tracking_error")
+
+    @property
+    def velocity_error(self) -> np.ndarray:
+        """Velocity-estimation error q̇ − q̇̂ [rad/s] (T, nv)."""
+        return self.velocity - self.velocity_estimate
+
+    def save_npz(self, path: str | Path) -> None:
+        """Write every time series, the joint names and the divergence status."""
+        arrays = {name: getattr(self, name) for name in self.array_names()}
+        np.savez_compressed(
+            path,
+            **arrays,
+            joint_names=np.array(self.joint_names),
+            diverged=np.array(self.diverged is not None),
+            diverged_message=np.array(str(self.diverged) if self.diverged else ""),
+        )
+
+
+def _check_finite(time: float, position: np.ndarray, velocity: np.ndarray, dof_names, q_names) -> None:
+    """Raise SimulationDiverged naming the joint if the state is not finite or too large."""
+    for quantity, values, names in (("velocity", velocity, dof_names), ("position", position, q_names)):
+        bad = ~(np.abs(values) < DIVERGENCE_BOUND)  # also true for NaN
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise SimulationDiverged(time, names[i], quantity, float(values[i]))
+
+
+def simulate(
+    plant: Plant,
+    observer: Observer,
+    controller: Controller,
+    trajectory: Trajectory,
+    *,
+    duration: float,
+    control_period: float,
+    plant_step: float,
+    initial_position: np.ndarray,
+    initial_velocity: np.ndarray,
+    observer_velocity: np.ndarray,
+    sensor: PositionSensor | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> SimulationLog:
+    """Run the closed loop for ``duration`` [s] and return its log.
+
+    Args:
+        plant: The simulated robot.
+        observer: Velocity observer fed with positions only.
+        controller: Tracking controller.
+        trajectory: Reference motion in joint coordinates.
+        duration: Length of the run [s].
+        control_period: Sampling and control period [s].
+        plant_step: RK4 step of the plant [s]; must divide ``control_period``.
+        initial_position: Plant configuration at t = 0.
+        initial_velocity: Plant velocity at t = 0 [rad/s].
+        observer_velocity: Observer's initial velocity estimate [rad/s]; its
+            initial position estimate is the first sample.
+        sensor: Position sensor (ideal if None).
+        progress: Called with the number of ticks done since the last call.
+
+    Returns:
+        The log. If the state diverged, the log stops at the last finite tick
+        and ``log.diverged`` holds the error (it is not raised).
+    """
+    substeps = substeps_per_tick(control_period, plant_step)
+    ticks = int(math.floor(duration / control_period + 1e-9)) + 1
+    model = plant.model
+    sensor = sensor or PositionSensor()
+    times = np.arange(ticks) * control_period
+    reference = trajectory.sample(times)
+    reference_q = np.array([model.configuration(theta) for theta in reference.position])
+
+    log = SimulationLog.allocate(ticks, model.nq, model.nv, model.joint_names)
+    plant.reset(initial_position, initial_velocity)
+    sensor.reset()
+    controller.reset()
+    measured = sensor.sample(plant.position)
+    estimate = observer.reset(measured, observer_velocity)
+    report_every = max(1, ticks // 200)
+    k = 0
+    try:
+        for k in range(ticks):
+            t = times[k]
+            ref = ReferencePoint(reference_q[k], reference.velocity[k], reference.acceleration[k])
+            tau = controller.step(measured, estimate, ref, control_period)
+
+            log.time[k] = t
+            log.position[k] = plant.position
+            log.velocity[k] = plant.velocity
+            log.reference_position[k] = ref.position
+            log.reference_velocity[k] = ref.velocity
+            log.measured_position[k] = measured
+            log.velocity_estimate[k] = estimate.velocity
+            log.uncertainty_estimate[k] = estimate.uncertainty
+            log.torque[k] = tau
+            log.tracking_error[k] = model.difference(plant.position, ref.position)
+
+            for _ in range(substeps):
+                plant.step(tau, plant_step)
+            _check_finite(plant.time, plant.position, plant.velocity, model.dof_names, model.configuration_names)
+            measured = sensor.sample(plant.position)
+            estimate = observer.update(measured, tau, control_period)
+            if progress is not None and (k + 1) % report_every == 0:
+                progress(report_every)
+    except SimulationDiverged as err:
+        log.diverged = err
+        log.truncate(k + 1)
+    return log
+

@@ -1,0 +1,76 @@
+"""Forces the simulated robot feels and the controller's model does not know.
+
+Each term maps (t, q, v) to a generalised force [N·m or N] that acts
+*against* the actuators, as F_f and τ_c in eq. (1) of the paper:
+M(q) q̈ + H(q, q̇) + F_f + τ_c = τ. Only the plant adds them; controllers
+and observers never see them.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+
+import numpy as np
+
+
+class UncertaintyTerm(ABC):
+    """One generalised force unknown to the controller."""
+
+    @abstractmethod
+    def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Generalised force opposing the actuators at time t [s], state (q, v)."""
+
+
+class PositionQuadraticFriction(UncertaintyTerm):
+    """The paper's friction F_f = c ⊙ q² (section VI: c = [1.2, 3.2]).
+
+    Args:
+        coefficients: c per joint [N·m/rad²].
+        position_indices: index in q of each joint's angle (1-DoF joints whose
+            configuration is the angle itself: revolute or prismatic).
+    """
+
+    def __init__(self, coefficients: Sequence[float], position_indices: Sequence[int]):
+        self.coefficients = np.asarray(coefficients, dtype=float)
+        self.position_indices = np.asarray(position_indices, dtype=int)
+
+    def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        angle = q[self.position_indices]
+        return self.coefficients * angle * angle
+
+
+class VelocitySineDisturbance(UncertaintyTerm):
+    """The paper's load disturbance τ_c = A ⊙ sin(ω ⊙ q̇) (A = [0.25, 3], ω = 2 s/rad).
+
+    Args:
+        amplitude: A per joint [N·m].
+        frequency: ω per joint [s/rad]: the sine's argument is ω q̇.
+    """
+
+    def __init__(self, amplitude: Sequence[float], frequency: Sequence[float]):
+        self.amplitude = np.asarray(amplitude, dtype=float)
+        self.frequency = np.asarray(frequency, dtype=float)
+
+    def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return self.amplitude * np.sin(self.frequency * v)
+
+
+class Uncertainty:
+    """The sum of the terms the plant adds; empty means the exact model.
+
+    Args:
+        terms: The terms to add.
+        nv: Number of degrees of freedom.
+    """
+
+    def __init__(self, terms: Sequence[UncertaintyTerm], nv: int):
+        self.terms = tuple(terms)
+        self.nv = nv
+
+    def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Total generalised force opposing the actuators [N·m or N]."""
+        total = np.zeros(self.nv)
+        for term in self.terms:
+            total += term.torque(t, q, v)
+        return total
