@@ -35,13 +35,14 @@ class RobotSection:
     urdf: str | None = None
     example_robot_data: str | None = None
     package_dirs: tuple[str, ...] = ()
+    locked_joints: tuple[str, ...] = ()  # held at zero and removed (grippers, mimic joints)
 
 
 @dataclass(frozen=True)
 class SimulationSection:
     """Time discretisation and run length."""
 
-    duration: float = field(default=20.0, metadata=_positive())  # [s]
+    duration: float = field(default=10.0, metadata=_positive())  # [s]
     plant_step: float = field(default=1e-4, metadata=_positive())  # RK4 step [s]
     control_period: float = field(default=1e-4, metadata=_positive())  # sampling = control [s]
     metrics_start: float = 1.0  # metrics use t ≥ this [s]
@@ -59,27 +60,37 @@ class InitialStateSection:
 
 @dataclass(frozen=True)
 class TrajectorySection:
-    """Reference motion in joint coordinates: θ = offset + amplitude sin(ω t + phase)."""
+    """Reference motion in joint coordinates.
 
-    kind: str = "sinusoid"
+    ``auto``: derived from the URDF limits (defaults.reference_motion);
+    ``sinusoid``: θ = offset + r(t) amplitude sin(ω t + phase), r a start-up ramp;
+    ``quintic``: rest-to-rest quintic segments through ``via_points``.
+    """
+
+    kind: str = "auto"
     amplitude: PerJoint | None = None  # [rad or m]
     angular_frequency: PerJoint | None = None  # ω [rad/s]
-    phase: PerJoint | None = None  # [rad]
-    offset: PerJoint | None = None  # [rad or m]
+    phase: PerJoint = 0.0  # [rad]
+    offset: PerJoint = 0.0  # [rad or m]
+    ramp_time: float = 0.0  # [s]
+    via_points: tuple[tuple[float, ...], ...] | None = None  # one row per point [rad or m]
+    segment_time: float = field(default=2.0, metadata=_positive())  # [s]
 
 
 @dataclass(frozen=True)
 class ControllerSection:
     """Computed-torque gains."""
 
-    kp: PerJoint = field(default=20.0, metadata=_positive())  # K_e [1/s²]
-    kd: PerJoint = field(default=100.0, metadata=_positive())  # K_v [1/s]
+    kp: PerJoint = field(default=100.0, metadata=_positive())  # K_e [1/s²] (ω_n = 10 rad/s)
+    kd: PerJoint = field(default=20.0, metadata=_positive())  # K_v [1/s] (critically damped)
 
 
 @dataclass(frozen=True)
 class OnnSection:
     """The Chebyshev ONN of the proposed controller."""
 
+    structure: str = "per-joint"  # single (all joints' e, ė; the paper) | per-joint (e_j, ė_j)
+    output: str = "acceleration"  # torque (the paper's eq. 15) | acceleration (added to a_ref)
     basis: str = "diagonal"  # diagonal | tensor | total-degree
     order: int = field(default=10, metadata=_positive())  # highest Chebyshev order n
     learning_rate: float = field(default=0.5, metadata=_positive())  # η
@@ -126,11 +137,24 @@ class ObserversSection:
 
 @dataclass(frozen=True)
 class UncertaintySection:
-    """What the plant adds and the controller does not know; 0 switches a term off."""
+    """What the plant adds and the controller does not know; 0 switches a term off.
+
+    None (the default) means the robot-scaled default of ``scenario.py``:
+    5 % of each joint's torque scale for friction and load, a payload of
+    5 % of the robot's mass, and masses and inertias mis-scaled by up to ±10 %.
+    """
 
     position_friction: PerJoint = 0.0  # paper's F_f = c q² [N·m/rad²]
     velocity_sine_amplitude: PerJoint = 0.0  # paper's τ_c = A sin(ω q̇) [N·m]
     velocity_sine_frequency: PerJoint = 2.0  # ω [s/rad]
+    viscous_friction: PerJoint | None = None  # b [N·m·s/rad]
+    coulomb_friction: PerJoint | None = None  # F_c [N·m]
+    coulomb_smoothing: float = field(default=0.01, metadata=_positive())  # ε of tanh(q̇/ε) [rad/s]
+    load_disturbance: PerJoint | None = None  # amplitude of A sin(ω t + φ_j) [N·m]
+    load_disturbance_frequency: float = 2.0  # ω [rad/s]
+    payload_mass: float | None = None  # point mass on the last link [kg]
+    payload_offset: tuple[float, ...] = (0.0, 0.0, 0.05)  # in the last joint's frame [m]
+    mass_mismatch: float | None = None  # δ: controller's masses/inertias × U(1 − δ, 1 + δ), seeded
 
 
 @dataclass(frozen=True)
@@ -215,6 +239,8 @@ def _try(value: Any, option: Any) -> tuple[bool, Any]:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             return True, float(value)
         return False, None
+    if option is str and isinstance(value, str):
+        return True, value
     if option in (int, str, bool):
         ok = isinstance(value, option) and not (option is int and isinstance(value, bool))
         return ok, value
@@ -238,7 +264,8 @@ def _describe(hint: Any) -> str:
             continue
         if typing.get_origin(option) is tuple:
             item = typing.get_args(option)[0]
-            parts.append(f"a non-empty list of {names[item].split(' ', 1)[1]}s")
+            inner = "lists of numbers" if typing.get_origin(item) is tuple else names[item].split(" ", 1)[1] + "s"
+            parts.append(f"a non-empty list of {inner}")
         else:
             parts.append(names[option])
     return " or ".join(parts)

@@ -28,6 +28,7 @@ class ModelSource:
     urdf: Path | None = None
     package_dirs: tuple[Path, ...] = ()
     name: str = ""
+    locked_joints: tuple[str, ...] = ()
 
 
 class RobotModel:
@@ -56,18 +57,37 @@ class RobotModel:
     # -- construction -----------------------------------------------------
     @classmethod
     def from_urdf(
-        cls, path: str | Path, package_dirs: tuple[str | Path, ...] = ()
+        cls, path: str | Path, package_dirs: tuple[str | Path, ...] = (), locked_joints: tuple[str, ...] = ()
     ) -> "RobotModel":
-        """Build the model of a URDF file (meshes are not needed for dynamics)."""
+        """Build the model of a URDF file (meshes are not needed for dynamics).
+
+        Args:
+            path: The URDF file.
+            package_dirs: Where ``package://`` mesh paths are resolved (viewer only).
+            locked_joints: Joints held at zero and removed from the model (for
+                example a gripper's fingers, or mimic joints).
+        """
+        from .urdf_checks import check_mass_matrix, check_urdf
+
         path = Path(path)
         if not path.is_file():
             raise ModelError(f"URDF file not found: {path}")
+        check_urdf(path, locked_joints)
         try:
             model = pin.buildModelFromUrdf(str(path))
         except (RuntimeError, ValueError) as err:
             raise ModelError(f"{path}: Pinocchio cannot read this URDF: {err}") from None
-        source = ModelSource(path, tuple(Path(p) for p in package_dirs), model.name)
-        return cls(model, source)
+        if locked_joints:
+            unknown = [name for name in locked_joints if not model.existJointName(name)]
+            if unknown:
+                raise ModelError(f"{path}: locked joint(s) {unknown} not in the model; joints are "
+                                 f"{list(model.names)[1:]}")
+            ids = [model.getJointId(name) for name in locked_joints]
+            model = pin.buildReducedModel(model, ids, pin.neutral(model))
+        source = ModelSource(path, tuple(Path(p) for p in package_dirs), model.name, tuple(locked_joints))
+        robot = cls(model, source)
+        check_mass_matrix(robot, np.random.default_rng(0))
+        return robot
 
     # -- sizes and limits -------------------------------------------------
     @property
@@ -176,6 +196,32 @@ class RobotModel:
         fid = self.model.getFrameId(frame)
         pin.framesForwardKinematics(self.model, self.data, q)
         return self.data.oMf[fid].translation.copy()
+
+    def with_scaled_inertias(self, factors: np.ndarray) -> "RobotModel":
+        """A copy whose body b has mass and rotational inertia multiplied by factors[b − 1].
+
+        The centres of mass stay where they are. Used to build a controller's
+        model that is wrong in a known, seeded way.
+        """
+        model = self.model.copy()
+        for body, factor in enumerate(factors, start=1):
+            inertia = model.inertias[body]
+            model.inertias[body] = pin.Inertia(inertia.mass * factor, inertia.lever.copy(),
+                                               inertia.inertia * factor)
+        return RobotModel(model, self.source)
+
+    def with_payload(self, mass: float, offset: np.ndarray) -> "RobotModel":
+        """A copy with a point mass [kg] fixed to the last moving joint's body at ``offset`` [m]."""
+        model = self.model.copy()
+        last = max(j for j in range(1, model.njoints) if model.joints[j].nv > 0)
+        model.inertias[last] = model.inertias[last] + pin.Inertia(
+            float(mass), np.asarray(offset, dtype=float), np.zeros((3, 3)))
+        return RobotModel(model, self.source)
+
+    @property
+    def total_mass(self) -> float:
+        """Mass of all moving bodies [kg]."""
+        return float(sum(self.model.inertias[j].mass for j in range(1, self.model.njoints)))
 
     def copy(self) -> "RobotModel":
         """An independent copy (its own Pinocchio model and data)."""

@@ -17,17 +17,28 @@ import numpy as np
 
 from .config import Config, per_joint
 from .controllers import ComputedTorqueController, Controller, OnnCompensatedController
-from .exceptions import ConfigError, ModelError
+from .exceptions import ConfigError
 from .model import RobotModel
 from .observers import FiniteDifferenceObserver, Observer, SosmObserver, TosmObserver, TrueVelocity
-from .onn import BASES, ChebyshevBasis, OrthogonalNeuralNetwork
+from . import defaults
+from .controllers.onn_compensated import OUTPUTS
+from .onn import BASES, ChebyshevBasis, OrthogonalNeuralNetwork, PerJointNetworks
+from .robots import load_example_robot
 from .plant import Plant
 from .simulation import SimulationLog, simulate
-from .trajectories import Sinusoid, Trajectory
-from .uncertainty import PositionQuadraticFriction, Uncertainty, VelocitySineDisturbance
+from .trajectories import QuinticViaPoints, Sinusoid, Trajectory
+from .uncertainty import (
+    LoadDisturbance,
+    PositionQuadraticFriction,
+    Uncertainty,
+    VelocitySineDisturbance,
+    ViscousCoulombFriction,
+)
 
 CONTROLLERS = ("ctc", "proposed")
 OBSERVERS = ("tosm", "sosm", "fd", "true")
+STRUCTURES = ("single", "per-joint")
+TRAJECTORY_KINDS = ("auto", "sinusoid", "quintic")
 
 
 def tosm_gains_from_bound(bound: float) -> tuple[float, float, float]:
@@ -48,8 +59,15 @@ def load_robot(config: Config) -> RobotModel:
         raise ConfigError("give exactly one of 'urdf' and 'example_robot_data'", file=config.path, key="robot")
     if section.urdf is not None:
         dirs = tuple(base / d for d in section.package_dirs)
-        return RobotModel.from_urdf(base / section.urdf, dirs)
-    raise ModelError("example-robot-data models are not supported yet")
+        return RobotModel.from_urdf(base / section.urdf, dirs, section.locked_joints)
+    return load_example_robot(section.example_robot_data, section.locked_joints)
+
+
+#: Default uncertainty, as fractions of each joint's torque scale (defaults.torque_scale).
+DEFAULT_FRICTION_FRACTION = 0.05  # Coulomb F_c, and viscous b at the peak reference velocity
+DEFAULT_LOAD_FRACTION = 0.05  # load disturbance amplitude
+DEFAULT_PAYLOAD_FRACTION = 0.05  # payload mass / robot mass
+DEFAULT_MASS_MISMATCH = 0.1  # δ
 
 
 @dataclass
@@ -65,12 +83,29 @@ class Scenario:
     config: Config
     true_model: RobotModel
     nominal_model: RobotModel
+    _bound: np.ndarray | None = None
 
     @classmethod
-    def from_config(cls, config: Config) -> "Scenario":
-        """Load the robot; the nominal model is an exact copy of the true one."""
-        model = load_robot(config)
-        return cls(config, model, model.copy())
+    def from_config(cls, config: Config, model: RobotModel | None = None) -> "Scenario":
+        """Load the robot and build the true (plant) and nominal (controller) models.
+
+        The plant's model is the URDF's plus the payload; the controller's is
+        the URDF's with every body's mass and inertia scaled by a factor drawn
+        uniformly in [1 − δ, 1 + δ] with the config's seed.
+        """
+        model = model or load_robot(config)
+        section = config.uncertainty
+        payload = section.payload_mass
+        if payload is None:
+            payload = DEFAULT_PAYLOAD_FRACTION * model.total_mass
+        true_model = model.with_payload(payload, np.array(section.payload_offset)) if payload > 0 else model.copy()
+        delta = DEFAULT_MASS_MISMATCH if section.mass_mismatch is None else section.mass_mismatch
+        if not 0 <= delta < 1:
+            raise ConfigError(f"must be in [0, 1), got {delta}", file=config.path, key="uncertainty.mass_mismatch")
+        rng = np.random.default_rng(config.simulation.seed)
+        factors = rng.uniform(1 - delta, 1 + delta, model.model.njoints - 1)
+        nominal = model.with_scaled_inertias(factors) if delta > 0 else model.copy()
+        return cls(config, true_model, nominal)
 
     # -- per-joint values -----------------------------------------------------
     def per_joint(self, value, key: str) -> np.ndarray:
@@ -92,34 +127,60 @@ class Scenario:
         if np.any(amplitude != 0):
             frequency = self.per_joint(section.velocity_sine_frequency, "uncertainty.velocity_sine_frequency")
             terms.append(VelocitySineDisturbance(amplitude, frequency))
+        needs_scale = None in (section.viscous_friction, section.coulomb_friction, section.load_disturbance)
+        scale = defaults.torque_scale(self.nominal_model, self.trajectory(), self.config.simulation.duration) \
+            if needs_scale else None
+        peak_velocity = np.maximum(np.max(np.abs(self.trajectory().sample(
+            np.linspace(0, self.config.simulation.duration, 500)).velocity), axis=0), 0.05)
+        viscous = self._value_or(section.viscous_friction, DEFAULT_FRICTION_FRACTION * scale / peak_velocity
+                                 if scale is not None else None, "uncertainty.viscous_friction")
+        coulomb = self._value_or(section.coulomb_friction, DEFAULT_FRICTION_FRACTION * scale if scale is not None
+                                 else None, "uncertainty.coulomb_friction")
+        if np.any(viscous != 0) or np.any(coulomb != 0):
+            terms.append(ViscousCoulombFriction(viscous, coulomb, section.coulomb_smoothing))
+        load = self._value_or(section.load_disturbance, DEFAULT_LOAD_FRACTION * scale if scale is not None
+                              else None, "uncertainty.load_disturbance")
+        if np.any(load != 0):
+            phase = np.linspace(0, np.pi, model.nv, endpoint=False)
+            terms.append(LoadDisturbance(load, section.load_disturbance_frequency, phase))
         return Uncertainty(terms, model.nv)
+
+    def _value_or(self, value, derived, key: str) -> np.ndarray:
+        return self.per_joint(value, key) if value is not None else np.asarray(derived, dtype=float)
 
     def trajectory(self) -> Trajectory:
         """The reference motion."""
-        section = self.config.trajectory
-        if section.kind != "sinusoid":
-            raise ConfigError(f'unknown trajectory kind "{section.kind}"; valid kinds are ["sinusoid"]',
-                              file=self.config.path, key="trajectory.kind")
-        values = {}
-        for name in ("amplitude", "angular_frequency", "phase", "offset"):
-            value = getattr(section, name)
-            if value is None:
-                raise ConfigError("missing", file=self.config.path, key=f"trajectory.{name}")
-            values[name] = self.per_joint(value, f"trajectory.{name}")
-        return Sinusoid(**values)
+        section, path = self.config.trajectory, self.config.path
+        if section.kind == "auto":
+            return defaults.reference_motion(self.true_model)
+        if section.kind == "sinusoid":
+            values = {}
+            for name in ("amplitude", "angular_frequency", "phase", "offset"):
+                value = getattr(section, name)
+                if value is None:
+                    raise ConfigError("missing (needed by kind = \"sinusoid\")", file=path, key=f"trajectory.{name}")
+                values[name] = self.per_joint(value, f"trajectory.{name}")
+            return Sinusoid(**values, ramp_time=section.ramp_time)
+        if section.kind == "quintic":
+            if section.via_points is None:
+                raise ConfigError("missing (needed by kind = \"quintic\")", file=path, key="trajectory.via_points")
+            points = [self.per_joint(tuple(p), f"trajectory.via_points[{i}]") for i, p in enumerate(section.via_points)]
+            return QuinticViaPoints(np.array(points), section.segment_time)
+        raise ConfigError(f'unknown trajectory kind "{section.kind}"; valid kinds are {list(TRAJECTORY_KINDS)}',
+                          file=path, key="trajectory.kind")
 
     def observer(self, name: str, plant: Plant) -> Observer:
         """The observer called ``name`` (one of OBSERVERS), on the nominal model."""
         section, model = self.config.observers, self.nominal_model
         if name == "tosm":
             gains = (section.tosm.k1, section.tosm.k2, section.tosm.k3)
-            derived = tosm_gains_from_bound(self._bound()) if None in gains else gains
+            derived = tosm_gains_from_bound(self.uncertainty_bound()) if None in gains else gains
             k = [self.per_joint(g if g is not None else d, f"observers.tosm.k{i + 1}")
                  for i, (g, d) in enumerate(zip(gains, derived))]
             return TosmObserver(model, *k, discretisation=section.tosm.discretisation)
         if name == "sosm":
             gains = (section.sosm.k1, section.sosm.k2)
-            derived = sosm_gains_from_bound(self._bound()) if None in gains else gains
+            derived = sosm_gains_from_bound(self.uncertainty_bound()) if None in gains else gains
             k = [self.per_joint(g if g is not None else d, f"observers.sosm.k{i + 1}")
                  for i, (g, d) in enumerate(zip(gains, derived))]
             return SosmObserver(model, *k, discretisation=section.sosm.discretisation)
@@ -129,12 +190,15 @@ class Scenario:
             return TrueVelocity(plant)
         raise ConfigError(f'unknown observer "{name}"; valid observers are {list(OBSERVERS)}')
 
-    def _bound(self) -> float:
+    def uncertainty_bound(self) -> np.ndarray:
+        """L per joint [rad/s³]: the config's, or derived along the reference (defaults.py)."""
         bound = self.config.observers.uncertainty_bound
-        if bound is None:
-            raise ConfigError("observer gains not given and no uncertainty_bound to derive them from",
-                              file=self.config.path, key="observers.uncertainty_bound")
-        return bound
+        if bound is not None:
+            return np.full(self.nominal_model.nv, bound)
+        if self._bound is None:
+            self._bound = defaults.uncertainty_bound(self.true_model, self.nominal_model, self.uncertainty(),
+                                                     self.trajectory(), self.config.simulation.duration)
+        return self._bound
 
     def controller(self, name: str) -> Controller:
         """The controller called ``name`` (one of CONTROLLERS), on the nominal model."""
@@ -145,18 +209,25 @@ class Scenario:
             return ctc
         if name == "proposed":
             return OnnCompensatedController(ctc, self.network(), self.per_joint(
-                self.config.onn.sliding_gain, "onn.sliding_gain"))
+                self.config.onn.sliding_gain, "onn.sliding_gain"), output=self.config.onn.output)
         raise ConfigError(f'unknown controller "{name}"; valid controllers are {list(CONTROLLERS)}')
 
-    def network(self) -> OrthogonalNeuralNetwork:
-        """The ONN over all joints' (e, ė), inputs interleaved as in eq. (16)."""
-        onn, nv = self.config.onn, self.nominal_model.nv
+    def network(self) -> OrthogonalNeuralNetwork | PerJointNetworks:
+        """The ONN: one over all joints' (e, ė) (eq. 16) or one per joint over (e_j, ė_j)."""
+        onn, nv, path = self.config.onn, self.nominal_model.nv, self.config.path
         if onn.basis not in BASES:
-            raise ConfigError(f'basis "{onn.basis}" is not one of {list(BASES)}', file=self.config.path,
-                              key="onn.basis")
+            raise ConfigError(f'basis "{onn.basis}" is not one of {list(BASES)}', file=path, key="onn.basis")
+        if onn.output not in OUTPUTS:
+            raise ConfigError(f'output "{onn.output}" is not one of {list(OUTPUTS)}', file=path, key="onn.output")
         half_ranges = np.tile([onn.error_range, onn.error_rate_range], nv)
-        basis = ChebyshevBasis(onn.basis, 2 * nv, onn.order)
-        return OrthogonalNeuralNetwork(basis, -half_ranges, half_ranges, nv, onn.learning_rate)
+        if onn.structure == "single":
+            basis = ChebyshevBasis(onn.basis, 2 * nv, onn.order)
+            return OrthogonalNeuralNetwork(basis, -half_ranges, half_ranges, nv, onn.learning_rate)
+        if onn.structure == "per-joint":
+            return PerJointNetworks(ChebyshevBasis(onn.basis, 2, onn.order), -half_ranges, half_ranges, nv,
+                                    onn.learning_rate)
+        raise ConfigError(f'structure "{onn.structure}" is not one of {list(STRUCTURES)}', file=path,
+                          key="onn.structure")
 
     # -- running -----------------------------------------------------------
     def run(self, controller: str, observer: str, progress: Callable[[int], None] | None = None) -> SimulationLog:

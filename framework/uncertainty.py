@@ -74,3 +74,42 @@ class Uncertainty:
         for term in self.terms:
             total += term.torque(t, q, v)
         return total
+
+
+class ViscousCoulombFriction(UncertaintyTerm):
+    """Joint friction b ⊙ q̇ + F_c ⊙ tanh(q̇ / ε).
+
+    The Coulomb part is smoothed over ε so that the plant's ODE stays
+    Lipschitz and RK4 keeps its order; ε ≪ the reference velocities.
+
+    Args:
+        viscous: b per joint [N·m·s/rad].
+        coulomb: F_c per joint [N·m].
+        smoothing: ε [rad/s].
+    """
+
+    def __init__(self, viscous: Sequence[float], coulomb: Sequence[float], smoothing: float):
+        self.viscous = np.asarray(viscous, dtype=float)
+        self.coulomb = np.asarray(coulomb, dtype=float)
+        self.smoothing = float(smoothing)
+
+    def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return self.viscous * v + self.coulomb * np.tanh(v / self.smoothing)
+
+
+class LoadDisturbance(UncertaintyTerm):
+    """A load torque varying in time, A ⊙ sin(ω t + φ), per joint.
+
+    Args:
+        amplitude: A per joint [N·m].
+        angular_frequency: ω [rad/s].
+        phase: φ per joint [rad].
+    """
+
+    def __init__(self, amplitude: Sequence[float], angular_frequency: float, phase: Sequence[float]):
+        self.amplitude = np.asarray(amplitude, dtype=float)
+        self.angular_frequency = float(angular_frequency)
+        self.phase = np.asarray(phase, dtype=float)
+
+    def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return self.amplitude * np.sin(self.angular_frequency * t + self.phase)

@@ -3,7 +3,11 @@
     τ = CTC(q, q̇̂) + f_ONN,   f_ONN = Wᵀ Ψ(X),   W_j' = η s_j Ψ,   s = ė + Γ e
 
 The network input X interleaves each joint's error and error rate,
-[e_1, ė_1, e_2, ė_2, …] (eq. 16), and its output is a torque [N·m].
+[e_1, ė_1, e_2, ė_2, …] (eq. 16). Its output is a torque [N·m] added to
+CTC's, as in the paper (``output="torque"``), or an acceleration [rad/s²]
+added to CTC's reference acceleration, τ = RNEA(q, q̇̂, a_ref + f_ONN)
+(``output="acceleration"``), which makes the same η and Γ mean the same
+thing on a 1 kg arm and on a 30 kg one.
 """
 
 from __future__ import annotations
@@ -12,9 +16,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..onn import OrthogonalNeuralNetwork
+from ..exceptions import ConfigError
+from ..onn import OrthogonalNeuralNetwork, PerJointNetworks
 from .computed_torque import ComputedTorqueController
 from .controller import Controller
+
+OUTPUTS = ("torque", "acceleration")
 
 
 class OnnCompensatedController(Controller):
@@ -24,20 +31,25 @@ class OnnCompensatedController(Controller):
         computed_torque: The CTC part (nominal model and gains).
         network: The ONN, with 2·nv inputs and nv outputs.
         sliding_gain: Γ in s = ė + Γ e, per joint [1/s].
+        output: ``torque`` (eq. 15) or ``acceleration``.
     """
 
     def __init__(
         self,
         computed_torque: ComputedTorqueController,
-        network: OrthogonalNeuralNetwork,
+        network: OrthogonalNeuralNetwork | PerJointNetworks,
         sliding_gain: float | Sequence[float],
+        output: str = "torque",
     ):
+        if output not in OUTPUTS:
+            raise ConfigError(f'ONN output "{output}" is not one of {list(OUTPUTS)}')
+        self.output = output
         self.computed_torque = computed_torque
         self.network = network
         nv = computed_torque.model.nv
         self.sliding_gain = np.broadcast_to(np.asarray(sliding_gain, dtype=float), (nv,)).copy()
         self._network_input = np.empty(2 * nv)
-        self.compensation = np.zeros(nv)  # last f_ONN [N·m], for logs
+        self.compensation = np.zeros(nv)  # last f_ONN [N·m or rad/s²]
 
     def reset(self) -> None:
         self.network.reset()
@@ -52,4 +64,6 @@ class OnnCompensatedController(Controller):
         x[1::2] = error_rate
         sliding = error_rate + self.sliding_gain * error
         self.compensation = self.network.step(x, sliding, dt)
+        if self.output == "acceleration":
+            return ctc.model.inverse_dynamics(measured_position, estimate.velocity, a_ref + self.compensation)
         return ctc.model.inverse_dynamics(measured_position, estimate.velocity, a_ref) + self.compensation
