@@ -13,7 +13,7 @@ from pathlib import Path
 
 from .exceptions import FrameworkError
 
-EPILOG = "exit codes: 0 success, 2 bad input, 3 a run diverged"
+EPILOG = "exit codes: 0 success, 1 other framework error, 2 bad input, 3 a run diverged"
 
 
 def _format_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
@@ -38,7 +38,8 @@ def _reproduce(args: argparse.Namespace) -> int:
         rows.append([f"velocity rms [rad/s] {label}"] + [f"{x:.4g}" for x in v["rms"]])
         rows.append([f"chattering [rad/s] {label}"] + [f"{x:.4g}" for x in v["chattering"]])
     print(_format_table(["metric (t ≥ %g s)" % metrics["settings"]["simulation"]["metrics_start"]] + joints, rows))
-    print(f"wrote {args.out}/metrics.json, velocity.png, tracking_error.png and one .npz per run")
+    print(f"wrote {args.out}/metrics.json, velocity.png, velocity_error.png, tracking_error.png "
+          "and one .npz per run")
     if metrics["diverged"]:
         for label, message in metrics["diverged"].items():
             print(f"error: run {label}: {message}", file=sys.stderr)
@@ -60,6 +61,40 @@ def _gamma_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _track(args: argparse.Namespace) -> int:
+    from .studies.track import config_for, track, with_overrides
+
+    config = with_overrides(config_for(args.robot, args.urdf, args.config), args.duration, args.seed)
+    controllers = args.controller.split(",")
+    observers = args.observer.split(",")
+    metrics = track(config, Path(args.out), controllers, observers, workers=args.workers)
+    joints = metrics["joints"]
+    rows = []
+    for c in controllers:
+        for o in observers:
+            label = f"{c}_{o}"
+            rows.append([f"{c} + {o}", "tracking rms [rad]"] + [f"{x:.3g}" for x in metrics["tracking"][label]["rms"]])
+            rows.append([f"{c} + {o}", "velocity rms [rad/s]"] + [f"{x:.3g}" for x in metrics["velocity"][label]["rms"]])
+    print(_format_table(["run", "metric"] + [name[:18] for name in joints], rows))
+    print(f"wrote {args.out}/metrics.json, tracking_error.png, velocity_error.png, torque.png and one .npz per run")
+    if metrics["diverged"]:
+        for label, message in metrics["diverged"].items():
+            print(f"error: run {label}: {message}", file=sys.stderr)
+        return 3
+    return 0
+
+
+def _list_robots(args: argparse.Namespace) -> int:
+    from .robots import fixed_base_robots
+    from .studies.track import ROBOTS_DIR
+
+    configured = sorted(p.stem for p in ROBOTS_DIR.glob("*.toml"))
+    for name in sorted(set(fixed_base_robots()) | {n for n in configured if n != "paper_2dof"}):
+        note = f"  (robots/{name}.toml)" if name in configured else ""
+        print(f"{name}{note}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(
@@ -72,8 +107,8 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce = commands.add_parser(
         "reproduce", help="reproduce the paper's simulation (Figs. 4-5, metrics.json)", epilog=EPILOG,
         description="Run CTC and the proposed controller with the TOSM and SOSM observers on the "
-                    "paper's 2-DOF arm and write metrics.json, velocity.png, tracking_error.png "
-                    "and the time series of every run.")
+                    "paper's 2-DOF arm and write metrics.json, velocity.png, velocity_error.png, "
+                    "tracking_error.png and the time series of every run.")
     reproduce.add_argument("--out", default="results/reproduce", help="output directory (default: %(default)s)")
     reproduce.add_argument("--config", help="robot config (default: robots/paper_2dof.toml)")
     reproduce.add_argument("--duration", type=float, help="override the run length [s]")
@@ -86,6 +121,26 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--out", default="results/gamma_sweep", help="output directory (default: %(default)s)")
     sweep.add_argument("--workers", type=int, help="processes to use (default: all cores)")
     sweep.set_defaults(handler=_gamma_sweep)
+
+    track = commands.add_parser(
+        "track", help="track a reference on any fixed-base robot", epilog=EPILOG,
+        description="Run the controllers with the observers on a robot (default: CTC and the proposed "
+                    "controller with the TOSM observer, under the robot-scaled default uncertainty) and "
+                    "write metrics.json, plots and time series.")
+    source = track.add_mutually_exclusive_group(required=True)
+    source.add_argument("--robot", help="example-robot-data name (see list-robots); uses robots/NAME.toml if present")
+    source.add_argument("--urdf", help="a URDF file")
+    source.add_argument("--config", help="a robot config (TOML)")
+    track.add_argument("--controller", default="ctc,proposed", help="ctc, proposed, or both comma-separated (default: %(default)s)")
+    track.add_argument("--observer", default="tosm", help="tosm, sosm, fd, true, or several comma-separated (default: %(default)s)")
+    track.add_argument("--duration", type=float, help="run length [s] (default: the config's, 10 s)")
+    track.add_argument("--seed", type=int, help="seed of the uncertainty draw (default: the config's, 0)")
+    track.add_argument("--out", default="results/track", help="output directory (default: %(default)s)")
+    track.add_argument("--workers", type=int, help="processes to use (default: all cores)")
+    track.set_defaults(handler=_track)
+
+    listing = commands.add_parser("list-robots", help="example-robot-data robots that load as fixed-base arms")
+    listing.set_defaults(handler=_list_robots)
     return parser
 
 

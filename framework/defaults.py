@@ -93,10 +93,10 @@ def sample_reference(model: RobotModel, trajectory: Trajectory, duration: float,
 
 
 def torque_scale(model: RobotModel, trajectory: Trajectory, duration: float) -> np.ndarray:
-    """max_t |RNEA(q_d, q̇_d, q̈_d)| per joint [N·m or N], at least 0.1."""
+    """max_t |RNEA(q_d, q̇_d, q̈_d)| per joint [N·m or N], at least 1e-3."""
     _, q, v, a = sample_reference(model, trajectory, duration, 1000)
     torques = np.array([model.inverse_dynamics(*state) for state in zip(q, v, a)])
-    return np.maximum(np.max(np.abs(torques), axis=0), 0.1)
+    return np.maximum(np.max(np.abs(torques), axis=0), 1e-3)
 
 
 def uncertainty_bound(true_model: RobotModel, nominal_model: RobotModel, uncertainty, trajectory: Trajectory,

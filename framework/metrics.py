@@ -8,6 +8,7 @@ from .simulation import SimulationLog
 
 
 def _after(log: SimulationLog, start: float) -> np.ndarray:
+    """Rows with t ≥ start; all rows if the run is shorter than ``start`` (quick checks)."""
     selected = log.time >= start
     if not selected.any():
         selected = np.ones_like(log.time, dtype=bool)  # a run shorter than `start`

@@ -8,7 +8,6 @@ the uncertainty; the observer and controller get only the nominal model.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,7 +47,7 @@ def tosm_gains_from_bound(bound: float) -> tuple[float, float, float]:
 
 def sosm_gains_from_bound(bound: float) -> tuple[float, float]:
     """Davila-Fridman-Levant super-twisting gains k1 = 1.5 √L, k2 = 1.1 L (NOTES item 3)."""
-    return 1.5 * math.sqrt(bound), 1.1 * bound
+    return 1.5 * np.sqrt(bound), 1.1 * bound
 
 
 def load_robot(config: Config) -> RobotModel:
@@ -109,7 +108,9 @@ class Scenario:
 
     # -- per-joint values -----------------------------------------------------
     def per_joint(self, value, key: str) -> np.ndarray:
-        """A scalar or per-joint config value as an array of nv entries."""
+        """A scalar or per-joint config value (or a derived array) as an array of nv entries."""
+        if isinstance(value, np.ndarray):
+            return np.broadcast_to(value, (self.true_model.nv,)).astype(float)
         return np.array(per_joint(value, self.true_model.nv, key, self.config.path))
 
     # -- blocks -------------------------------------------------------------

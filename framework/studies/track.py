@@ -1,0 +1,95 @@
+"""Track the reference on any robot: controllers × observers, metrics, plots, time series."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+from ..config import Config, RobotSection, from_dict, load_config
+from ..exceptions import InputError
+from ..metrics import tracking_metrics, velocity_metrics
+from ..plots import decimate, torque_figure, tracking_error_figure, velocity_error_figure
+from ..scenario import CONTROLLERS, OBSERVERS, Scenario
+from .reproduce import settings_of
+from .runner import Job, run_jobs
+
+ROBOTS_DIR = Path(__file__).resolve().parents[2] / "robots"
+
+
+def config_for(robot: str | None = None, urdf: str | None = None, config: str | None = None) -> Config:
+    """The config of a run: a config file, a named robot (its robots/NAME.toml if there is one), or a URDF."""
+    given = [x is not None for x in (robot, urdf, config)]
+    if sum(given) != 1:
+        raise InputError("give exactly one of --robot, --urdf and --config")
+    if config is not None:
+        return load_config(config)
+    if robot is not None:
+        own = ROBOTS_DIR / f"{robot}.toml"
+        if own.is_file():
+            return load_config(own)
+        return dataclasses.replace(from_dict({}), robot=RobotSection(example_robot_data=robot), name=robot)
+    path = Path(urdf).resolve()
+    return dataclasses.replace(from_dict({}), robot=RobotSection(urdf=str(path)), name=path.stem)
+
+
+def with_overrides(config: Config, duration: float | None = None, seed: int | None = None) -> Config:
+    """The config with the command line's --duration and --seed applied."""
+    changes = {}
+    if duration is not None:
+        changes["duration"] = duration
+    if seed is not None:
+        changes["seed"] = seed
+    if not changes:
+        return config
+    return dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, **changes))
+
+
+def _check_names(names: Sequence[str], valid: Sequence[str], what: str) -> None:
+    for name in names:
+        if name not in valid:
+            raise InputError(f'unknown {what} "{name}"; valid {what}s are {list(valid)}')
+
+
+def track(config: Config, out: Path, controllers: Sequence[str] = CONTROLLERS,
+          observers: Sequence[str] = ("tosm",), workers: int | None = None,
+          show_progress: bool = True) -> dict:
+    """Run every controller with every observer; write metrics.json, plots and time series.
+
+    metrics.json follows the reproduction's schema: ``tracking`` has one entry
+    per controller (with the first observer) and one per ``controller_observer``
+    pair, ``velocity`` one per observer (with the last controller), each a list
+    per joint, plus ``joints`` and ``settings``.
+    """
+    _check_names(controllers, CONTROLLERS, "controller")
+    _check_names(observers, OBSERVERS, "observer")
+    scenario = Scenario.from_config(config)  # fails early, in this process, on a bad robot or config
+    scenario.controller(controllers[0])
+    jobs = [Job(f"{c}_{o}", config, c, o) for c in controllers for o in observers]
+    logs = run_jobs(jobs, workers=workers, show_progress=show_progress,
+                    description=f"track {config.name}")
+    start = config.simulation.metrics_start
+    tracking = {c: tracking_metrics(logs[f"{c}_{observers[0]}"], start) for c in controllers}
+    tracking.update({label: tracking_metrics(log, start) for label, log in logs.items()})
+    velocity = {o: velocity_metrics(logs[f"{controllers[-1]}_{o}"], start) for o in observers}
+    velocity.update({label: velocity_metrics(log, start) for label, log in logs.items()})
+    metrics = {
+        "robot": config.name,
+        "joints": list(scenario.nominal_model.dof_names),
+        "tracking": tracking,
+        "velocity": velocity,
+        "uncertainty_bound": scenario.uncertainty_bound().tolist(),
+        "diverged": {label: str(log.diverged) for label, log in logs.items() if log.diverged},
+        "settings": settings_of(config),
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    for label, log in logs.items():
+        log.save_npz(out / f"{label}.npz")
+    every = max(1, len(next(iter(logs.values())).time) // 4000)
+    light = {label: decimate(log, every) for label, log in logs.items()}
+    tracking_error_figure(light, out / "tracking_error.png")
+    velocity_error_figure(light, out / "velocity_error.png")
+    torque_figure(light, out / "torque.png")
+    return metrics
