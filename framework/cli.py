@@ -24,6 +24,13 @@ def _format_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     return "\n".join(lines)
 
 
+def _exit_code(metrics: dict) -> int:
+    """3 (and a message per run) if any run diverged, else 0."""
+    for label, message in metrics["diverged"].items():
+        print(f"error: run {label}: {message}", file=sys.stderr)
+    return 3 if metrics["diverged"] else 0
+
+
 def _reproduce(args: argparse.Namespace) -> int:
     from .studies.reproduce import PAPER_CONFIG, reproduce
 
@@ -40,11 +47,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     print(_format_table(["metric (t ≥ %g s)" % metrics["settings"]["simulation"]["metrics_start"]] + joints, rows))
     print(f"wrote {args.out}/metrics.json, velocity.png, velocity_error.png, tracking_error.png "
           "and one .npz per run")
-    if metrics["diverged"]:
-        for label, message in metrics["diverged"].items():
-            print(f"error: run {label}: {message}", file=sys.stderr)
-        return 3
-    return 0
+    return _exit_code(metrics)
 
 
 def _gamma_sweep(args: argparse.Namespace) -> int:
@@ -77,11 +80,7 @@ def _track(args: argparse.Namespace) -> int:
             rows.append([f"{c} + {o}", "velocity rms [rad/s]"] + [f"{x:.3g}" for x in metrics["velocity"][label]["rms"]])
     print(_format_table(["run", "metric"] + [name[:18] for name in joints], rows))
     print(f"wrote {args.out}/metrics.json, tracking_error.png, velocity_error.png, torque.png and one .npz per run")
-    if metrics["diverged"]:
-        for label, message in metrics["diverged"].items():
-            print(f"error: run {label}: {message}", file=sys.stderr)
-        return 3
-    return 0
+    return _exit_code(metrics)
 
 
 def _list_robots(args: argparse.Namespace) -> int:

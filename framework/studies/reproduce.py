@@ -9,13 +9,12 @@ velocity metrics compare the observers under the proposed controller
 from __future__ import annotations
 
 import dataclasses
-import json
 from pathlib import Path
 
 from ..config import Config, load_config
 from ..metrics import tracking_metrics, velocity_metrics
 from ..plots import decimate, tracking_error_figure, velocity_error_figure, velocity_figure
-from .runner import Job, run_jobs
+from .runner import Job, diverged_runs, run_jobs, write_results
 
 PAPER_CONFIG = Path(__file__).resolve().parents[2] / "robots" / "paper_2dof.toml"
 
@@ -62,13 +61,10 @@ def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | 
             "sosm": velocity_metrics(logs["proposed_sosm"], start),
         },
         "joints": list(logs["ctc_tosm"].joint_names),
-        "diverged": {label: str(log.diverged) for label, log in logs.items() if log.diverged},
+        "diverged": diverged_runs(logs),
         "settings": settings_of(config),
     }
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-    for label, log in logs.items():
-        log.save_npz(out / f"{label}.npz")
+    write_results(out, metrics, logs)
     light = {label: decimate(log, FIGURE_DECIMATION) for label, log in logs.items()}
     velocity_figure(light["proposed_tosm"], {"TOSM": light["proposed_tosm"], "SOSM": light["proposed_sosm"]},
                     out / "velocity.png")

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import os
 import queue as queue_module
+from pathlib import Path
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -73,3 +75,16 @@ def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_confi
             results = {label: future.result() for label, future in futures.items()}
     bar.close()
     return results
+
+
+def diverged_runs(logs: dict[str, SimulationLog]) -> dict[str, str]:
+    """Label → divergence message of every run that diverged."""
+    return {label: str(log.diverged) for label, log in logs.items() if log.diverged}
+
+
+def write_results(out: Path, metrics: dict, logs: dict[str, SimulationLog]) -> None:
+    """Write ``metrics.json`` and one ``LABEL.npz`` time series per run into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    for label, log in logs.items():
+        log.save_npz(out / f"{label}.npz")

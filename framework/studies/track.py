@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -13,7 +12,7 @@ from ..metrics import tracking_metrics, velocity_metrics
 from ..plots import decimate, torque_figure, tracking_error_figure, velocity_error_figure
 from ..scenario import CONTROLLERS, OBSERVERS, Scenario
 from .reproduce import settings_of
-from .runner import Job, run_jobs
+from .runner import Job, diverged_runs, run_jobs, write_results
 
 ROBOTS_DIR = Path(__file__).resolve().parents[2] / "robots"
 
@@ -80,13 +79,10 @@ def track(config: Config, out: Path, controllers: Sequence[str] = CONTROLLERS,
         "tracking": tracking,
         "velocity": velocity,
         "uncertainty_bound": scenario.uncertainty_bound().tolist(),
-        "diverged": {label: str(log.diverged) for label, log in logs.items() if log.diverged},
+        "diverged": diverged_runs(logs),
         "settings": settings_of(config),
     }
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-    for label, log in logs.items():
-        log.save_npz(out / f"{label}.npz")
+    write_results(out, metrics, logs)
     every = max(1, len(next(iter(logs.values())).time) // 4000)
     light = {label: decimate(log, every) for label, log in logs.items()}
     tracking_error_figure(light, out / "tracking_error.png")
