@@ -93,8 +93,8 @@ class OnnSection:
     output: str = "acceleration"  # torque (the paper's eq. 15) | acceleration (added to a_ref)
     basis: str = "diagonal"  # diagonal | tensor | total-degree
     order: int = field(default=10, metadata=_positive())  # highest Chebyshev order n
-    learning_rate: float = field(default=0.5, metadata=_positive())  # η
-    sliding_gain: PerJoint = field(default=100.0, metadata=_positive())  # Γ [1/s]
+    learning_rate: float = field(default=2.0, metadata=_positive())  # η (paper: 0.5 with torque output)
+    sliding_gain: PerJoint = field(default=50.0, metadata=_positive())  # Γ [1/s] (README, n-DOF defaults)
     error_range: float = field(default=1.0, metadata=_positive())  # e scaled from [−r, r] [rad]
     error_rate_range: float = field(default=1.0, metadata=_positive())  # ė from [−r, r] [rad/s]
 

@@ -155,3 +155,22 @@ def test_list_robots_includes_arms_and_excludes_floating_bases(capsys):
     assert main(["list-robots"]) == 0
     names = capsys.readouterr().out.split()
     assert "ur5" in names and "solo12" not in names and "anymal" not in names
+
+
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_default_proposed_controller_no_worse_than_ctc_on_every_joint(robot):
+    """Issue 3's bar for the n-DOF defaults, on a 5 s run under the default uncertainty.
+
+    Measured (proposed / CTC RMS per joint): ur5 [0.44 0.31 0.46 0.17 0.97 0.27],
+    panda [0.47 0.55 0.68 0.92 0.65 0.86 0.44].
+    """
+    import dataclasses
+
+    config = config_for(robot=robot)
+    config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, duration=5.0))
+    scenario = Scenario.from_config(config)
+    from framework.metrics import tracking_metrics
+
+    ctc = np.array(tracking_metrics(scenario.run("ctc", "tosm"), 1.0)["rms"])
+    proposed = np.array(tracking_metrics(scenario.run("proposed", "tosm"), 1.0)["rms"])
+    assert np.all(proposed <= ctc), proposed / ctc
