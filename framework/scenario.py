@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -82,17 +83,16 @@ class Scenario:
     config: Config
     true_model: RobotModel
     nominal_model: RobotModel
-    _bound: np.ndarray | None = None
 
     @classmethod
-    def from_config(cls, config: Config, model: RobotModel | None = None) -> "Scenario":
+    def from_config(cls, config: Config) -> "Scenario":
         """Load the robot and build the true (plant) and nominal (controller) models.
 
         The plant's model is the URDF's plus the payload; the controller's is
         the URDF's with every body's mass and inertia scaled by a factor drawn
         uniformly in [1 − δ, 1 + δ] with the config's seed.
         """
-        model = model or load_robot(config)
+        model = load_robot(config)
         section = config.uncertainty
         payload = section.payload_mass
         if payload is None:
@@ -114,8 +114,9 @@ class Scenario:
         return np.array(per_joint(value, self.true_model.nv, key, self.config.path))
 
     # -- blocks -------------------------------------------------------------
+    @cached_property
     def uncertainty(self) -> Uncertainty:
-        """The forces only the plant knows."""
+        """The forces only the plant knows (terms left as None get the robot-scaled defaults)."""
         section, model = self.config.uncertainty, self.true_model
         terms = []
         friction = self.per_joint(section.position_friction, "uncertainty.position_friction")
@@ -128,27 +129,33 @@ class Scenario:
         if np.any(amplitude != 0):
             frequency = self.per_joint(section.velocity_sine_frequency, "uncertainty.velocity_sine_frequency")
             terms.append(VelocitySineDisturbance(amplitude, frequency))
-        needs_scale = None in (section.viscous_friction, section.coulomb_friction, section.load_disturbance)
-        scale = defaults.torque_scale(self.nominal_model, self.trajectory(), self.config.simulation.duration) \
-            if needs_scale else None
-        peak_velocity = np.maximum(np.max(np.abs(self.trajectory().sample(
-            np.linspace(0, self.config.simulation.duration, 500)).velocity), axis=0), 0.05)
-        viscous = self._value_or(section.viscous_friction, DEFAULT_FRICTION_FRACTION * scale / peak_velocity
-                                 if scale is not None else None, "uncertainty.viscous_friction")
-        coulomb = self._value_or(section.coulomb_friction, DEFAULT_FRICTION_FRACTION * scale if scale is not None
-                                 else None, "uncertainty.coulomb_friction")
+        viscous = self._given_or_default(section.viscous_friction, "uncertainty.viscous_friction",
+                                         lambda: DEFAULT_FRICTION_FRACTION * self._torque_scale / self._peak_velocity)
+        coulomb = self._given_or_default(section.coulomb_friction, "uncertainty.coulomb_friction",
+                                         lambda: DEFAULT_FRICTION_FRACTION * self._torque_scale)
         if np.any(viscous != 0) or np.any(coulomb != 0):
             terms.append(ViscousCoulombFriction(viscous, coulomb, section.coulomb_smoothing))
-        load = self._value_or(section.load_disturbance, DEFAULT_LOAD_FRACTION * scale if scale is not None
-                              else None, "uncertainty.load_disturbance")
+        load = self._given_or_default(section.load_disturbance, "uncertainty.load_disturbance",
+                                      lambda: DEFAULT_LOAD_FRACTION * self._torque_scale)
         if np.any(load != 0):
             phase = np.linspace(0, np.pi, model.nv, endpoint=False)
             terms.append(LoadDisturbance(load, section.load_disturbance_frequency, phase))
         return Uncertainty(terms, model.nv)
 
-    def _value_or(self, value, derived, key: str) -> np.ndarray:
-        return self.per_joint(value, key) if value is not None else np.asarray(derived, dtype=float)
+    def _given_or_default(self, value, key: str, default: Callable[[], np.ndarray]) -> np.ndarray:
+        return self.per_joint(value, key) if value is not None else default()
 
+    @cached_property
+    def _torque_scale(self) -> np.ndarray:
+        return defaults.torque_scale(self.nominal_model, self.trajectory, self.config.simulation.duration)
+
+    @cached_property
+    def _peak_velocity(self) -> np.ndarray:
+        """max_t |q̇_d| per joint along the reference, at least 0.05 [rad/s or m/s]."""
+        times = np.linspace(0, self.config.simulation.duration, 500)
+        return np.maximum(np.max(np.abs(self.trajectory.sample(times).velocity), axis=0), 0.05)
+
+    @cached_property
     def trajectory(self) -> Trajectory:
         """The reference motion."""
         section, path = self.config.trajectory, self.config.path
@@ -175,13 +182,13 @@ class Scenario:
         section, model = self.config.observers, self.nominal_model
         if name == "tosm":
             gains = (section.tosm.k1, section.tosm.k2, section.tosm.k3)
-            derived = tosm_gains_from_bound(self.uncertainty_bound()) if None in gains else gains
+            derived = tosm_gains_from_bound(self.uncertainty_bound) if None in gains else gains
             k = [self.per_joint(g if g is not None else d, f"observers.tosm.k{i + 1}")
                  for i, (g, d) in enumerate(zip(gains, derived))]
             return TosmObserver(model, *k, discretisation=section.tosm.discretisation)
         if name == "sosm":
             gains = (section.sosm.k1, section.sosm.k2)
-            derived = sosm_gains_from_bound(self.uncertainty_bound()) if None in gains else gains
+            derived = sosm_gains_from_bound(self.uncertainty_bound) if None in gains else gains
             k = [self.per_joint(g if g is not None else d, f"observers.sosm.k{i + 1}")
                  for i, (g, d) in enumerate(zip(gains, derived))]
             return SosmObserver(model, *k, discretisation=section.sosm.discretisation)
@@ -191,15 +198,14 @@ class Scenario:
             return TrueVelocity(plant)
         raise ConfigError(f'unknown observer "{name}"; valid observers are {list(OBSERVERS)}')
 
+    @cached_property
     def uncertainty_bound(self) -> np.ndarray:
         """L per joint [rad/s³]: the config's, or derived along the reference (defaults.py)."""
         bound = self.config.observers.uncertainty_bound
         if bound is not None:
             return np.full(self.nominal_model.nv, bound)
-        if self._bound is None:
-            self._bound = defaults.uncertainty_bound(self.true_model, self.nominal_model, self.uncertainty(),
-                                                     self.trajectory(), self.config.simulation.duration)
-        return self._bound
+        return defaults.uncertainty_bound(self.true_model, self.nominal_model, self.uncertainty,
+                                          self.trajectory, self.config.simulation.duration)
 
     def controller(self, name: str) -> Controller:
         """The controller called ``name`` (one of CONTROLLERS), on the nominal model."""
@@ -209,6 +215,9 @@ class Scenario:
         if name == "ctc":
             return ctc
         if name == "proposed":
+            if self.config.onn.output not in OUTPUTS:
+                raise ConfigError(f'output "{self.config.onn.output}" is not one of {list(OUTPUTS)}',
+                                  file=self.config.path, key="onn.output")
             return OnnCompensatedController(ctc, self.network(), self.per_joint(
                 self.config.onn.sliding_gain, "onn.sliding_gain"), output=self.config.onn.output)
         raise ConfigError(f'unknown controller "{name}"; valid controllers are {list(CONTROLLERS)}')
@@ -218,8 +227,6 @@ class Scenario:
         onn, nv, path = self.config.onn, self.nominal_model.nv, self.config.path
         if onn.basis not in BASES:
             raise ConfigError(f'basis "{onn.basis}" is not one of {list(BASES)}', file=path, key="onn.basis")
-        if onn.output not in OUTPUTS:
-            raise ConfigError(f'output "{onn.output}" is not one of {list(OUTPUTS)}', file=path, key="onn.output")
         half_ranges = np.tile([onn.error_range, onn.error_rate_range], nv)
         if onn.structure == "single":
             basis = ChebyshevBasis(onn.basis, 2 * nv, onn.order)
@@ -235,8 +242,8 @@ class Scenario:
         """Simulate the named controller fed by the named observer."""
         sim, init = self.config.simulation, self.config.initial_state
         model = self.true_model
-        plant = Plant(model, self.uncertainty())
-        trajectory = self.trajectory()
+        plant = Plant(model, self.uncertainty)
+        trajectory = self.trajectory
         start = trajectory.sample(np.array([0.0])).position[0]
         start = start + self.per_joint(init.position_error, "initial_state.position_error")
         log = simulate(

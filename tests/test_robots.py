@@ -10,7 +10,7 @@ import pytest
 from framework.cli import main
 from framework.exceptions import ModelError
 from framework.model import RobotModel
-from framework.scenario import Scenario
+from framework.scenario import Scenario, load_robot
 from framework.studies.track import config_for
 
 ARM = """<?xml version="1.0"?>
@@ -99,10 +99,14 @@ def test_mismatch_and_payload_reach_plant_not_controller():
     plant_mass = scenario.true_model.mass_matrix(q)
     controller_mass = scenario.nominal_model.mass_matrix(q)
     assert np.max(np.abs(plant_mass - controller_mass)) > 1e-3 * np.max(np.abs(plant_mass))
-    assert scenario.true_model.total_mass > scenario.nominal_model.total_mass * 0.9 + 0.1
+    urdf = load_robot(scenario.config)
+    np.testing.assert_allclose(scenario.true_model.total_mass, 1.05 * urdf.total_mass, rtol=1e-12)  # 5 % payload
+    factors = [scenario.nominal_model.model.inertias[b].mass / urdf.model.inertias[b].mass
+               for b in range(1, urdf.model.njoints) if urdf.model.inertias[b].mass > 0]
+    assert all(0.9 <= f <= 1.1 for f in factors) and np.ptp(factors) > 0.01  # seeded ±10 % draw
     controller = scenario.controller("ctc")
     assert controller.model is scenario.nominal_model
-    uncertainty = scenario.uncertainty()
+    uncertainty = scenario.uncertainty
     v = np.full(scenario.true_model.nv, 0.3)
     assert np.all(uncertainty.torque(0.0, q, v) != 0.0)  # friction and load act on every joint
 
@@ -121,13 +125,13 @@ def test_same_seed_same_models_different_seed_different_models():
 def test_default_reference_stays_inside_position_and_velocity_limits(robot):
     scenario = Scenario.from_config(config_for(robot=robot))
     model = scenario.true_model
-    reference = scenario.trajectory().sample(np.linspace(0, 30, 30001))
+    reference = scenario.trajectory.sample(np.linspace(0, 30, 30001))
     lower, upper = model.position_limits
     q = np.array([model.configuration(theta) for theta in reference.position])
     assert np.all(q >= lower - 1e-12) and np.all(q <= upper + 1e-12)
     assert np.all(np.abs(reference.velocity) <= model.velocity_limits)
     np.testing.assert_allclose(reference.velocity[0], 0.0, atol=1e-12)  # starts at rest
-    assert len({round(w, 6) for w in scenario.trajectory().angular_frequency}) == model.nv
+    assert len({round(w, 6) for w in scenario.trajectory.angular_frequency}) == model.nv
 
 
 @pytest.mark.parametrize("robot", ["ur5", "panda"])

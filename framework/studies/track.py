@@ -78,7 +78,7 @@ def track(config: Config, out: Path, controllers: Sequence[str] = CONTROLLERS,
         "joints": list(scenario.nominal_model.dof_names),
         "tracking": tracking,
         "velocity": velocity,
-        "uncertainty_bound": scenario.uncertainty_bound().tolist(),
+        "uncertainty_bound": scenario.uncertainty_bound.tolist(),
         "diverged": diverged_runs(logs),
         "settings": settings_of(config),
     }
