@@ -64,7 +64,10 @@ class TrajectorySection:
 
     ``auto``: derived from the URDF limits (defaults.reference_motion);
     ``sinusoid``: θ = offset + r(t) amplitude sin(ω t + phase), r a start-up ramp;
-    ``quintic``: rest-to-rest quintic segments through ``via_points``.
+    ``quintic``: rest-to-rest quintic segments through ``via_points``;
+    ``csv``: samples of θ(t) in ``file`` (header ``time,<joint names>``),
+    joined by a C² piecewise quintic.
+    Every kind is checked against the URDF's position limits.
     """
 
     kind: str = "auto"
@@ -75,6 +78,7 @@ class TrajectorySection:
     ramp_time: float = 0.0  # [s]
     via_points: tuple[tuple[float, ...], ...] | None = None  # one row per point [rad or m]
     segment_time: float = field(default=2.0, metadata=_positive())  # [s]
+    file: str | None = None  # CSV of θ(t), relative to the config file
 
 
 @dataclass(frozen=True)
@@ -153,7 +157,7 @@ class UncertaintySection:
     load_disturbance: PerJoint | None = None  # amplitude of A sin(ω t + φ_j) [N·m]
     load_disturbance_frequency: float = 2.0  # ω [rad/s]
     payload_mass: float | None = None  # point mass on the last link [kg]
-    payload_offset: tuple[float, ...] = (0.0, 0.0, 0.05)  # in the last joint's frame [m]
+    payload_offset: tuple[float, ...] | None = None  # in the last joint's frame [m]; None: that body's CoM
     mass_mismatch: float | None = None  # δ: controller's masses/inertias × U(1 − δ, 1 + δ), seeded
 
 

@@ -210,10 +210,19 @@ class RobotModel:
                                                inertia.inertia * factor)
         return RobotModel(model, self.source)
 
+    @property
+    def _last_body(self) -> int:
+        return max(j for j in range(1, self.model.njoints) if self.model.joints[j].nv > 0)
+
+    @property
+    def last_body_com(self) -> np.ndarray:
+        """Centre of mass of the last moving body, in its joint's frame [m]."""
+        return self.model.inertias[self._last_body].lever.copy()
+
     def with_payload(self, mass: float, offset: np.ndarray) -> "RobotModel":
         """A copy with a point mass [kg] fixed to the last moving joint's body at ``offset`` [m]."""
         model = self.model.copy()
-        last = max(j for j in range(1, model.njoints) if model.joints[j].nv > 0)
+        last = self._last_body
         model.inertias[last] = model.inertias[last] + pin.Inertia(
             float(mass), np.asarray(offset, dtype=float), np.zeros((3, 3)))
         return RobotModel(model, self.source)

@@ -26,7 +26,7 @@ from .onn import BASES, ChebyshevBasis, OrthogonalNeuralNetwork, PerJointNetwork
 from .robots import load_example_robot
 from .plant import Plant
 from .simulation import SimulationLog, simulate
-from .trajectories import QuinticViaPoints, Sinusoid, Trajectory
+from .trajectories import QuinticViaPoints, Sinusoid, Trajectory, read_csv_trajectory
 from .uncertainty import (
     LoadDisturbance,
     PositionQuadraticFriction,
@@ -38,7 +38,7 @@ from .uncertainty import (
 CONTROLLERS = ("ctc", "proposed")
 OBSERVERS = ("tosm", "sosm", "fd", "true")
 STRUCTURES = ("single", "per-joint")
-TRAJECTORY_KINDS = ("auto", "sinusoid", "quintic")
+TRAJECTORY_KINDS = ("auto", "sinusoid", "quintic", "csv")
 
 
 def tosm_gains_from_bound(bound: float) -> tuple[float, float, float]:
@@ -97,7 +97,8 @@ class Scenario:
         payload = section.payload_mass
         if payload is None:
             payload = DEFAULT_PAYLOAD_FRACTION * model.total_mass
-        true_model = model.with_payload(payload, np.array(section.payload_offset)) if payload > 0 else model.copy()
+        offset = model.last_body_com if section.payload_offset is None else np.array(section.payload_offset)
+        true_model = model.with_payload(payload, offset) if payload > 0 else model.copy()
         delta = DEFAULT_MASS_MISMATCH if section.mass_mismatch is None else section.mass_mismatch
         if not 0 <= delta < 1:
             raise ConfigError(f"must be in [0, 1), got {delta}", file=config.path, key="uncertainty.mass_mismatch")
@@ -157,10 +158,34 @@ class Scenario:
 
     @cached_property
     def trajectory(self) -> Trajectory:
-        """The reference motion."""
+        """The reference motion, checked against the URDF's position limits."""
+        trajectory = self._build_trajectory()
+        self._check_within_limits(trajectory)
+        return trajectory
+
+    def _check_within_limits(self, trajectory: Trajectory) -> None:
+        model, sim = self.true_model, self.config.simulation
+        times = np.linspace(0.0, sim.duration, max(2, min(20001, int(sim.duration / sim.control_period) + 1)))
+        theta = trajectory.sample(times).position
+        lower, upper = model.position_limits
+        q = np.array([model.configuration(x) for x in theta])
+        outside = (q < lower - 1e-9) | (q > upper + 1e-9)
+        if outside.any():
+            k, i = np.argwhere(outside)[0]
+            raise ConfigError(
+                f"the reference leaves the limits of joint '{model.configuration_names[i]}' at t = {times[k]:.4g} s "
+                f"(q = {q[k, i]:.6g}, limits [{lower[i]:.6g}, {upper[i]:.6g}])",
+                file=self.config.path, key="trajectory")
+
+    def _build_trajectory(self) -> Trajectory:
         section, path = self.config.trajectory, self.config.path
         if section.kind == "auto":
             return defaults.reference_motion(self.true_model)
+        if section.kind == "csv":
+            if section.file is None:
+                raise ConfigError('missing (needed by kind = "csv")', file=path, key="trajectory.file")
+            base = path.parent if path else Path.cwd()
+            return read_csv_trajectory(base / section.file, self.true_model.dof_names)
         if section.kind == "sinusoid":
             values = {}
             for name in ("amplitude", "angular_frequency", "phase", "offset"):
@@ -238,8 +263,9 @@ class Scenario:
                           key="onn.structure")
 
     # -- running -----------------------------------------------------------
-    def run(self, controller: str, observer: str, progress: Callable[[int], None] | None = None) -> SimulationLog:
-        """Simulate the named controller fed by the named observer."""
+    def run(self, controller: str, observer: str, progress: Callable[[int], None] | None = None,
+            monitor: Callable[[float, np.ndarray, np.ndarray], None] | None = None) -> SimulationLog:
+        """Simulate the named controller fed by the named observer (``monitor``: see ``simulate``)."""
         sim, init = self.config.simulation, self.config.initial_state
         model = self.true_model
         plant = Plant(model, self.uncertainty)
@@ -258,6 +284,7 @@ class Scenario:
             initial_velocity=self.per_joint(init.velocity, "initial_state.velocity"),
             observer_velocity=self.per_joint(init.observer_velocity, "initial_state.observer_velocity"),
             progress=progress,
+            monitor=monitor,
         )
         log.meta.update(controller=controller, observer=observer, robot=self.config.name)
         return log

@@ -132,6 +132,7 @@ def simulate(
     observer_velocity: np.ndarray,
     sensor: PositionSensor | None = None,
     progress: Callable[[int], None] | None = None,
+    monitor: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
 ) -> SimulationLog:
     """Run the closed loop for ``duration`` [s] and return its log.
 
@@ -149,6 +150,8 @@ def simulate(
             initial position estimate is the first sample.
         sensor: Position sensor (ideal if None).
         progress: Called with the number of ticks done since the last call.
+        monitor: Called every tick with (t [s], true q, desired q_d), after
+            logging: the hook of live viewers (which decide their own frame rate).
 
     Returns:
         The log. If the state diverged, the log stops at the last finite tick
@@ -186,6 +189,8 @@ def simulate(
             log.uncertainty_estimate[k] = estimate.uncertainty
             log.torque[k] = tau
             log.tracking_error[k] = model.difference(plant.position, ref.position)
+            if monitor is not None:
+                monitor(t, plant.position, ref.position)
 
             for _ in range(substeps):
                 plant.step(tau, plant_step)

@@ -112,3 +112,91 @@ class QuinticViaPoints(Trajectory):
         start, step = self.points[index], self.points[index + 1] - self.points[index]
         return Reference(start + r * step, dr * step / self.segment_time,
                          ddr * step / self.segment_time**2)
+
+
+class SampledTrajectory(Trajectory):
+    """A reference given as samples θ(t_i): a C² piecewise quintic through them.
+
+    Velocities and accelerations at the samples come from second-order
+    finite differences (``numpy.gradient``); each interval is the quintic
+    matching position, velocity and acceleration at both ends, so θ, θ̇ and
+    θ̈ are continuous. Before the first sample and after the last, the
+    reference holds that sample at rest.
+
+    Args:
+        times: Strictly increasing sample times t_i [s], at least 3.
+        positions: (len(times), nv) joint coordinates [rad or m].
+    """
+
+    def __init__(self, times: np.ndarray, positions: np.ndarray):
+        self.times = np.asarray(times, dtype=float)
+        self.positions = np.asarray(positions, dtype=float)
+        self.velocities = np.gradient(self.positions, self.times, axis=0, edge_order=2)
+        self.accelerations = np.gradient(self.velocities, self.times, axis=0, edge_order=2)
+
+    def sample(self, t: np.ndarray) -> Reference:
+        t = np.asarray(t, dtype=float)
+        times = self.times
+        index = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
+        h = (times[index + 1] - times[index])[:, None]
+        s = np.clip((t[:, None] - times[index][:, None]) / h, 0.0, 1.0)
+        p0, p1 = self.positions[index], self.positions[index + 1]
+        v0, v1 = self.velocities[index], self.velocities[index + 1]
+        a0, a1 = self.accelerations[index], self.accelerations[index + 1]
+        big_p = p1 - p0 - v0 * h - 0.5 * a0 * h * h
+        big_v = (v1 - v0 - a0 * h) * h
+        big_a = (a1 - a0) * h * h
+        c = [p0, v0 * h, 0.5 * a0 * h * h, 10 * big_p - 4 * big_v + 0.5 * big_a,
+             -15 * big_p + 7 * big_v - big_a, 6 * big_p - 3 * big_v + 0.5 * big_a]
+        position = sum(c[i] * s**i for i in range(6))
+        velocity = sum(i * c[i] * s ** (i - 1) for i in range(1, 6)) / h
+        acceleration = sum(i * (i - 1) * c[i] * s ** (i - 2) for i in range(2, 6)) / (h * h)
+        outside = ((t < times[0]) | (t > times[-1]))[:, None]
+        return Reference(position, np.where(outside, 0.0, velocity), np.where(outside, 0.0, acceleration))
+
+
+def read_csv_trajectory(path, joint_names: Sequence[str]) -> SampledTrajectory:
+    """Read a CSV reference: a header ``time,<joint>,…`` then one row per sample.
+
+    The joint columns may come in any order but must name every joint once
+    (positions in rad or m, time in s, strictly increasing).
+
+    Raises:
+        ConfigError naming the file, the line and what was expected.
+    """
+    import csv
+    from pathlib import Path
+
+    from .exceptions import ConfigError
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError("reference CSV not found", file=path)
+    with path.open(newline="") as stream:
+        rows = [row for row in csv.reader(stream) if row and not row[0].startswith("#")]
+    if not rows:
+        raise ConfigError("empty reference CSV", file=path)
+    header = [name.strip() for name in rows[0]]
+    expected = ["time", *joint_names]
+    if header[0] != "time" or sorted(header[1:]) != sorted(joint_names):
+        raise ConfigError(f"line 1: expected the header {','.join(expected)} (joints in any order), got "
+                          f"{','.join(header)}", file=path)
+    data = []
+    for line, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise ConfigError(f"line {line}: expected {len(header)} values, got {len(row)}", file=path)
+        try:
+            data.append([float(x) for x in row])
+        except ValueError:
+            raise ConfigError(f"line {line}: not a number in {row}", file=path) from None
+    table = np.array(data)
+    if len(table) < 3:
+        raise ConfigError(f"need at least 3 samples, got {len(table)}", file=path)
+    if not np.all(np.isfinite(table)):
+        raise ConfigError("non-finite value (nan or inf)", file=path)
+    steps = np.diff(table[:, 0])
+    if np.any(steps <= 0):
+        bad = int(np.argmax(steps <= 0)) + 3
+        raise ConfigError(f"line {bad}: time must increase strictly", file=path)
+    order = [header.index(name) for name in joint_names]
+    return SampledTrajectory(table[:, 0], table[:, order])
