@@ -87,6 +87,7 @@ class ControllerSection:
 
     kp: PerJoint = field(default=100.0, metadata=_positive())  # K_e [1/s²] (ω_n = 10 rad/s)
     kd: PerJoint = field(default=20.0, metadata=_positive())  # K_v [1/s] (critically damped)
+    torque_limits: bool = False  # saturate τ at the URDF's effort limits (and count it)
 
 
 @dataclass(frozen=True)
@@ -162,6 +163,16 @@ class UncertaintySection:
 
 
 @dataclass(frozen=True)
+class SensorSection:
+    """Measurement faults to ride through (the ideal encoder if none is set)."""
+
+    stuck_start: float | None = None  # the reading freezes from this time [s]
+    stuck_duration: float = 0.0  # for this long [s]
+    spike_time: float | None = None  # a one-sample outlier at this time [s]
+    spike: PerJoint = 0.0  # added to each joint coordinate [rad or m]
+
+
+@dataclass(frozen=True)
 class Config:
     """A whole robot config."""
 
@@ -173,6 +184,7 @@ class Config:
     onn: OnnSection = OnnSection()
     observers: ObserversSection = ObserversSection()
     uncertainty: UncertaintySection = UncertaintySection()
+    sensor: SensorSection = SensorSection()
     name: str = ""
     path: Path | None = None  # the file it was read from
 

@@ -25,6 +25,7 @@ from .controllers.onn_compensated import OUTPUTS
 from .onn import BASES, ChebyshevBasis, OrthogonalNeuralNetwork, PerJointNetworks
 from .robots import load_example_robot
 from .plant import Plant
+from .sensor import PositionSensor
 from .simulation import SimulationLog, simulate
 from .trajectories import QuinticViaPoints, Sinusoid, Trajectory, read_csv_trajectory
 from .uncertainty import (
@@ -262,6 +263,19 @@ class Scenario:
         raise ConfigError(f'structure "{onn.structure}" is not one of {list(STRUCTURES)}', file=path,
                           key="onn.structure")
 
+    def sensor(self) -> PositionSensor:
+        """The position sensor, with the config's faults."""
+        section = self.config.sensor
+        return PositionSensor(self.true_model, section.stuck_start, section.stuck_duration, section.spike_time,
+                              self.per_joint(section.spike, "sensor.spike"))
+
+    def torque_limit(self) -> np.ndarray | None:
+        """The URDF's effort limits if ``controller.torque_limits`` is on (joints without one: none)."""
+        if not self.config.controller.torque_limits:
+            return None
+        limits = self.true_model.effort_limits
+        return np.where((limits > 0) & np.isfinite(limits), limits, np.inf)
+
     # -- running -----------------------------------------------------------
     def run(self, controller: str, observer: str, progress: Callable[[int], None] | None = None,
             monitor: Callable[[float, np.ndarray, np.ndarray], None] | None = None) -> SimulationLog:
@@ -283,8 +297,10 @@ class Scenario:
             initial_position=model.configuration(start),
             initial_velocity=self.per_joint(init.velocity, "initial_state.velocity"),
             observer_velocity=self.per_joint(init.observer_velocity, "initial_state.observer_velocity"),
+            sensor=self.sensor(),
             progress=progress,
             monitor=monitor,
+            torque_limit=self.torque_limit(),
         )
         log.meta.update(controller=controller, observer=observer, robot=self.config.name)
         return log

@@ -118,6 +118,8 @@ def _check_finite(time: float, position: np.ndarray, velocity: np.ndarray, dof_n
             raise SimulationDiverged(time, names[i], quantity, float(values[i]))
 
 
+# Overflow and NaN are caught as a divergence that names the joint; numpy's warnings would only add noise.
+@np.errstate(over="ignore", invalid="ignore")
 def simulate(
     plant: Plant,
     observer: Observer,
@@ -133,6 +135,7 @@ def simulate(
     sensor: PositionSensor | None = None,
     progress: Callable[[int], None] | None = None,
     monitor: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
+    torque_limit: np.ndarray | None = None,
 ) -> SimulationLog:
     """Run the closed loop for ``duration`` [s] and return its log.
 
@@ -152,6 +155,9 @@ def simulate(
         progress: Called with the number of ticks done since the last call.
         monitor: Called every tick with (t [s], true q, desired q_d), after
             logging: the hook of live viewers (which decide their own frame rate).
+        torque_limit: Per-joint actuator limit [N·m or N]; the commanded torque
+            is saturated to ±limit and the saturated ticks are counted per
+            joint in ``log.meta["saturated_ticks"]``. None: no saturation.
 
     Returns:
         The log. If the state diverged, the log stops at the last finite tick
@@ -160,7 +166,7 @@ def simulate(
     substeps = substeps_per_tick(control_period, plant_step)
     ticks = int(math.floor(duration / control_period + 1e-9)) + 1
     model = plant.model
-    sensor = sensor or PositionSensor()
+    sensor = sensor or PositionSensor(model)
     times = np.arange(ticks) * control_period
     reference = trajectory.sample(times)
     reference_q = np.array([model.configuration(theta) for theta in reference.position])
@@ -169,15 +175,19 @@ def simulate(
     plant.reset(initial_position, initial_velocity)
     sensor.reset()
     controller.reset()
-    measured = sensor.sample(plant.position)
+    measured = sensor.sample(0.0, plant.position)
     estimate = observer.reset(measured, observer_velocity)
     report_every = max(1, ticks // 200)
+    saturated = np.zeros(model.nv, dtype=int)
     k = 0
     try:
         for k in range(ticks):
             t = times[k]
             ref = ReferencePoint(reference_q[k], reference.velocity[k], reference.acceleration[k])
             tau = controller.step(measured, estimate, ref, control_period)
+            if torque_limit is not None:
+                saturated += np.abs(tau) > torque_limit
+                tau = np.clip(tau, -torque_limit, torque_limit)
 
             log.time[k] = t
             log.position[k] = plant.position
@@ -195,12 +205,15 @@ def simulate(
             for _ in range(substeps):
                 plant.step(tau, plant_step)
             _check_finite(plant.time, plant.position, plant.velocity, model.dof_names, model.configuration_names)
-            measured = sensor.sample(plant.position)
+            measured = sensor.sample((k + 1) * control_period, plant.position)
             estimate = observer.update(measured, tau, control_period)
             if progress is not None and (k + 1) % report_every == 0:
                 progress(report_every)
     except SimulationDiverged as err:
         log.diverged = err
         log.truncate(k + 1)
+    if torque_limit is not None:
+        log.meta["saturated_ticks"] = saturated.tolist()
+    log.meta["faulty_samples"] = sensor.faulty_samples
     return log
 

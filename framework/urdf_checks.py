@@ -22,8 +22,16 @@ def check_urdf(path: Path, locked_joints: tuple[str, ...] = ()) -> None:
     Joints named in ``locked_joints`` are held at zero before the dynamics
     are built, so a mimic joint among them is accepted.
     """
+    import xml.etree.ElementTree as ElementTree
+
     import yourdfpy
 
+    try:
+        root = ElementTree.parse(path).getroot()
+    except ElementTree.ParseError as err:
+        raise ModelError(f"{path}: not valid XML ({err})") from None
+    if root.tag != "robot":
+        raise ModelError(f"{path}: valid XML but not a URDF: the root element is <{root.tag}>, expected <robot>")
     try:
         urdf = yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False,
                                   build_collision_scene_graph=False)
@@ -42,6 +50,15 @@ def check_urdf(path: Path, locked_joints: tuple[str, ...] = ()) -> None:
             raise ModelError(f"{path}: joint '{joint.name}' mimics '{joint.mimic.joint}': mimic joints "
                              "are not supported; lock them with robot.locked_joints in a robot config "
                              "(robots/panda.toml locks the Panda's fingers)")
+        if joint.type in ("revolute", "prismatic"):
+            limit = joint.limit
+            if limit is None or limit.lower is None or limit.upper is None:
+                raise ModelError(f"{path}: joint '{joint.name}' is {joint.type} but has no <limit lower=... "
+                                 "upper=...>: URDF requires limits on revolute and prismatic joints "
+                                 "(use type 'continuous' for an unbounded revolute joint)")
+            if limit.lower > limit.upper:
+                raise ModelError(f"{path}: joint '{joint.name}' has lower limit {limit.lower} above its "
+                                 f"upper limit {limit.upper}")
         if joint.type != "fixed":
             moving.append(joint)
     if not moving:
