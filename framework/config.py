@@ -111,7 +111,8 @@ class TosmSection:
     k1: PerJoint | None = field(default=None, metadata=_positive())
     k2: PerJoint | None = field(default=None, metadata=_positive())
     k3: PerJoint | None = field(default=None, metadata=_positive())
-    discretisation: str = "taylor"  # taylor | euler (observers/sliding_mode.py)
+    discretisation: str = "taylor"  # taylor | euler | semi-implicit (observers/sliding_mode.py)
+    substeps: int = field(default=1, metadata=_positive())  # internal steps per sample
 
 
 @dataclass(frozen=True)
@@ -120,7 +121,8 @@ class SosmSection:
 
     k1: PerJoint | None = field(default=None, metadata=_positive())
     k2: PerJoint | None = field(default=None, metadata=_positive())
-    discretisation: str = "taylor"  # taylor | euler
+    discretisation: str = "taylor"  # taylor | euler | semi-implicit
+    substeps: int = field(default=1, metadata=_positive())  # internal steps per sample
 
 
 @dataclass(frozen=True)
@@ -164,7 +166,12 @@ class UncertaintySection:
 
 @dataclass(frozen=True)
 class SensorSection:
-    """Measurement faults to ride through (the ideal encoder if none is set)."""
+    """Encoder model and measurement faults (the ideal encoder if none is set)."""
+
+    counts_per_revolution: int | None = field(default=None, metadata=_positive())  # revolute joints
+    linear_resolution: float | None = field(default=None, metadata=_positive())  # prismatic joints [m]
+    noise: PerJoint = 0.0  # standard deviation of additive noise [rad or m]
+    delay: int = 0  # transport delay [samples]
 
     stuck_start: float | None = None  # the reading freezes from this time [s]
     stuck_duration: float = 0.0  # for this long [s]

@@ -29,23 +29,10 @@ VELOCITY_FRACTION = 0.4
 RAMP_TIME = 1.0
 
 
-def _joint_kinds(model: RobotModel) -> list[str]:
-    """'prismatic' or 'revolute' (continuous counts as revolute) per degree of freedom."""
-    kinds = []
-    pm = model.model
-    for j in range(1, pm.njoints):
-        joint = pm.joints[j]
-        if joint.nv == 0:
-            continue
-        kind = "prismatic" if "Prismatic" in joint.shortname() else "revolute"
-        kinds.extend([kind] * joint.nv)
-    return kinds
-
-
 def joint_ranges(model: RobotModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Centre, usable half-range and velocity limit of each joint coordinate, with fallbacks."""
     pm = model.model
-    kinds = _joint_kinds(model)
+    kinds = model.dof_kinds
     lower, upper = model.position_limits
     velocity_limit = model.velocity_limits
     centre, half, speed = np.zeros(model.nv), np.zeros(model.nv), np.zeros(model.nv)

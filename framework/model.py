@@ -49,6 +49,11 @@ class RobotModel:
         self.dof_names: tuple[str, ...] = tuple(
             model.names[j] for j in joints for _ in range(model.joints[j].nv)
         )
+        # 'prismatic' or 'revolute' (continuous counts as revolute) per velocity coordinate.
+        self.dof_kinds: tuple[str, ...] = tuple(
+            "prismatic" if "Prismatic" in model.joints[j].shortname() else "revolute"
+            for j in joints for _ in range(model.joints[j].nv)
+        )
         # Name of the joint owning each configuration coordinate.
         self.configuration_names: tuple[str, ...] = tuple(
             model.names[j] for j in joints for _ in range(model.joints[j].nq)

@@ -16,7 +16,12 @@ from pathlib import Path
 import numpy as np
 
 from .config import Config, per_joint
-from .controllers import ComputedTorqueController, Controller, OnnCompensatedController
+from .controllers import (
+    ComputedTorqueController,
+    Controller,
+    ObserverCompensatedController,
+    OnnCompensatedController,
+)
 from .exceptions import ConfigError
 from .model import RobotModel
 from .observers import FiniteDifferenceObserver, Observer, SosmObserver, TosmObserver, TrueVelocity
@@ -36,7 +41,7 @@ from .uncertainty import (
     ViscousCoulombFriction,
 )
 
-CONTROLLERS = ("ctc", "proposed")
+CONTROLLERS = ("ctc", "proposed", "ctc-z")
 OBSERVERS = ("tosm", "sosm", "fd", "true")
 STRUCTURES = ("single", "per-joint")
 TRAJECTORY_KINDS = ("auto", "sinusoid", "quintic", "csv")
@@ -211,13 +216,15 @@ class Scenario:
             derived = tosm_gains_from_bound(self.uncertainty_bound) if None in gains else gains
             k = [self.per_joint(g if g is not None else d, f"observers.tosm.k{i + 1}")
                  for i, (g, d) in enumerate(zip(gains, derived))]
-            return TosmObserver(model, *k, discretisation=section.tosm.discretisation)
+            return TosmObserver(model, *k, discretisation=section.tosm.discretisation,
+                                substeps=section.tosm.substeps)
         if name == "sosm":
             gains = (section.sosm.k1, section.sosm.k2)
             derived = sosm_gains_from_bound(self.uncertainty_bound) if None in gains else gains
             k = [self.per_joint(g if g is not None else d, f"observers.sosm.k{i + 1}")
                  for i, (g, d) in enumerate(zip(gains, derived))]
-            return SosmObserver(model, *k, discretisation=section.sosm.discretisation)
+            return SosmObserver(model, *k, discretisation=section.sosm.discretisation,
+                                substeps=section.sosm.substeps)
         if name == "fd":
             return FiniteDifferenceObserver(model, section.finite_difference.cutoff_frequency)
         if name == "true":
@@ -240,6 +247,8 @@ class Scenario:
                                        self.per_joint(section.kd, "controller.kd"))
         if name == "ctc":
             return ctc
+        if name == "ctc-z":
+            return ObserverCompensatedController(ctc)
         if name == "proposed":
             if self.config.onn.output not in OUTPUTS:
                 raise ConfigError(f'output "{self.config.onn.output}" is not one of {list(OUTPUTS)}',
@@ -264,10 +273,23 @@ class Scenario:
                           key="onn.structure")
 
     def sensor(self) -> PositionSensor:
-        """The position sensor, with the config's faults."""
-        section = self.config.sensor
-        return PositionSensor(self.true_model, section.stuck_start, section.stuck_duration, section.spike_time,
-                              self.per_joint(section.spike, "sensor.spike"))
+        """The position sensor: the config's resolution, noise, delay and faults."""
+        section, model = self.config.sensor, self.true_model
+        resolution = np.zeros(model.nv)
+        prismatic = np.array([kind == "prismatic" for kind in model.dof_kinds])
+        if section.counts_per_revolution is not None:
+            resolution[~prismatic] = 2 * np.pi / section.counts_per_revolution
+        if section.linear_resolution is not None:
+            resolution[prismatic] = section.linear_resolution
+        if section.delay < 0:
+            raise ConfigError(f"must be a whole number of samples ≥ 0, got {section.delay}",
+                              file=self.config.path, key="sensor.delay")
+        noise = self.per_joint(section.noise, "sensor.noise")
+        if np.any(noise < 0):
+            raise ConfigError("must be ≥ 0", file=self.config.path, key="sensor.noise")
+        return PositionSensor(model, section.stuck_start, section.stuck_duration, section.spike_time,
+                              self.per_joint(section.spike, "sensor.spike"), resolution, noise,
+                              section.delay, self.config.simulation.seed)
 
     def torque_limit(self) -> np.ndarray | None:
         """The URDF's effort limits if ``controller.torque_limits`` is on (joints without one: none)."""

@@ -28,13 +28,16 @@ class SosmObserver(SlidingModeObserver):
         model: The controller's (nominal) model, used for f(y, x̂2, τ).
         k1: Gain on |e1|^(1/2) per joint [rad^(1/2)/s].
         k2: Gain on sign(e1) per joint [rad/s²].
-        discretisation: ``taylor`` (default) or ``euler``.
+        discretisation: ``taylor`` (default), ``euler`` or ``semi-implicit``.
+        substeps: Internal steps per sample interval.
     """
 
     def __init__(self, model: RobotModel, k1: float | Sequence[float], k2: float | Sequence[float],
-                 discretisation: str = "taylor"):
+                 discretisation: str = "taylor", substeps: int = 1):
         self.k1, self.k2 = (per_dof(k, model.nv) for k in (k1, k2))
-        super().__init__(model, discretisation)
+        super().__init__(model, discretisation, substeps)
+
+    position_exponent = 0.5
 
     def injections(self, e1):
         sign = np.sign(e1)

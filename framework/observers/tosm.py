@@ -31,7 +31,8 @@ class TosmObserver(SlidingModeObserver):
         k1: Gain on |e1|^(2/3) per joint [rad^(1/3)/s].
         k2: Gain on |e1|^(1/3) per joint [rad^(2/3)/s²].
         k3: Gain on sign(e1) per joint [rad/s³].
-        discretisation: ``taylor`` (default) or ``euler``.
+        discretisation: ``taylor`` (default), ``euler`` or ``semi-implicit``.
+        substeps: Internal steps per sample interval.
     """
 
     estimates_uncertainty = True
@@ -43,9 +44,12 @@ class TosmObserver(SlidingModeObserver):
         k2: float | Sequence[float],
         k3: float | Sequence[float],
         discretisation: str = "taylor",
+        substeps: int = 1,
     ):
         self.k1, self.k2, self.k3 = (per_dof(k, model.nv) for k in (k1, k2, k3))
-        super().__init__(model, discretisation)
+        super().__init__(model, discretisation, substeps)
+
+    position_exponent = 2 / 3
 
     def injections(self, e1):
         sign = np.sign(e1)
