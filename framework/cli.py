@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .exceptions import FrameworkError
+from .exceptions import FrameworkError, InputError
 
 EPILOG = "exit codes: 0 success, 1 other framework error, 2 bad input, 3 a run diverged"
 
@@ -31,11 +31,33 @@ def _exit_code(metrics: dict) -> int:
     return 3 if metrics["diverged"] else 0
 
 
-def _reproduce(args: argparse.Namespace) -> int:
-    from .studies.reproduce import PAPER_CONFIG, reproduce
+def _viewer_session(args: argparse.Namespace, config, title: str):
+    """The live view and/or replay the viewer options ask for (None if none); started before any run."""
+    live = args.viz or args.zmq_url is not None
+    if args.realtime_factor is not None and not live:
+        raise InputError("--realtime-factor paces the live view; add --viz")
+    if not live and args.html is None:
+        return None
+    from .scenario import load_robot
+    from .viz import ViewerSession
 
-    metrics = reproduce(Path(args.out), Path(args.config) if args.config else PAPER_CONFIG,
-                        duration=args.duration, workers=args.workers)
+    factor = 1.0 if args.realtime_factor is None else args.realtime_factor
+    return ViewerSession(load_robot(config), live=live, zmq_url=args.zmq_url, realtime_factor=factor,
+                         html=args.html, title=title)
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from .config import load_config
+    from .studies.reproduce import LIVE_RUN, PAPER_CONFIG, reproduce
+
+    config_path = Path(args.config) if args.config else PAPER_CONFIG
+    session = _viewer_session(args, load_config(config_path), f"reproduce: {LIVE_RUN}")
+    try:
+        metrics = reproduce(Path(args.out), config_path, duration=args.duration, workers=args.workers,
+                            monitor=session.monitor if session else None)
+    finally:
+        if session:
+            session.close()
     joints = metrics["joints"]
     rows = []
     for label, key in (("CTC (TOSM)", "ctc"), ("proposed (TOSM)", "proposed")):
@@ -65,12 +87,18 @@ def _gamma_sweep(args: argparse.Namespace) -> int:
 
 
 def _track(args: argparse.Namespace) -> int:
-    from .studies.track import config_for, track, with_overrides
+    from .studies.track import config_for, live_run, track, with_overrides
 
     config = with_overrides(config_for(args.robot, args.urdf, args.config), args.duration, args.seed)
     controllers = args.controller.split(",")
     observers = args.observer.split(",")
-    metrics = track(config, Path(args.out), controllers, observers, workers=args.workers)
+    session = _viewer_session(args, config, f"track {config.name}: {live_run(controllers, observers)}")
+    try:
+        metrics = track(config, Path(args.out), controllers, observers, workers=args.workers,
+                        monitor=session.monitor if session else None)
+    finally:
+        if session:
+            session.close()
     joints = metrics["joints"]
     rows = []
     for c in controllers:
@@ -81,6 +109,32 @@ def _track(args: argparse.Namespace) -> int:
     print(_format_table(["run", "metric"] + [name[:18] for name in joints], rows))
     print(f"wrote {args.out}/metrics.json, tracking_error.png, velocity_error.png, torque.png and one .npz per run")
     return _exit_code(metrics)
+
+
+def _view(args: argparse.Namespace) -> int:
+    from .scenario import load_robot
+    from .studies.track import config_for
+    from .viz import show_model
+
+    show_model(load_robot(config_for(args.robot, args.urdf, args.config)), zmq_url=args.zmq_url,
+               wait=not args.no_wait, html=args.html)
+    return 0
+
+
+def _add_viewer_options(parser: argparse.ArgumentParser, watched: str) -> None:
+    group = parser.add_argument_group(
+        "live view and replay", f"The run shown and recorded is {watched}; it runs in this process while "
+                                "the others run in worker processes.")
+    group.add_argument("--viz", action="store_true",
+                       help="show the run live in meshcat (starts a server and prints the URL to open)")
+    group.add_argument("--zmq-url", metavar="URL",
+                       help="use the meshcat server at this ZeroMQ address, e.g. tcp://127.0.0.1:6000 "
+                            "(implies --viz)")
+    group.add_argument("--realtime-factor", type=float, metavar="X",
+                       help="simulated seconds per wall-clock second of the live run (default: 1; "
+                            "0: as fast as possible)")
+    group.add_argument("--html", metavar="FILE",
+                       help="write a standalone HTML replay of the run (opens offline in a browser)")
 
 
 def _list_robots(args: argparse.Namespace) -> int:
@@ -112,6 +166,7 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--config", help="robot config (default: robots/paper_2dof.toml)")
     reproduce.add_argument("--duration", type=float, help="override the run length [s]")
     reproduce.add_argument("--workers", type=int, help="processes to use (default: all cores)")
+    _add_viewer_options(reproduce, "the proposed controller with the TOSM observer (proposed_tosm)")
     reproduce.set_defaults(handler=_reproduce)
 
     sweep = commands.add_parser("gamma-sweep", help="tracking error of the proposed controller against Γ",
@@ -136,7 +191,22 @@ def build_parser() -> argparse.ArgumentParser:
     track.add_argument("--seed", type=int, help="seed of the uncertainty draw (default: the config's, 0)")
     track.add_argument("--out", default="results/track", help="output directory (default: %(default)s)")
     track.add_argument("--workers", type=int, help="processes to use (default: all cores)")
+    _add_viewer_options(track, "the proposed controller (else the first one given) with the first observer")
     track.set_defaults(handler=_track)
+
+    view = commands.add_parser(
+        "view", help="show a robot in meshcat at its neutral configuration", epilog=EPILOG,
+        description="Load a robot's URDF visuals into meshcat at the neutral configuration, print the URL "
+                    "and keep serving until Ctrl-C (to check a URDF before simulating it).")
+    source = view.add_mutually_exclusive_group(required=True)
+    source.add_argument("--robot", help="example-robot-data name; uses robots/NAME.toml if present")
+    source.add_argument("--urdf", help="a URDF file")
+    source.add_argument("--config", help="a robot config (TOML)")
+    view.add_argument("--zmq-url", metavar="URL", help="use this meshcat server instead of starting one "
+                                                        "(the command then returns at once)")
+    view.add_argument("--html", metavar="FILE", help="also write the scene as a standalone HTML file")
+    view.add_argument("--no-wait", action="store_true", help="return after loading instead of serving until Ctrl-C")
+    view.set_defaults(handler=_view)
 
     listing = commands.add_parser("list-robots", help="example-robot-data robots that load as fixed-base arms")
     listing.set_defaults(handler=_list_robots)

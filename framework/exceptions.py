@@ -53,3 +53,9 @@ class SimulationDiverged(FrameworkError):
         self.joint = joint
         self.quantity = quantity
         self.value = value
+
+
+class ViewerError(FrameworkError):
+    """The meshcat viewer cannot start: no server at the address, the server died, bad URL or model."""
+
+    exit_code = 2

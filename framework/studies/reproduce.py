@@ -14,9 +14,12 @@ from pathlib import Path
 from ..config import Config, load_config
 from ..metrics import tracking_metrics, velocity_metrics
 from ..plots import decimate, tracking_error_figure, velocity_error_figure, velocity_figure
-from .runner import Job, diverged_runs, run_jobs, write_results
+from .runner import Job, Monitor, diverged_runs, run_jobs, write_results
 
 PAPER_CONFIG = Path(__file__).resolve().parents[2] / "robots" / "paper_2dof.toml"
+
+#: The run a monitor (live viewer) watches: the paper's proposed loop.
+LIVE_RUN = "proposed_tosm"
 
 #: Figures draw every this-many-th tick (10 kHz logs are too dense to draw).
 FIGURE_DECIMATION = 20
@@ -30,7 +33,7 @@ def settings_of(config: Config) -> dict:
 
 
 def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | None = None,
-              workers: int | None = None, show_progress: bool = True) -> dict:
+              workers: int | None = None, show_progress: bool = True, monitor: Monitor | None = None) -> dict:
     """Run the reproduction, write metrics, figures and time series into ``out``.
 
     Args:
@@ -39,6 +42,9 @@ def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | 
         duration: Override of ``simulation.duration`` [s] (for quick checks).
         workers: Processes (default: all cores).
         show_progress: Draw a progress bar.
+        monitor: Per-tick hook of the run :data:`LIVE_RUN` (the proposed
+            controller with the TOSM observer), which then runs in this
+            process; the other three run in workers meanwhile.
 
     Returns:
         The metrics dictionary written to ``out/metrics.json``.
@@ -47,7 +53,8 @@ def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | 
     if duration is not None:
         config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, duration=duration))
     jobs = [Job(f"{c}_{o}", config, c, o) for c in ("ctc", "proposed") for o in ("tosm", "sosm")]
-    logs = run_jobs(jobs, workers=workers, show_progress=show_progress, description="reproduce")
+    logs = run_jobs(jobs, workers=workers, show_progress=show_progress, description="reproduce",
+                    monitors={LIVE_RUN: monitor} if monitor is not None else None)
     start = config.simulation.metrics_start
     metrics = {
         "tracking": {

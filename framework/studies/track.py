@@ -12,7 +12,7 @@ from ..metrics import tracking_metrics, velocity_metrics
 from ..plots import decimate, torque_figure, tracking_error_figure, velocity_error_figure
 from ..scenario import CONTROLLERS, OBSERVERS, Scenario
 from .reproduce import settings_of
-from .runner import Job, diverged_runs, run_jobs, write_results
+from .runner import Job, Monitor, diverged_runs, run_jobs, write_results
 
 ROBOTS_DIR = Path(__file__).resolve().parents[2] / "robots"
 
@@ -51,23 +51,32 @@ def _check_names(names: Sequence[str], valid: Sequence[str], what: str) -> None:
             raise InputError(f'unknown {what} "{name}"; valid {what}s are {list(valid)}')
 
 
+def live_run(controllers: Sequence[str], observers: Sequence[str]) -> str:
+    """The run a monitor watches: the proposed controller if it runs, else the first, with the first observer."""
+    controller = "proposed" if "proposed" in controllers else controllers[0]
+    return f"{controller}_{observers[0]}"
+
+
 def track(config: Config, out: Path, controllers: Sequence[str] = CONTROLLERS,
           observers: Sequence[str] = ("tosm",), workers: int | None = None,
-          show_progress: bool = True) -> dict:
+          show_progress: bool = True, monitor: Monitor | None = None) -> dict:
     """Run every controller with every observer; write metrics.json, plots and time series.
 
     metrics.json follows the reproduction's schema: ``tracking`` has one entry
     per controller (with the first observer) and one per ``controller_observer``
     pair, ``velocity`` one per observer (with the last controller), each a list
     per joint, plus ``joints`` and ``settings``.
+
+    ``monitor`` (a live viewer) watches the run :func:`live_run` names, which
+    then runs in this process while the others run in workers.
     """
     _check_names(controllers, CONTROLLERS, "controller")
     _check_names(observers, OBSERVERS, "observer")
     scenario = Scenario.from_config(config)  # fails early, in this process, on a bad robot or config
     scenario.controller(controllers[0])
     jobs = [Job(f"{c}_{o}", config, c, o) for c in controllers for o in observers]
-    logs = run_jobs(jobs, workers=workers, show_progress=show_progress,
-                    description=f"track {config.name}")
+    logs = run_jobs(jobs, workers=workers, show_progress=show_progress, description=f"track {config.name}",
+                    monitors={live_run(controllers, observers): monitor} if monitor is not None else None)
     start = config.simulation.metrics_start
     tracking = {c: tracking_metrics(logs[f"{c}_{observers[0]}"], start) for c in controllers}
     tracking.update({label: tracking_metrics(log, start) for label, log in logs.items()})
