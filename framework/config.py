@@ -96,12 +96,13 @@ class OnnSection:
 
     structure: str = "per-joint"  # single (all joints' e, ė; the paper) | per-joint (e_j, ė_j)
     output: str = "acceleration"  # torque (the paper's eq. 15) | acceleration (added to a_ref)
-    basis: str = "diagonal"  # diagonal | tensor | total-degree
-    order: int = field(default=10, metadata=_positive())  # highest Chebyshev order n
+    basis: str = "tensor"  # diagonal (the paper's, eq. 13) | tensor | total-degree
+    order: int = field(default=3, metadata=_positive())  # highest Chebyshev order n (paper: 10)
     learning_rate: float = field(default=2.0, metadata=_positive())  # η (paper: 0.5 with torque output)
     sliding_gain: PerJoint = field(default=50.0, metadata=_positive())  # Γ [1/s] (README, n-DOF defaults)
     error_range: float = field(default=1.0, metadata=_positive())  # e scaled from [−r, r] [rad]
     error_rate_range: float = field(default=1.0, metadata=_positive())  # ė from [−r, r] [rad/s]
+    reference_velocity_input: bool = True  # also feed q̇_d,j (scaled by its peak along the reference)
 
 
 @dataclass(frozen=True)

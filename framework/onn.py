@@ -159,7 +159,7 @@ class OrthogonalNeuralNetwork:
 
 
 class PerJointNetworks:
-    """One Chebyshev network per joint over that joint's own (e_j, ė_j).
+    """One Chebyshev network per joint over that joint's own inputs (e_j, ė_j[, q̇_d,j]).
 
     Same interface as :class:`OrthogonalNeuralNetwork` (interleaved input
     [e_1, ė_1, …], one learning error and one output per joint), but output j
@@ -167,8 +167,8 @@ class PerJointNetworks:
     inputs, so tensor and total-degree bases stay small on 7-DOF arms.
 
     Args:
-        basis: Hidden layer over 2 inputs, shared in shape by every joint.
-        input_lower: a per input (2 · n_joints entries, interleaved).
+        basis: Hidden layer over the m inputs of one joint, shared in shape by every joint.
+        input_lower: a per input (m · n_joints entries, interleaved by joint).
         input_upper: b per input.
         n_joints: Number of joints (outputs).
         learning_rate: η.
@@ -177,8 +177,9 @@ class PerJointNetworks:
     def __init__(self, basis: ChebyshevBasis, input_lower: Sequence[float], input_upper: Sequence[float],
                  n_joints: int, learning_rate: float):
         self.basis = basis
-        self.input_lower = np.asarray(input_lower, dtype=float).reshape(n_joints, 2)
-        self.input_upper = np.asarray(input_upper, dtype=float).reshape(n_joints, 2)
+        self.inputs_per_joint = basis.indices.shape[1]
+        self.input_lower = np.asarray(input_lower, dtype=float).reshape(n_joints, self.inputs_per_joint)
+        self.input_upper = np.asarray(input_upper, dtype=float).reshape(n_joints, self.inputs_per_joint)
         self.n_outputs = n_joints
         self.learning_rate = float(learning_rate)
         self._orders = np.arange(basis.order + 1)[:, None, None]
@@ -190,9 +191,12 @@ class PerJointNetworks:
 
     def step(self, x: np.ndarray, learning_error: np.ndarray, dt: float) -> np.ndarray:
         """Outputs for input ``x``, then W_j' = η s_j Ψ_j for every joint."""
-        unit = scale_to_unit(x.reshape(self.n_outputs, 2), self.input_lower, self.input_upper)
-        table = np.cos(self._orders * np.arccos(unit))  # (order+1, joints, 2)
-        psi = table[self.basis.indices[:, 0], :, 0] * table[self.basis.indices[:, 1], :, 1]  # (nodes, joints)
+        unit = scale_to_unit(x.reshape(self.n_outputs, self.inputs_per_joint), self.input_lower, self.input_upper)
+        table = np.cos(self._orders * np.arccos(unit))  # (order+1, joints, inputs)
+        indices = self.basis.indices
+        psi = table[indices[:, 0], :, 0]  # (nodes, joints)
+        for k in range(1, self.inputs_per_joint):
+            psi = psi * table[indices[:, k], :, k]
         output = np.einsum("jn,nj->j", self.weights, psi)
         self.weights += (dt * self.learning_rate) * (learning_error[:, None] * psi.T)
         return output

@@ -175,7 +175,9 @@ class Scenario:
         theta = trajectory.sample(times).position
         lower, upper = model.position_limits
         q = np.array([model.configuration(x) for x in theta])
-        outside = (q < lower - 1e-9) | (q > upper + 1e-9)
+        # A URDF joint without limits reads as lower = upper (0, 0): nothing to check there.
+        limited = lower < upper
+        outside = limited & ((q < lower - 1e-9) | (q > upper + 1e-9))
         if outside.any():
             k, i = np.argwhere(outside)[0]
             raise ConfigError(
@@ -254,7 +256,8 @@ class Scenario:
                 raise ConfigError(f'output "{self.config.onn.output}" is not one of {list(OUTPUTS)}',
                                   file=self.config.path, key="onn.output")
             return OnnCompensatedController(ctc, self.network(), self.per_joint(
-                self.config.onn.sliding_gain, "onn.sliding_gain"), output=self.config.onn.output)
+                self.config.onn.sliding_gain, "onn.sliding_gain"), output=self.config.onn.output,
+                reference_velocity_input=self.config.onn.reference_velocity_input)
         raise ConfigError(f'unknown controller "{name}"; valid controllers are {list(CONTROLLERS)}')
 
     def network(self) -> OrthogonalNeuralNetwork | PerJointNetworks:
@@ -262,13 +265,17 @@ class Scenario:
         onn, nv, path = self.config.onn, self.nominal_model.nv, self.config.path
         if onn.basis not in BASES:
             raise ConfigError(f'basis "{onn.basis}" is not one of {list(BASES)}', file=path, key="onn.basis")
-        half_ranges = np.tile([onn.error_range, onn.error_rate_range], nv)
+        columns = [np.full(nv, onn.error_range), np.full(nv, onn.error_rate_range)]
+        if onn.reference_velocity_input:
+            columns.append(self._peak_velocity)
+        per_joint = len(columns)
+        half_ranges = np.column_stack(columns).ravel()  # interleaved by joint, as the controller builds x
         if onn.structure == "single":
-            basis = ChebyshevBasis(onn.basis, 2 * nv, onn.order)
+            basis = ChebyshevBasis(onn.basis, per_joint * nv, onn.order)
             return OrthogonalNeuralNetwork(basis, -half_ranges, half_ranges, nv, onn.learning_rate)
         if onn.structure == "per-joint":
-            return PerJointNetworks(ChebyshevBasis(onn.basis, 2, onn.order), -half_ranges, half_ranges, nv,
-                                    onn.learning_rate)
+            return PerJointNetworks(ChebyshevBasis(onn.basis, per_joint, onn.order), -half_ranges, half_ranges,
+                                    nv, onn.learning_rate)
         raise ConfigError(f'structure "{onn.structure}" is not one of {list(STRUCTURES)}', file=path,
                           key="onn.structure")
 

@@ -10,6 +10,7 @@ from numpy.polynomial import chebyshev
 
 from framework.exceptions import ConfigError
 from framework.onn import (
+    PerJointNetworks,
     ChebyshevBasis,
     OrthogonalNeuralNetwork,
     chebyshev_table,
@@ -94,3 +95,19 @@ def test_weight_update_is_eta_s_psi_per_column():
     assert np.all(net.step(x, s, dt) == 0.0)  # output before the first update
     np.testing.assert_allclose(net.weights, 0.5 * dt * np.outer(psi, s), rtol=1e-15)
     np.testing.assert_allclose(net.step(x, s, dt), psi @ (0.5 * dt * np.outer(psi, s)), rtol=1e-12)
+
+
+@pytest.mark.parametrize("inputs_per_joint", [2, 3])
+def test_per_joint_networks_equal_separate_single_networks(inputs_per_joint):
+    """Joint j's output and update are exactly those of a lone network over joint j's inputs."""
+    rng = np.random.default_rng(3)
+    joints, m = 3, inputs_per_joint
+    basis = ChebyshevBasis("tensor", m, 3)
+    lower, upper = -np.ones(m * joints), np.ones(m * joints)
+    together = PerJointNetworks(basis, lower, upper, joints, 0.7)
+    alone = [OrthogonalNeuralNetwork(basis, -np.ones(m), np.ones(m), 1, 0.7) for _ in range(joints)]
+    for _ in range(20):
+        x, s = rng.uniform(-1.2, 1.2, m * joints), rng.normal(size=joints)
+        out = together.step(x, s, 1e-2)
+        expected = [net.step(x[j * m:(j + 1) * m], s[j:j + 1], 1e-2)[0] for j, net in enumerate(alone)]
+        np.testing.assert_allclose(out, expected, rtol=1e-12, atol=1e-15)

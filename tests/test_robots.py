@@ -161,12 +161,13 @@ def test_list_robots_includes_arms_and_excludes_floating_bases(capsys):
     assert "ur5" in names and "solo12" not in names and "anymal" not in names
 
 
-@pytest.mark.parametrize("robot", ["ur5", "panda"])
+@pytest.mark.parametrize("robot", ["ur5", "panda", "kinova"])
 def test_default_proposed_controller_no_worse_than_ctc_on_every_joint(robot):
     """Issue 3's bar for the n-DOF defaults, on a 5 s run under the default uncertainty.
 
-    Measured (proposed / CTC RMS per joint): ur5 [0.44 0.31 0.46 0.17 0.97 0.27],
-    panda [0.47 0.55 0.68 0.92 0.65 0.86 0.44].
+    Measured (proposed / CTC RMS per joint): ur5 [0.47 0.23 0.37 0.17 0.75 0.25],
+    panda [0.61 0.27 0.60 0.29 0.39 0.47 0.38], kinova [0.32 0.20 0.23 0.58 0.38 0.88].
+    The README lists every arm, including the three where one joint is still worse.
     """
     import dataclasses
 

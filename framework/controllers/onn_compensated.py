@@ -32,6 +32,8 @@ class OnnCompensatedController(Controller):
         network: The ONN, with 2·nv inputs and nv outputs.
         sliding_gain: Γ in s = ė + Γ e, per joint [1/s].
         output: ``torque`` (eq. 15) or ``acceleration``.
+        reference_velocity_input: Also feed each joint's desired velocity q̇_d
+            to the network (an extension; the paper feeds errors only).
     """
 
     def __init__(
@@ -40,6 +42,7 @@ class OnnCompensatedController(Controller):
         network: OrthogonalNeuralNetwork | PerJointNetworks,
         sliding_gain: float | Sequence[float],
         output: str = "torque",
+        reference_velocity_input: bool = False,
     ):
         if output not in OUTPUTS:
             raise ConfigError(f'ONN output "{output}" is not one of {list(OUTPUTS)}')
@@ -48,7 +51,10 @@ class OnnCompensatedController(Controller):
         self.network = network
         nv = computed_torque.model.nv
         self.sliding_gain = np.broadcast_to(np.asarray(sliding_gain, dtype=float), (nv,)).copy()
-        self._network_input = np.empty(2 * nv)
+        # Inputs per joint: (e, ė) as in eq. (16), or (e, ė, q̇_d) so the network can
+        # represent forces that depend on the joint's speed (friction) and not only on errors.
+        self._per_joint = 3 if reference_velocity_input else 2
+        self._network_input = np.empty(self._per_joint * nv)
         self.compensation = np.zeros(nv)  # last f_ONN [N·m or rad/s²]
 
     def reset(self) -> None:
@@ -59,9 +65,11 @@ class OnnCompensatedController(Controller):
         ctc = self.computed_torque
         error, error_rate = ctc.errors(measured_position, estimate, reference)
         a_ref = ctc.reference_acceleration(error, error_rate, reference)
-        x = self._network_input
-        x[0::2] = error
-        x[1::2] = error_rate
+        x, m = self._network_input, self._per_joint
+        x[0::m] = error
+        x[1::m] = error_rate
+        if m == 3:
+            x[2::m] = reference.velocity
         sliding = error_rate + self.sliding_gain * error
         self.compensation = self.network.step(x, sliding, dt)
         if self.output == "acceleration":
