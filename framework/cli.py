@@ -89,7 +89,8 @@ def _gamma_sweep(args: argparse.Namespace) -> int:
 def _track(args: argparse.Namespace) -> int:
     from .studies.track import config_for, live_run, track, with_overrides
 
-    config = with_overrides(config_for(args.robot, args.urdf, args.config), args.duration, args.seed)
+    config = with_overrides(config_for(args.robot, args.urdf, args.config), args.duration, args.seed,
+                            args.torque_limits)
     controllers = args.controller.split(",")
     observers = args.observer.split(",")
     session = _viewer_session(args, config, f"track {config.name}: {live_run(controllers, observers)}")
@@ -106,9 +107,43 @@ def _track(args: argparse.Namespace) -> int:
             label = f"{c}_{o}"
             rows.append([f"{c} + {o}", "tracking rms [rad]"] + [f"{x:.3g}" for x in metrics["tracking"][label]["rms"]])
             rows.append([f"{c} + {o}", "velocity rms [rad/s]"] + [f"{x:.3g}" for x in metrics["velocity"][label]["rms"]])
+            if "saturation" in metrics:
+                rows.append([f"{c} + {o}", "saturated [% ticks]"]
+                            + [f"{100 * x:.3g}" for x in metrics["saturation"][label]["fraction"]])
     print(_format_table(["run", "metric"] + [name[:18] for name in joints], rows))
     print(f"wrote {args.out}/metrics.json, tracking_error.png, velocity_error.png, torque.png and one .npz per run")
     return _exit_code(metrics)
+
+
+def _check_defaults(args: argparse.Namespace) -> int:
+    from .studies.check_defaults import check_defaults
+
+    robots = args.robots.split(",") if args.robots else _known_robots()
+    rows = check_defaults(robots, Path(args.out), duration=args.duration, workers=args.workers)
+    table = [[r["robot"], len(r["joints"]), f"{max(r['ctc_rms']):.3g}", f"{r['worst_ratio']:.3f}",
+              "yes" if r["worst_ratio"] <= 1 and not r["diverged"] else "NO"] for r in rows]
+    print(_format_table(["robot", "joints", "CTC rms, worst joint [rad]", "proposed/CTC, worst joint",
+                         "proposed ≤ CTC on every joint"], table))
+    print(f"wrote {args.out}/check_defaults.json")
+    return 3 if any(r["diverged"] for r in rows) else 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from .config import load_config
+    from .studies.compare import compare
+
+    configs = [load_config(path) for path in args.config]
+    rows = compare(configs, Path(args.out), duration=args.duration, workers=args.workers)
+    table = [[r["robot"], f"{r['rate_hz'] // 1000} kHz", r["sensing"], r["observer"], r["controller"],
+              f"{max(r['velocity_rms']):.3g}", f"{max(r['tracking_rms']):.3g}"] for r in rows]
+    print(_format_table(["robot", "rate", "sensing", "observer", "controller", "velocity rms (worst joint)",
+                         "tracking rms (worst joint)"], table))
+    print(f"wrote {args.out}/compare.json and compare_<robot>.png")
+    diverged = [r for r in rows if r["diverged"]]
+    for r in diverged:
+        print(f"error: {r['robot']} {r['rate_hz']} Hz {r['sensing']} {r['observer']} {r['controller']}: "
+              f"{r['diverged']}", file=sys.stderr)
+    return 3 if diverged else 0
 
 
 def _view(args: argparse.Namespace) -> int:
@@ -137,13 +172,20 @@ def _add_viewer_options(parser: argparse.ArgumentParser, watched: str) -> None:
                        help="write a standalone HTML replay of the run (opens offline in a browser)")
 
 
-def _list_robots(args: argparse.Namespace) -> int:
+def _known_robots() -> list[str]:
+    """example-robot-data arms that load as they are, and those a robots/NAME.toml makes load."""
     from .robots import fixed_base_robots
     from .studies.track import ROBOTS_DIR
 
-    configured = sorted(p.stem for p in ROBOTS_DIR.glob("*.toml"))
-    for name in sorted(set(fixed_base_robots()) | {n for n in configured if n != "paper_2dof"}):
-        note = f"  (robots/{name}.toml)" if name in configured else ""
+    configured = {p.stem for p in ROBOTS_DIR.glob("*.toml") if p.stem != "paper_2dof"}
+    return sorted(set(fixed_base_robots()) | configured)
+
+
+def _list_robots(args: argparse.Namespace) -> int:
+    from .studies.track import ROBOTS_DIR
+
+    for name in _known_robots():
+        note = f"  (robots/{name}.toml)" if (ROBOTS_DIR / f"{name}.toml").is_file() else ""
         print(f"{name}{note}")
     return 0
 
@@ -185,7 +227,10 @@ def build_parser() -> argparse.ArgumentParser:
     source.add_argument("--robot", help="example-robot-data name (see list-robots); uses robots/NAME.toml if present")
     source.add_argument("--urdf", help="a URDF file")
     source.add_argument("--config", help="a robot config (TOML)")
-    track.add_argument("--controller", default="ctc,proposed", help="ctc, proposed, or both comma-separated (default: %(default)s)")
+    track.add_argument("--controller", default="ctc,proposed",
+                       help="ctc, proposed, ctc-z (CTC minus M ẑ), or several comma-separated (default: %(default)s)")
+    track.add_argument("--torque-limits", action="store_true",
+                       help="saturate the torque at the URDF's effort limits and report how often")
     track.add_argument("--observer", default="tosm", help="tosm, sosm, fd, true, or several comma-separated (default: %(default)s)")
     track.add_argument("--duration", type=float, help="run length [s] (default: the config's, 10 s)")
     track.add_argument("--seed", type=int, help="seed of the uncertainty draw (default: the config's, 0)")
@@ -207,6 +252,26 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--html", metavar="FILE", help="also write the scene as a standalone HTML file")
     view.add_argument("--no-wait", action="store_true", help="return after loading instead of serving until Ctrl-C")
     view.set_defaults(handler=_view)
+
+    check = commands.add_parser(
+        "check-defaults", help="CTC against the proposed controller on every arm, with the n-DOF defaults",
+        epilog=EPILOG)
+    check.add_argument("--robots", help="comma-separated names (default: every robot list-robots shows)")
+    check.add_argument("--duration", type=float, default=5.0, help="run length [s] (default: %(default)s)")
+    check.add_argument("--out", default="results/check_defaults", help="output directory (default: %(default)s)")
+    check.add_argument("--workers", type=int, help="processes to use (default: all cores)")
+    check.set_defaults(handler=_check_defaults)
+
+    compare = commands.add_parser(
+        "compare", help="observers × controllers at 1 and 10 kHz, ideal and quantised sensing", epilog=EPILOG,
+        description="For each config: TOSM, SOSM, finite difference and true velocity feeding CTC, CTC + ẑ "
+                    "and the proposed controller, at 1 kHz and 10 kHz, with ideal and quantised sensing; "
+                    "writes compare.json and one figure per robot.")
+    compare.add_argument("--config", action="append", required=True, help="robot config (repeat for several)")
+    compare.add_argument("--duration", type=float, help="run length [s] (default: each config's)")
+    compare.add_argument("--out", default="results/compare", help="output directory (default: %(default)s)")
+    compare.add_argument("--workers", type=int, help="processes to use (default: all cores)")
+    compare.set_defaults(handler=_compare)
 
     listing = commands.add_parser("list-robots", help="example-robot-data robots that load as fixed-base arms")
     listing.set_defaults(handler=_list_robots)

@@ -200,6 +200,12 @@ def test_torque_limits_saturate_and_are_counted(tmp_path, capsys):
     assert np.max(np.abs(log.torque)) <= 15.0 + 1e-12
     saturated = log.meta["saturated_ticks"]
     assert saturated[0] > 0  # gravity alone needs about 2·9.81·cos(q1) ≈ 19.6 N·m at joint 1
+    out_dir = tmp_path / "cli"
+    code, out = _run(capsys, "track", "--config", path, "--controller", "ctc",
+                     "--torque-limits", "--out", str(out_dir))
+    assert code == 0 and "saturated [% ticks]" in out
+    metrics = json.loads((out_dir / "metrics.json").read_text())
+    assert metrics["saturation"]["ctc_tosm"]["ticks"] == saturated
 
 
 # -- 12: determinism --------------------------------------------------------------

@@ -43,3 +43,11 @@ def test_proposed_still_halves_ctc_at_1khz_quantised(one_khz_quantised):
     proposed = np.array(tracking_metrics(one_khz_quantised[("proposed", "tosm")], 1.0)["rms"])
     ctc = np.array(tracking_metrics(one_khz_quantised[("ctc", "tosm")], 1.0)["rms"])
     assert np.all(proposed <= 0.5 * ctc), (proposed, ctc)
+
+
+def test_compare_command_line(tmp_path, capsys):
+    from framework.cli import main
+
+    assert main(["compare", "--config", str(PAPER_CONFIG), "--duration", "0.02", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "tosm-config-gains" in out and (tmp_path / "compare.json").is_file()

@@ -179,3 +179,14 @@ def test_default_proposed_controller_no_worse_than_ctc_on_every_joint(robot):
     ctc = np.array(tracking_metrics(scenario.run("ctc", "tosm"), 1.0)["rms"])
     proposed = np.array(tracking_metrics(scenario.run("proposed", "tosm"), 1.0)["rms"])
     assert np.all(proposed <= ctc), proposed / ctc
+
+
+def test_check_defaults_reports_a_ratio_per_joint(tmp_path, capsys):
+    assert main(["check-defaults", "--robots", "asr_twodof,ur5", "--duration", "0.3", "--out", str(tmp_path)]) == 0
+    rows = json.loads((tmp_path / "check_defaults.json").read_text())
+    assert [r["robot"] for r in rows] == ["asr_twodof", "ur5"]
+    for row in rows:
+        ratio = np.array(row["proposed_rms"]) / np.array(row["ctc_rms"])
+        np.testing.assert_allclose(row["ratio"], ratio, rtol=1e-12)
+        assert row["worst_ratio"] == max(row["ratio"])
+    assert "proposed ≤ CTC on every joint" in capsys.readouterr().out

@@ -33,16 +33,19 @@ def config_for(robot: str | None = None, urdf: str | None = None, config: str | 
     return dataclasses.replace(from_dict({}), robot=RobotSection(urdf=str(path)), name=path.stem)
 
 
-def with_overrides(config: Config, duration: float | None = None, seed: int | None = None) -> Config:
-    """The config with the command line's --duration and --seed applied."""
+def with_overrides(config: Config, duration: float | None = None, seed: int | None = None,
+                   torque_limits: bool = False) -> Config:
+    """The config with the command line's --duration, --seed and --torque-limits applied."""
     changes = {}
     if duration is not None:
         changes["duration"] = duration
     if seed is not None:
         changes["seed"] = seed
-    if not changes:
-        return config
-    return dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, **changes))
+    if changes:
+        config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, **changes))
+    if torque_limits:
+        config = dataclasses.replace(config, controller=dataclasses.replace(config.controller, torque_limits=True))
+    return config
 
 
 def _check_names(names: Sequence[str], valid: Sequence[str], what: str) -> None:
@@ -57,7 +60,7 @@ def live_run(controllers: Sequence[str], observers: Sequence[str]) -> str:
     return f"{controller}_{observers[0]}"
 
 
-def track(config: Config, out: Path, controllers: Sequence[str] = CONTROLLERS,
+def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "proposed"),
           observers: Sequence[str] = ("tosm",), workers: int | None = None,
           show_progress: bool = True, monitor: Monitor | None = None) -> dict:
     """Run every controller with every observer; write metrics.json, plots and time series.
@@ -91,6 +94,10 @@ def track(config: Config, out: Path, controllers: Sequence[str] = CONTROLLERS,
         "diverged": diverged_runs(logs),
         "settings": settings_of(config),
     }
+    if config.controller.torque_limits:
+        metrics["saturation"] = {label: {"ticks": log.meta["saturated_ticks"],
+                                         "fraction": [n / len(log.time) for n in log.meta["saturated_ticks"]]}
+                                 for label, log in logs.items()}
     write_results(out, metrics, logs)
     every = max(1, len(next(iter(logs.values())).time) // 4000)
     light = {label: decimate(log, every) for label, log in logs.items()}
