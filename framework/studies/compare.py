@@ -98,33 +98,39 @@ def compare(configs: Sequence[Config], out: Path, duration: float | None = None,
     return rows
 
 
+def _bars(ax, rows: list[dict], cases, series: list[str], field: str, metric: str, fixed: dict) -> None:
+    width = 0.8 / len(series)
+    for i, name in enumerate(series):
+        values = []
+        for rate, sensing in cases:
+            chosen = [r for r in rows if r["rate_hz"] == rate and r["sensing"] == sensing and r[field] == name
+                      and all(r[k] == v for k, v in fixed.items())]
+            values.append(max(chosen[0][metric]) if chosen else np.nan)
+        ax.bar(np.arange(len(cases)) + i * width, values, width, label=name)
+    ax.set_xticks(np.arange(len(cases)) + 0.4 - width / 2,
+                  [f"{rate // 1000} kHz\n{sensing}" for rate, sensing in cases])
+    ax.set_yscale("log")
+    ax.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize="small")
+
+
 def _figure(rows: list[dict], path: Path) -> None:
+    """Left: velocity error of each observer (proposed controller); right: tracking error of each
+    controller (TOSM observer). Worst joint, log scale."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(13, 4.8))
+    fig, (left, right) = plt.subplots(1, 2, figsize=(13, 4.8))
     cases = [(rate, sensing) for rate in RATES_HZ for sensing in SENSINGS]
-    observers = sorted({r["observer"] for r in rows}, key=lambda o: (o != "tosm", o))
-    width = 0.8 / len(observers)  # bars per case
-    for ax, (metric, controller, unit) in zip(axes, (("velocity_rms", "proposed", "rad/s"),
-                                                     ("tracking_rms", None, "rad"))):
-        shown = [o for o in observers if not (metric == "velocity_rms" and o == "true")]  # exactly 0
-        for i, observer in enumerate(shown):
-            values = []
-            for rate, sensing in cases:
-                chosen = [r for r in rows if r["rate_hz"] == rate and r["sensing"] == sensing
-                          and r["observer"] == observer and r["controller"] == (controller or "proposed")]
-                values.append(max(chosen[0][metric]) if chosen else np.nan)
-            ax.bar(np.arange(len(cases)) + i * width, values, width, label=observer)
-        ax.set_xticks(np.arange(len(cases)) + 0.4 - width / 2,
-                      [f"{rate // 1000} kHz\n{sensing}" for rate, sensing in cases])
-        ax.set_yscale("log")
-        ax.set_ylabel(f"worst joint {metric.replace('_', ' ')} [{unit}]")
-        ax.set_title(f"{rows[0]['robot']}: {metric.split('_')[0]} error, proposed controller")
-        ax.grid(alpha=0.3, axis="y")
-    axes[0].legend(fontsize="small")
+    observers = [o for o in ("tosm", "tosm-config-gains", "sosm", "fd") if any(r["observer"] == o for r in rows)]
+    _bars(left, rows, cases, observers, "observer", "velocity_rms", {"controller": "proposed"})
+    left.set_ylabel("worst-joint velocity RMS error [rad/s]")
+    left.set_title(f"{rows[0]['robot']}: velocity estimation (proposed controller)")
+    _bars(right, rows, cases, list(CONTROLLERS), "controller", "tracking_rms", {"observer": "tosm"})
+    right.set_ylabel("worst-joint tracking RMS error [rad]")
+    right.set_title(f"{rows[0]['robot']}: tracking (TOSM observer)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
