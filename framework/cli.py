@@ -190,6 +190,18 @@ def _list_robots(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_output_options(parser: argparse.ArgumentParser, default_out: str) -> None:
+    parser.add_argument("--out", default=default_out, help="output directory (default: %(default)s)")
+    parser.add_argument("--workers", type=int, help="processes to use (default: all cores)")
+
+
+def _add_robot_source(parser: argparse.ArgumentParser) -> None:
+    source = parser.add_mutually_exclusive_group(required=True)
+    source.add_argument("--robot", help="example-robot-data name (see list-robots); uses robots/NAME.toml if present")
+    source.add_argument("--urdf", help="a URDF file")
+    source.add_argument("--config", help="a robot config (TOML)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(
@@ -214,8 +226,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep = commands.add_parser("gamma-sweep", help="tracking error of the proposed controller against Γ",
                                 epilog=EPILOG)
     sweep.add_argument("--values", default="0.1,1,5,20,50,100,200,500", help="comma-separated Γ values [1/s]")
-    sweep.add_argument("--out", default="results/gamma_sweep", help="output directory (default: %(default)s)")
-    sweep.add_argument("--workers", type=int, help="processes to use (default: all cores)")
+    _add_output_options(sweep, "results/gamma_sweep")
     sweep.set_defaults(handler=_gamma_sweep)
 
     track = commands.add_parser(
@@ -223,10 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run the controllers with the observers on a robot (default: CTC and the proposed "
                     "controller with the TOSM observer, under the robot-scaled default uncertainty) and "
                     "write metrics.json, plots and time series.")
-    source = track.add_mutually_exclusive_group(required=True)
-    source.add_argument("--robot", help="example-robot-data name (see list-robots); uses robots/NAME.toml if present")
-    source.add_argument("--urdf", help="a URDF file")
-    source.add_argument("--config", help="a robot config (TOML)")
+    _add_robot_source(track)
     track.add_argument("--controller", default="ctc,proposed",
                        help="ctc, proposed, ctc-z (CTC minus M ẑ), or several comma-separated (default: %(default)s)")
     track.add_argument("--torque-limits", action="store_true",
@@ -234,8 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
     track.add_argument("--observer", default="tosm", help="tosm, sosm, fd, true, or several comma-separated (default: %(default)s)")
     track.add_argument("--duration", type=float, help="run length [s] (default: the config's, 10 s)")
     track.add_argument("--seed", type=int, help="seed of the uncertainty draw (default: the config's, 0)")
-    track.add_argument("--out", default="results/track", help="output directory (default: %(default)s)")
-    track.add_argument("--workers", type=int, help="processes to use (default: all cores)")
+    _add_output_options(track, "results/track")
     _add_viewer_options(track, "the proposed controller (else the first one given) with the first observer")
     track.set_defaults(handler=_track)
 
@@ -243,10 +250,7 @@ def build_parser() -> argparse.ArgumentParser:
         "view", help="show a robot in meshcat at its neutral configuration", epilog=EPILOG,
         description="Load a robot's URDF visuals into meshcat at the neutral configuration, print the URL "
                     "and keep serving until Ctrl-C (to check a URDF before simulating it).")
-    source = view.add_mutually_exclusive_group(required=True)
-    source.add_argument("--robot", help="example-robot-data name; uses robots/NAME.toml if present")
-    source.add_argument("--urdf", help="a URDF file")
-    source.add_argument("--config", help="a robot config (TOML)")
+    _add_robot_source(view)
     view.add_argument("--zmq-url", metavar="URL", help="use this meshcat server instead of starting one "
                                                         "(the command then returns at once)")
     view.add_argument("--html", metavar="FILE", help="also write the scene as a standalone HTML file")
@@ -258,8 +262,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=EPILOG)
     check.add_argument("--robots", help="comma-separated names (default: every robot list-robots shows)")
     check.add_argument("--duration", type=float, default=5.0, help="run length [s] (default: %(default)s)")
-    check.add_argument("--out", default="results/check_defaults", help="output directory (default: %(default)s)")
-    check.add_argument("--workers", type=int, help="processes to use (default: all cores)")
+    _add_output_options(check, "results/check_defaults")
     check.set_defaults(handler=_check_defaults)
 
     compare = commands.add_parser(
@@ -269,8 +272,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "writes compare.json and one figure per robot.")
     compare.add_argument("--config", action="append", required=True, help="robot config (repeat for several)")
     compare.add_argument("--duration", type=float, help="run length [s] (default: each config's)")
-    compare.add_argument("--out", default="results/compare", help="output directory (default: %(default)s)")
-    compare.add_argument("--workers", type=int, help="processes to use (default: all cores)")
+    _add_output_options(compare, "results/compare")
     compare.set_defaults(handler=_compare)
 
     listing = commands.add_parser("list-robots", help="example-robot-data robots that load as fixed-base arms")

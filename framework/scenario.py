@@ -214,17 +214,11 @@ class Scenario:
         """The observer called ``name`` (one of OBSERVERS), on the nominal model."""
         section, model = self.config.observers, self.nominal_model
         if name == "tosm":
-            gains = (section.tosm.k1, section.tosm.k2, section.tosm.k3)
-            derived = tosm_gains_from_bound(self.uncertainty_bound) if None in gains else gains
-            k = [self.per_joint(g if g is not None else d, f"observers.tosm.k{i + 1}")
-                 for i, (g, d) in enumerate(zip(gains, derived))]
+            k = self._gains((section.tosm.k1, section.tosm.k2, section.tosm.k3), tosm_gains_from_bound, "tosm")
             return TosmObserver(model, *k, discretisation=section.tosm.discretisation,
                                 substeps=section.tosm.substeps)
         if name == "sosm":
-            gains = (section.sosm.k1, section.sosm.k2)
-            derived = sosm_gains_from_bound(self.uncertainty_bound) if None in gains else gains
-            k = [self.per_joint(g if g is not None else d, f"observers.sosm.k{i + 1}")
-                 for i, (g, d) in enumerate(zip(gains, derived))]
+            k = self._gains((section.sosm.k1, section.sosm.k2), sosm_gains_from_bound, "sosm")
             return SosmObserver(model, *k, discretisation=section.sosm.discretisation,
                                 substeps=section.sosm.substeps)
         if name == "fd":
@@ -232,6 +226,12 @@ class Scenario:
         if name == "true":
             return TrueVelocity(plant)
         raise ConfigError(f'unknown observer "{name}"; valid observers are {list(OBSERVERS)}')
+
+    def _gains(self, given, rule, observer: str) -> list[np.ndarray]:
+        """Each gain as given in the config, or from ``rule(L)`` where the config leaves it out."""
+        derived = rule(self.uncertainty_bound) if None in given else given
+        return [self.per_joint(g if g is not None else d, f"observers.{observer}.k{i + 1}")
+                for i, (g, d) in enumerate(zip(given, derived))]
 
     @cached_property
     def uncertainty_bound(self) -> np.ndarray:
