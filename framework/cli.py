@@ -128,6 +128,23 @@ def _check_defaults(args: argparse.Namespace) -> int:
     return 3 if any(r["diverged"] for r in rows) else 0
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from .studies.sweep import sweep
+    from .studies.track import config_for
+
+    result = sweep(config_for(args.robot, args.urdf, args.config), args.n, Path(args.out), seed=args.seed,
+                   duration=args.duration, threads=args.threads)
+    summary, joints = result["summary"], result["joints"]
+    rows = [[f"median tracking rms [rad] {c}"] + [f"{x:.3g}" for x in summary[c]["tracking_rms_median"]]
+            for c in ("ctc", "proposed")]
+    rows.append(["median proposed / CTC"] + [f"{x:.3f}" for x in summary["tracking_rms_ratio_median"]])
+    print(_format_table([f"{args.n} scenarios"] + [name[:18] for name in joints], rows))
+    print(f"proposed better than CTC on every joint in {100 * summary['proposed_better_on_every_joint_fraction']:.0f} %"
+          " of the scenarios")
+    print(f"wrote {args.out}/sweep.csv, sweep.json and sweep.png")
+    return 0
+
+
 def _compare(args: argparse.Namespace) -> int:
     from .config import load_config
     from .studies.compare import compare
@@ -264,6 +281,20 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("--duration", type=float, default=5.0, help="run length [s] (default: %(default)s)")
     _add_output_options(check, "results/check_defaults")
     check.set_defaults(handler=_check_defaults)
+
+    sweep = commands.add_parser(
+        "sweep", help="Monte-Carlo study over the config's uncertainty, batched", epilog=EPILOG,
+        description="Draw N scenarios (friction and load scaled in [0.5, 1.5], initial errors within "
+                    "±0.05 rad), run CTC and the proposed controller on all of them in lockstep "
+                    "(pin.abaInParallel / rneaInParallel) and write per-scenario metrics and their "
+                    "distribution.")
+    _add_robot_source(sweep)
+    sweep.add_argument("--n", type=int, required=True, help="number of scenarios")
+    sweep.add_argument("--seed", type=int, default=0, help="seed of the draws (default: %(default)s)")
+    sweep.add_argument("--duration", type=float, help="run length [s] (default: the config's)")
+    sweep.add_argument("--threads", type=int, help="OpenMP threads of the batched calls (default: 1)")
+    sweep.add_argument("--out", default="results/sweep", help="output directory (default: %(default)s)")
+    sweep.set_defaults(handler=_sweep)
 
     compare = commands.add_parser(
         "compare", help="observers × controllers at 1 and 10 kHz, ideal and quantised sensing", epilog=EPILOG,

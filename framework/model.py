@@ -184,8 +184,14 @@ class RobotModel:
         return pin.rnea(self.model, self.data, q, v, a).copy()
 
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """Acceleration M(q)⁻¹ (tau − H(q, v)) by ABA [rad/s²]."""
-        return pin.aba(self.model, self.data, q, v, tau).copy()
+        """Acceleration M(q)⁻¹ (tau − H(q, v)) by ABA [rad/s²].
+
+        Computed in Pinocchio's WORLD convention, the one ``abaInParallel``
+        uses, so a batched run (framework/batch.py) gives the same numbers as
+        a single one: the two conventions differ by rounding only, but the
+        observers' sign switching turns rounding into a different trajectory.
+        """
+        return pin.aba(self.model, self.data, q, v, tau, pin.Convention.WORLD).copy()
 
     def mass_matrix_inverse(self, q: np.ndarray) -> np.ndarray:
         """M(q)⁻¹ by Pinocchio's dedicated algorithm, symmetrised."""

@@ -93,7 +93,9 @@ class ChebyshevBasis:
         self.order = order
         self.indices = multi_indices(basis, n_inputs, order)
         self._columns = np.arange(n_inputs)
-        self._orders = np.arange(order + 1)[:, None]
+        self._orders = np.arange(order + 1, dtype=float)[:, None]  # float: no int → float cast per call
+        # The diagonal basis takes row i of the table for node i: its gather is the identity.
+        self._identity_gather = basis == "diagonal"
 
     @property
     def size(self) -> int:
@@ -108,12 +110,18 @@ class ChebyshevBasis:
         instead of ``order`` array operations.
         """
         table = np.cos(self._orders * np.arccos(x))  # (order+1, m)
+        if self._identity_gather:  # same values, same layout as the gathered copy: same products
+            return table.prod(axis=1)
         return table[self.indices, self._columns].prod(axis=1)
 
 
 def scale_to_unit(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """Map [a, b] onto [−1, 1] by (2x − (a + b)) / (b − a), then clip (NOTES item 4)."""
-    return np.clip((2.0 * x - (lower + upper)) / (upper - lower), -1.0, 1.0)
+    """Map [a, b] onto [−1, 1] by (2x − (a + b)) / (b − a), then clip (NOTES item 4).
+
+    The clip is np.clip's minimum(maximum(·)) without its Python wrapper
+    (NaN still propagates); tests/test_batch.py checks the two agree bit for bit.
+    """
+    return np.minimum(np.maximum((2.0 * x - (lower + upper)) / (upper - lower), -1.0), 1.0)
 
 
 class OrthogonalNeuralNetwork:
@@ -154,7 +162,7 @@ class OrthogonalNeuralNetwork:
         """
         psi = self.basis.evaluate(scale_to_unit(x, self.input_lower, self.input_upper))
         output = psi @ self.weights
-        self.weights += (dt * self.learning_rate) * np.outer(psi, learning_error)
+        self.weights += (dt * self.learning_rate) * (psi[:, None] * learning_error)  # the outer product
         return output
 
 
@@ -182,7 +190,7 @@ class PerJointNetworks:
         self.input_upper = np.asarray(input_upper, dtype=float).reshape(n_joints, self.inputs_per_joint)
         self.n_outputs = n_joints
         self.learning_rate = float(learning_rate)
-        self._orders = np.arange(basis.order + 1)[:, None, None]
+        self._orders = np.arange(basis.order + 1, dtype=float)[:, None, None]
         self.reset()
 
     def reset(self) -> None:

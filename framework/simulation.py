@@ -118,6 +118,13 @@ def _check_finite(time: float, position: np.ndarray, velocity: np.ndarray, dof_n
             raise SimulationDiverged(time, names[i], quantity, float(values[i]))
 
 
+def _bounded(values: np.ndarray) -> bool:
+    """Whether every |x| < DIVERGENCE_BOUND (False for NaN): the per-tick check, in plain Python,
+    which on a handful of entries costs a fifth of the NumPy version."""
+    bound = DIVERGENCE_BOUND
+    return all(-bound < x < bound for x in values.tolist())
+
+
 # Overflow and NaN are caught as a divergence that names the joint; numpy's warnings would only add noise.
 @np.errstate(over="ignore", invalid="ignore")
 def simulate(
@@ -172,6 +179,9 @@ def simulate(
     reference_q = np.array([model.configuration(theta) for theta in reference.position])
 
     log = SimulationLog.allocate(ticks, model.nq, model.nv, model.joint_names)
+    log.time[:] = times  # the rows known before the run; a divergence truncates them with the rest
+    log.reference_position[:] = reference_q
+    log.reference_velocity[:] = reference.velocity
     plant.reset(initial_position, initial_velocity)
     sensor.reset()
     controller.reset()
@@ -189,11 +199,8 @@ def simulate(
                 saturated += np.abs(tau) > torque_limit
                 tau = np.clip(tau, -torque_limit, torque_limit)
 
-            log.time[k] = t
             log.position[k] = plant.position
             log.velocity[k] = plant.velocity
-            log.reference_position[k] = ref.position
-            log.reference_velocity[k] = ref.velocity
             log.measured_position[k] = measured
             log.velocity_estimate[k] = estimate.velocity
             log.uncertainty_estimate[k] = estimate.uncertainty
@@ -204,7 +211,9 @@ def simulate(
 
             for _ in range(substeps):
                 plant.step(tau, plant_step)
-            _check_finite(plant.time, plant.position, plant.velocity, model.dof_names, model.configuration_names)
+            if not (_bounded(plant.velocity) and _bounded(plant.position)):
+                _check_finite(plant.time, plant.position, plant.velocity, model.dof_names,
+                              model.configuration_names)
             measured = sensor.sample((k + 1) * control_period, plant.position)
             estimate = observer.update(measured, tau, control_period)
             if progress is not None and (k + 1) % report_every == 0:
