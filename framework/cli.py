@@ -90,7 +90,7 @@ def _track(args: argparse.Namespace) -> int:
     from .studies.track import config_for, live_run, track, with_overrides
 
     config = with_overrides(config_for(args.robot, args.urdf, args.config), args.duration, args.seed,
-                            args.torque_limits)
+                            args.torque_limits, args.rate, args.counts_per_rev, args.noise, args.delay)
     controllers = args.controller.split(",")
     observers = args.observer.split(",")
     session = _viewer_session(args, config, f"track {config.name}: {live_run(controllers, observers)}")
@@ -259,6 +259,11 @@ def build_parser() -> argparse.ArgumentParser:
     track.add_argument("--observer", default="tosm", help="tosm, sosm, fd, true, or several comma-separated (default: %(default)s)")
     track.add_argument("--duration", type=float, help="run length [s] (default: the config's, 10 s)")
     track.add_argument("--seed", type=int, help="seed of the uncertainty draw (default: the config's, 0)")
+    sensing = track.add_argument_group("sensing (override the config's [simulation] and [sensor])")
+    sensing.add_argument("--rate", type=float, metavar="HZ", help="sampling and control rate [Hz]")
+    sensing.add_argument("--counts-per-rev", type=int, metavar="N", help="encoder counts per revolution")
+    sensing.add_argument("--noise", type=float, metavar="RAD", help="encoder noise standard deviation [rad]")
+    sensing.add_argument("--delay", type=int, metavar="SAMPLES", help="measurement delay [samples]")
     _add_output_options(track, "results/track")
     _add_viewer_options(track, "the proposed controller (else the first one given) with the first observer")
     track.set_defaults(handler=_track)

@@ -105,3 +105,21 @@ def test_sensor_config_reaches_the_run():
     counts = log.measured_position / step
     np.testing.assert_allclose(counts, np.round(counts), atol=1e-6)
     assert np.array_equal(log.measured_position[2], log.measured_position[0])  # 2-sample delay fills first
+
+
+def test_sensing_options_on_the_command_line(tmp_path):
+    import json
+
+    from framework.cli import main
+
+    out = tmp_path / "run"
+    assert main(["track", "--config", str(PAPER_CONFIG), "--duration", "0.2", "--controller", "ctc",
+                 "--rate", "1000", "--counts-per-rev", "4096", "--noise", "1e-4", "--delay", "1",
+                 "--out", str(out)]) == 0
+    settings = json.loads((out / "metrics.json").read_text())["settings"]
+    assert settings["simulation"]["control_period"] == 1e-3 and settings["simulation"]["plant_step"] == 1e-4
+    assert settings["sensor"]["counts_per_revolution"] == 4096 and settings["sensor"]["noise"] == 1e-4
+    assert settings["sensor"]["delay"] == 1
+    series = np.load(out / "ctc_tosm.npz")
+    assert len(series["time"]) == 201  # 0.2 s at 1 kHz
+    assert main(["track", "--config", str(PAPER_CONFIG), "--rate", "-5", "--out", str(out)]) == 2

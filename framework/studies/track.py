@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -34,17 +35,38 @@ def config_for(robot: str | None = None, urdf: str | None = None, config: str | 
 
 
 def with_overrides(config: Config, duration: float | None = None, seed: int | None = None,
-                   torque_limits: bool = False) -> Config:
-    """The config with the command line's --duration, --seed and --torque-limits applied."""
-    changes = {}
+                   torque_limits: bool = False, rate_hz: float | None = None,
+                   counts_per_revolution: int | None = None, noise: float | None = None,
+                   delay: int | None = None) -> Config:
+    """The config with the command line's overrides applied.
+
+    ``rate_hz`` sets the sampling and control rate; the plant step becomes the
+    largest step not above the config's that divides the new period.
+    ``counts_per_revolution``, ``noise`` [rad] and ``delay`` [samples] set the encoder.
+    """
+    simulation = {}
     if duration is not None:
-        changes["duration"] = duration
+        simulation["duration"] = duration
     if seed is not None:
-        changes["seed"] = seed
-    if changes:
-        config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, **changes))
+        simulation["seed"] = seed
+    if rate_hz is not None:
+        if not rate_hz > 0:
+            raise InputError(f"--rate must be positive, got {rate_hz}")
+        period = 1.0 / rate_hz
+        simulation["control_period"] = period
+        simulation["plant_step"] = period / math.ceil(period / config.simulation.plant_step - 1e-9)
+    if simulation:
+        config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, **simulation))
     if torque_limits:
         config = dataclasses.replace(config, controller=dataclasses.replace(config.controller, torque_limits=True))
+    sensor = {key: value for key, value in (("counts_per_revolution", counts_per_revolution), ("noise", noise),
+                                             ("delay", delay)) if value is not None}
+    if sensor:
+        if counts_per_revolution is not None and counts_per_revolution < 1:
+            raise InputError(f"--counts-per-rev must be a positive whole number, got {counts_per_revolution}")
+        if noise is not None and noise < 0:
+            raise InputError(f"--noise must be ≥ 0 [rad], got {noise}")
+        config = dataclasses.replace(config, sensor=dataclasses.replace(config.sensor, **sensor))
     return config
 
 
