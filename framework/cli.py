@@ -110,7 +110,7 @@ def _track(args: argparse.Namespace) -> int:
             if "saturation" in metrics:
                 rows.append([f"{c} + {o}", "saturated [% ticks]"]
                             + [f"{100 * x:.3g}" for x in metrics["saturation"][label]["fraction"]])
-    print(_format_table(["run", "metric"] + [name[:18] for name in joints], rows))
+    print(_format_table(["run", "metric"] + list(joints), rows))
     print(f"wrote {args.out}/metrics.json, tracking_error.png, velocity_error.png, torque.png and one .npz per run")
     return _exit_code(metrics)
 
@@ -138,7 +138,7 @@ def _sweep(args: argparse.Namespace) -> int:
     rows = [[f"median tracking rms [rad] {c}"] + [f"{x:.3g}" for x in summary[c]["tracking_rms_median"]]
             for c in ("ctc", "proposed")]
     rows.append(["median proposed / CTC"] + [f"{x:.3f}" for x in summary["tracking_rms_ratio_median"]])
-    print(_format_table([f"{args.n} scenarios"] + [name[:18] for name in joints], rows))
+    print(_format_table([f"{args.n} scenarios"] + list(joints), rows))
     print(f"proposed better than CTC on every joint in {100 * summary['proposed_better_on_every_joint_fraction']:.0f} %"
           " of the scenarios")
     print(f"wrote {args.out}/sweep.csv, sweep.json and sweep.png")
@@ -155,7 +155,8 @@ def _compare(args: argparse.Namespace) -> int:
               f"{max(r['velocity_rms']):.3g}", f"{max(r['tracking_rms']):.3g}"] for r in rows]
     print(_format_table(["robot", "rate", "sensing", "observer", "controller", "velocity rms (worst joint)",
                          "tracking rms (worst joint)"], table))
-    print(f"wrote {args.out}/compare.json and compare_<robot>.png")
+    figures = ", ".join(f"compare_{config.name}.png" for config in configs)
+    print(f"wrote {args.out}/compare.json and {figures}")
     diverged = [r for r in rows if r["diverged"]]
     for r in diverged:
         print(f"error: {r['robot']} {r['rate_hz']} Hz {r['sensing']} {r['observer']} {r['controller']}: "
