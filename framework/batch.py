@@ -47,7 +47,7 @@ from .observers import TosmObserver
 from .onn import OrthogonalNeuralNetwork, PerJointNetworks, scale_to_unit
 from .plant import Plant
 from .scenario import Scenario
-from .simulation import DIVERGENCE_BOUND, SimulationLog, _check_finite, substeps_per_tick
+from .simulation import DIVERGENCE_BOUND, SimulationLog, check_finite, substeps_per_tick
 from .uncertainty import (
     LoadDisturbance,
     PositionQuadraticFriction,
@@ -679,7 +679,7 @@ class Batch:
     def _divergence(self, time: float, position: np.ndarray, velocity: np.ndarray) -> SimulationDiverged:
         """The error a single run raises for this state (its joint and quantity named)."""
         try:
-            _check_finite(time, position, velocity, self.model.dof_names, self.model.configuration_names)
+            check_finite(time, position, velocity, self.model.dof_names, self.model.configuration_names)
         except SimulationDiverged as err:
             return err
         raise AssertionError("a state flagged as diverged passed the single run's check")

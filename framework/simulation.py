@@ -109,7 +109,7 @@ class SimulationLog:
         )
 
 
-def _check_finite(time: float, position: np.ndarray, velocity: np.ndarray, dof_names, q_names) -> None:
+def check_finite(time: float, position: np.ndarray, velocity: np.ndarray, dof_names, q_names) -> None:
     """Raise SimulationDiverged naming the joint if the state is not finite or too large."""
     for quantity, values, names in (("velocity", velocity, dof_names), ("position", position, q_names)):
         bad = ~(np.abs(values) < DIVERGENCE_BOUND)  # also true for NaN
@@ -212,7 +212,7 @@ def simulate(
             for _ in range(substeps):
                 plant.step(tau, plant_step)
             if not (_bounded(plant.velocity) and _bounded(plant.position)):
-                _check_finite(plant.time, plant.position, plant.velocity, model.dof_names,
+                check_finite(plant.time, plant.position, plant.velocity, model.dof_names,
                               model.configuration_names)
             measured = sensor.sample((k + 1) * control_period, plant.position)
             estimate = observer.update(measured, tau, control_period)

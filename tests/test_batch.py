@@ -16,7 +16,7 @@ from framework.metrics import tracking_metrics, velocity_metrics
 from framework.model import RobotModel
 from framework.onn import ChebyshevBasis, scale_to_unit
 from framework.scenario import Scenario
-from framework.simulation import DIVERGENCE_BOUND, _bounded, _check_finite
+from framework.simulation import DIVERGENCE_BOUND, _bounded, check_finite
 from framework.studies.sweep import draw, scenarios_for, sweep
 from framework.studies.track import config_for
 
@@ -283,7 +283,7 @@ def test_the_loops_bound_check_agrees_with_the_one_that_names_the_joint():
     values[8:12] = [DIVERGENCE_BOUND, -DIVERGENCE_BOUND, np.nextafter(DIVERGENCE_BOUND, 0), -5e5]
     for pair in values.reshape(-1, 2):
         try:
-            _check_finite(0.0, pair, pair, ("a", "b"), ("a", "b"))
+            check_finite(0.0, pair, pair, ("a", "b"), ("a", "b"))
             named = True
         except SimulationDiverged:
             named = False
