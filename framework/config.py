@@ -85,8 +85,8 @@ class TrajectorySection:
 class ControllerSection:
     """Computed-torque gains."""
 
-    kp: PerJoint = field(default=100.0, metadata=_positive())  # K_e [1/s²] (ω_n = 10 rad/s)
-    kd: PerJoint = field(default=20.0, metadata=_positive())  # K_v [1/s] (critically damped)
+    kp: PerJoint = field(default=225.0, metadata=_positive())  # K_e [1/s²] (ω_n = 15 rad/s)
+    kd: PerJoint = field(default=30.0, metadata=_positive())  # K_v [1/s] (critically damped)
     torque_limits: bool = False  # saturate τ at the URDF's effort limits (and count it)
 
 

@@ -239,6 +239,12 @@ class RobotModel:
         return RobotModel(model, self.source)
 
     @property
+    def is_serial_chain(self) -> bool:
+        """Whether every moving joint's parent is the one before it (no branches, as in an arm)."""
+        pm = self.model
+        return all(pm.parents[j] == j - 1 for j in range(2, pm.njoints))
+
+    @property
     def total_mass(self) -> float:
         """Mass of all moving bodies [kg]."""
         return float(sum(self.model.inertias[j].mass for j in range(1, self.model.njoints)))

@@ -102,7 +102,9 @@ class Scenario:
         section = config.uncertainty
         payload = section.payload_mass
         if payload is None:
-            payload = DEFAULT_PAYLOAD_FRACTION * model.total_mass
+            # "The last link" of a branched tree (a humanoid torso with two hands) is one finger
+            # among many: the default payload applies to serial chains only.
+            payload = DEFAULT_PAYLOAD_FRACTION * model.total_mass if model.is_serial_chain else 0.0
         offset = model.last_body_com if section.payload_offset is None else np.array(section.payload_offset)
         true_model = model.with_payload(payload, offset) if payload > 0 else model.copy()
         delta = DEFAULT_MASS_MISMATCH if section.mass_mismatch is None else section.mass_mismatch
