@@ -98,8 +98,8 @@ class OnnSection:
     output: str = "acceleration"  # torque (the paper's eq. 15) | acceleration (added to a_ref)
     basis: str = "tensor"  # diagonal (the paper's, eq. 13) | tensor | total-degree
     order: int = field(default=3, metadata=_positive())  # highest Chebyshev order n (paper: 10)
-    learning_rate: float = field(default=2.0, metadata=_positive())  # η (paper: 0.5 with torque output)
-    sliding_gain: PerJoint = field(default=50.0, metadata=_positive())  # Γ [1/s] (README, n-DOF defaults)
+    learning_rate: float = field(default=4.0, metadata=_positive())  # η (paper: 0.5 with torque output)
+    sliding_gain: PerJoint = field(default=100.0, metadata=_positive())  # Γ [1/s] (README, n-DOF defaults)
     error_range: float = field(default=1.0, metadata=_positive())  # e scaled from [−r, r] [rad]
     error_rate_range: float = field(default=1.0, metadata=_positive())  # ė from [−r, r] [rad/s]
     reference_velocity_input: bool = True  # also feed q̇_d,j (scaled by its peak along the reference)

@@ -165,9 +165,9 @@ def test_list_robots_includes_arms_and_excludes_floating_bases(capsys):
 def test_default_proposed_controller_no_worse_than_ctc_on_every_joint(robot):
     """Issue 3's bar for the n-DOF defaults, on a 5 s run under the default uncertainty.
 
-    Measured (proposed / CTC RMS per joint): ur5 [0.39 0.34 0.50 0.27 0.78 0.38],
-    panda [0.78 0.42 0.77 0.46 0.61 0.58 0.56], kinova [0.48 0.37 0.39 0.69 0.54 0.84].
-    The README lists every arm, including the one where a joint is still worse.
+    Measured (proposed / CTC RMS per joint): ur5 [0.40 0.22 0.36 0.14 0.69 0.15],
+    panda [0.32 0.15 0.29 0.16 0.23 0.21 0.21], kinova [0.37 0.14 0.16 0.36 0.21 0.47].
+    README lists all 20 arms (python -m framework check-defaults).
     """
     import dataclasses
 
