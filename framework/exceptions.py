@@ -39,6 +39,10 @@ class ModelError(InputError):
     """A robot description cannot be used: missing file, bad URDF, bad inertia, unsupported joint."""
 
 
+#: A state component beyond this magnitude counts as diverged [rad, rad/s or m, m/s].
+DIVERGENCE_BOUND = 1e6
+
+
 class SimulationDiverged(FrameworkError):
     """The simulated state became non-finite or left its admissible bounds."""
 

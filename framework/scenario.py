@@ -31,7 +31,7 @@ from .onn import BASES, ChebyshevBasis, OrthogonalNeuralNetwork, PerJointNetwork
 from .robots import load_example_robot
 from .plant import Plant
 from .sensor import PositionSensor
-from .simulation import SimulationLog, simulate
+from .simulation import ENGINES, SimulationLog, simulate
 from .trajectories import QuinticViaPoints, Sinusoid, Trajectory, read_csv_trajectory
 from .uncertainty import (
     LoadDisturbance,
@@ -307,6 +307,14 @@ class Scenario:
         limits = self.true_model.effort_limits
         return np.where((limits > 0) & np.isfinite(limits), limits, np.inf)
 
+    def engine(self) -> str:
+        """The loop's engine, ``simulation.engine`` (checked)."""
+        engine = self.config.simulation.engine
+        if engine not in ENGINES:
+            raise ConfigError(f'engine "{engine}" is not one of {list(ENGINES)}', file=self.config.path,
+                              key="simulation.engine")
+        return engine
+
     # -- running -----------------------------------------------------------
     def run(self, controller: str, observer: str, progress: Callable[[int], None] | None = None,
             monitor: Callable[[float, np.ndarray, np.ndarray], None] | None = None) -> SimulationLog:
@@ -332,6 +340,7 @@ class Scenario:
             progress=progress,
             monitor=monitor,
             torque_limit=self.torque_limit(),
+            engine=self.engine(),
         )
         log.meta.update(controller=controller, observer=observer, robot=self.config.name)
         return log

@@ -57,6 +57,11 @@ class PositionSensor:
         self._shapes_reading = bool(np.any(self.resolution > 0) or np.any(self.noise > 0))
         self.reset()
 
+    @property
+    def is_ideal(self) -> bool:
+        """Whether every sample is the configuration itself (no quantisation, noise, delay or fault)."""
+        return not self._shapes_reading and self.delay == 0 and self.stuck_start is None and self.spike_time is None
+
     def reset(self) -> None:
         """Forget the frozen value, the spike, the delay line; restart the noise."""
         self._frozen: np.ndarray | None = None

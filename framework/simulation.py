@@ -10,6 +10,12 @@ One control tick k, at time t_k = k · control_period:
    with (y_{k+1}, τ_k).
 
 The control period must be a whole multiple of the plant step.
+
+Two engines run this loop. ``plain`` is the code below, block by block.
+``compiled`` (compiled_loop.py) makes the same Pinocchio calls with the
+arithmetic between them in numba kernels, and gives the same numbers bit
+for bit, several times faster; ``auto`` (the default) takes it whenever it
+covers the blocks and says in ``log.meta["engine"]`` which one ran.
 """
 
 from __future__ import annotations
@@ -21,15 +27,16 @@ from pathlib import Path
 
 import numpy as np
 
+from .compiled_loop import run_compiled, unsupported_reason
 from .controllers.controller import Controller, ReferencePoint
-from .exceptions import ConfigError, SimulationDiverged
+from .exceptions import DIVERGENCE_BOUND, ConfigError, SimulationDiverged
 from .observers.observer import Observer
 from .plant import Plant
 from .sensor import PositionSensor
 from .trajectories import Trajectory
 
-#: A state component beyond this magnitude counts as diverged [rad, rad/s].
-DIVERGENCE_BOUND = 1e6
+#: Engines of the loop (module docstring).
+ENGINES = ("auto", "compiled", "plain")
 
 
 def substeps_per_tick(control_period: float, plant_step: float) -> int:
@@ -143,6 +150,7 @@ def simulate(
     progress: Callable[[int], None] | None = None,
     monitor: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
     torque_limit: np.ndarray | None = None,
+    engine: str = "auto",
 ) -> SimulationLog:
     """Run the closed loop for ``duration`` [s] and return its log.
 
@@ -165,20 +173,31 @@ def simulate(
         torque_limit: Per-joint actuator limit [N·m or N]; the commanded torque
             is saturated to ±limit and the saturated ticks are counted per
             joint in ``log.meta["saturated_ticks"]``. None: no saturation.
+        engine: ``auto``, ``compiled`` or ``plain`` (module docstring); ``compiled``
+            is an error naming the reason if the blocks are not covered.
 
     Returns:
         The log. If the state diverged, the log stops at the last finite tick
         and ``log.diverged`` holds the error (it is not raised).
     """
+    if engine not in ENGINES:
+        raise ConfigError(f'engine "{engine}" is not one of {list(ENGINES)}', key="simulation.engine")
     substeps = substeps_per_tick(control_period, plant_step)
     ticks = int(math.floor(duration / control_period + 1e-9)) + 1
     model = plant.model
     sensor = sensor or PositionSensor(model)
+    why_plain = "asked for" if engine == "plain" else unsupported_reason(plant, observer, controller, sensor)
+    if engine == "compiled" and why_plain:
+        raise ConfigError(f"the compiled engine cannot run this loop: {why_plain}", key="simulation.engine")
     times = np.arange(ticks) * control_period
     reference = trajectory.sample(times)
     reference_q = np.array([model.configuration(theta) for theta in reference.position])
 
     log = SimulationLog.allocate(ticks, model.nq, model.nv, model.joint_names)
+    if not why_plain:  # the compiled kernels write the logged series as rows of one block
+        block = np.full((7, ticks, model.nv), np.nan)
+        (log.position, log.velocity, log.measured_position, log.velocity_estimate, log.uncertainty_estimate,
+         log.torque, log.tracking_error) = block
     log.time[:] = times  # the rows known before the run; a divergence truncates them with the rest
     log.reference_position[:] = reference_q
     log.reference_velocity[:] = reference.velocity
@@ -189,6 +208,20 @@ def simulate(
     estimate = observer.reset(measured, observer_velocity)
     report_every = max(1, ticks // 200)
     saturated = np.zeros(model.nv, dtype=int)
+    log.meta["engine"] = "plain" if why_plain else "compiled"
+    if why_plain and engine == "auto":
+        log.meta["engine_note"] = f"plain loop: {why_plain}"
+    if not why_plain:
+        done, log.diverged = run_compiled(
+            plant, observer, controller, ticks=ticks, times=times, reference_q=reference_q,
+            reference_velocity=reference.velocity, reference_acceleration=reference.acceleration,
+            substeps=substeps, control_period=control_period, plant_step=plant_step,
+            observer_velocity=np.array(observer_velocity, dtype=float), log_block=block, saturated=saturated,
+            torque_limit=torque_limit, progress=progress, monitor=monitor,
+            check_state=lambda t, q, v: check_finite(t, q, v, model.dof_names, model.configuration_names))
+        if log.diverged is not None:
+            log.truncate(done)
+        return _finish(log, sensor, saturated, torque_limit)
     k = 0
     try:
         for k in range(ticks):
@@ -221,6 +254,11 @@ def simulate(
     except SimulationDiverged as err:
         log.diverged = err
         log.truncate(k + 1)
+    return _finish(log, sensor, saturated, torque_limit)
+
+
+def _finish(log: SimulationLog, sensor: PositionSensor, saturated: np.ndarray, torque_limit) -> SimulationLog:
+    """The run's counts in ``log.meta``."""
     if torque_limit is not None:
         log.meta["saturated_ticks"] = saturated.tolist()
     log.meta["faulty_samples"] = sensor.faulty_samples

@@ -1,0 +1,213 @@
+"""The compiled loop (framework/compiled_loop.py) against the plain one: the same numbers, bit for bit.
+
+"The same" is exact (np.array_equal) because the closed loop amplifies its
+last bits: a one-ulp change in the TOSM's cube root grows to 1e-5 rad in q
+and 2e-3 rad/s in q̇̂ over a 20 s paper run (measured), so any tolerance
+loose enough to pass a different computation would hide a wrong one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from framework import compiled_loop
+from framework.config import load_config
+from framework.exceptions import DIVERGENCE_BOUND, ConfigError
+from framework.scenario import Scenario
+from framework.simulation import SimulationLog
+
+from .conftest import ROOT
+
+
+def _config(robot: str, duration: float, **sections):
+    config = load_config(ROOT / "robots" / f"{robot}.toml")
+    changes = {name: dataclasses.replace(getattr(config, name), **values) for name, values in sections.items()}
+    return dataclasses.replace(config, **{"simulation": dataclasses.replace(config.simulation, duration=duration),
+                                          **changes})
+
+
+def _with_engine(config, engine: str):
+    return dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, engine=engine))
+
+
+def _both(config, controller: str, observer: str, **run):
+    """(plain log, compiled log, plain scenario, compiled scenario) of one config, on one loaded model."""
+    plain = Scenario.from_config(_with_engine(config, "plain"))
+    compiled = Scenario(_with_engine(config, "compiled"), plain.true_model, plain.nominal_model)
+    return plain.run(controller, observer, **run), compiled.run(controller, observer, **run), plain, compiled
+
+
+def _assert_identical(plain: SimulationLog, compiled: SimulationLog) -> None:
+    assert plain.meta["engine"] == "plain" and compiled.meta["engine"] == "compiled"
+    for name in SimulationLog.array_names():
+        a, b = getattr(plain, name), getattr(compiled, name)
+        assert a.shape == b.shape, name
+        assert np.array_equal(a, b), f"{name}: max difference {np.nanmax(np.abs(a - b)):.3g}"
+    assert (plain.diverged is None) == (compiled.diverged is None)
+    for key in ("saturated_ticks", "faulty_samples"):
+        assert plain.meta.get(key) == compiled.meta.get(key), key
+
+
+@pytest.mark.parametrize("controller", ["ctc", "ctc-z", "proposed"])
+@pytest.mark.parametrize("observer", ["tosm", "sosm"])
+@pytest.mark.parametrize("robot", ["paper_2dof", "ur5", "panda"])
+def test_every_controller_and_observer_on_each_config(robot, controller, observer):
+    """The shipped configs: paper (single diagonal network, torque output, the paper's friction) and the
+    n-DOF defaults (per-joint tensor networks, acceleration output, q̇_d input, viscous/Coulomb + load)."""
+    plain, compiled, *_ = _both(_config(robot, 0.15), controller, observer)
+    _assert_identical(plain, compiled)
+
+
+def test_a_whole_second_of_the_paper_run_is_identical():
+    """Long enough for the sliding modes to chatter: a single differing bit would show by then."""
+    plain, compiled, *_ = _both(_config("paper_2dof", 1.0), "proposed", "tosm")
+    _assert_identical(plain, compiled)
+
+
+@pytest.mark.parametrize("onn", [
+    {"structure": "single", "basis": "tensor", "order": 3},
+    {"structure": "single", "basis": "total-degree", "order": 4, "output": "acceleration"},
+    {"structure": "single", "basis": "diagonal", "order": 6, "reference_velocity_input": True},
+    {"structure": "per-joint", "basis": "diagonal", "order": 5, "output": "torque"},
+    {"structure": "per-joint", "basis": "total-degree", "order": 3, "reference_velocity_input": False},
+])
+def test_network_variants(onn):
+    plain, compiled, *_ = _both(_config("paper_2dof", 0.3, onn=onn), "proposed", "tosm")
+    _assert_identical(plain, compiled)
+
+
+@pytest.mark.parametrize("observers", [
+    {"tosm": {"discretisation": "euler"}},
+    {"tosm": {"substeps": 3}},
+    {"sosm": {"discretisation": "euler", "substeps": 2}},
+])
+def test_observer_variants(observers):
+    config = load_config(ROOT / "robots" / "paper_2dof.toml")
+    sections = {name: dataclasses.replace(getattr(config.observers, name), **values)
+                for name, values in observers.items()}
+    observer = next(iter(observers))
+    plain, compiled, *_ = _both(_config("paper_2dof", 0.3, observers=sections), "proposed", observer)
+    _assert_identical(plain, compiled)
+
+
+def test_plant_substeps_uncertainty_mix_and_torque_limits():
+    """Two RK4 steps per tick; all four uncertainty terms at once; effort limits that saturate."""
+    config = _config("ur5", 0.2,
+                     simulation={"duration": 0.2, "control_period": 2e-4, "plant_step": 1e-4},
+                     uncertainty={"position_friction": 0.5, "velocity_sine_amplitude": 0.3},
+                     controller={"torque_limits": True})
+    plain, compiled, scenario, _ = _both(config, "proposed", "tosm")
+    kinds = {type(term).__name__ for term in scenario.uncertainty.terms}
+    assert kinds == {"PositionQuadraticFriction", "VelocitySineDisturbance", "ViscousCoulombFriction",
+                     "LoadDisturbance"}
+    _assert_identical(plain, compiled)
+
+
+def test_saturation_is_counted_the_same():
+    config = _config("paper_2dof", 0.3, controller={"torque_limits": True})
+    plain_scenario = Scenario.from_config(_with_engine(config, "plain"))
+    # The paper URDF's efforts are large; lower them so the start saturates.
+    plain_scenario.true_model.model.effortLimit = np.array([20.0, 5.0])
+    compiled_scenario = Scenario(_with_engine(config, "compiled"), plain_scenario.true_model,
+                                 plain_scenario.nominal_model)
+    plain, compiled = (s.run("proposed", "tosm") for s in (plain_scenario, compiled_scenario))
+    assert sum(plain.meta["saturated_ticks"]) > 0
+    _assert_identical(plain, compiled)
+
+
+def test_the_blocks_end_in_the_same_state_and_hooks_see_the_same_calls():
+    config = _config("paper_2dof", 0.05)
+    calls = {"plain": [], "compiled": []}
+    progress = {"plain": [], "compiled": []}
+    logs, states = {}, {}
+    base = Scenario.from_config(config)
+    for engine in ("plain", "compiled"):
+        scenario = Scenario(_with_engine(config, engine), base.true_model, base.nominal_model)
+        plant_holder = {}
+        original = scenario.observer
+
+        def observer(name, plant, original=original, holder=plant_holder):
+            holder["plant"] = plant
+            holder["observer"] = original(name, plant)
+            return holder["observer"]
+
+        scenario.observer = observer
+        logs[engine] = scenario.run("proposed", "tosm", progress=progress[engine].append,
+                                    monitor=lambda t, q, qd, c=calls[engine]: c.append((t, q, qd)))
+        plant, obs = plant_holder["plant"], plant_holder["observer"]
+        states[engine] = (plant.time, plant.position, plant.velocity, obs.position, obs.velocity,
+                          obs.uncertainty, obs.last_measurement)
+    _assert_identical(logs["plain"], logs["compiled"])
+    assert progress["plain"] == progress["compiled"] and sum(progress["plain"]) > 0
+    assert len(calls["plain"]) == len(calls["compiled"]) == len(logs["plain"].time)
+    for (t1, q1, d1), (t2, q2, d2) in zip(calls["plain"], calls["compiled"]):
+        assert t1 == t2 and np.array_equal(q1, q2) and np.array_equal(d1, d2)
+    for a, b in zip(states["plain"], states["compiled"]):
+        assert np.array_equal(a, b)
+
+
+def test_divergence_stops_both_at_the_same_tick_naming_the_same_joint():
+    """A 10⁶ N·m load throws the arm far out within a few ticks."""
+    config = _config("paper_2dof", 0.2, uncertainty={"load_disturbance": 1e9, "load_disturbance_frequency": 1.0})
+    plain, compiled, *_ = _both(config, "ctc", "tosm")
+    assert plain.diverged is not None and compiled.diverged is not None
+    assert str(plain.diverged) == str(compiled.diverged)
+    assert len(plain.time) < 2001
+    _assert_identical(plain, compiled)
+
+
+def test_the_kernels_bound_is_the_simulations():
+    assert compiled_loop.BOUND == DIVERGENCE_BOUND
+
+
+def test_auto_uses_the_compiled_loop_and_says_so():
+    log = Scenario.from_config(_config("paper_2dof", 0.01)).run("proposed", "tosm")
+    assert log.meta["engine"] == "compiled" and "engine_note" not in log.meta
+
+
+@pytest.mark.parametrize("change, reason", [
+    ({"observer": "fd"}, "observer FiniteDifferenceObserver has no kernel"),
+    ({"observer": "true"}, "observer TrueVelocity has no kernel"),
+    ({"sensor": {"counts_per_revolution": 4096}}, "the sensor quantises"),
+    ({"sensor": {"delay": 1}}, "the sensor quantises, adds noise, delays"),
+    ({"observers": "semi-implicit"}, 'discretisation "semi-implicit" has no kernel'),
+])
+def test_what_it_does_not_cover_runs_plain_with_the_reason(change, reason):
+    observer = change.pop("observer", "tosm")
+    sections = {}
+    if change.get("observers") == "semi-implicit":
+        config = load_config(ROOT / "robots" / "paper_2dof.toml")
+        sections["observers"] = {"tosm": dataclasses.replace(config.observers.tosm, discretisation="semi-implicit")}
+    elif "sensor" in change:
+        sections["sensor"] = change["sensor"]
+    config = _config("paper_2dof", 0.01, **sections)
+    log = Scenario.from_config(config).run("ctc", observer)
+    assert log.meta["engine"] == "plain"
+    assert reason in log.meta["engine_note"]
+    with pytest.raises(ConfigError, match="compiled engine cannot run this loop"):
+        Scenario.from_config(_with_engine(config, "compiled")).run("ctc", observer)
+
+
+def test_a_continuous_joint_runs_plain(tmp_path):
+    """A continuous joint's configuration is (cos θ, sin θ): not a vector, so no kernel."""
+    urdf = (ROOT / "urdf" / "paper_2dof.urdf").read_text()
+    first = urdf.index('type="revolute"')
+    (tmp_path / "arm.urdf").write_text(urdf[:first] + 'type="continuous"' + urdf[first + len('type="revolute"'):])
+    config_text = (ROOT / "robots" / "paper_2dof.toml").read_text()
+    config_text = config_text.replace('urdf = "../urdf/paper_2dof.urdf"', f'urdf = "{tmp_path / "arm.urdf"}"')
+    assert str(tmp_path / "arm.urdf") in config_text
+    (tmp_path / "arm.toml").write_text(config_text)
+    config = load_config(tmp_path / "arm.toml")
+    config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, duration=0.01),
+                                 uncertainty=dataclasses.replace(config.uncertainty, position_friction=0.0))
+    log = Scenario.from_config(config).run("ctc", "tosm")
+    assert log.meta["engine"] == "plain" and "nq != nv" in log.meta["engine_note"]
+
+
+def test_an_unknown_engine_names_the_key():
+    config = _config("paper_2dof", 0.01, simulation={"duration": 0.01, "engine": "fast"})
+    with pytest.raises(ConfigError, match="simulation.engine"):
+        Scenario.from_config(config).run("ctc", "tosm")
