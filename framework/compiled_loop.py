@@ -48,278 +48,286 @@ from .controllers.controller import Controller
 from .exceptions import DIVERGENCE_BOUND, SimulationDiverged
 from .observers import SosmObserver, TosmObserver
 from .observers.observer import Observer
-from .onn import OrthogonalNeuralNetwork, PerJointNetworks
+from .onn import ChebyshevBasis, OrthogonalNeuralNetwork, PerJointNetworks
 from .plant import Plant
 from .sensor import PositionSensor
-from .uncertainty import LoadDisturbance, PositionQuadraticFriction, VelocitySineDisturbance, ViscousCoulombFriction
+from .uncertainty import (
+    LoadDisturbance,
+    PositionQuadraticFriction,
+    Uncertainty,
+    VelocitySineDisturbance,
+    ViscousCoulombFriction,
+)
 
 try:
     from numba import njit
+    HAVE_NUMBA = True
 except ImportError:  # pragma: no cover - numba is a dependency; this keeps the plain loop usable without it
-    njit = None
+    HAVE_NUMBA = False
 
-# Rows of the state array S (one column per joint).
-(Y, X1, X2, Z, Q, V, TAU, SLIDE, ACMD, OUT, QS, VS, TE, A1, A2, A3, V2, V3, V4, ARG, TH, NOMINAL, E1, ABS_E1,
- LIMIT, SATURATED) = range(26)
-STATE_ROWS = 26
+    def njit(**_):
+        return lambda function: function
+
+# The array S: one column per joint. State rows first, then the settings the kernels read, as rows
+# (a scalar setting fills its row), so that a kernel takes S and little else.
+(Y, X1, X2, Z, Q, V, TAU, SLIDE, ACMD, OUT, TRACKING, QS, VS, TE, A1, A2, A3, V2, V3, V4, ARG, TH, E1, ABS_E1,
+ SATURATED,  # the state: y, x̂1, x̂2, ẑ, q, q̇, τ, s, a_cmd, f_ONN, q_d − q, RK4 stages, e1, saturated ticks
+ KP, KD, GAMMA, K1, K2, K3, LIMIT,  # per-joint gains and limits
+ LEARNING, PLANT_STEP, OBSERVER_STEP, SMOOTHING,  # scalars: dt η, RK4 step, observer step, ε
+ INPUTS, NETWORK, ACCELERATION_OUTPUT, SUBTRACT_Z, COULOMB, THIRD_ORDER, TAYLOR, TERMS,  # integer flags
+ UNCERTAINTY) = range(45)  # then 4 rows per uncertainty term: its kind and 3 parameters
+NO_NETWORK, SINGLE, PER_JOINT = range(3)
+QUADRATIC, VELOCITY_SINE, VISCOUS_COULOMB, LOAD = range(4)
 
 # Rows of the log block L (ticks × joints each), in SimulationLog's order.
 LOG_Q, LOG_V, LOG_Y, LOG_X2, LOG_Z, LOG_TAU, LOG_E = range(7)
-
-# Entries of the integer settings C.
-(C_INPUTS, C_NETWORK, C_ACCELERATION_OUTPUT, C_SUBTRACT_Z, C_COULOMB, C_THIRD_ORDER, C_TAYLOR, C_TERMS,
- C_KINDS) = range(9)
-NO_NETWORK, SINGLE, PER_JOINT = range(3)
-# Uncertainty term kinds (C[C_KINDS + i] for term i, in the plant's order).
-QUADRATIC, VELOCITY_SINE, VISCOUS_COULOMB, LOAD = range(4)
-
-# Entries of the float settings P.
-P_LEARNING, P_PLANT_STEP, P_OBSERVER_STEP, P_SMOOTHING = range(4)
 
 #: The divergence bound, a compile-time constant of the kernels.
 BOUND = DIVERGENCE_BOUND
 
 
-def _kernels():
-    """Compile (or load from numba's on-disk cache) the kernels; returns them by name."""
+# -- the kernels (compiled at first call, then loaded from numba's on-disk cache) --
 
-    @njit(cache=True)
-    def control_errors(S, R, k, G, NET, unit, C):
-        """e = q_d − y, ė = q̇_d − x̂2, a_ref = q̈_d + K_v ė + K_e e (− ẑ for ctc-z), s = ė + Γ e,
-        and the ONN input (e, ė[, q̇_d] per joint) scaled onto [−1, 1] and clipped."""
-        m, subtract_z = C[C_INPUTS], C[C_SUBTRACT_Z]
-        for j in range(S.shape[1]):
-            e = R[k, 0, j] - S[Y, j]
-            ed = R[k, 1, j] - S[X2, j]
-            a = R[k, 2, j] + G[1, j] * ed + G[0, j] * e
-            if subtract_z:
-                a = a - S[Z, j]
-            S[ACMD, j] = a
-            S[SLIDE, j] = ed + G[2, j] * e
-            for c in range(m):
-                x = e if c == 0 else (ed if c == 1 else R[k, 1, j])
-                i = j * m + c
-                u = (2.0 * x - NET[0, i]) / NET[1, i]
-                if u < -1.0:
-                    u = -1.0
-                if u > 1.0:
-                    u = 1.0
-                unit[i] = u
+@njit(cache=True)
+def control_errors(S, R, k, NET, unit):
+    """Controller, first part: e = q_d − y, ė = q̇_d − x̂2, a_ref = q̈_d + K_v ė + K_e e (− ẑ for ctc-z),
+    s = ė + Γ e, and the ONN input (e, ė[, q̇_d] per joint) scaled onto [−1, 1] and clipped.
+    Also the logged tracking error q_d ⊖ q and the observer's output error e1 = y − x̂1 for its first step."""
+    m, subtract_z = int(S[INPUTS, 0]), S[SUBTRACT_Z, 0] != 0.0
+    for j in range(S.shape[1]):
+        e = R[k, 0, j] - S[Y, j]
+        ed = R[k, 1, j] - S[X2, j]
+        a = R[k, 2, j] + S[KD, j] * ed + S[KP, j] * e
+        if subtract_z:
+            a = a - S[Z, j]
+        S[ACMD, j] = a
+        S[SLIDE, j] = ed + S[GAMMA, j] * e
+        for c in range(m):
+            x = e if c == 0 else (ed if c == 1 else R[k, 1, j])
+            i = j * m + c
+            u = (2.0 * x - NET[0, i]) / NET[1, i]
+            if u < -1.0:
+                u = -1.0
+            if u > 1.0:
+                u = 1.0
+            unit[i] = u
+        S[TRACKING, j] = R[k, 0, j] - S[Q, j]
+        e1 = S[Y, j] - S[X1, j]
+        S[E1, j] = e1
+        S[ABS_E1, j] = abs(e1)
 
-    @njit(cache=True)
-    def chebyshev_nodes(theta, orders, indices, table, psi):
-        """Ψ[i, j] = Π_c T_{α_ic}(x_jc), T_o(x) = cos(o θ) with θ = arccos x, multiplied in input order."""
-        groups, inputs = table.shape[1], table.shape[2]
-        for o in range(table.shape[0]):
-            for j in range(groups):
-                for c in range(inputs):
-                    table[o, j, c] = np.cos(orders[o] * theta[j * inputs + c])
-        for i in range(indices.shape[0]):
-            for j in range(groups):
-                p = table[indices[i, 0], j, 0]
-                for c in range(1, inputs):
-                    p = p * table[indices[i, c], j, c]
-                psi[i, j] = p
 
-    @njit(cache=True)
-    def learn(S, W, psi, P, C):
-        """After the output f_ONN (row OUT) was taken: a_cmd += f_ONN for the acceleration output,
-        then W += dt η Ψ sᵀ (eq. 22-23)."""
-        n, lr = S.shape[1], P[P_LEARNING]
-        if C[C_ACCELERATION_OUTPUT]:
-            for j in range(n):
-                S[ACMD, j] = S[ACMD, j] + S[OUT, j]
-        if C[C_NETWORK] == PER_JOINT:
-            for j in range(n):
-                s = S[SLIDE, j]
-                for i in range(W.shape[1]):
-                    W[j, i] = W[j, i] + lr * (s * psi[i, j])
-        else:
-            for i in range(W.shape[0]):
-                p = psi[i, 0]
-                for j in range(n):
-                    W[i, j] = W[i, j] + lr * (p * S[SLIDE, j])
+@njit(cache=True)
+def chebyshev_nodes(theta, indices, table, psi):
+    """Ψ[i, g] = Π_c T_{α_ic}(x_gc) for each group g of inputs (the one network, or joint g's),
+    T_o(x) = cos(o θ) with θ = arccos x, multiplied in input order as NumPy's prod does."""
+    groups, inputs = table.shape[1], table.shape[2]
+    for o in range(table.shape[0]):
+        for g in range(groups):
+            for c in range(inputs):
+                table[o, g, c] = np.cos(float(o) * theta[g * inputs + c])
+    for i in range(indices.shape[0]):
+        for g in range(groups):
+            p = table[indices[i, 0], g, 0]
+            for c in range(1, inputs):
+                p = p * table[indices[i, c], g, c]
+            psi[i, g] = p
 
-    @njit(cache=True)
-    def per_joint_network(S, theta, orders, indices, table, psi, W, P, C):
-        """Per-joint networks in one kernel: nodes, output f_j = Σ_i W[j, i] Ψ[i, j] summed in node order
-        (what np.einsum("jn,nj->j") does on these layouts), then learning."""
-        chebyshev_nodes(theta, orders, indices, table, psi)
-        for j in range(S.shape[1]):
-            total = 0.0
+
+@njit(cache=True)
+def learn(S, W, psi):
+    """After the output f_ONN (row OUT) was taken: a_cmd += f_ONN for the acceleration output,
+    then W += dt η Ψ sᵀ (eq. 22-23)."""
+    n, lr = S.shape[1], S[LEARNING, 0]
+    if S[ACCELERATION_OUTPUT, 0] != 0.0:
+        for j in range(n):
+            S[ACMD, j] = S[ACMD, j] + S[OUT, j]
+    if S[NETWORK, 0] == PER_JOINT:
+        for j in range(n):
+            s = S[SLIDE, j]
             for i in range(W.shape[1]):
-                total = total + W[j, i] * psi[i, j]
-            S[OUT, j] = total
-        learn(S, W, psi, P, C)
+                W[j, i] = W[j, i] + lr * (s * psi[i, j])
+    else:
+        for i in range(W.shape[0]):
+            p = psi[i, 0]
+            for j in range(n):
+                W[i, j] = W[i, j] + lr * (p * S[SLIDE, j])
 
-    @njit(cache=True)
-    def disturbance(S, U, C, t):
-        """TE = τ − d(t, q_s, v_s): the uncertainty terms summed in the plant's order (row TH: tanh(v_s / ε))."""
+
+@njit(cache=True)
+def per_joint_network(S, theta, indices, table, psi, W):
+    """Per-joint networks in one kernel: nodes, the output f_j = Σ_i W[j, i] Ψ[i, j] summed in node
+    order (what np.einsum("jn,nj->j") does on these layouts; checked by the probe), then learning."""
+    chebyshev_nodes(theta, indices, table, psi)
+    for j in range(S.shape[1]):
+        total = 0.0
+        for i in range(W.shape[1]):
+            total = total + W[j, i] * psi[i, j]
+        S[OUT, j] = total
+    learn(S, W, psi)
+
+
+@njit(cache=True)
+def disturbance(S, t):
+    """TE = τ − d(t, q_s, v_s): the uncertainty terms summed in the plant's order (row TH: tanh(v_s / ε))."""
+    for j in range(S.shape[1]):
+        total = 0.0
+        for term in range(int(S[TERMS, 0])):
+            r = UNCERTAINTY + 4 * term
+            kind = S[r, 0]
+            if kind == QUADRATIC:
+                value = S[r + 1, j] * S[QS, j] * S[QS, j]
+            elif kind == VELOCITY_SINE:
+                value = S[r + 1, j] * np.sin(S[r + 2, j] * S[VS, j])
+            elif kind == VISCOUS_COULOMB:
+                value = S[r + 1, j] * S[VS, j] + S[r + 2, j] * S[TH, j]
+            else:
+                value = S[r + 1, j] * np.sin(S[r + 2, j] * t + S[r + 3, j])
+            total = total + value
+        S[TE, j] = S[TAU, j] - total
+
+
+@njit(cache=True)
+def stage_torque(S, t):
+    """The stage's TE, or with Coulomb friction its tanh argument v_s / ε (row ARG; TE once NumPy's tanh is known)."""
+    if S[COULOMB, 0] != 0.0:
         for j in range(S.shape[1]):
-            total = 0.0
-            for term in range(C[C_TERMS]):
-                kind, r = C[C_KINDS + term], 3 * term
-                if kind == QUADRATIC:
-                    value = U[r, j] * S[QS, j] * S[QS, j]
-                elif kind == VELOCITY_SINE:
-                    value = U[r, j] * np.sin(U[r + 1, j] * S[VS, j])
-                elif kind == VISCOUS_COULOMB:
-                    value = U[r, j] * S[VS, j] + U[r + 1, j] * S[TH, j]
-                else:
-                    value = U[r, j] * np.sin(U[r + 1, j] * t + U[r + 2, j])
-                total = total + value
-            S[TE, j] = S[TAU, j] - total
+            S[ARG, j] = S[VS, j] / S[SMOOTHING, j]
+    else:
+        disturbance(S, t)
 
-    @njit(cache=True)
-    def stage_torque(S, U, C, P, t):
-        """The stage's TE, or with Coulomb friction its tanh argument v_s / ε (row ARG; TE once NumPy's tanh is known)."""
-        if C[C_COULOMB]:
-            for j in range(S.shape[1]):
-                S[ARG, j] = S[VS, j] / P[P_SMOOTHING]
+
+@njit(cache=True)
+def rk4_begin(S, t):
+    """Stage 1 of a plant step at time t: the state itself."""
+    for j in range(S.shape[1]):
+        S[QS, j] = S[Q, j]
+        S[VS, j] = S[V, j]
+    stage_torque(S, t)
+
+
+@njit(cache=True)
+def apply_torque(S, rnea_tau, L, k, t):
+    """τ = RNEA (+ f_ONN for the torque output) saturated to ±limit (counted), the tick's log row,
+    and the first stage of the plant step at time t."""
+    add_output = S[NETWORK, 0] != NO_NETWORK and S[ACCELERATION_OUTPUT, 0] == 0.0
+    for j in range(S.shape[1]):
+        tau = rnea_tau[j] + S[OUT, j] if add_output else rnea_tau[j]
+        bound = S[LIMIT, j]
+        if abs(tau) > bound:
+            S[SATURATED, j] += 1.0
+        if tau > bound:
+            tau = bound
+        elif tau < -bound:
+            tau = -bound
+        S[TAU, j] = tau
+        L[LOG_Q, k, j] = S[Q, j]
+        L[LOG_V, k, j] = S[V, j]
+        L[LOG_Y, k, j] = S[Y, j]
+        L[LOG_X2, k, j] = S[X2, j]
+        L[LOG_Z, k, j] = S[Z, j]
+        L[LOG_TAU, k, j] = tau
+        L[LOG_E, k, j] = S[TRACKING, j]
+    rk4_begin(S, t)
+
+
+@njit(cache=True)
+def rk4_stage(S, a, stage, t):
+    """Take stage ``stage``'s acceleration a; form the next stage (at time t) or, after the fourth, the new
+    state and then the first stage of the next plant step (at time t). Returns whether every |q|, |q̇|
+    < BOUND (False for NaN)."""
+    n, dt = S.shape[1], S[PLANT_STEP, 0]
+    half = 0.5 * dt
+    if stage == 0:
+        for j in range(n):
+            S[A1, j] = a[j]
+            S[V2, j] = S[V, j] + half * a[j]
+            S[QS, j] = S[Q, j] + half * S[V, j]
+            S[VS, j] = S[V2, j]
+    elif stage == 1:
+        for j in range(n):
+            S[A2, j] = a[j]
+            S[V3, j] = S[V, j] + half * a[j]
+            S[QS, j] = S[Q, j] + half * S[V2, j]
+            S[VS, j] = S[V3, j]
+    elif stage == 2:
+        for j in range(n):
+            S[A3, j] = a[j]
+            S[V4, j] = S[V, j] + dt * a[j]
+            S[QS, j] = S[Q, j] + dt * S[V3, j]
+            S[VS, j] = S[V4, j]
+    else:
+        sixth = dt / 6.0
+        bounded = True
+        for j in range(n):
+            q = S[Q, j] + sixth * (S[V, j] + 2.0 * (S[V2, j] + S[V3, j]) + S[V4, j])
+            v = S[V, j] + sixth * (S[A1, j] + 2.0 * (S[A2, j] + S[A3, j]) + a[j])
+            S[Q, j] = q
+            S[V, j] = v
+            if not (-BOUND < q < BOUND and -BOUND < v < BOUND):
+                bounded = False
+        rk4_begin(S, t)
+        return bounded
+    stage_torque(S, t)
+    return True
+
+
+@njit(cache=True)
+def observer_step(S, nominal_acceleration, root, last):
+    """One internal observer step (sliding_mode.py) from e1 (row E1), f(y, x̂2, τ) and, for the TOSM,
+    root = |e1|^(1/3). Then e1 for the next step, or after the last step y ← the new sample (ideal sensor)."""
+    h = S[OBSERVER_STEP, 0]
+    hh = 0.5 * h * h
+    third_order, taylor = S[THIRD_ORDER, 0] != 0.0, S[TAYLOR, 0] != 0.0
+    for j in range(S.shape[1]):
+        nominal = nominal_acceleration[j] + S[Z, j]
+        sign = np.sign(S[E1, j])
+        if third_order:
+            u1 = S[K1, j] * root[j] * root[j] * sign
+            u2 = S[K2, j] * root[j] * sign
+            u3 = S[K3, j] * sign
+        else:  # SOSM
+            u1 = S[K1, j] * np.sqrt(S[ABS_E1, j]) * sign
+            u2 = S[K2, j] * sign
+            u3 = 0.0
+        position_rate = S[X2, j] + u1
+        velocity_rate = nominal + u2
+        if taylor:
+            position_step = h * position_rate + hh * velocity_rate
+            velocity_step = h * velocity_rate + (hh * u3 if third_order else 0.0)
         else:
-            disturbance(S, U, C, t)
-
-    @njit(cache=True)
-    def rk4_begin(S, U, C, P, t):
-        """Stage 1 of a plant step at time t: the state itself."""
-        for j in range(S.shape[1]):
-            S[QS, j] = S[Q, j]
-            S[VS, j] = S[V, j]
-        stage_torque(S, U, C, P, t)
-
-    @njit(cache=True)
-    def apply_torque(S, rnea_tau, L, k, R, U, C, P, t):
-        """τ = RNEA (+ f_ONN for the torque output) saturated to ±limit (counted), the tick's log row,
-        and the first stage of the plant step at time t."""
-        add_output = C[C_NETWORK] != NO_NETWORK and not C[C_ACCELERATION_OUTPUT]
-        for j in range(S.shape[1]):
-            tau = rnea_tau[j] + S[OUT, j] if add_output else rnea_tau[j]
-            bound = S[LIMIT, j]
-            if abs(tau) > bound:
-                S[SATURATED, j] += 1.0
-            if tau > bound:
-                tau = bound
-            elif tau < -bound:
-                tau = -bound
-            S[TAU, j] = tau
-            L[LOG_Q, k, j] = S[Q, j]
-            L[LOG_V, k, j] = S[V, j]
-            L[LOG_Y, k, j] = S[Y, j]
-            L[LOG_X2, k, j] = S[X2, j]
-            L[LOG_Z, k, j] = S[Z, j]
-            L[LOG_TAU, k, j] = tau
-            L[LOG_E, k, j] = R[k, 0, j] - S[Q, j]
-        rk4_begin(S, U, C, P, t)
-
-    @njit(cache=True)
-    def rk4_stage(S, a, stage, t, U, C, P):
-        """Take stage ``stage``'s acceleration a; form the next stage (at time t) or, after the fourth, the new
-        state, and then the first stage of the next plant step (at time t). Returns whether every |q|, |q̇|
-        < BOUND (False for NaN)."""
-        n, dt = S.shape[1], P[P_PLANT_STEP]
-        half = 0.5 * dt
-        if stage == 0:
-            for j in range(n):
-                S[A1, j] = a[j]
-                S[V2, j] = S[V, j] + half * a[j]
-                S[QS, j] = S[Q, j] + half * S[V, j]
-                S[VS, j] = S[V2, j]
-        elif stage == 1:
-            for j in range(n):
-                S[A2, j] = a[j]
-                S[V3, j] = S[V, j] + half * a[j]
-                S[QS, j] = S[Q, j] + half * S[V2, j]
-                S[VS, j] = S[V3, j]
-        elif stage == 2:
-            for j in range(n):
-                S[A3, j] = a[j]
-                S[V4, j] = S[V, j] + dt * a[j]
-                S[QS, j] = S[Q, j] + dt * S[V3, j]
-                S[VS, j] = S[V4, j]
+            position_step = h * position_rate
+            velocity_step = h * velocity_rate
+        S[X1, j] = S[X1, j] + position_step
+        S[X2, j] = S[X2, j] + velocity_step
+        if third_order:
+            S[Z, j] = S[Z, j] + h * u3
+        if last:
+            S[Y, j] = S[Q, j]
         else:
-            sixth = dt / 6.0
-            bounded = True
-            for j in range(n):
-                q = S[Q, j] + sixth * (S[V, j] + 2.0 * (S[V2, j] + S[V3, j]) + S[V4, j])
-                v = S[V, j] + sixth * (S[A1, j] + 2.0 * (S[A2, j] + S[A3, j]) + a[j])
-                S[Q, j] = q
-                S[V, j] = v
-                if not (-BOUND < q < BOUND and -BOUND < v < BOUND):
-                    bounded = False
-            rk4_begin(S, U, C, P, t)
-            return bounded
-        stage_torque(S, U, C, P, t)
-        return True
-
-    @njit(cache=True)
-    def observer_error(S, nominal_acceleration):
-        """f(y, x̂2, τ) + ẑ and the output error e1 = y − x̂1 with its magnitude."""
-        for j in range(S.shape[1]):
-            S[NOMINAL, j] = nominal_acceleration[j] + S[Z, j]
             e1 = S[Y, j] - S[X1, j]
             S[E1, j] = e1
             S[ABS_E1, j] = abs(e1)
 
-    @njit(cache=True)
-    def observer_step(S, O, root, C, P, last):
-        """One internal observer step (sliding_mode.py); after the last, y ← the new sample (ideal sensor)."""
-        h = P[P_OBSERVER_STEP]
-        hh = 0.5 * h * h
-        third_order, taylor = C[C_THIRD_ORDER], C[C_TAYLOR]
-        for j in range(S.shape[1]):
-            sign = np.sign(S[E1, j])
-            if third_order:  # TOSM, root = |e1|^(1/3)
-                u1 = O[0, j] * root[j] * root[j] * sign
-                u2 = O[1, j] * root[j] * sign
-                u3 = O[2, j] * sign
-            else:  # SOSM
-                u1 = O[0, j] * np.sqrt(S[ABS_E1, j]) * sign
-                u2 = O[1, j] * sign
-                u3 = 0.0
-            position_rate = S[X2, j] + u1
-            velocity_rate = S[NOMINAL, j] + u2
-            if taylor:
-                position_step = h * position_rate + hh * velocity_rate
-                velocity_step = h * velocity_rate + (hh * u3 if third_order else 0.0)
-            else:
-                position_step = h * position_rate
-                velocity_step = h * velocity_rate
-            S[X1, j] = S[X1, j] + position_step
-            S[X2, j] = S[X2, j] + velocity_step
-            if third_order:
-                S[Z, j] = S[Z, j] + h * u3
-            if last:
-                S[Y, j] = S[Q, j]
 
-    @njit(cache=True)
-    def probe(x, W, psi):
-        """The kernels' sin, cos, sqrt and node-order sum, for the check against NumPy's."""
-        out = np.empty((3, x.shape[0]))
-        for i in range(x.shape[0]):
-            out[0, i] = np.sin(x[i])
-            out[1, i] = np.cos(x[i])
-            out[2, i] = np.sqrt(abs(x[i]))
-        sums = np.empty(W.shape[0])
-        for j in range(W.shape[0]):
-            total = 0.0
-            for i in range(W.shape[1]):
-                total = total + W[j, i] * psi[i, j]
-            sums[j] = total
-        return out, sums
-
-    return dict(locals())
+@njit(cache=True)
+def probe(x, W, psi):
+    """The kernels' sin, cos, sqrt and node-order sum, for the check against NumPy's."""
+    out = np.empty((3, x.shape[0]))
+    for i in range(x.shape[0]):
+        out[0, i] = np.sin(x[i])
+        out[1, i] = np.cos(x[i])
+        out[2, i] = np.sqrt(abs(x[i]))
+    sums = np.empty(W.shape[0])
+    for j in range(W.shape[0]):
+        total = 0.0
+        for i in range(W.shape[1]):
+            total = total + W[j, i] * psi[i, j]
+        sums[j] = total
+    return out, sums
 
 
-_KERNELS: dict | None = None
 _PROBE_RESULT: str | None = None
-
-
-def kernels() -> dict:
-    """The compiled kernels (compiled on first use, then loaded from numba's on-disk cache)."""
-    global _KERNELS
-    if _KERNELS is None:
-        _KERNELS = _kernels()
-    return _KERNELS
 
 
 def _kernels_match_numpy() -> str | None:
@@ -330,7 +338,7 @@ def _kernels_match_numpy() -> str | None:
         rng = np.random.default_rng(0)
         x = np.concatenate([rng.uniform(-4.0, 4.0, 4000), rng.uniform(-40.0, 40.0, 4000)])
         W, psi = rng.standard_normal((7, 300)), rng.standard_normal((300, 7))
-        values, sums = kernels()["probe"](x, W, psi)
+        values, sums = probe(x, W, psi)
         checks = list(zip(("sin", "cos", "sqrt"), values, (np.sin(x), np.cos(x), np.sqrt(np.abs(x)))))
         checks.append(("einsum", sums, np.einsum("jn,nj->j", W, psi)))
         bad = [name for name, ours, numpy_s in checks if not np.array_equal(ours, numpy_s)]
@@ -340,9 +348,16 @@ def _kernels_match_numpy() -> str | None:
 
 def unsupported_reason(plant: Plant, observer: Observer, controller: Controller, sensor: PositionSensor) -> str | None:
     """Why these blocks cannot run on the compiled loop, or None if they can."""
-    if njit is None:
+    if not HAVE_NUMBA:
         return "numba is not installed"
-    for what, model in (("plant", plant.model), ("controller", controller_model(controller))):
+    if type(plant) is not Plant or type(plant.uncertainty) is not Uncertainty:
+        return f"plant {type(plant).__name__} with {type(plant.uncertainty).__name__} has no kernel"
+    if type(controller) not in (ComputedTorqueController, ObserverCompensatedController, OnnCompensatedController):
+        return f"controller {type(controller).__name__} has no kernel"
+    if type(observer) not in (TosmObserver, SosmObserver):
+        return f"observer {type(observer).__name__} has no kernel (TOSM and SOSM do)"
+    for what, model in (("plant", plant.model), ("controller", controller_model(controller)),
+                        ("observer", observer.model)):
         pin_model = model.model
         if model.nq != model.nv or any(pin_model.joints[j].nq != pin_model.joints[j].nv
                                        for j in range(1, pin_model.njoints)):
@@ -358,14 +373,11 @@ def unsupported_reason(plant: Plant, observer: Observer, controller: Controller,
         if isinstance(term, PositionQuadraticFriction) and not np.array_equal(
                 term.position_indices, np.arange(plant.model.nv)):
             return "position friction on a subset of the configuration"
-    if type(observer) not in (TosmObserver, SosmObserver):
-        return f"observer {type(observer).__name__} has no kernel (TOSM and SOSM do)"
     if observer.discretisation not in ("taylor", "euler"):
         return f'observer discretisation "{observer.discretisation}" has no kernel (taylor and euler do)'
-    if type(controller) not in (ComputedTorqueController, ObserverCompensatedController, OnnCompensatedController):
-        return f"controller {type(controller).__name__} has no kernel"
-    if isinstance(controller, OnnCompensatedController) and type(controller.network) not in (
-            OrthogonalNeuralNetwork, PerJointNetworks):
+    if isinstance(controller, OnnCompensatedController) and (
+            type(controller.network) not in (OrthogonalNeuralNetwork, PerJointNetworks)
+            or type(controller.network.basis) is not ChebyshevBasis):
         return f"network {type(controller.network).__name__} has no kernel"
     if not sensor.is_ideal:
         return "the sensor quantises, adds noise, delays or injects faults (the compiled loop has the ideal sensor)"
@@ -377,26 +389,42 @@ def controller_model(controller: Controller):
     return controller.model if isinstance(controller, ComputedTorqueController) else controller.computed_torque.model
 
 
-def _uncertainty_arrays(plant: Plant) -> tuple[np.ndarray, list[int], float]:
-    """(U, kinds, ε): three parameter rows per term and the terms' kinds, in the plant's order."""
-    terms, nv = plant.uncertainty.terms, plant.model.nv
-    U = np.zeros((3 * max(1, len(terms)), nv))
-    kinds, smoothing = [], 1.0
+def _settings(S: np.ndarray, plant: Plant, observer, controller, *, plant_step: float, control_period: float,
+              torque_limit: np.ndarray | None) -> None:
+    """Write the blocks' gains, limits, steps, flags and uncertainty terms into the settings rows of S."""
+    ctc = controller if isinstance(controller, ComputedTorqueController) else controller.computed_torque
+    S[KP], S[KD] = ctc.kp, ctc.kd
+    S[SUBTRACT_Z] = isinstance(controller, ObserverCompensatedController)
+    if isinstance(controller, OnnCompensatedController):
+        network = controller.network
+        S[GAMMA] = controller.sliding_gain
+        S[INPUTS] = controller._per_joint
+        S[NETWORK] = PER_JOINT if isinstance(network, PerJointNetworks) else SINGLE
+        S[ACCELERATION_OUTPUT] = controller.output == "acceleration"
+        S[LEARNING] = control_period * network.learning_rate
+    else:
+        S[NETWORK] = NO_NETWORK
+    S[LIMIT] = np.inf if torque_limit is None else torque_limit
+    S[K1], S[K2] = observer.k1, observer.k2
+    S[THIRD_ORDER] = isinstance(observer, TosmObserver)
+    if isinstance(observer, TosmObserver):
+        S[K3] = observer.k3
+    S[TAYLOR] = observer.discretisation == "taylor"
+    S[OBSERVER_STEP] = control_period / observer.substeps  # as SlidingModeObserver.update computes h
+    S[PLANT_STEP] = plant_step
+    terms = plant.uncertainty.terms
+    S[TERMS] = len(terms)
     for i, term in enumerate(terms):
-        rows = U[3 * i:3 * i + 3]
+        kind, *rows = S[UNCERTAINTY + 4 * i:UNCERTAINTY + 4 * i + 4]
         if isinstance(term, PositionQuadraticFriction):
-            kinds.append(QUADRATIC)
-            rows[0] = term.coefficients
+            kind[:], rows[0][:] = QUADRATIC, term.coefficients
         elif isinstance(term, VelocitySineDisturbance):
-            kinds.append(VELOCITY_SINE)
-            rows[0], rows[1] = term.amplitude, term.frequency
+            kind[:], rows[0][:], rows[1][:] = VELOCITY_SINE, term.amplitude, term.frequency
         elif isinstance(term, ViscousCoulombFriction):
-            kinds.append(VISCOUS_COULOMB)
-            rows[0], rows[1], smoothing = term.viscous, term.coulomb, term.smoothing
+            kind[:], rows[0][:], rows[1][:] = VISCOUS_COULOMB, term.viscous, term.coulomb
+            S[COULOMB], S[SMOOTHING] = 1.0, term.smoothing
         else:
-            kinds.append(LOAD)
-            rows[0], rows[1], rows[2] = term.amplitude, term.angular_frequency, term.phase
-    return U, kinds, smoothing
+            kind[:], rows[0][:], rows[1][:], rows[2][:] = LOAD, term.amplitude, term.angular_frequency, term.phase
 
 
 def run_compiled(
@@ -430,67 +458,39 @@ def run_compiled(
     state, observer estimates, network weights); ``saturated`` gets the
     per-joint counts of saturated ticks.
     """
-    K = kernels()
-    control_errors, chebyshev_nodes, learn = K["control_errors"], K["chebyshev_nodes"], K["learn"]
-    per_joint_network, apply_torque, rk4_stage = K["per_joint_network"], K["apply_torque"], K["rk4_stage"]
-    disturbance, observer_error, observer_step = K["disturbance"], K["observer_error"], K["observer_step"]
     aba, rnea, world = pin.aba, pin.rnea, pin.Convention.WORLD
-    arccos, cbrt, tanh, matmul = np.arccos, np.cbrt, np.tanh, np.matmul
-
-    true_model, nominal_model = plant.model.model, controller_model(controller).model
-    true_data, nominal_data = true_model.createData(), nominal_model.createData()
+    arccos, cbrt, tanh, dot = np.arccos, np.cbrt, np.tanh, np.dot
+    true_model, control_model, observer_model = plant.model.model, controller_model(controller).model, \
+        observer.model.model
+    true_data, control_data, observer_data = (m.createData() for m in (true_model, control_model, observer_model))
     nv = plant.model.nv
 
-    # -- the state, the reference and the settings the kernels read
-    S = np.zeros((STATE_ROWS, nv))
+    S = np.zeros((UNCERTAINTY + 4 * len(plant.uncertainty.terms), nv))
+    _settings(S, plant, observer, controller, plant_step=plant_step, control_period=control_period,
+              torque_limit=torque_limit)
     S[Q], S[V] = plant.position, plant.velocity
     S[Y] = S[X1] = plant.position  # the ideal sensor's first sample, the observer's initial x̂1
     S[X2] = observer_velocity
-    S[LIMIT] = np.inf if torque_limit is None else torque_limit
     R = np.ascontiguousarray(np.stack([reference_q, reference_velocity, reference_acceleration], axis=1))
-    U, kinds, smoothing = _uncertainty_arrays(plant)
-    C = np.zeros(C_KINDS + len(kinds), dtype=np.int64)
-    C[C_KINDS:] = kinds
-    C[C_TERMS] = len(kinds)
-    C[C_COULOMB] = VISCOUS_COULOMB in kinds
-    P = np.zeros(4)
-    P[P_PLANT_STEP], P[P_OBSERVER_STEP], P[P_SMOOTHING] = plant_step, control_period / observer.substeps, smoothing
 
-    ctc = controller if isinstance(controller, ComputedTorqueController) else controller.computed_torque
-    G = np.zeros((3, nv))
-    G[0], G[1] = ctc.kp, ctc.kd
-    C[C_SUBTRACT_Z] = isinstance(controller, ObserverCompensatedController)
     network = controller.network if isinstance(controller, OnnCompensatedController) else None
     NET, unit = np.ones((2, 1)), np.zeros(1)
     if network is not None:
         per_joint = isinstance(network, PerJointNetworks)
         m = controller._per_joint
-        C[C_INPUTS], C[C_NETWORK] = m, PER_JOINT if per_joint else SINGLE
-        C[C_ACCELERATION_OUTPUT] = controller.output == "acceleration"
-        G[2] = controller.sliding_gain
-        P[P_LEARNING] = control_period * network.learning_rate
         lower, upper = network.input_lower.ravel(), network.input_upper.ravel()
-        NET, unit = np.stack([lower + upper, upper - lower]), np.zeros(m * nv)
+        NET, unit = np.stack([lower + upper, upper - lower]), np.zeros(m * nv)  # as scale_to_unit forms them
         groups, inputs = (nv, m) if per_joint else (1, m * nv)
-        orders = np.arange(network.basis.order + 1, dtype=float)
         table = np.empty((network.basis.order + 1, groups, inputs))
         psi = np.empty((network.basis.size, groups))
         psi_single, out = psi[:, 0], S[OUT]
         indices = np.ascontiguousarray(network.basis.indices, dtype=np.int64)
         W = network.weights
-
-    C[C_THIRD_ORDER] = third_order = isinstance(observer, TosmObserver)
-    C[C_TAYLOR] = observer.discretisation == "taylor"
-    O = np.zeros((3, nv))
-    O[0], O[1] = observer.k1, observer.k2
-    if third_order:
-        O[2] = observer.k3
-    observer_substeps, last_substep = observer.substeps, observer.substeps - 1
-
-    # Rows the Pinocchio calls read (views: the kernels update them in place).
+    # Rows the Pinocchio and NumPy calls read or write (views: the kernels update them in place).
     y, x2, tau, a_cmd, q, v, qs, vs, te = S[Y], S[X2], S[TAU], S[ACMD], S[Q], S[V], S[QS], S[VS], S[TE]
     arg, th, abs_e1 = S[ARG], S[TH], S[ABS_E1]
-    coulomb = bool(C[C_COULOMB])
+    coulomb, third_order = bool(S[COULOMB, 0]), bool(S[THIRD_ORDER, 0])
+    observer_substeps, last_substep = observer.substeps, observer.substeps - 1
     report_every = max(1, ticks // 200)
     half = 0.5 * plant_step
     t_plant = 0.0
@@ -498,15 +498,15 @@ def run_compiled(
     try:
         for k in range(ticks):
             # controller: τ_k from y_k, x̂2 (and ẑ), the reference at t_k
-            control_errors(S, R, k, G, NET, unit, C)
+            control_errors(S, R, k, NET, unit)
             if network is not None:
                 if per_joint:
-                    per_joint_network(S, arccos(unit), orders, indices, table, psi, W, P, C)
+                    per_joint_network(S, arccos(unit), indices, table, psi, W)
                 else:
-                    chebyshev_nodes(arccos(unit), orders, indices, table, psi)
-                    matmul(psi_single, W, out=out)
-                    learn(S, W, psi, P, C)
-            apply_torque(S, rnea(nominal_model, nominal_data, y, x2, a_cmd), log_block, k, R, U, C, P, t_plant)
+                    chebyshev_nodes(arccos(unit), indices, table, psi)
+                    dot(psi_single, W, out=out)  # the BLAS product of psi @ W
+                    learn(S, W, psi)
+            apply_torque(S, rnea(control_model, control_data, y, x2, a_cmd), log_block, k, t_plant)
             if monitor is not None:
                 monitor(times[k], q.copy(), reference_q[k])
 
@@ -515,24 +515,30 @@ def run_compiled(
                 t = t_plant
                 t_half, t_plant = t + half, t + plant_step
                 if coulomb:  # each stage's tanh(v_s / ε) by NumPy, then its torque
-                    for stage, t_stage, t_next in ((0, t, t_half), (1, t_half, t_half), (2, t_half, t_plant),
-                                                   (3, t_plant, t_plant)):
-                        tanh(arg, out=th)
-                        disturbance(S, U, C, t_stage)
-                        bounded = rk4_stage(S, aba(true_model, true_data, qs, vs, te, world), stage, t_next,
-                                            U, C, P)
+                    tanh(arg, out=th)
+                    disturbance(S, t)
+                    rk4_stage(S, aba(true_model, true_data, qs, vs, te, world), 0, t_half)
+                    tanh(arg, out=th)
+                    disturbance(S, t_half)
+                    rk4_stage(S, aba(true_model, true_data, qs, vs, te, world), 1, t_half)
+                    tanh(arg, out=th)
+                    disturbance(S, t_half)
+                    rk4_stage(S, aba(true_model, true_data, qs, vs, te, world), 2, t_plant)
+                    tanh(arg, out=th)
+                    disturbance(S, t_plant)
+                    bounded = rk4_stage(S, aba(true_model, true_data, qs, vs, te, world), 3, t_plant)
                 else:
-                    rk4_stage(S, aba(true_model, true_data, qs, vs, te, world), 0, t_half, U, C, P)
-                    rk4_stage(S, aba(true_model, true_data, qs, vs, te, world), 1, t_half, U, C, P)
-                    rk4_stage(S, aba(true_model, true_data, qs, vs, te, world), 2, t_plant, U, C, P)
-                    bounded = rk4_stage(S, aba(true_model, true_data, qs, vs, te, world), 3, t_plant, U, C, P)
+                    rk4_stage(S, aba(true_model, true_data, qs, vs, te, world), 0, t_half)
+                    rk4_stage(S, aba(true_model, true_data, qs, vs, te, world), 1, t_half)
+                    rk4_stage(S, aba(true_model, true_data, qs, vs, te, world), 2, t_plant)
+                    bounded = rk4_stage(S, aba(true_model, true_data, qs, vs, te, world), 3, t_plant)
             if not bounded:
                 check_state(t_plant, q.copy(), v.copy())
 
             # observer: from x̂(t_k) to x̂(t_k+1) with y_k and τ_k held; then y ← y_k+1
             for sub in range(observer_substeps):
-                observer_error(S, aba(nominal_model, nominal_data, y, x2, tau, world))
-                observer_step(S, O, cbrt(abs_e1) if third_order else abs_e1, C, P, sub == last_substep)
+                observer_step(S, aba(observer_model, observer_data, y, x2, tau, world),
+                              cbrt(abs_e1) if third_order else abs_e1, sub == last_substep)
             if progress is not None and (k + 1) % report_every == 0:
                 progress(report_every)
     except SimulationDiverged as err:

@@ -105,9 +105,14 @@ class SimulationLog:
         return self.velocity - self.velocity_estimate
 
     def save_npz(self, path: str | Path) -> None:
-        """Write every time series, the joint names and the divergence status."""
+        """Write every time series, the joint names and the divergence status.
+
+        Uncompressed: zlib shrinks these float series by only about a third
+        (a 20 s paper run: 33 MB against 22 MB) and took longer to write
+        than the compiled loop takes to simulate them.
+        """
         arrays = {name: getattr(self, name) for name in self.array_names()}
-        np.savez_compressed(
+        np.savez(
             path,
             **arrays,
             joint_names=np.array(self.joint_names),
