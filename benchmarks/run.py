@@ -4,16 +4,22 @@
 
 Measures, in this one process, with time.perf_counter:
 
-1. for the paper arm, ``ur5`` and ``panda`` (robots/*.toml): the *bare*
-   cost per control tick of the Pinocchio calls one closed-loop tick makes
-   (per plant substep 4 ABA and 4 integrate for RK4; per observer substep
-   1 difference, 1 ABA and 1 integrate; the controller's 1 difference and
-   1 RNEA; the log's 1 difference), called directly in a tight loop on
-   states taken from a run; the framework's *full* step (Scenario.run of
-   the proposed controller with the TOSM observer: plant + observer + ONN +
-   controller + logging) divided by its ticks; and their ratio;
+1. for the paper arm, ``ur5`` and ``panda`` (robots/*.toml), per control tick:
+   * *bare*: the rigid-body calls one tick has to make, called directly in
+     a tight loop on states taken from a run: per plant substep 4 ABA (RK4),
+     per observer substep 1 ABA, and the controller's 1 RNEA. This is what
+     the compiled loop calls; the plain loop also calls Pinocchio's
+     integrate/difference (5 integrate and 3 difference per tick), timed
+     as *bare + geometry*;
+   * *full*: ``Scenario.run`` of the proposed controller with the TOSM
+     observer (plant + observer + ONN + controller + logging) divided by
+     its ticks, with the compiled engine and with the plain one;
+   * ratios: compiled full / bare (the issue's target ≤ 2), plain full /
+     (bare + geometry), and plain / compiled;
 2. the wall time of ``framework.studies.reproduce.reproduce`` (the four
-   20 s runs; 2 s runs with --quick);
+   20 s runs; 2 s runs with --quick), with the kernels already compiled,
+   and the one-off compilation of the kernels with an empty numba cache
+   (in a subprocess, which a first run after installing pays once);
 3. batched runs (framework/batch.py) of the proposed controller against
    ``pin.abaInParallel`` on the same batch of states, per scenario and tick,
    with 1 thread and with every CPU.
@@ -31,6 +37,8 @@ import json
 import os
 import platform
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -75,17 +83,18 @@ def repeat(function, repeats: int) -> tuple[float, float]:
     return min(values), statistics.median(values)
 
 
-def config_of(name: str, duration: float | None = None):
+def config_of(name: str, duration: float | None = None, engine: str = "auto"):
     config = load_config(ROBOTS / f"{name}.toml")
-    if duration is not None:
-        config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, duration=duration))
-    return config
+    simulation = dataclasses.replace(config.simulation, engine=engine,
+                                     **({"duration": duration} if duration is not None else {}))
+    return dataclasses.replace(config, simulation=simulation)
 
 
 # -- 1. single step ---------------------------------------------------------------
 
-def bare_tick(scenario: Scenario, states: dict, rounds: int) -> float:
-    """Seconds per tick of exactly the Pinocchio calls one tick makes, on the logged states."""
+def bare_tick(scenario: Scenario, states: dict, rounds: int, geometry: bool) -> float:
+    """Seconds per tick of the rigid-body calls one tick makes (with ``geometry``: also the plain
+    loop's integrate/difference calls), on the logged states."""
     sim, tosm = scenario.config.simulation, scenario.config.observers.tosm
     plant_substeps = substeps_per_tick(sim.control_period, sim.plant_step)
     observer_substeps = tosm.substeps
@@ -93,27 +102,39 @@ def bare_tick(scenario: Scenario, states: dict, rounds: int) -> float:
     true_data, nominal_data = true.createData(), nominal.createData()
     q, v, tau, y, x1, x2, qd, a = (states[k] for k in ("q", "v", "tau", "y", "x1", "x2", "qd", "a"))
     dq = 1e-5 * v
-    aba, rnea, integrate, difference = pin.aba, pin.rnea, pin.integrate, pin.difference
+    aba, rnea, integrate, difference, world = pin.aba, pin.rnea, pin.integrate, pin.difference, pin.Convention.WORLD
     count = len(q)
     start = time.perf_counter()
-    for _ in range(rounds):
-        for k in range(count):
-            for _ in range(plant_substeps):
-                aba(true, true_data, q[k], v[k], tau[k])
-                integrate(true, q[k], dq[k])
-                aba(true, true_data, q[k], v[k], tau[k])
-                integrate(true, q[k], dq[k])
-                aba(true, true_data, q[k], v[k], tau[k])
-                integrate(true, q[k], dq[k])
-                aba(true, true_data, q[k], v[k], tau[k])
-                integrate(true, q[k], dq[k])
-            for _ in range(observer_substeps):
-                difference(nominal, x1[k], y[k])
-                aba(nominal, nominal_data, y[k], x2[k], tau[k])
-                integrate(nominal, x1[k], dq[k])
-            difference(nominal, y[k], qd[k])
-            rnea(nominal, nominal_data, y[k], x2[k], a[k])
-            difference(true, q[k], qd[k])
+    if geometry:
+        for _ in range(rounds):
+            for k in range(count):
+                for _ in range(plant_substeps):
+                    aba(true, true_data, q[k], v[k], tau[k], world)
+                    integrate(true, q[k], dq[k])
+                    aba(true, true_data, q[k], v[k], tau[k], world)
+                    integrate(true, q[k], dq[k])
+                    aba(true, true_data, q[k], v[k], tau[k], world)
+                    integrate(true, q[k], dq[k])
+                    aba(true, true_data, q[k], v[k], tau[k], world)
+                    integrate(true, q[k], dq[k])
+                for _ in range(observer_substeps):
+                    difference(nominal, x1[k], y[k])
+                    aba(nominal, nominal_data, y[k], x2[k], tau[k], world)
+                    integrate(nominal, x1[k], dq[k])
+                difference(nominal, y[k], qd[k])
+                rnea(nominal, nominal_data, y[k], x2[k], a[k])
+                difference(true, q[k], qd[k])
+    else:
+        for _ in range(rounds):
+            for k in range(count):
+                for _ in range(plant_substeps):
+                    aba(true, true_data, q[k], v[k], tau[k], world)
+                    aba(true, true_data, q[k], v[k], tau[k], world)
+                    aba(true, true_data, q[k], v[k], tau[k], world)
+                    aba(true, true_data, q[k], v[k], tau[k], world)
+                for _ in range(observer_substeps):
+                    aba(nominal, nominal_data, y[k], x2[k], tau[k], world)
+                rnea(nominal, nominal_data, y[k], x2[k], a[k])
     return (time.perf_counter() - start) / (rounds * count)
 
 
@@ -129,23 +150,33 @@ def representative_states(scenario: Scenario, count: int = 64) -> dict:
 
 def single_step(name: str, quick: bool) -> dict:
     duration = 0.2 if quick else 0.5  # [s] of the timed full runs
-    scenario = Scenario.from_config(config_of(name, duration))
-    states = representative_states(Scenario(config_of(name, 0.05), scenario.true_model, scenario.nominal_model))
-    bare, bare_median = repeat(lambda: bare_tick(scenario, states, 20 if quick else 60), 5 if quick else 9)
-    ticks = int(duration / scenario.config.simulation.control_period + 1e-9) + 1
-    scenario.run("proposed", "tosm")  # warm up
+    scenarios = {engine: Scenario.from_config(config_of(name, duration, engine)) for engine in ("compiled", "plain")}
+    base = scenarios["compiled"]
+    states = representative_states(Scenario(config_of(name, 0.05), base.true_model, base.nominal_model))
+    rounds, repeats = (20, 5) if quick else (60, 9)
+    bare, bare_median = repeat(lambda: bare_tick(base, states, rounds, geometry=False), repeats)
+    bare_geometry, _ = repeat(lambda: bare_tick(base, states, rounds, geometry=True), repeats)
+    ticks = int(duration / base.config.simulation.control_period + 1e-9) + 1
+    full = {}
+    for engine, scenario in scenarios.items():
+        log = scenario.run("proposed", "tosm")  # warm up (and compile)
+        assert log.meta["engine"] == engine, log.meta
 
-    def full() -> float:
-        start = time.perf_counter()
-        scenario.run("proposed", "tosm")
-        return (time.perf_counter() - start) / ticks
+        def run(scenario=scenario) -> float:
+            start = time.perf_counter()
+            scenario.run("proposed", "tosm")
+            return (time.perf_counter() - start) / ticks
 
-    full_min, full_median = repeat(full, 3 if quick else 5)
-    return {"bare_us": 1e6 * bare, "bare_us_median": 1e6 * bare_median, "full_us": 1e6 * full_min,
-            "full_us_median": 1e6 * full_median, "full_to_bare_ratio": full_min / bare,
-            "full_to_bare_ratio_median": full_median / bare_median, "ticks_timed": ticks,
-            "onn": f"{scenario.config.onn.structure}/{scenario.config.onn.output}/{scenario.config.onn.basis}"
-                   f"{scenario.config.onn.order}"}
+        full[engine] = repeat(run, 3 if quick else 5)
+    (compiled, compiled_median), (plain, plain_median) = full["compiled"], full["plain"]
+    onn = base.config.onn
+    return {"bare_us": 1e6 * bare, "bare_us_median": 1e6 * bare_median, "bare_with_geometry_us": 1e6 * bare_geometry,
+            "full_us": 1e6 * compiled, "full_us_median": 1e6 * compiled_median,
+            "plain_full_us": 1e6 * plain, "plain_full_us_median": 1e6 * plain_median,
+            "full_to_bare_ratio": compiled / bare, "full_to_bare_ratio_median": compiled_median / bare_median,
+            "plain_full_to_bare_with_geometry_ratio": plain / bare_geometry,
+            "plain_to_compiled_ratio": plain / compiled, "ticks_timed": ticks,
+            "onn": f"{onn.structure}/{onn.output}/{onn.basis}{onn.order}"}
 
 
 # -- 2. reproduction ----------------------------------------------------------------
@@ -154,11 +185,27 @@ def reproduction(quick: bool) -> dict:
     duration = 2.0 if quick else None
     with tempfile.TemporaryDirectory() as out:
         start = time.perf_counter()
-        reproduce(Path(out), duration=duration, show_progress=False)
+        metrics = reproduce(Path(out), duration=duration, show_progress=False)
         wall = time.perf_counter() - start
     return {"wall_s": wall, "duration_s": duration or 20.0, "shortened": quick,
             "workers": os.cpu_count(), "target_s": TARGET_REPRODUCTION_S,
-            "wall_to_target_ratio": wall / TARGET_REPRODUCTION_S}
+            "wall_to_target_ratio": wall / TARGET_REPRODUCTION_S, "engines": metrics["engines"],
+            "kernel_compilation_s": kernel_compilation()}
+
+
+def kernel_compilation() -> float:
+    """Seconds a fresh process with an empty numba cache spends on a 1-tick run beyond one with the cache
+    filled: the one-off cost of compiling the kernels (a first run after installing pays it)."""
+    code = ("import time; t = time.perf_counter(); from framework.studies.reproduce import reproduce; "
+            "import tempfile, pathlib; reproduce(pathlib.Path(tempfile.mkdtemp()), duration=1e-4, workers=1, "
+            "show_progress=False); print(time.perf_counter() - t)")
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        cold = float(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                                    check=True).stdout.split()[-1])
+        warm = float(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                                    check=True).stdout.split()[-1])
+    return cold - warm
 
 
 # -- 3. batches -----------------------------------------------------------------------
@@ -223,12 +270,20 @@ def table(report: dict) -> str:
              "all figures: minimum over repeats",
              "",
              "1. one closed-loop tick (proposed controller, TOSM observer) [µs]",
-             f"{'robot':<12}{'bare pin calls':>16}{'full step':>12}{'full/bare':>11}   target ≤ {TARGET_STEP_RATIO:g}"]
+             f"{'robot':<12}{'bare':>8}{'compiled':>10}{'ratio':>7}   {'bare+geom':>10}{'plain':>8}{'ratio':>7}"
+             f"{'plain/compiled':>16}",
+             f"{'':<12}{'':>8}{'full':>10}{'':>7}   {'':>10}{'full':>8}"]
     for name, row in report["single_step"].items():
-        lines.append(f"{name:<12}{row['bare_us']:>16.1f}{row['full_us']:>12.1f}{row['full_to_bare_ratio']:>11.2f}")
+        lines.append(f"{name:<12}{row['bare_us']:>8.1f}{row['full_us']:>10.1f}{row['full_to_bare_ratio']:>7.2f}   "
+                     f"{row['bare_with_geometry_us']:>10.1f}{row['plain_full_us']:>8.1f}"
+                     f"{row['plain_full_to_bare_with_geometry_ratio']:>7.2f}{row['plain_to_compiled_ratio']:>16.2f}")
+    lines.append(f"   (compiled full / bare: target ≤ {TARGET_STEP_RATIO:g}; bare = the tick's ABA and RNEA calls, "
+                 "bare+geom = with the plain loop's integrate/difference calls)")
     rep = report["reproduction"]
     lines += ["", f"2. paper reproduction (4 runs of {rep['duration_s']:g} s{', SHORTENED by --quick' if rep['shortened'] else ''},"
-                  f" {rep['workers']} workers): {rep['wall_s']:.1f} s   target < {TARGET_REPRODUCTION_S:g} s (for 20 s runs)",
+                  f" {rep['workers']} workers, engines {sorted(set(rep['engines'].values()))}): {rep['wall_s']:.1f} s"
+                  f"   target < {TARGET_REPRODUCTION_S:g} s (for 20 s runs)",
+              f"   one-off kernel compilation with an empty numba cache: {rep['kernel_compilation_s']:.1f} s",
               "", "3. batched proposed/TOSM step vs pin.abaInParallel on the same batch [µs per scenario]",
               f"{'robot':<12}{'N':>5}{'threads':>8}{'batch step':>12}{'1 abaInPar':>12}{'step/aba':>10}"
               f"{'tick calls':>12}{'step/calls':>11}"]

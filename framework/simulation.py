@@ -108,7 +108,7 @@ class SimulationLog:
         """Write every time series, the joint names and the divergence status.
 
         Uncompressed: zlib shrinks these float series by only about a third
-        (a 20 s paper run: 33 MB against 22 MB) and took longer to write
+        (a 20 s paper run: 30 MB against 22 MB) and took longer to write
         than the compiled loop takes to simulate them.
         """
         arrays = {name: getattr(self, name) for name in self.array_names()}

@@ -69,6 +69,7 @@ def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | 
         },
         "joints": list(logs["ctc_tosm"].joint_names),
         "diverged": diverged_runs(logs),
+        "engines": {label: log.meta["engine"] for label, log in logs.items()},
         "settings": settings_of(config),
     }
     write_results(out, metrics, logs)
