@@ -65,8 +65,16 @@ try:
 except ImportError:  # pragma: no cover - numba is a dependency; this keeps the plain loop usable without it
     HAVE_NUMBA = False
 
-    def njit(**_):
-        return lambda function: function
+
+def kernel(function):
+    """Compile ``function`` with numba (no fast-math: IEEE operations in source order), cached on disk;
+    where no cache directory is writable, compiled in each process instead."""
+    if not HAVE_NUMBA:  # pragma: no cover
+        return function
+    try:
+        return njit(cache=True)(function)
+    except RuntimeError:  # numba found no writable place for its cache
+        return njit(function)
 
 # The array S: one column per joint. State rows first, then the settings the kernels read, as rows
 # (a scalar setting fills its row), so that a kernel takes S and little else.
@@ -88,7 +96,7 @@ BOUND = DIVERGENCE_BOUND
 
 # -- the kernels (compiled at first call, then loaded from numba's on-disk cache) --
 
-@njit(cache=True)
+@kernel
 def control_errors(S, R, k, NET, unit):
     """Controller, first part: e = q_d − y, ė = q̇_d − x̂2, a_ref = q̈_d + K_v ė + K_e e (− ẑ for ctc-z),
     s = ė + Γ e, and the ONN input (e, ė[, q̇_d] per joint) scaled onto [−1, 1] and clipped.
@@ -117,7 +125,7 @@ def control_errors(S, R, k, NET, unit):
         S[ABS_E1, j] = abs(e1)
 
 
-@njit(cache=True)
+@kernel
 def chebyshev_nodes(theta, indices, table, psi):
     """Ψ[i, g] = Π_c T_{α_ic}(x_gc) for each group g of inputs (the one network, or joint g's),
     T_o(x) = cos(o θ) with θ = arccos x, multiplied in input order as NumPy's prod does."""
@@ -134,7 +142,7 @@ def chebyshev_nodes(theta, indices, table, psi):
             psi[i, g] = p
 
 
-@njit(cache=True)
+@kernel
 def learn(S, W, psi):
     """After the output f_ONN (row OUT) was taken: a_cmd += f_ONN for the acceleration output,
     then W += dt η Ψ sᵀ (eq. 22-23)."""
@@ -154,7 +162,7 @@ def learn(S, W, psi):
                 W[i, j] = W[i, j] + lr * (p * S[SLIDE, j])
 
 
-@njit(cache=True)
+@kernel
 def per_joint_network(S, theta, indices, table, psi, W):
     """Per-joint networks in one kernel: nodes, the output f_j = Σ_i W[j, i] Ψ[i, j] summed in node
     order (what np.einsum("jn,nj->j") does on these layouts; checked by the probe), then learning."""
@@ -167,7 +175,7 @@ def per_joint_network(S, theta, indices, table, psi, W):
     learn(S, W, psi)
 
 
-@njit(cache=True)
+@kernel
 def disturbance(S, t):
     """TE = τ − d(t, q_s, v_s): the uncertainty terms summed in the plant's order (row TH: tanh(v_s / ε))."""
     for j in range(S.shape[1]):
@@ -187,7 +195,7 @@ def disturbance(S, t):
         S[TE, j] = S[TAU, j] - total
 
 
-@njit(cache=True)
+@kernel
 def stage_torque(S, t):
     """The stage's TE, or with Coulomb friction its tanh argument v_s / ε (row ARG; TE once NumPy's tanh is known)."""
     if S[COULOMB, 0] != 0.0:
@@ -197,7 +205,7 @@ def stage_torque(S, t):
         disturbance(S, t)
 
 
-@njit(cache=True)
+@kernel
 def rk4_begin(S, t):
     """Stage 1 of a plant step at time t: the state itself."""
     for j in range(S.shape[1]):
@@ -206,7 +214,7 @@ def rk4_begin(S, t):
     stage_torque(S, t)
 
 
-@njit(cache=True)
+@kernel
 def apply_torque(S, rnea_tau, L, k, t):
     """τ = RNEA (+ f_ONN for the torque output) saturated to ±limit (counted), the tick's log row,
     and the first stage of the plant step at time t."""
@@ -231,7 +239,7 @@ def apply_torque(S, rnea_tau, L, k, t):
     rk4_begin(S, t)
 
 
-@njit(cache=True)
+@kernel
 def rk4_stage(S, a, stage, t):
     """Take stage ``stage``'s acceleration a; form the next stage (at time t) or, after the fourth, the new
     state and then the first stage of the next plant step (at time t). Returns whether every |q|, |q̇|
@@ -272,7 +280,7 @@ def rk4_stage(S, a, stage, t):
     return True
 
 
-@njit(cache=True)
+@kernel
 def observer_step(S, nominal_acceleration, root, last):
     """One internal observer step (sliding_mode.py) from e1 (row E1), f(y, x̂2, τ) and, for the TOSM,
     root = |e1|^(1/3). Then e1 for the next step, or after the last step y ← the new sample (ideal sensor)."""
@@ -310,7 +318,7 @@ def observer_step(S, nominal_acceleration, root, last):
             S[ABS_E1, j] = abs(e1)
 
 
-@njit(cache=True)
+@kernel
 def probe(x, W, psi):
     """The kernels' sin, cos, sqrt and node-order sum, for the check against NumPy's."""
     out = np.empty((3, x.shape[0]))
