@@ -246,25 +246,15 @@ def rk4_stage(S, a, stage, t):
     < BOUND (False for NaN)."""
     n, dt = S.shape[1], S[PLANT_STEP, 0]
     half = 0.5 * dt
-    if stage == 0:
+    if stage < 3:  # a_s; v_{s+1} = v + h a_s and q_{s+1} = q + h v_s, h = dt/2, dt/2, dt (plant.py)
+        h = dt if stage == 2 else half
+        acceleration, velocity, previous = A1 + stage, V2 + stage, V if stage == 0 else V2 + stage - 1
         for j in range(n):
-            S[A1, j] = a[j]
-            S[V2, j] = S[V, j] + half * a[j]
-            S[QS, j] = S[Q, j] + half * S[V, j]
-            S[VS, j] = S[V2, j]
-    elif stage == 1:
-        for j in range(n):
-            S[A2, j] = a[j]
-            S[V3, j] = S[V, j] + half * a[j]
-            S[QS, j] = S[Q, j] + half * S[V2, j]
-            S[VS, j] = S[V3, j]
-    elif stage == 2:
-        for j in range(n):
-            S[A3, j] = a[j]
-            S[V4, j] = S[V, j] + dt * a[j]
-            S[QS, j] = S[Q, j] + dt * S[V3, j]
-            S[VS, j] = S[V4, j]
-    else:
+            S[acceleration, j] = a[j]
+            S[velocity, j] = S[V, j] + h * a[j]
+            S[QS, j] = S[Q, j] + h * S[previous, j]
+            S[VS, j] = S[velocity, j]
+    else:  # the RK4 combination
         sixth = dt / 6.0
         bounded = True
         for j in range(n):
