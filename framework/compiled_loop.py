@@ -1,8 +1,10 @@
 """The closed loop of ``simulation.py`` with the arithmetic between Pinocchio calls compiled.
 
-A tick makes the Pinocchio calls the plain loop makes, in the same order
+A tick makes the rigid-body calls the plain loop makes, in the same order
 and on the same numbers: one RNEA for the controller, four ABA per plant
-RK4 step and one ABA per observer step. What the plain blocks do between
+RK4 step and one ABA per observer step (the plain loop's ``integrate`` and
+``difference`` are + and − on the joints covered here, which the kernels
+do). What the plain blocks do between
 those calls (about 150 NumPy calls on vectors of n entries, each costing
 more than the arithmetic it does) is done here by a few numba kernels
 working in place on one state array, so that the Pinocchio calls are most
@@ -16,11 +18,13 @@ reproduce exactly is left to the NumPy call the plain block makes:
 * the functions NumPy computes with its own SIMD code, which can differ
   from the C library's in the last bit: ``arccos`` (the ONN's Chebyshev
   nodes), ``cbrt`` (the TOSM injections), ``tanh`` (Coulomb friction);
-* the ONN's output Wᵀ Ψ, a BLAS product (single network) or an einsum
-  (per-joint networks).
+* the single network's output Wᵀ Ψ, a BLAS product (``np.dot`` into a
+  preallocated row, the very call ``psi @ W`` makes).
 
-The kernels' ``sin``, ``cos`` and ``sqrt`` are the C library's; at first
-use :func:`unsupported_reason` checks on a probe sample that they equal
+The kernels' ``sin``, ``cos`` and ``sqrt`` are the C library's, and the
+per-joint networks' output is summed in node order, which is what
+``np.einsum("jn,nj->j")`` does on those layouts; at first use
+:func:`unsupported_reason` checks on a probe sample that all four equal
 NumPy's on this machine, and refuses the compiled loop otherwise. Because
 the closed loop is sensitive to its last bits (the observer's sign(e1)),
 "the same numbers" means exactly the same: tests/test_compiled_loop.py
@@ -334,7 +338,8 @@ def _kernels_match_numpy() -> str | None:
     global _PROBE_RESULT
     if _PROBE_RESULT is None:
         rng = np.random.default_rng(0)
-        x = np.concatenate([rng.uniform(-4.0, 4.0, 4000), rng.uniform(-40.0, 40.0, 4000)])
+        x = np.concatenate([rng.uniform(-4.0, 4.0, 4000), rng.uniform(-40.0, 40.0, 4000),
+                            rng.uniform(-1e4, 1e4, 4000)])  # Chebyshev o θ up to order · π, load ω t + φ
         W, psi = rng.standard_normal((7, 300)), rng.standard_normal((300, 7))
         values, sums = probe(x, W, psi)
         checks = list(zip(("sin", "cos", "sqrt"), values, (np.sin(x), np.cos(x), np.sqrt(np.abs(x)))))
