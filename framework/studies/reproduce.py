@@ -14,7 +14,7 @@ from pathlib import Path
 from ..config import Config, load_config
 from ..metrics import tracking_metrics, velocity_metrics
 from ..plots import decimate, tracking_error_figure, velocity_error_figure, velocity_figure
-from .runner import Job, Monitor, diverged_runs, run_jobs, write_results
+from .runner import Job, Monitor, diverged_runs, engines_used, run_jobs, write_results
 
 PAPER_CONFIG = Path(__file__).resolve().parents[2] / "robots" / "paper_2dof.toml"
 
@@ -69,7 +69,7 @@ def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | 
         },
         "joints": list(logs["ctc_tosm"].joint_names),
         "diverged": diverged_runs(logs),
-        "engines": {label: log.meta["engine"] for label, log in logs.items()},
+        "engines": engines_used(logs),
         "settings": settings_of(config),
     }
     write_results(out, metrics, logs)

@@ -119,6 +119,12 @@ def diverged_runs(logs: dict[str, SimulationLog]) -> dict[str, str]:
     return {label: str(log.diverged) for label, log in logs.items() if log.diverged}
 
 
+def engines_used(logs: dict[str, SimulationLog]) -> dict[str, str]:
+    """Label → the engine that ran it ("compiled", or "plain" with the reason when auto fell back)."""
+    return {label: log.meta["engine"] + (f" ({log.meta['engine_note']})" if "engine_note" in log.meta else "")
+            for label, log in logs.items()}
+
+
 def write_results(out: Path, metrics: dict, logs: dict[str, SimulationLog]) -> None:
     """Write ``metrics.json`` and one ``LABEL.npz`` time series per run into ``out``."""
     out.mkdir(parents=True, exist_ok=True)

@@ -13,7 +13,7 @@ from ..metrics import tracking_metrics, velocity_metrics
 from ..plots import decimate, torque_figure, tracking_error_figure, velocity_error_figure
 from ..scenario import CONTROLLERS, OBSERVERS, Scenario
 from .reproduce import settings_of
-from .runner import Job, Monitor, diverged_runs, run_jobs, write_results
+from .runner import Job, Monitor, diverged_runs, engines_used, run_jobs, write_results
 
 ROBOTS_DIR = Path(__file__).resolve().parents[2] / "robots"
 
@@ -114,6 +114,7 @@ def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "propo
         "velocity": velocity,
         "uncertainty_bound": scenario.uncertainty_bound.tolist(),
         "diverged": diverged_runs(logs),
+        "engines": engines_used(logs),
         "settings": settings_of(config),
     }
     if config.controller.torque_limits:
