@@ -383,7 +383,7 @@ def unsupported_reason(plant: Plant, observer: Observer, controller: Controller,
             or type(controller.network.basis) is not ChebyshevBasis):
         return f"network {type(controller.network).__name__} has no kernel"
     if not sensor.is_ideal:
-        return "the sensor quantises, adds noise, delays or injects faults (the compiled loop has the ideal sensor)"
+        return "the sensor quantises, adds noise, delays or injects faults (the kernels have the ideal sensor)"
     return _kernels_match_numpy()
 
 

@@ -215,7 +215,7 @@ def simulate(
     saturated = np.zeros(model.nv, dtype=int)
     log.meta["engine"] = "plain" if why_plain else "compiled"
     if why_plain and engine == "auto":
-        log.meta["engine_note"] = f"plain loop: {why_plain}"
+        log.meta["engine_note"] = why_plain  # why the compiled loop did not run
     if not why_plain:
         done, log.diverged = run_compiled(
             plant, observer, controller, ticks=ticks, times=times, reference_q=reference_q,

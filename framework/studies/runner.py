@@ -121,7 +121,7 @@ def diverged_runs(logs: dict[str, SimulationLog]) -> dict[str, str]:
 
 def engines_used(logs: dict[str, SimulationLog]) -> dict[str, str]:
     """Label → the engine that ran it ("compiled", or "plain" with the reason when auto fell back)."""
-    return {label: log.meta["engine"] + (f" ({log.meta['engine_note']})" if "engine_note" in log.meta else "")
+    return {label: log.meta["engine"] + (f": {log.meta['engine_note']}" if "engine_note" in log.meta else "")
             for label, log in logs.items()}
 
 
