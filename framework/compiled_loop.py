@@ -463,8 +463,8 @@ def run_compiled(
     """
     aba, rnea, world = pin.aba, pin.rnea, pin.Convention.WORLD
     arccos, cbrt, tanh, dot = np.arccos, np.cbrt, np.tanh, np.dot
-    true_model, control_model, observer_model = plant.model.model, controller_model(controller).model, \
-        observer.model.model
+    true_model, control_model = plant.model.model, controller_model(controller).model
+    observer_model = observer.model.model
     true_data, control_data, observer_data = (m.createData() for m in (true_model, control_model, observer_model))
     nv = plant.model.nv
 
