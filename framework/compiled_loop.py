@@ -23,8 +23,9 @@ reproduce exactly is left to the NumPy call the plain block makes:
 
 The kernels' ``sin``, ``cos`` and ``sqrt`` are the C library's, and the
 per-joint networks' output is summed in node order, which is what
-``np.einsum("jn,nj->j")`` does on those layouts; at first use
-:func:`unsupported_reason` checks on a probe sample that all four equal
+``np.einsum("jn,nj->j")`` does on those layouts, and a node's product is
+taken in input order, as NumPy's ``prod`` does; at first use
+:func:`unsupported_reason` checks on a probe sample that all five equal
 NumPy's on this machine, and refuses the compiled loop otherwise. Because
 the closed loop is sensitive to its last bits (the observer's sign(e1)),
 "the same numbers" means exactly the same: tests/test_compiled_loop.py
@@ -314,7 +315,7 @@ def observer_step(S, nominal_acceleration, root, last):
 
 @kernel
 def probe(x, W, psi):
-    """The kernels' sin, cos, sqrt and node-order sum, for the check against NumPy's."""
+    """The kernels' sin, cos, sqrt, node-order sum and input-order product, for the check against NumPy's."""
     out = np.empty((3, x.shape[0]))
     for i in range(x.shape[0]):
         out[0, i] = np.sin(x[i])
@@ -326,24 +327,31 @@ def probe(x, W, psi):
         for i in range(W.shape[1]):
             total = total + W[j, i] * psi[i, j]
         sums[j] = total
-    return out, sums
+    products = np.empty(W.shape[1])
+    for i in range(W.shape[1]):
+        p = psi[i, 0]
+        for c in range(1, psi.shape[1]):
+            p = p * psi[i, c]
+        products[i] = p
+    return out, sums, products
 
 
 _PROBE_RESULT: str | None = None
 
 
 def _kernels_match_numpy() -> str | None:
-    """None if the kernels' sin, cos, sqrt and per-joint output sum equal NumPy's on a probe sample,
-    else what differs (then the compiled loop is not used)."""
+    """None if the kernels' sin, cos, sqrt, per-joint output sum and node product equal NumPy's on a
+    probe sample, else what differs (then the compiled loop is not used)."""
     global _PROBE_RESULT
     if _PROBE_RESULT is None:
         rng = np.random.default_rng(0)
         x = np.concatenate([rng.uniform(-4.0, 4.0, 4000), rng.uniform(-40.0, 40.0, 4000),
                             rng.uniform(-1e4, 1e4, 4000)])  # Chebyshev o θ up to order · π, load ω t + φ
         W, psi = rng.standard_normal((7, 300)), rng.standard_normal((300, 7))
-        values, sums = probe(x, W, psi)
+        values, sums, products = probe(x, W, psi)
         checks = list(zip(("sin", "cos", "sqrt"), values, (np.sin(x), np.cos(x), np.sqrt(np.abs(x)))))
         checks.append(("einsum", sums, np.einsum("jn,nj->j", W, psi)))
+        checks.append(("prod", products, psi.prod(axis=1)))
         bad = [name for name, ours, numpy_s in checks if not np.array_equal(ours, numpy_s)]
         _PROBE_RESULT = f"the kernels' {', '.join(bad)} differ from NumPy's on this machine" if bad else ""
     return _PROBE_RESULT or None

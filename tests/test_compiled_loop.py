@@ -211,3 +211,13 @@ def test_an_unknown_engine_names_the_key():
     config = _config("paper_2dof", 0.01, simulation={"duration": 0.01, "engine": "fast"})
     with pytest.raises(ConfigError, match="simulation.engine"):
         Scenario.from_config(config).run("ctc", "tosm")
+
+
+def test_a_machine_whose_libm_differs_from_numpy_runs_plain(monkeypatch):
+    """The probe's verdict decides: if the kernels' sin/cos/sqrt/sums/products did not equal NumPy's
+    on this machine, auto would run plain and say why."""
+    monkeypatch.setattr(compiled_loop, "_PROBE_RESULT", "the kernels' sin differ from NumPy's on this machine")
+    log = Scenario.from_config(_config("paper_2dof", 0.01)).run("proposed", "tosm")
+    assert log.meta["engine"] == "plain" and "sin differ" in log.meta["engine_note"]
+    monkeypatch.setattr(compiled_loop, "_PROBE_RESULT", None)
+    assert compiled_loop._kernels_match_numpy() is None  # recomputed: on this machine they do match
