@@ -34,11 +34,15 @@ compares every logged series of whole runs with ``np.array_equal``.
 What it covers: the RK4 plant with any mix of the four uncertainty terms
 (at most one viscous/Coulomb term) and any number of substeps; the TOSM
 and SOSM observers with the ``taylor`` or ``euler`` discretisation and any
-number of substeps; the ``ctc``, ``ctc-z`` and ``proposed`` controllers
-(single or per-joint networks, every basis, torque or acceleration output,
-with or without the q̇_d input); the ideal sensor; a torque limit; and
-models whose joints are all vector spaces (nq == nv, ⊕ and ⊖ are + and −).
-Anything else runs on the plain loop: :func:`unsupported_reason` says why.
+number of substeps, the finite-difference observer and the true velocity;
+the ``ctc``, ``ctc-z`` and ``proposed`` controllers (single or per-joint
+networks, every basis, torque or acceleration output, with or without the
+q̇_d input); the sensor with quantisation, seeded noise (drawn up front:
+NumPy's generator gives the same stream in one call as in many), delay,
+stuck and spike faults; a torque limit; and models whose joints are all
+vector spaces (nq == nv, ⊕ and ⊖ are + and −). Anything else (continuous
+or free joints, the ``semi-implicit`` discretisation, subclassed blocks)
+runs on the plain loop: :func:`unsupported_reason` says why.
 """
 
 from __future__ import annotations
@@ -51,7 +55,7 @@ import pinocchio as pin
 from .controllers import ComputedTorqueController, ObserverCompensatedController, OnnCompensatedController
 from .controllers.controller import Controller
 from .exceptions import DIVERGENCE_BOUND, SimulationDiverged
-from .observers import SosmObserver, TosmObserver
+from .observers import FiniteDifferenceObserver, SosmObserver, TosmObserver, TrueVelocity
 from .observers.observer import Observer
 from .onn import ChebyshevBasis, OrthogonalNeuralNetwork, PerJointNetworks
 from .plant import Plant
@@ -84,11 +88,16 @@ def kernel(function):
 # The array S: one column per joint. State rows first, then the settings the kernels read, as rows
 # (a scalar setting fills its row), so that a kernel takes S and little else.
 (Y, X1, X2, Z, Q, V, TAU, SLIDE, ACMD, OUT, TRACKING, QS, VS, TE, A1, A2, A3, V2, V3, V4, ARG, TH, E1, ABS_E1,
- SATURATED,  # the state: y, x̂1, x̂2, ẑ, q, q̇, τ, s, a_cmd, f_ONN, q_d − q, RK4 stages, e1, saturated ticks
- KP, KD, GAMMA, K1, K2, K3, LIMIT,  # per-joint gains and limits
- LEARNING, PLANT_STEP, OBSERVER_STEP, SMOOTHING,  # scalars: dt η, RK4 step, observer step, ε
- INPUTS, NETWORK, ACCELERATION_OUTPUT, SUBTRACT_Z, COULOMB, THIRD_ORDER, TAYLOR, TERMS,  # integer flags
- UNCERTAINTY) = range(45)  # then 4 rows per uncertainty term: its kind and 3 parameters
+ SATURATED, SAMPLE, FROZEN,  # the state: y, x̂1, x̂2, ẑ, q, q̇, τ, s, a_cmd, f_ONN, q_d − q, RK4 stages, e1,
+ #                             saturated ticks, the new sample y_k+1, the stuck sensor's reading
+ KP, KD, GAMMA, K1, K2, K3, LIMIT, RESOLUTION, NOISE, SPIKE,  # per joint: gains, limits, sensor
+ LEARNING, PLANT_STEP, OBSERVER_STEP, SMOOTHING, CONTROL_PERIOD, FD_ALPHA,  # scalars: dt η, steps, ε, α
+ STUCK_START, STUCK_END, SPIKE_TIME, DELAY,  # scalars: the sensor's faults and delay [s, s, s, samples]
+ INPUTS, NETWORK, ACCELERATION_OUTPUT, SUBTRACT_Z, COULOMB, OBSERVER_KIND, THIRD_ORDER, TAYLOR, TERMS,  # flags
+ SENSOR_KIND, HAS_STUCK, HAS_SPIKE, HAS_NOISE, SHAPES_READING, FROZEN_VALID, SPIKE_DONE, FAULTY,  # sensor state
+ UNCERTAINTY) = range(65)  # then 4 rows per uncertainty term: its kind and 3 parameters
+IDEAL, SHAPED = range(2)  # SENSOR_KIND
+SLIDING_MODE, FINITE_DIFFERENCE, TRUE_VELOCITY = range(3)  # OBSERVER_KIND
 NO_NETWORK, SINGLE, PER_JOINT = range(3)
 QUADRATIC, VELOCITY_SINE, VISCOUS_COULOMB, LOAD = range(4)
 
@@ -267,6 +276,7 @@ def rk4_stage(S, a, stage, t):
             v = S[V, j] + sixth * (S[A1, j] + 2.0 * (S[A2, j] + S[A3, j]) + a[j])
             S[Q, j] = q
             S[V, j] = v
+            S[SAMPLE, j] = q  # the ideal sensor's reading; sample_sensor overwrites it for any other
             if not (-BOUND < q < BOUND and -BOUND < v < BOUND):
                 bounded = False
         rk4_begin(S, t)
@@ -278,7 +288,7 @@ def rk4_stage(S, a, stage, t):
 @kernel
 def observer_step(S, nominal_acceleration, root, last):
     """One internal observer step (sliding_mode.py) from e1 (row E1), f(y, x̂2, τ) and, for the TOSM,
-    root = |e1|^(1/3). Then e1 for the next step, or after the last step y ← the new sample (ideal sensor)."""
+    root = |e1|^(1/3). Then e1 for the next step, or after the last step y ← the new sample."""
     h = S[OBSERVER_STEP, 0]
     hh = 0.5 * h * h
     third_order, taylor = S[THIRD_ORDER, 0] != 0.0, S[TAYLOR, 0] != 0.0
@@ -306,11 +316,61 @@ def observer_step(S, nominal_acceleration, root, last):
         if third_order:
             S[Z, j] = S[Z, j] + h * u3
         if last:
-            S[Y, j] = S[Q, j]
+            S[Y, j] = S[SAMPLE, j]
         else:
             e1 = S[Y, j] - S[X1, j]
             S[E1, j] = e1
             S[ABS_E1, j] = abs(e1)
+
+
+@kernel
+def direct_observer_step(S):
+    """The finite-difference observer (v̂ += α ((y_k+1 − y_k) / dt − v̂), x̂1 ← y_k+1) or the true
+    velocity (reference runs); then y ← the new sample."""
+    finite_difference, dt, alpha = S[OBSERVER_KIND, 0] == FINITE_DIFFERENCE, S[CONTROL_PERIOD, 0], S[FD_ALPHA, 0]
+    for j in range(S.shape[1]):
+        if finite_difference:
+            raw = (S[SAMPLE, j] - S[X1, j]) / dt
+            S[X2, j] = S[X2, j] + alpha * (raw - S[X2, j])
+        else:
+            S[X2, j] = S[V, j]
+        S[X1, j] = S[SAMPLE, j]
+        S[Y, j] = S[SAMPLE, j]
+
+
+@kernel
+def sample_sensor(S, readings, noise, i):
+    """Sample i (at t = i · control period) of the true q into row SAMPLE, as sensor.py forms it:
+    quantised, plus noise (pre-drawn row i), delayed through the ring ``readings``, then stuck or spiked."""
+    n, delay = S.shape[1], int(S[DELAY, 0])
+    t = i * S[CONTROL_PERIOD, 0]
+    slot = i % (delay + 1)
+    for j in range(n):
+        theta = S[Q, j]
+        if S[SHAPES_READING, 0] != 0.0:
+            step = S[RESOLUTION, j]
+            if step > 0:
+                theta = np.round(theta / step) * step
+            if S[HAS_NOISE, 0] != 0.0:
+                theta = theta + S[NOISE, j] * noise[i, j]
+        readings[slot, j] = theta
+    oldest = max(0, i - delay) % (delay + 1)  # the first sample until the delay line fills
+    if S[HAS_STUCK, 0] != 0.0 and S[STUCK_START, 0] <= t < S[STUCK_END, 0]:
+        if S[FROZEN_VALID, 0] == 0.0:
+            for j in range(n):
+                S[FROZEN, j] = readings[oldest, j]
+            S[FROZEN_VALID] = 1.0
+        S[FAULTY] += 1.0
+        for j in range(n):
+            S[SAMPLE, j] = S[FROZEN, j]
+        return
+    S[FROZEN_VALID] = 0.0
+    spike = S[HAS_SPIKE, 0] != 0.0 and S[SPIKE_DONE, 0] == 0.0 and t >= S[SPIKE_TIME, 0]
+    if spike:
+        S[SPIKE_DONE] = 1.0
+        S[FAULTY] += 1.0
+    for j in range(n):
+        S[SAMPLE, j] = readings[oldest, j] + S[SPIKE, j] if spike else readings[oldest, j]
 
 
 @kernel
@@ -365,10 +425,14 @@ def unsupported_reason(plant: Plant, observer: Observer, controller: Controller,
         return f"plant {type(plant).__name__} with {type(plant.uncertainty).__name__} has no kernel"
     if type(controller) not in (ComputedTorqueController, ObserverCompensatedController, OnnCompensatedController):
         return f"controller {type(controller).__name__} has no kernel"
-    if type(observer) not in (TosmObserver, SosmObserver):
-        return f"observer {type(observer).__name__} has no kernel (TOSM and SOSM do)"
+    if type(observer) not in (TosmObserver, SosmObserver, FiniteDifferenceObserver, TrueVelocity):
+        return f"observer {type(observer).__name__} has no kernel"
+    if isinstance(observer, TrueVelocity) and observer.plant is not plant:
+        return "the true-velocity observer reads another plant"
+    if type(sensor) is not PositionSensor:
+        return f"sensor {type(sensor).__name__} has no kernel"
     for what, model in (("plant", plant.model), ("controller", controller_model(controller)),
-                        ("observer", observer.model)):
+                        ("observer", observer_model_of(observer, plant)), ("sensor", sensor.model)):
         pin_model = model.model
         if model.nq != model.nv or any(pin_model.joints[j].nq != pin_model.joints[j].nv
                                        for j in range(1, pin_model.njoints)):
@@ -384,15 +448,18 @@ def unsupported_reason(plant: Plant, observer: Observer, controller: Controller,
         if isinstance(term, PositionQuadraticFriction) and not np.array_equal(
                 term.position_indices, np.arange(plant.model.nv)):
             return "position friction on a subset of the configuration"
-    if observer.discretisation not in ("taylor", "euler"):
+    if isinstance(observer, (TosmObserver, SosmObserver)) and observer.discretisation not in ("taylor", "euler"):
         return f'observer discretisation "{observer.discretisation}" has no kernel (taylor and euler do)'
     if isinstance(controller, OnnCompensatedController) and (
             type(controller.network) not in (OrthogonalNeuralNetwork, PerJointNetworks)
             or type(controller.network.basis) is not ChebyshevBasis):
         return f"network {type(controller.network).__name__} has no kernel"
-    if not sensor.is_ideal:
-        return "the sensor quantises, adds noise, delays or injects faults (the kernels have the ideal sensor)"
     return _kernels_match_numpy()
+
+
+def observer_model_of(observer: Observer, plant: Plant):
+    """The model an observer computes with (the true-velocity observer reads the plant's)."""
+    return plant.model if isinstance(observer, TrueVelocity) else observer.model
 
 
 def controller_model(controller: Controller):
@@ -400,9 +467,9 @@ def controller_model(controller: Controller):
     return controller.model if isinstance(controller, ComputedTorqueController) else controller.computed_torque.model
 
 
-def _settings(S: np.ndarray, plant: Plant, observer, controller, *, plant_step: float, control_period: float,
-              torque_limit: np.ndarray | None) -> None:
-    """Write the blocks' gains, limits, steps, flags and uncertainty terms into the settings rows of S."""
+def _settings(S: np.ndarray, plant: Plant, observer, controller, sensor: PositionSensor, *, plant_step: float,
+              control_period: float, torque_limit: np.ndarray | None) -> None:
+    """Write the blocks' gains, limits, steps, flags, sensor and uncertainty terms into the settings rows of S."""
     ctc = controller if isinstance(controller, ComputedTorqueController) else controller.computed_torque
     S[KP], S[KD] = ctc.kp, ctc.kd
     S[SUBTRACT_Z] = isinstance(controller, ObserverCompensatedController)
@@ -416,13 +483,28 @@ def _settings(S: np.ndarray, plant: Plant, observer, controller, *, plant_step: 
     else:
         S[NETWORK] = NO_NETWORK
     S[LIMIT] = np.inf if torque_limit is None else torque_limit
-    S[K1], S[K2] = observer.k1, observer.k2
-    S[THIRD_ORDER] = isinstance(observer, TosmObserver)
-    if isinstance(observer, TosmObserver):
-        S[K3] = observer.k3
-    S[TAYLOR] = observer.discretisation == "taylor"
-    S[OBSERVER_STEP] = control_period / observer.substeps  # as SlidingModeObserver.update computes h
-    S[PLANT_STEP] = plant_step
+    S[CONTROL_PERIOD], S[PLANT_STEP] = control_period, plant_step
+    if isinstance(observer, (TosmObserver, SosmObserver)):
+        S[OBSERVER_KIND] = SLIDING_MODE
+        S[K1], S[K2] = observer.k1, observer.k2
+        S[THIRD_ORDER] = isinstance(observer, TosmObserver)
+        if isinstance(observer, TosmObserver):
+            S[K3] = observer.k3
+        S[TAYLOR] = observer.discretisation == "taylor"
+        S[OBSERVER_STEP] = control_period / observer.substeps  # as SlidingModeObserver.update computes h
+    elif isinstance(observer, FiniteDifferenceObserver):
+        S[OBSERVER_KIND] = FINITE_DIFFERENCE
+        S[FD_ALPHA] = control_period / (observer.time_constant + control_period)  # as its update computes α
+    else:
+        S[OBSERVER_KIND] = TRUE_VELOCITY
+    S[SENSOR_KIND] = IDEAL if sensor.is_ideal else SHAPED
+    S[RESOLUTION], S[NOISE], S[SPIKE] = sensor.resolution, sensor.noise, sensor.spike
+    S[SHAPES_READING], S[HAS_NOISE], S[DELAY] = sensor.shapes_reading, bool(np.any(sensor.noise > 0)), sensor.delay
+    if sensor.stuck_start is not None:
+        S[HAS_STUCK], S[STUCK_START] = 1.0, sensor.stuck_start
+        S[STUCK_END] = sensor.stuck_start + sensor.stuck_duration
+    if sensor.spike_time is not None:
+        S[HAS_SPIKE], S[SPIKE_TIME] = 1.0, sensor.spike_time
     terms = plant.uncertainty.terms
     S[TERMS] = len(terms)
     for i, term in enumerate(terms):
@@ -440,8 +522,9 @@ def _settings(S: np.ndarray, plant: Plant, observer, controller, *, plant_step: 
 
 def run_compiled(
     plant: Plant,
-    observer: TosmObserver | SosmObserver,
+    observer: Observer,
     controller: Controller,
+    sensor: PositionSensor,
     *,
     ticks: int,
     times: np.ndarray,
@@ -461,27 +544,36 @@ def run_compiled(
 ) -> tuple[int, SimulationDiverged | None]:
     """The tick loop of ``simulate`` on the compiled kernels; fills ``log_block`` (7, ticks, nv).
 
-    ``plant`` is already reset to the initial state and the controller and
-    the (ideal) sensor reset; ``check_state(t, q, q̇)`` raises
-    SimulationDiverged when the bound check fails. Returns (ticks run,
-    None), or (ticks logged, the error) after a divergence. A run that ends
-    leaves the blocks in the state the plain loop leaves them in (plant
-    state, observer estimates, network weights); ``saturated`` gets the
-    per-joint counts of saturated ticks.
+    ``plant`` is already reset to the initial state and the controller
+    reset; the sensor is reset here and takes every sample from t = 0 on.
+    ``check_state(t, q, q̇)`` raises SimulationDiverged when the bound check
+    fails. Returns (ticks run, None), or (ticks logged, the error) after a
+    divergence. A run that ends leaves the blocks in the state the plain
+    loop leaves them in (plant state, observer estimates, network weights,
+    the sensor's count of faulty samples); ``saturated`` gets the per-joint
+    counts of saturated ticks.
     """
     aba, rnea, world = pin.aba, pin.rnea, pin.Convention.WORLD
     arccos, cbrt, tanh, dot = np.arccos, np.cbrt, np.tanh, np.dot
     true_model, control_model = plant.model.model, controller_model(controller).model
-    observer_model = observer.model.model
+    observer_model = observer_model_of(observer, plant).model
     true_data, control_data, observer_data = (m.createData() for m in (true_model, control_model, observer_model))
     nv = plant.model.nv
 
     S = np.zeros((UNCERTAINTY + 4 * len(plant.uncertainty.terms), nv))
-    _settings(S, plant, observer, controller, plant_step=plant_step, control_period=control_period,
+    _settings(S, plant, observer, controller, sensor, plant_step=plant_step, control_period=control_period,
               torque_limit=torque_limit)
     S[Q], S[V] = plant.position, plant.velocity
-    S[Y] = S[X1] = plant.position  # the ideal sensor's first sample, the observer's initial x̂1
-    S[X2] = observer_velocity
+    sensor.reset()  # the samples are the kernels' from t = 0 on: the noise draws restart with them
+    shaped = not sensor.is_ideal
+    noise = sensor.noise_draws(ticks + 1) if S[HAS_NOISE, 0] else np.zeros((1, 1))
+    readings = np.zeros((sensor.delay + 1, nv))  # the delay line, a ring
+    if shaped:
+        sample_sensor(S, readings, noise, 0)
+    else:
+        S[SAMPLE] = S[Q]
+    S[Y] = S[X1] = S[SAMPLE]  # the first sample, the observer's initial x̂1
+    S[X2] = plant.velocity if isinstance(observer, TrueVelocity) else observer_velocity
     R = np.ascontiguousarray(np.stack([reference_q, reference_velocity, reference_acceleration], axis=1))
 
     network = controller.network if isinstance(controller, OnnCompensatedController) else None
@@ -501,7 +593,9 @@ def run_compiled(
     y, x2, tau, a_cmd, q, v, qs, vs, te = S[Y], S[X2], S[TAU], S[ACMD], S[Q], S[V], S[QS], S[VS], S[TE]
     arg, th, abs_e1 = S[ARG], S[TH], S[ABS_E1]
     coulomb, third_order = bool(S[COULOMB, 0]), bool(S[THIRD_ORDER, 0])
-    observer_substeps, last_substep = observer.substeps, observer.substeps - 1
+    sliding_mode = S[OBSERVER_KIND, 0] == SLIDING_MODE
+    observer_substeps = observer.substeps if sliding_mode else 1
+    last_substep = observer_substeps - 1
     report_every = max(1, ticks // 200)
     half = 0.5 * plant_step
     t_plant = 0.0
@@ -546,16 +640,22 @@ def run_compiled(
             if not bounded:
                 check_state(t_plant, q.copy(), v.copy())
 
-            # observer: from x̂(t_k) to x̂(t_k+1) with y_k and τ_k held; then y ← y_k+1
-            for sub in range(observer_substeps):
-                observer_step(S, aba(observer_model, observer_data, y, x2, tau, world),
-                              cbrt(abs_e1) if third_order else abs_e1, sub == last_substep)
+            # sensor: y_k+1; observer: from x̂(t_k) to x̂(t_k+1) (a sliding mode one with y_k and τ_k held)
+            if shaped:
+                sample_sensor(S, readings, noise, k + 1)
+            if sliding_mode:
+                for sub in range(observer_substeps):
+                    observer_step(S, aba(observer_model, observer_data, y, x2, tau, world),
+                                  cbrt(abs_e1) if third_order else abs_e1, sub == last_substep)
+            else:
+                direct_observer_step(S)
             if progress is not None and (k + 1) % report_every == 0:
                 progress(report_every)
     except SimulationDiverged as err:
         return k + 1, err
     finally:
         saturated += S[SATURATED].astype(saturated.dtype)
+        sensor.faulty_samples = int(S[FAULTY, 0])
     _write_back(plant, observer, controller, S, t_plant)
     return ticks, None
 
@@ -563,10 +663,12 @@ def run_compiled(
 def _write_back(plant, observer, controller, S, t_plant) -> None:
     """Leave the blocks in the state the plain loop leaves them in."""
     plant.reset(S[Q].copy(), S[V].copy(), t_plant)
-    observer.position, observer.velocity = S[X1].copy(), S[X2].copy()
+    if not isinstance(observer, TrueVelocity):
+        observer.position, observer.velocity = S[X1].copy(), S[X2].copy()
     if isinstance(observer, TosmObserver):
         observer.uncertainty = S[Z].copy()
-    observer.last_measurement = S[Y].copy()
+    if isinstance(observer, (TosmObserver, SosmObserver)):
+        observer.last_measurement = S[Y].copy()
     if isinstance(controller, OnnCompensatedController):
         controller.compensation = S[OUT].copy()
 

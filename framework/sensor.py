@@ -58,6 +58,16 @@ class PositionSensor:
         self.reset()
 
     @property
+    def shapes_reading(self) -> bool:
+        """Whether a reading is quantised or noisy (else it is the configuration itself)."""
+        return self._shapes_reading
+
+    def noise_draws(self, count: int) -> np.ndarray:
+        """The standard-normal draws of the next ``count`` readings, (count, nv): the values ``read``
+        would draw one reading at a time (NumPy's generator gives the same stream either way)."""
+        return self._rng.standard_normal((count, self.model.nv))
+
+    @property
     def is_ideal(self) -> bool:
         """Whether every sample is the configuration itself (no quantisation, noise, delay or fault)."""
         return not self._shapes_reading and self.delay == 0 and self.stuck_start is None and self.spike_time is None

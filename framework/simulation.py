@@ -218,7 +218,7 @@ def simulate(
         log.meta["engine_note"] = why_plain  # why the compiled loop did not run
     if not why_plain:
         done, log.diverged = run_compiled(
-            plant, observer, controller, ticks=ticks, times=times, reference_q=reference_q,
+            plant, observer, controller, sensor, ticks=ticks, times=times, reference_q=reference_q,
             reference_velocity=reference.velocity, reference_acceleration=reference.acceleration,
             substeps=substeps, control_period=control_period, plant_step=plant_step,
             observer_velocity=np.array(observer_velocity, dtype=float), log_block=block, saturated=saturated,

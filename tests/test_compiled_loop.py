@@ -168,27 +168,43 @@ def test_auto_uses_the_compiled_loop_and_says_so():
     assert log.meta["engine"] == "compiled" and "engine_note" not in log.meta
 
 
-@pytest.mark.parametrize("change, reason", [
-    ({"observer": "fd"}, "observer FiniteDifferenceObserver has no kernel"),
-    ({"observer": "true"}, "observer TrueVelocity has no kernel"),
-    ({"sensor": {"counts_per_revolution": 4096}}, "the sensor quantises"),
-    ({"sensor": {"delay": 1}}, "the sensor quantises, adds noise, delays"),
-    ({"observers": "semi-implicit"}, 'discretisation "semi-implicit" has no kernel'),
+@pytest.mark.parametrize("observer", ["fd", "true"])
+@pytest.mark.parametrize("robot", ["paper_2dof", "ur5"])
+def test_the_baseline_observers(robot, observer):
+    for controller in ("ctc-z", "proposed"):
+        plain, compiled, *_ = _both(_config(robot, 0.1), controller, observer)
+        _assert_identical(plain, compiled)
+
+
+@pytest.mark.parametrize("sensor, observer", [
+    ({"counts_per_revolution": 65536}, "tosm"),
+    ({"counts_per_revolution": 4096, "noise": 1e-4, "delay": 2}, "sosm"),
+    ({"noise": 2e-5, "seed": 3}, "fd"),
+    ({"stuck_start": 0.1, "stuck_duration": 0.05, "spike_time": 0.12, "spike": 0.05}, "tosm"),  # spike while stuck
+    ({"stuck_start": 0.05, "stuck_duration": 0.02, "spike_time": 0.2, "spike": (0.05, -0.02), "delay": 1,
+      "counts_per_revolution": 65536, "noise": 1e-5}, "tosm"),
 ])
-def test_what_it_does_not_cover_runs_plain_with_the_reason(change, reason):
-    observer = change.pop("observer", "tosm")
-    sections = {}
-    if change.get("observers") == "semi-implicit":
-        config = load_config(ROOT / "robots" / "paper_2dof.toml")
-        sections["observers"] = {"tosm": dataclasses.replace(config.observers.tosm, discretisation="semi-implicit")}
-    elif "sensor" in change:
-        sections["sensor"] = change["sensor"]
-    config = _config("paper_2dof", 0.01, **sections)
-    log = Scenario.from_config(config).run("ctc", observer)
+def test_sensor_quantisation_noise_delay_and_faults(sensor, observer):
+    """Issue 7's encoder on the paper arm at 1 kHz (10 RK4 steps per tick) and 10 kHz."""
+    seed = sensor.pop("seed", 0)
+    for period in (1e-3, 1e-4):
+        config = _config("paper_2dof", 0.3, sensor=dict(sensor),
+                         simulation={"duration": 0.3, "control_period": period, "seed": seed})
+        plain, compiled, *_ = _both(config, "proposed", observer)
+        _assert_identical(plain, compiled)
+        if "stuck_start" in sensor:
+            assert plain.meta["faulty_samples"] > 0
+
+
+def test_what_it_does_not_cover_runs_plain_with_the_reason():
+    config = load_config(ROOT / "robots" / "paper_2dof.toml")
+    tosm = dataclasses.replace(config.observers.tosm, discretisation="semi-implicit")
+    config = _config("paper_2dof", 0.01, observers={"tosm": tosm})
+    log = Scenario.from_config(config).run("ctc", "tosm")
     assert log.meta["engine"] == "plain"
-    assert reason in log.meta["engine_note"]
+    assert 'discretisation "semi-implicit" has no kernel' in log.meta["engine_note"]
     with pytest.raises(ConfigError, match="compiled engine cannot run this loop"):
-        Scenario.from_config(_with_engine(config, "compiled")).run("ctc", observer)
+        Scenario.from_config(_with_engine(config, "compiled")).run("ctc", "tosm")
 
 
 def test_a_continuous_joint_runs_plain(tmp_path):
@@ -221,3 +237,18 @@ def test_a_machine_whose_libm_differs_from_numpy_runs_plain(monkeypatch):
     assert log.meta["engine"] == "plain" and "sin differ" in log.meta["engine_note"]
     monkeypatch.setattr(compiled_loop, "_PROBE_RESULT", None)
     assert compiled_loop._kernels_match_numpy() is None  # recomputed: on this machine they do match
+
+
+def test_quantisation_rounds_half_to_even_as_the_plain_sensor(paper_model):
+    """Exact half-counts (binary-exact here) are where rounding rules differ: both engines round to even."""
+    from framework.sensor import PositionSensor
+
+    step = 0.25
+    sensor = PositionSensor(paper_model, resolution=np.array([step, step]))
+    S = np.zeros((compiled_loop.UNCERTAINTY, 2))
+    S[compiled_loop.SHAPES_READING], S[compiled_loop.RESOLUTION], S[compiled_loop.CONTROL_PERIOD] = 1.0, step, 1e-3
+    for q in ([0.625, -0.125], [0.375, 2.625], [-0.375, 0.1]):
+        S[compiled_loop.Q] = q
+        compiled_loop.sample_sensor(S, np.zeros((1, 2)), np.zeros((1, 2)), 0)
+        expected = sensor.read(np.array(q))
+        assert np.array_equal(S[compiled_loop.SAMPLE], expected), (q, S[compiled_loop.SAMPLE], expected)
