@@ -229,10 +229,13 @@ def rk4_begin(S, t):
 
 
 @kernel
-def apply_torque(S, rnea_tau, L, k, t):
+def apply_torque(S, rnea_tau, L, k, t, W, psi):
     """τ = RNEA (+ f_ONN for the torque output) saturated to ±limit (counted), the tick's log row,
-    and the first stage of the plant step at time t."""
+    and the first stage of the plant step at time t. A single network with the torque output learns
+    here (its update does not feed the RNEA call, and one kernel call fewer is 2 % of a tick)."""
     add_output = S[NETWORK, 0] != NO_NETWORK and S[ACCELERATION_OUTPUT, 0] == 0.0
+    if add_output and S[NETWORK, 0] == SINGLE:
+        learn(S, W, psi)
     for j in range(S.shape[1]):
         tau = rnea_tau[j] + S[OUT, j] if add_output else rnea_tau[j]
         bound = S[LIMIT, j]
@@ -577,7 +580,7 @@ def run_compiled(
     R = np.ascontiguousarray(np.stack([reference_q, reference_velocity, reference_acceleration], axis=1))
 
     network = controller.network if isinstance(controller, OnnCompensatedController) else None
-    NET, unit = np.ones((2, 1)), np.zeros(1)
+    NET, unit, W, psi = np.ones((2, 1)), np.zeros(1), np.zeros((1, 1)), np.zeros((1, 1))
     if network is not None:
         per_joint = isinstance(network, PerJointNetworks)
         m = controller._per_joint
@@ -586,12 +589,13 @@ def run_compiled(
         groups, inputs = (nv, m) if per_joint else (1, m * nv)
         table = np.empty((network.basis.order + 1, groups, inputs))
         psi = np.empty((network.basis.size, groups))
-        psi_single, out = psi[:, 0], S[OUT]
+        psi_single, out, theta = psi[:, 0], S[OUT], np.empty(m * nv)
         indices = np.ascontiguousarray(network.basis.indices, dtype=np.int64)
         W = network.weights
+        acceleration_output = controller.output == "acceleration"
     # Rows the Pinocchio and NumPy calls read or write (views: the kernels update them in place).
     y, x2, tau, a_cmd, q, v, qs, vs, te = S[Y], S[X2], S[TAU], S[ACMD], S[Q], S[V], S[QS], S[VS], S[TE]
-    arg, th, abs_e1 = S[ARG], S[TH], S[ABS_E1]
+    arg, th, abs_e1, root = S[ARG], S[TH], S[ABS_E1], np.empty(nv)
     coulomb, third_order = bool(S[COULOMB, 0]), bool(S[THIRD_ORDER, 0])
     sliding_mode = S[OBSERVER_KIND, 0] == SLIDING_MODE
     observer_substeps = observer.substeps if sliding_mode else 1
@@ -606,12 +610,13 @@ def run_compiled(
             control_errors(S, R, k, NET, unit)
             if network is not None:
                 if per_joint:
-                    per_joint_network(S, arccos(unit), indices, table, psi, W)
+                    per_joint_network(S, arccos(unit, out=theta), indices, table, psi, W)
                 else:
-                    chebyshev_nodes(arccos(unit), indices, table, psi)
+                    chebyshev_nodes(arccos(unit, out=theta), indices, table, psi)
                     dot(psi_single, W, out=out)  # the BLAS product of psi @ W
-                    learn(S, W, psi)
-            apply_torque(S, rnea(control_model, control_data, y, x2, a_cmd), log_block, k, t_plant)
+                    if acceleration_output:  # a_cmd += f_ONN before the RNEA call (else apply_torque learns)
+                        learn(S, W, psi)
+            apply_torque(S, rnea(control_model, control_data, y, x2, a_cmd), log_block, k, t_plant, W, psi)
             if monitor is not None:
                 monitor(times[k], q.copy(), reference_q[k])
 
@@ -646,7 +651,7 @@ def run_compiled(
             if sliding_mode:
                 for sub in range(observer_substeps):
                     observer_step(S, aba(observer_model, observer_data, y, x2, tau, world),
-                                  cbrt(abs_e1) if third_order else abs_e1, sub == last_substep)
+                                  cbrt(abs_e1, out=root) if third_order else abs_e1, sub == last_substep)
             else:
                 direct_observer_step(S)
             if progress is not None and (k + 1) % report_every == 0:
