@@ -26,13 +26,14 @@ Measures, in this one process, with time.perf_counter:
 
 Every figure is the minimum over repeats (the least disturbed by other
 processes, which is what the code costs); medians are in the JSON too.
-Every ratio in the JSON is a number under a key containing ``ratio``.
+Every ratio in the JSON is a number under a key containing ``ratio``, and no other key contains it.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib.metadata
 import json
 import os
 import platform
@@ -74,6 +75,7 @@ def machine() -> dict:
         pass
     return {"nproc": os.cpu_count(), "usable_cpus": len(os.sched_getaffinity(0)), "cpu": model,
             "python": platform.python_version(), "pinocchio": pin.__version__, "numpy": np.__version__,
+            "numba": importlib.metadata.version("numba"),
             "load_average_at_start": list(os.getloadavg())}
 
 
@@ -187,7 +189,7 @@ def reproduction(quick: bool) -> dict:
         start = time.perf_counter()
         metrics = reproduce(Path(out), duration=duration, show_progress=False)
         wall = time.perf_counter() - start
-    return {"wall_s": wall, "duration_s": duration or 20.0, "shortened": quick,
+    return {"wall_s": wall, "run_length_s": duration or 20.0, "shortened": quick,
             "workers": os.cpu_count(), "target_s": TARGET_REPRODUCTION_S,
             "wall_to_target_ratio": wall / TARGET_REPRODUCTION_S, "engines": metrics["engines"],
             "kernel_compilation_s": kernel_compilation()}
@@ -280,7 +282,7 @@ def table(report: dict) -> str:
     lines.append(f"   (compiled full / bare: target ≤ {TARGET_STEP_RATIO:g}; bare = the tick's ABA and RNEA calls, "
                  "bare+geom = with the plain loop's integrate/difference calls)")
     rep = report["reproduction"]
-    lines += ["", f"2. paper reproduction (4 runs of {rep['duration_s']:g} s{', SHORTENED by --quick' if rep['shortened'] else ''},"
+    lines += ["", f"2. paper reproduction (4 runs of {rep['run_length_s']:g} s{', SHORTENED by --quick' if rep['shortened'] else ''},"
                   f" {rep['workers']} workers, engines {sorted(set(rep['engines'].values()))}): {rep['wall_s']:.1f} s"
                   f"   target < {TARGET_REPRODUCTION_S:g} s (for 20 s runs)",
               f"   one-off kernel compilation with an empty numba cache: {rep['kernel_compilation_s']:.1f} s",
