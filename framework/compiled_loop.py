@@ -29,7 +29,10 @@ taken in input order, as NumPy's ``prod`` does; at first use
 NumPy's on this machine, and refuses the compiled loop otherwise. Because
 the closed loop is sensitive to its last bits (the observer's sign(e1)),
 "the same numbers" means exactly the same: tests/test_compiled_loop.py
-compares every logged series of whole runs with ``np.array_equal``.
+compares every logged series of whole runs with ``np.array_equal``. So a
+change to a block's arithmetic must be made in its kernel here too; those
+tests fail until it is (or until :func:`unsupported_reason` sends the
+changed block to the plain loop).
 
 What it covers: the RK4 plant with any mix of the four uncertainty terms
 (at most one viscous/Coulomb term) and any number of substeps; the TOSM
