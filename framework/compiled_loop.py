@@ -79,14 +79,15 @@ except ImportError:  # pragma: no cover - numba is a dependency; this keeps the 
 
 
 def kernel(function):
-    """Compile ``function`` with numba (no fast-math: IEEE operations in source order), cached on disk;
-    where no cache directory is writable, compiled in each process instead."""
+    """Compile ``function`` with numba, cached on disk (where no cache directory is writable, compiled in
+    each process instead). No fast-math: IEEE operations in source order. NumPy's error model: x / 0 is
+    ±inf or NaN, as in the plain blocks, not a ZeroDivisionError."""
     if not HAVE_NUMBA:  # pragma: no cover
         return function
     try:
-        return njit(cache=True)(function)
+        return njit(cache=True, error_model="numpy")(function)
     except RuntimeError:  # numba found no writable place for its cache
-        return njit(function)
+        return njit(error_model="numpy")(function)
 
 # The array S: one column per joint. State rows first, then the settings the kernels read, as rows
 # (a scalar setting fills its row), so that a kernel takes S and little else.

@@ -252,3 +252,26 @@ def test_quantisation_rounds_half_to_even_as_the_plain_sensor(paper_model):
         compiled_loop.sample_sensor(S, np.zeros((1, 2)), np.zeros((1, 2)), 0)
         expected = sensor.read(np.array(q))
         assert np.array_equal(S[compiled_loop.SAMPLE], expected), (q, S[compiled_loop.SAMPLE], expected)
+
+
+def test_a_division_by_zero_is_ieee_in_both_engines():
+    """Through the API one can build a network input with an empty range: both engines divide by zero
+    the IEEE way (the kernels use NumPy's error model: (2x − 2a) / 0 = +inf, clipped to 1), with no
+    exception and the same numbers."""
+    logs = []
+    base = Scenario.from_config(_config("paper_2dof", 0.05))
+    for engine in ("plain", "compiled"):
+        scenario = Scenario(_with_engine(_config("paper_2dof", 0.05), engine), base.true_model, base.nominal_model)
+        build = scenario.network
+
+        def network(build=build):
+            net = build()
+            net.input_upper[0] = net.input_lower[0]  # e_1 scaled by 1 / 0
+            return net
+
+        scenario.network = network
+        with np.errstate(divide="ignore"):
+            logs.append(scenario.run("proposed", "tosm"))
+    plain, compiled = logs
+    assert plain.diverged is None and compiled.diverged is None
+    _assert_identical(plain, compiled)
