@@ -46,6 +46,14 @@ def _viewer_session(args: argparse.Namespace, config, title: str):
                          html=args.html, title=title)
 
 
+def _add_engine_option(parser: argparse.ArgumentParser) -> None:
+    from .simulation import ENGINES
+
+    parser.add_argument("--engine", choices=ENGINES,
+                        help="the loop's engine (default: the config's, auto): compiled and plain give the same "
+                             "numbers bit for bit, compiled 4-5x faster; auto takes compiled where it can")
+
+
 def _reproduce(args: argparse.Namespace) -> int:
     from .config import load_config
     from .studies.reproduce import LIVE_RUN, PAPER_CONFIG, reproduce
@@ -53,8 +61,8 @@ def _reproduce(args: argparse.Namespace) -> int:
     config_path = Path(args.config) if args.config else PAPER_CONFIG
     session = _viewer_session(args, load_config(config_path), f"reproduce: {LIVE_RUN}")
     try:
-        metrics = reproduce(Path(args.out), config_path, duration=args.duration, workers=args.workers,
-                            monitor=session.monitor if session else None)
+        metrics = reproduce(Path(args.out), config_path, duration=args.duration, engine=args.engine,
+                            workers=args.workers, monitor=session.monitor if session else None)
     finally:
         if session:
             session.close()
@@ -90,7 +98,8 @@ def _track(args: argparse.Namespace) -> int:
     from .studies.track import config_for, live_run, track, with_overrides
 
     config = with_overrides(config_for(args.robot, args.urdf, args.config), args.duration, args.seed,
-                            args.torque_limits, args.rate, args.counts_per_rev, args.noise, args.delay)
+                            args.torque_limits, args.rate, args.counts_per_rev, args.noise, args.delay,
+                            args.engine)
     controllers = args.controller.split(",")
     observers = args.observer.split(",")
     session = _viewer_session(args, config, f"track {config.name}: {live_run(controllers, observers)}")
@@ -238,6 +247,7 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--config", help="robot config (default: robots/paper_2dof.toml)")
     reproduce.add_argument("--duration", type=float, help="override the run length [s]")
     reproduce.add_argument("--workers", type=int, help="processes to use (default: all cores)")
+    _add_engine_option(reproduce)
     _add_viewer_options(reproduce, "the proposed controller with the TOSM observer (proposed_tosm)")
     reproduce.set_defaults(handler=_reproduce)
 
@@ -260,6 +270,7 @@ def build_parser() -> argparse.ArgumentParser:
     track.add_argument("--observer", default="tosm", help="tosm, sosm, fd, true, or several comma-separated (default: %(default)s)")
     track.add_argument("--duration", type=float, help="run length [s] (default: the config's, 10 s)")
     track.add_argument("--seed", type=int, help="seed of the uncertainty draw (default: the config's, 0)")
+    _add_engine_option(track)
     sensing = track.add_argument_group("sensing (override the config's [simulation] and [sensor])")
     sensing.add_argument("--rate", type=float, metavar="HZ", help="sampling and control rate [Hz]")
     sensing.add_argument("--counts-per-rev", type=int, metavar="N", help="encoder counts per revolution")

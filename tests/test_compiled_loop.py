@@ -275,3 +275,21 @@ def test_a_division_by_zero_is_ieee_in_both_engines():
     plain, compiled = logs
     assert plain.diverged is None and compiled.diverged is None
     _assert_identical(plain, compiled)
+
+
+def test_the_command_line_engines_write_the_same_metrics(tmp_path):
+    """`track --engine plain` and `--engine compiled`: the same metrics.json but for the engine records."""
+    import json
+
+    from framework.cli import main
+
+    written = {}
+    for engine in ("plain", "compiled"):
+        out = tmp_path / engine
+        assert main(["track", "--robot", "ur5", "--duration", "0.2", "--engine", engine, "--workers", "1",
+                     "--out", str(out)]) == 0
+        metrics = json.loads((out / "metrics.json").read_text())
+        assert set(metrics.pop("engines").values()) == {engine}
+        assert metrics["settings"]["simulation"].pop("engine") == engine
+        written[engine] = metrics
+    assert written["plain"] == written["compiled"]

@@ -37,16 +37,19 @@ def config_for(robot: str | None = None, urdf: str | None = None, config: str | 
 def with_overrides(config: Config, duration: float | None = None, seed: int | None = None,
                    torque_limits: bool = False, rate_hz: float | None = None,
                    counts_per_revolution: int | None = None, noise: float | None = None,
-                   delay: int | None = None) -> Config:
+                   delay: int | None = None, engine: str | None = None) -> Config:
     """The config with the command line's overrides applied.
 
     ``rate_hz`` sets the sampling and control rate; the plant step becomes the
     largest step not above the config's that divides the new period.
-    ``counts_per_revolution``, ``noise`` [rad] and ``delay`` [samples] set the encoder.
+    ``counts_per_revolution``, ``noise`` [rad] and ``delay`` [samples] set the encoder;
+    ``engine`` the loop's engine (simulation.py).
     """
     simulation = {}
     if duration is not None:
         simulation["duration"] = duration
+    if engine is not None:
+        simulation["engine"] = engine
     if seed is not None:
         simulation["seed"] = seed
     if rate_hz is not None:
