@@ -89,6 +89,7 @@ def kernel(function):
     except RuntimeError:  # numba found no writable place for its cache
         return njit(error_model="numpy")(function)
 
+
 # The array S: one column per joint. State rows first, then the settings the kernels read, as rows
 # (a scalar setting fills its row), so that a kernel takes S and little else.
 (Y, X1, X2, Z, Q, V, TAU, SLIDE, ACMD, OUT, TRACKING, QS, VS, TE, A1, A2, A3, V2, V3, V4, ARG, TH, E1, ABS_E1,
@@ -98,15 +99,17 @@ def kernel(function):
  LEARNING, PLANT_STEP, OBSERVER_STEP, SMOOTHING, CONTROL_PERIOD, FD_ALPHA,  # scalars: dt η, steps, ε, α
  STUCK_START, STUCK_END, SPIKE_TIME, DELAY,  # scalars: the sensor's faults and delay [s, s, s, samples]
  INPUTS, NETWORK, ACCELERATION_OUTPUT, SUBTRACT_Z, COULOMB, OBSERVER_KIND, THIRD_ORDER, TAYLOR, TERMS,  # flags
- SENSOR_KIND, HAS_STUCK, HAS_SPIKE, HAS_NOISE, SHAPES_READING, FROZEN_VALID, SPIKE_DONE, FAULTY,  # sensor state
- UNCERTAINTY) = range(65)  # then 4 rows per uncertainty term: its kind and 3 parameters
-IDEAL, SHAPED = range(2)  # SENSOR_KIND
+ HAS_STUCK, HAS_SPIKE, HAS_NOISE, SHAPES_READING, FROZEN_VALID, SPIKE_DONE, FAULTY,  # sensor flags and state
+ UNCERTAINTY) = range(64)  # then 4 rows per uncertainty term: its kind and 3 parameters
 SLIDING_MODE, FINITE_DIFFERENCE, TRUE_VELOCITY = range(3)  # OBSERVER_KIND
 NO_NETWORK, SINGLE, PER_JOINT = range(3)
 QUADRATIC, VELOCITY_SINE, VISCOUS_COULOMB, LOAD = range(4)
 
 # Rows of the log block L (ticks × joints each), in SimulationLog's order.
 LOG_Q, LOG_V, LOG_Y, LOG_X2, LOG_Z, LOG_TAU, LOG_E = range(7)
+
+#: Sensor noise is drawn this many samples at a time (long runs need not hold all of it).
+NOISE_BLOCK = 4096
 
 #: The divergence bound, a compile-time constant of the kernels.
 BOUND = DIVERGENCE_BOUND
@@ -346,9 +349,10 @@ def direct_observer_step(S):
 
 
 @kernel
-def sample_sensor(S, readings, noise, i):
+def sample_sensor(S, readings, noise, i, row):
     """Sample i (at t = i · control period) of the true q into row SAMPLE, as sensor.py forms it:
-    quantised, plus noise (pre-drawn row i), delayed through the ring ``readings``, then stuck or spiked."""
+    quantised, plus noise (the pre-drawn ``noise[row]``), delayed through the ring ``readings``, then
+    stuck or spiked."""
     n, delay = S.shape[1], int(S[DELAY, 0])
     t = i * S[CONTROL_PERIOD, 0]
     slot = i % (delay + 1)
@@ -359,7 +363,7 @@ def sample_sensor(S, readings, noise, i):
             if step > 0:
                 theta = np.round(theta / step) * step
             if S[HAS_NOISE, 0] != 0.0:
-                theta = theta + S[NOISE, j] * noise[i, j]
+                theta = theta + S[NOISE, j] * noise[row, j]
         readings[slot, j] = theta
     oldest = max(0, i - delay) % (delay + 1)  # the first sample until the delay line fills
     if S[HAS_STUCK, 0] != 0.0 and S[STUCK_START, 0] <= t < S[STUCK_END, 0]:
@@ -504,7 +508,6 @@ def _settings(S: np.ndarray, plant: Plant, observer, controller, sensor: Positio
         S[FD_ALPHA] = control_period / (observer.time_constant + control_period)  # as its update computes α
     else:
         S[OBSERVER_KIND] = TRUE_VELOCITY
-    S[SENSOR_KIND] = IDEAL if sensor.is_ideal else SHAPED
     S[RESOLUTION], S[NOISE], S[SPIKE] = sensor.resolution, sensor.noise, sensor.spike
     S[SHAPES_READING], S[HAS_NOISE], S[DELAY] = sensor.shapes_reading, bool(np.any(sensor.noise > 0)), sensor.delay
     if sensor.stuck_start is not None:
@@ -572,11 +575,12 @@ def run_compiled(
               torque_limit=torque_limit)
     S[Q], S[V] = plant.position, plant.velocity
     sensor.reset()  # the samples are the kernels' from t = 0 on: the noise draws restart with them
-    shaped = not sensor.is_ideal
-    noise = sensor.noise_draws(ticks + 1) if S[HAS_NOISE, 0] else np.zeros((1, 1))
+    shaped, noisy = not sensor.is_ideal, bool(S[HAS_NOISE, 0])
+    block = min(NOISE_BLOCK, ticks + 1)  # noise drawn a block of samples at a time: the same stream
+    noise = sensor.noise_draws(block) if noisy else np.zeros((1, 1))
     readings = np.zeros((sensor.delay + 1, nv))  # the delay line, a ring
     if shaped:
-        sample_sensor(S, readings, noise, 0)
+        sample_sensor(S, readings, noise, 0, 0)
     else:
         S[SAMPLE] = S[Q]
     S[Y] = S[X1] = S[SAMPLE]  # the first sample, the observer's initial x̂1
@@ -651,7 +655,10 @@ def run_compiled(
 
             # sensor: y_k+1; observer: from x̂(t_k) to x̂(t_k+1) (a sliding mode one with y_k and τ_k held)
             if shaped:
-                sample_sensor(S, readings, noise, k + 1)
+                row = (k + 1) % block
+                if noisy and row == 0:
+                    noise = sensor.noise_draws(block)
+                sample_sensor(S, readings, noise, k + 1, row)
             if sliding_mode:
                 for sub in range(observer_substeps):
                     observer_step(S, aba(observer_model, observer_data, y, x2, tau, world),

@@ -64,7 +64,7 @@ class PositionSensor:
 
     def noise_draws(self, count: int) -> np.ndarray:
         """The standard-normal draws of the next ``count`` readings, (count, nv): the values ``read``
-        would draw one reading at a time (NumPy's generator gives the same stream either way)."""
+        would draw one reading at a time (NumPy's generator gives the same stream in one call or many)."""
         return self._rng.standard_normal((count, self.model.nv))
 
     @property

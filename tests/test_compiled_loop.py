@@ -239,6 +239,14 @@ def test_a_machine_whose_libm_differs_from_numpy_runs_plain(monkeypatch):
     assert compiled_loop._kernels_match_numpy() is None  # recomputed: on this machine they do match
 
 
+def test_noise_drawn_block_by_block_is_the_same_stream(monkeypatch):
+    """Runs longer than one noise block (here 64 samples) draw it block by block, with no seam."""
+    monkeypatch.setattr(compiled_loop, "NOISE_BLOCK", 64)
+    config = _config("paper_2dof", 0.05, sensor={"noise": 1e-4, "delay": 3})
+    plain, compiled, *_ = _both(config, "proposed", "tosm")
+    _assert_identical(plain, compiled)
+
+
 def test_quantisation_rounds_half_to_even_as_the_plain_sensor(paper_model):
     """Exact half-counts (binary-exact here) are where rounding rules differ: both engines round to even."""
     from framework.sensor import PositionSensor
@@ -249,7 +257,7 @@ def test_quantisation_rounds_half_to_even_as_the_plain_sensor(paper_model):
     S[compiled_loop.SHAPES_READING], S[compiled_loop.RESOLUTION], S[compiled_loop.CONTROL_PERIOD] = 1.0, step, 1e-3
     for q in ([0.625, -0.125], [0.375, 2.625], [-0.375, 0.1]):
         S[compiled_loop.Q] = q
-        compiled_loop.sample_sensor(S, np.zeros((1, 2)), np.zeros((1, 2)), 0)
+        compiled_loop.sample_sensor(S, np.zeros((1, 2)), np.zeros((1, 2)), 0, 0)
         expected = sensor.read(np.array(q))
         assert np.array_equal(S[compiled_loop.SAMPLE], expected), (q, S[compiled_loop.SAMPLE], expected)
 
