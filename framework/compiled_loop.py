@@ -3,8 +3,7 @@
 A tick makes the rigid-body calls the plain loop makes, in the same order
 and on the same numbers: one RNEA for the controller, four ABA per plant
 RK4 step and one ABA per observer step (the plain loop's ``integrate`` and
-``difference`` are + and − on the joints covered here, which the kernels
-do). What the plain blocks do between
+``difference`` the kernels do themselves, below). What the plain blocks do between
 those calls (about 150 NumPy calls on vectors of n entries, each costing
 more than the arithmetic it does) is done here by a few numba kernels
 working in place on one state array, so that the Pinocchio calls are most
@@ -42,9 +41,12 @@ the ``ctc``, ``ctc-z`` and ``proposed`` controllers (single or per-joint
 networks, every basis, torque or acceleration output, with or without the
 q̇_d input); the sensor with quantisation, seeded noise (drawn up front:
 NumPy's generator gives the same stream in one call as in many), delay,
-stuck and spike faults; a torque limit; and models whose joints are all
-vector spaces (nq == nv, ⊕ and ⊖ are + and −). Anything else (continuous
-or free joints, the ``semi-implicit`` discretisation, subclassed blocks)
+stuck and spike faults; a torque limit; and revolute, prismatic and
+continuous joints (⊕ and ⊖ are + and − on the first two; on a continuous
+joint, whose configuration is (cos θ, sin θ), the kernels form Pinocchio's
+SO(2) integrate and difference in its own operation order, which a probe
+checks against Pinocchio at first use). Anything else (free, planar or
+spherical joints, the ``semi-implicit`` discretisation, subclassed blocks)
 runs on the plain loop: :func:`unsupported_reason` says why.
 """
 
@@ -90,22 +92,25 @@ def kernel(function):
         return njit(error_model="numpy")(function)
 
 
-# The array S: one column per joint. State rows first, then the settings the kernels read, as rows
-# (a scalar setting fills its row), so that a kernel takes S and little else.
-(Y, X1, X2, Z, Q, V, TAU, SLIDE, ACMD, OUT, TRACKING, QS, VS, TE, A1, A2, A3, V2, V3, V4, ARG, TH, E1, ABS_E1,
- SATURATED, SAMPLE, FROZEN,  # the state: y, x̂1, x̂2, ẑ, q, q̇, τ, s, a_cmd, f_ONN, q_d − q, RK4 stages, e1,
- #                             saturated ticks, the new sample y_k+1, the stuck sensor's reading
- KP, KD, GAMMA, K1, K2, K3, LIMIT, RESOLUTION, NOISE, SPIKE,  # per joint: gains, limits, sensor
- LEARNING, PLANT_STEP, OBSERVER_STEP, SMOOTHING, CONTROL_PERIOD, FD_ALPHA,  # scalars: dt η, steps, ε, α
+# The array S: one column per configuration coordinate (nq of them; a continuous joint has two, cos θ and
+# sin θ). Configuration rows use all nq columns; tangent rows (velocities, torques, gains: one entry per
+# degree of freedom) use the first nv. State rows first, then the settings the kernels read, as rows (a
+# scalar setting fills its row), so that a kernel takes S and little else.
+(Y, X1, Q, QS, SAMPLE, FROZEN, NEUTRAL,  # configurations: y, x̂1, q, the RK4 stage's q, y_k+1, the stuck reading
+ X2, Z, V, TAU, SLIDE, ACMD, OUT, TRACKING, VS, TE, A1, A2, A3, V2, V3, V4, ARG, TH, E1, ABS_E1, SATURATED,
+ #   tangent state: x̂2, ẑ, q̇, τ, s, a_cmd, f_ONN, q_d ⊖ q, RK4 stages, e1, saturated ticks
+ IQ, CIRCLE,  # per degree of freedom: its first configuration column, whether it is a continuous joint
+ KP, KD, GAMMA, K1, K2, K3, LIMIT, RESOLUTION, NOISE, SPIKE,  # per degree of freedom: gains, limits, sensor
+ NV, LEARNING, PLANT_STEP, OBSERVER_STEP, SMOOTHING, CONTROL_PERIOD, FD_ALPHA,  # scalars: nv, dt η, steps, ε, α
  STUCK_START, STUCK_END, SPIKE_TIME, DELAY,  # scalars: the sensor's faults and delay [s, s, s, samples]
  INPUTS, NETWORK, ACCELERATION_OUTPUT, SUBTRACT_Z, COULOMB, OBSERVER_KIND, THIRD_ORDER, TAYLOR, TERMS,  # flags
  HAS_STUCK, HAS_SPIKE, HAS_NOISE, SHAPES_READING, FROZEN_VALID, SPIKE_DONE, FAULTY,  # sensor flags and state
- UNCERTAINTY) = range(64)  # then 4 rows per uncertainty term: its kind and 3 parameters
+ UNCERTAINTY) = range(68)  # then 4 rows per uncertainty term: its kind and 3 parameters
 SLIDING_MODE, FINITE_DIFFERENCE, TRUE_VELOCITY = range(3)  # OBSERVER_KIND
 NO_NETWORK, SINGLE, PER_JOINT = range(3)
 QUADRATIC, VELOCITY_SINE, VISCOUS_COULOMB, LOAD = range(4)
 
-# Rows of the log block L (ticks × joints each), in SimulationLog's order.
+# Rows of the log block L (ticks × nq each), in SimulationLog's order; tangent series use the first nv columns.
 LOG_Q, LOG_V, LOG_Y, LOG_X2, LOG_Z, LOG_TAU, LOG_E = range(7)
 
 #: Sensor noise is drawn this many samples at a time (long runs need not hold all of it).
@@ -114,17 +119,76 @@ NOISE_BLOCK = 4096
 #: The divergence bound, a compile-time constant of the kernels.
 BOUND = DIVERGENCE_BOUND
 
+#: Joints the kernels integrate: vector spaces (⊕ is +) and continuous joints (SO(2), as Pinocchio does).
+VECTOR_JOINTS = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned",
+                 "JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned")
+CONTINUOUS_JOINTS = ("JointModelRUBX", "JointModelRUBY", "JointModelRUBZ", "JointModelRevoluteUnboundedUnaligned")
+
 
 # -- the kernels (compiled at first call, then loaded from numba's on-disk cache) --
 
 @kernel
+def so2_integrate(c, s, omega):
+    """(cos, sin) of a continuous joint advanced by omega, as Pinocchio's SO(2) integrate forms it
+    (rotation, then its first-order renormalisation)."""
+    sin_omega, cos_omega = np.sin(omega), np.cos(omega)
+    c1 = cos_omega * c - sin_omega * s
+    s1 = sin_omega * c + cos_omega * s
+    norm2 = c1 * c1 + s1 * s1
+    factor = (3.0 - norm2) / 2.0
+    return c1 * factor, s1 * factor
+
+
+@kernel
+def so2_difference(c0, s0, c1, s1):
+    """The angle from (c0, s0) to (c1, s1), as Pinocchio's SO(2) difference and log form it."""
+    r00 = c0 * c1 + s0 * s1
+    r10 = c0 * s1 - s0 * c1
+    trace = r00 + r00
+    if trace > 2.0:
+        return 0.0
+    if trace < -2.0:
+        return np.pi if r10 >= 0.0 else -np.pi
+    if trace > 2.0 - 1e-2:
+        return np.arcsin((r10 - (-r10)) / 2.0)
+    return np.arccos(trace / 2.0) if r10 >= 0.0 else -np.arccos(trace / 2.0)
+
+
+@kernel
+def difference_dof(S, j, q0, q1):
+    """(q1 ⊖ q0) of degree of freedom j."""
+    i = int(S[IQ, j])
+    if S[CIRCLE, j] != 0.0:
+        return so2_difference(q0[i], q0[i + 1], q1[i], q1[i + 1])
+    return q1[i] - q0[i]
+
+
+@kernel
+def integrate_dof(S, j, q, dv, out):
+    """out ← q ⊕ dv on degree of freedom j (out may be q)."""
+    i = int(S[IQ, j])
+    if S[CIRCLE, j] != 0.0:
+        c, s = so2_integrate(q[i], q[i + 1], dv)
+        out[i] = c
+        out[i + 1] = s
+    else:
+        out[i] = q[i] + dv
+
+
+@kernel
+def copy_configuration(S, source, target):
+    for i in range(S.shape[1]):
+        S[target, i] = S[source, i]
+
+
+@kernel
 def control_errors(S, R, k, NET, unit):
-    """Controller, first part: e = q_d − y, ė = q̇_d − x̂2, a_ref = q̈_d + K_v ė + K_e e (− ẑ for ctc-z),
+    """Controller, first part: e = q_d ⊖ y, ė = q̇_d − x̂2, a_ref = q̈_d + K_v ė + K_e e (− ẑ for ctc-z),
     s = ė + Γ e, and the ONN input (e, ė[, q̇_d] per joint) scaled onto [−1, 1] and clipped.
-    Also the logged tracking error q_d ⊖ q and the observer's output error e1 = y − x̂1 for its first step."""
+    Also the logged tracking error q_d ⊖ q and the observer's output error e1 = y ⊖ x̂1 for its first step."""
     m, subtract_z = int(S[INPUTS, 0]), S[SUBTRACT_Z, 0] != 0.0
-    for j in range(S.shape[1]):
-        e = R[k, 0, j] - S[Y, j]
+    for j in range(int(S[NV, 0])):
+        e = difference_dof(S, j, S[Y], R[k, 0])
         ed = R[k, 1, j] - S[X2, j]
         a = R[k, 2, j] + S[KD, j] * ed + S[KP, j] * e
         if subtract_z:
@@ -140,8 +204,8 @@ def control_errors(S, R, k, NET, unit):
             if u > 1.0:
                 u = 1.0
             unit[i] = u
-        S[TRACKING, j] = R[k, 0, j] - S[Q, j]
-        e1 = S[Y, j] - S[X1, j]
+        S[TRACKING, j] = difference_dof(S, j, S[Q], R[k, 0])
+        e1 = difference_dof(S, j, S[X1], S[Y])
         S[E1, j] = e1
         S[ABS_E1, j] = abs(e1)
 
@@ -167,7 +231,7 @@ def chebyshev_nodes(theta, indices, table, psi):
 def learn(S, W, psi):
     """After the output f_ONN (row OUT) was taken: a_cmd += f_ONN for the acceleration output,
     then W += dt η Ψ sᵀ (eq. 22-23)."""
-    n, lr = S.shape[1], S[LEARNING, 0]
+    n, lr = int(S[NV, 0]), S[LEARNING, 0]
     if S[ACCELERATION_OUTPUT, 0] != 0.0:
         for j in range(n):
             S[ACMD, j] = S[ACMD, j] + S[OUT, j]
@@ -188,7 +252,7 @@ def per_joint_network(S, theta, indices, table, psi, W):
     """Per-joint networks in one kernel: nodes, the output f_j = Σ_i W[j, i] Ψ[i, j] summed in node
     order (what np.einsum("jn,nj->j") does on these layouts; checked by the probe), then learning."""
     chebyshev_nodes(theta, indices, table, psi)
-    for j in range(S.shape[1]):
+    for j in range(int(S[NV, 0])):
         total = 0.0
         for i in range(W.shape[1]):
             total = total + W[j, i] * psi[i, j]
@@ -199,12 +263,12 @@ def per_joint_network(S, theta, indices, table, psi, W):
 @kernel
 def disturbance(S, t):
     """TE = τ − d(t, q_s, v_s): the uncertainty terms summed in the plant's order (row TH: tanh(v_s / ε))."""
-    for j in range(S.shape[1]):
+    for j in range(int(S[NV, 0])):
         total = 0.0
         for term in range(int(S[TERMS, 0])):
             r = UNCERTAINTY + 4 * term
             kind = S[r, 0]
-            if kind == QUADRATIC:
+            if kind == QUADRATIC:  # on vector-space joints only (unsupported_reason), where q has column j
                 value = S[r + 1, j] * S[QS, j] * S[QS, j]
             elif kind == VELOCITY_SINE:
                 value = S[r + 1, j] * np.sin(S[r + 2, j] * S[VS, j])
@@ -220,7 +284,7 @@ def disturbance(S, t):
 def stage_torque(S, t):
     """The stage's TE, or with Coulomb friction its tanh argument v_s / ε (row ARG; TE once NumPy's tanh is known)."""
     if S[COULOMB, 0] != 0.0:
-        for j in range(S.shape[1]):
+        for j in range(int(S[NV, 0])):
             S[ARG, j] = S[VS, j] / S[SMOOTHING, j]
     else:
         disturbance(S, t)
@@ -229,8 +293,8 @@ def stage_torque(S, t):
 @kernel
 def rk4_begin(S, t):
     """Stage 1 of a plant step at time t: the state itself."""
-    for j in range(S.shape[1]):
-        S[QS, j] = S[Q, j]
+    copy_configuration(S, Q, QS)
+    for j in range(int(S[NV, 0])):
         S[VS, j] = S[V, j]
     stage_torque(S, t)
 
@@ -243,7 +307,7 @@ def apply_torque(S, rnea_tau, L, k, t, W, psi):
     add_output = S[NETWORK, 0] != NO_NETWORK and S[ACCELERATION_OUTPUT, 0] == 0.0
     if add_output and S[NETWORK, 0] == SINGLE:
         learn(S, W, psi)
-    for j in range(S.shape[1]):
+    for j in range(int(S[NV, 0])):
         tau = rnea_tau[j] + S[OUT, j] if add_output else rnea_tau[j]
         bound = S[LIMIT, j]
         if abs(tau) > bound:
@@ -253,13 +317,14 @@ def apply_torque(S, rnea_tau, L, k, t, W, psi):
         elif tau < -bound:
             tau = -bound
         S[TAU, j] = tau
-        L[LOG_Q, k, j] = S[Q, j]
         L[LOG_V, k, j] = S[V, j]
-        L[LOG_Y, k, j] = S[Y, j]
         L[LOG_X2, k, j] = S[X2, j]
         L[LOG_Z, k, j] = S[Z, j]
         L[LOG_TAU, k, j] = tau
         L[LOG_E, k, j] = S[TRACKING, j]
+    for i in range(S.shape[1]):
+        L[LOG_Q, k, i] = S[Q, i]
+        L[LOG_Y, k, i] = S[Y, i]
     rk4_begin(S, t)
 
 
@@ -268,26 +333,29 @@ def rk4_stage(S, a, stage, t):
     """Take stage ``stage``'s acceleration a; form the next stage (at time t) or, after the fourth, the new
     state and then the first stage of the next plant step (at time t). Returns whether every |q|, |q̇|
     < BOUND (False for NaN)."""
-    n, dt = S.shape[1], S[PLANT_STEP, 0]
+    n, dt = int(S[NV, 0]), S[PLANT_STEP, 0]
     half = 0.5 * dt
-    if stage < 3:  # a_s; v_{s+1} = v + h a_s and q_{s+1} = q + h v_s, h = dt/2, dt/2, dt (plant.py)
+    if stage < 3:  # a_s; v_{s+1} = v + h a_s and q_{s+1} = q ⊕ h v_s, h = dt/2, dt/2, dt (plant.py)
         h = dt if stage == 2 else half
         acceleration, velocity, previous = A1 + stage, V2 + stage, V if stage == 0 else V2 + stage - 1
         for j in range(n):
             S[acceleration, j] = a[j]
             S[velocity, j] = S[V, j] + h * a[j]
-            S[QS, j] = S[Q, j] + h * S[previous, j]
+            integrate_dof(S, j, S[Q], h * S[previous, j], S[QS])
             S[VS, j] = S[velocity, j]
     else:  # the RK4 combination
         sixth = dt / 6.0
         bounded = True
         for j in range(n):
-            q = S[Q, j] + sixth * (S[V, j] + 2.0 * (S[V2, j] + S[V3, j]) + S[V4, j])
+            integrate_dof(S, j, S[Q], sixth * (S[V, j] + 2.0 * (S[V2, j] + S[V3, j]) + S[V4, j]), S[Q])
             v = S[V, j] + sixth * (S[A1, j] + 2.0 * (S[A2, j] + S[A3, j]) + a[j])
-            S[Q, j] = q
             S[V, j] = v
-            S[SAMPLE, j] = q  # the ideal sensor's reading; sample_sensor overwrites it for any other
-            if not (-BOUND < q < BOUND and -BOUND < v < BOUND):
+            if not -BOUND < v < BOUND:
+                bounded = False
+        for i in range(S.shape[1]):
+            q = S[Q, i]
+            S[SAMPLE, i] = q  # the ideal sensor's reading; sample_sensor overwrites it for any other
+            if not -BOUND < q < BOUND:
                 bounded = False
         rk4_begin(S, t)
         return bounded
@@ -302,7 +370,7 @@ def observer_step(S, nominal_acceleration, root, last):
     h = S[OBSERVER_STEP, 0]
     hh = 0.5 * h * h
     third_order, taylor = S[THIRD_ORDER, 0] != 0.0, S[TAYLOR, 0] != 0.0
-    for j in range(S.shape[1]):
+    for j in range(int(S[NV, 0])):
         nominal = nominal_acceleration[j] + S[Z, j]
         sign = np.sign(S[E1, j])
         if third_order:
@@ -321,67 +389,83 @@ def observer_step(S, nominal_acceleration, root, last):
         else:
             position_step = h * position_rate
             velocity_step = h * velocity_rate
-        S[X1, j] = S[X1, j] + position_step
+        integrate_dof(S, j, S[X1], position_step, S[X1])
         S[X2, j] = S[X2, j] + velocity_step
         if third_order:
             S[Z, j] = S[Z, j] + h * u3
-        if last:
-            S[Y, j] = S[SAMPLE, j]
-        else:
-            e1 = S[Y, j] - S[X1, j]
+        if not last:
+            e1 = difference_dof(S, j, S[X1], S[Y])
             S[E1, j] = e1
             S[ABS_E1, j] = abs(e1)
+    if last:
+        copy_configuration(S, SAMPLE, Y)
 
 
 @kernel
 def direct_observer_step(S):
-    """The finite-difference observer (v̂ += α ((y_k+1 − y_k) / dt − v̂), x̂1 ← y_k+1) or the true
+    """The finite-difference observer (v̂ += α ((y_k+1 ⊖ y_k) / dt − v̂), x̂1 ← y_k+1) or the true
     velocity (reference runs); then y ← the new sample."""
     finite_difference, dt, alpha = S[OBSERVER_KIND, 0] == FINITE_DIFFERENCE, S[CONTROL_PERIOD, 0], S[FD_ALPHA, 0]
-    for j in range(S.shape[1]):
+    for j in range(int(S[NV, 0])):
         if finite_difference:
-            raw = (S[SAMPLE, j] - S[X1, j]) / dt
+            raw = difference_dof(S, j, S[X1], S[SAMPLE]) / dt
             S[X2, j] = S[X2, j] + alpha * (raw - S[X2, j])
         else:
             S[X2, j] = S[V, j]
-        S[X1, j] = S[SAMPLE, j]
-        S[Y, j] = S[SAMPLE, j]
+    copy_configuration(S, SAMPLE, X1)
+    copy_configuration(S, SAMPLE, Y)
 
 
 @kernel
 def sample_sensor(S, readings, noise, i, row):
-    """Sample i (at t = i · control period) of the true q into row SAMPLE, as sensor.py forms it:
-    quantised, plus noise (the pre-drawn ``noise[row]``), delayed through the ring ``readings``, then
-    stuck or spiked."""
-    n, delay = S.shape[1], int(S[DELAY, 0])
+    """Sample i (at t = i · control period) of the true q into row SAMPLE, as sensor.py forms it: the joint
+    coordinates q ⊖ neutral quantised, plus noise (the pre-drawn ``noise[row]``), back to a configuration
+    (neutral ⊕ θ), delayed through the ring ``readings``, then stuck or spiked (⊕ spike)."""
+    n, delay = int(S[NV, 0]), int(S[DELAY, 0])
     t = i * S[CONTROL_PERIOD, 0]
     slot = i % (delay + 1)
+    shaped = S[SHAPES_READING, 0] != 0.0
     for j in range(n):
-        theta = S[Q, j]
-        if S[SHAPES_READING, 0] != 0.0:
+        if shaped:
+            theta = difference_dof(S, j, S[NEUTRAL], S[Q])
             step = S[RESOLUTION, j]
             if step > 0:
                 theta = np.round(theta / step) * step
             if S[HAS_NOISE, 0] != 0.0:
                 theta = theta + S[NOISE, j] * noise[row, j]
-        readings[slot, j] = theta
-    oldest = max(0, i - delay) % (delay + 1)  # the first sample until the delay line fills
+            integrate_dof(S, j, S[NEUTRAL], theta, readings[slot])
+    if not shaped:
+        for c in range(S.shape[1]):
+            readings[slot, c] = S[Q, c]
+    oldest = readings[max(0, i - delay) % (delay + 1)]  # the first sample until the delay line fills
     if S[HAS_STUCK, 0] != 0.0 and S[STUCK_START, 0] <= t < S[STUCK_END, 0]:
         if S[FROZEN_VALID, 0] == 0.0:
-            for j in range(n):
-                S[FROZEN, j] = readings[oldest, j]
+            for c in range(S.shape[1]):
+                S[FROZEN, c] = oldest[c]
             S[FROZEN_VALID] = 1.0
         S[FAULTY] += 1.0
-        for j in range(n):
-            S[SAMPLE, j] = S[FROZEN, j]
+        copy_configuration(S, FROZEN, SAMPLE)
         return
     S[FROZEN_VALID] = 0.0
-    spike = S[HAS_SPIKE, 0] != 0.0 and S[SPIKE_DONE, 0] == 0.0 and t >= S[SPIKE_TIME, 0]
-    if spike:
+    if S[HAS_SPIKE, 0] != 0.0 and S[SPIKE_DONE, 0] == 0.0 and t >= S[SPIKE_TIME, 0]:
         S[SPIKE_DONE] = 1.0
         S[FAULTY] += 1.0
-    for j in range(n):
-        S[SAMPLE, j] = readings[oldest, j] + S[SPIKE, j] if spike else readings[oldest, j]
+        for j in range(n):
+            integrate_dof(S, j, oldest, S[SPIKE, j], S[SAMPLE])
+        return
+    for c in range(S.shape[1]):
+        S[SAMPLE, c] = oldest[c]
+
+
+@kernel
+def probe_so2(starts, steps):
+    """so2_integrate of each start by each step, and so2_difference back, for the check against Pinocchio."""
+    out = np.empty((steps.shape[0], 3))
+    for k in range(steps.shape[0]):
+        c, s = so2_integrate(starts[k, 0], starts[k, 1], steps[k])
+        out[k, 0], out[k, 1] = c, s
+        out[k, 2] = so2_difference(starts[k, 0], starts[k, 1], c, s)
+    return out
 
 
 @kernel
@@ -428,6 +512,35 @@ def _kernels_match_numpy() -> str | None:
     return _PROBE_RESULT or None
 
 
+_SO2_RESULT: str | None = None
+
+
+def _so2_matches_pinocchio() -> str | None:
+    """None if the kernels' SO(2) integrate and difference equal Pinocchio's on a continuous joint, on a
+    probe sample (near and far angles), else what differs."""
+    global _SO2_RESULT
+    if _SO2_RESULT is None:
+        model = pin.Model()
+        model.addJoint(0, pin.JointModelRUBZ(), pin.SE3.Identity(), "continuous")
+        rng = np.random.default_rng(1)
+        angles = np.concatenate([rng.uniform(-np.pi, np.pi, 3000), rng.uniform(-1e-3, 1e-3, 1000)])
+        steps = np.concatenate([rng.uniform(-4.0, 4.0, 2000), rng.uniform(-1e-4, 1e-4, 1000),
+                                np.pi + rng.uniform(-1e-6, 1e-6, 1000)])
+        starts = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+        ours = probe_so2(starts, steps)
+        bad = []
+        for k in range(len(steps)):
+            moved = pin.integrate(model, starts[k], steps[k:k + 1])
+            if not np.array_equal(ours[k, :2], moved):
+                bad.append("integrate")
+                break
+            if ours[k, 2] != pin.difference(model, starts[k], moved)[0]:
+                bad.append("difference")
+                break
+        _SO2_RESULT = f"the kernels' SO(2) {bad[0]} differs from Pinocchio's (continuous joints)" if bad else ""
+    return _SO2_RESULT or None
+
+
 def unsupported_reason(plant: Plant, observer: Observer, controller: Controller, sensor: PositionSensor) -> str | None:
     """Why these blocks cannot run on the compiled loop, or None if they can."""
     if not HAVE_NUMBA:
@@ -442,12 +555,23 @@ def unsupported_reason(plant: Plant, observer: Observer, controller: Controller,
         return "the true-velocity observer reads another plant"
     if type(sensor) is not PositionSensor:
         return f"sensor {type(sensor).__name__} has no kernel"
+    layouts = {}
     for what, model in (("plant", plant.model), ("controller", controller_model(controller)),
                         ("observer", observer_model_of(observer, plant)), ("sensor", sensor.model)):
         pin_model = model.model
-        if model.nq != model.nv or any(pin_model.joints[j].nq != pin_model.joints[j].nv
-                                       for j in range(1, pin_model.njoints)):
-            return f"the {what} model has joints whose configuration is not a vector (nq != nv)"
+        other = [f"{pin_model.names[j]} ({pin_model.joints[j].shortname()})" for j in range(1, pin_model.njoints)
+                 if pin_model.joints[j].shortname() not in VECTOR_JOINTS + CONTINUOUS_JOINTS]
+        if other:
+            return f"the {what} model's joints {other} have no kernel (revolute, prismatic and continuous do)"
+        layouts[what] = (model.nq, model.nv, [(pin_model.joints[j].shortname() in CONTINUOUS_JOINTS,
+                                                pin_model.joints[j].idx_q, pin_model.joints[j].idx_v)
+                                               for j in range(1, pin_model.njoints)])
+    if any(layout != layouts["plant"] for layout in layouts.values()):
+        return "the plant's, controller's, observer's and sensor's models lay their joints out differently"
+    if any(continuous for _, _, joints in layouts.values() for continuous, _, _ in joints):
+        reason = _so2_matches_pinocchio()
+        if reason:
+            return reason
     kinds = [type(term) for term in plant.uncertainty.terms]
     unknown = [k.__name__ for k in kinds if k not in (PositionQuadraticFriction, VelocitySineDisturbance,
                                                       ViscousCoulombFriction, LoadDisturbance)]
@@ -480,7 +604,16 @@ def controller_model(controller: Controller):
 
 def _settings(S: np.ndarray, plant: Plant, observer, controller, sensor: PositionSensor, *, plant_step: float,
               control_period: float, torque_limit: np.ndarray | None) -> None:
-    """Write the blocks' gains, limits, steps, flags, sensor and uncertainty terms into the settings rows of S."""
+    """Write the joint layout, the blocks' gains, limits, steps, flags, sensor and uncertainty terms into the
+    settings rows of S (per-degree-of-freedom rows fill their first nv columns)."""
+    model = plant.model.model
+    S[NV] = model.nv
+    S[NEUTRAL] = pin.neutral(model)
+    S, full = S[:, :model.nv], S  # from here on, rows are written per degree of freedom
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        S[IQ, joint.idx_v] = joint.idx_q
+        S[CIRCLE, joint.idx_v] = joint.shortname() in CONTINUOUS_JOINTS
     ctc = controller if isinstance(controller, ComputedTorqueController) else controller.computed_torque
     S[KP], S[KD] = ctc.kp, ctc.kd
     S[SUBTRACT_Z] = isinstance(controller, ObserverCompensatedController)
@@ -528,6 +661,11 @@ def _settings(S: np.ndarray, plant: Plant, observer, controller, sensor: Positio
             S[COULOMB], S[SMOOTHING] = 1.0, term.smoothing
         else:
             kind[:], rows[0][:], rows[1][:], rows[2][:] = LOAD, term.amplitude, term.angular_frequency, term.phase
+    scalar_rows = [NV, LEARNING, PLANT_STEP, OBSERVER_STEP, SMOOTHING, CONTROL_PERIOD, FD_ALPHA, STUCK_START,
+                   STUCK_END, SPIKE_TIME, DELAY, INPUTS, NETWORK, ACCELERATION_OUTPUT, SUBTRACT_Z, COULOMB,
+                   OBSERVER_KIND, THIRD_ORDER, TAYLOR, TERMS, HAS_STUCK, HAS_SPIKE, HAS_NOISE, SHAPES_READING]
+    scalar_rows += [UNCERTAINTY + 4 * i for i in range(len(terms))]  # the kinds
+    full[scalar_rows] = full[scalar_rows, :1]  # a scalar fills its whole row
 
 
 def run_compiled(
@@ -552,7 +690,8 @@ def run_compiled(
     monitor: Callable[[float, np.ndarray, np.ndarray], None] | None,
     check_state: Callable[[float, np.ndarray, np.ndarray], None],
 ) -> tuple[int, SimulationDiverged | None]:
-    """The tick loop of ``simulate`` on the compiled kernels; fills ``log_block`` (7, ticks, nv).
+    """The tick loop of ``simulate`` on the compiled kernels; fills ``log_block`` (7, ticks, nq; the tangent
+    series in the first nv columns).
 
     ``plant`` is already reset to the initial state and the controller
     reset; the sensor is reset here and takes every sample from t = 0 on.
@@ -568,24 +707,25 @@ def run_compiled(
     true_model, control_model = plant.model.model, controller_model(controller).model
     observer_model = observer_model_of(observer, plant).model
     true_data, control_data, observer_data = (m.createData() for m in (true_model, control_model, observer_model))
-    nv = plant.model.nv
+    nq, nv = plant.model.nq, plant.model.nv
 
-    S = np.zeros((UNCERTAINTY + 4 * len(plant.uncertainty.terms), nv))
+    S = np.zeros((UNCERTAINTY + 4 * len(plant.uncertainty.terms), nq))
     _settings(S, plant, observer, controller, sensor, plant_step=plant_step, control_period=control_period,
               torque_limit=torque_limit)
-    S[Q], S[V] = plant.position, plant.velocity
+    S[Q], S[V, :nv] = plant.position, plant.velocity
     sensor.reset()  # the samples are the kernels' from t = 0 on: the noise draws restart with them
     shaped, noisy = not sensor.is_ideal, bool(S[HAS_NOISE, 0])
     block = min(NOISE_BLOCK, ticks + 1)  # noise drawn a block of samples at a time: the same stream
     noise = sensor.noise_draws(block) if noisy else np.zeros((1, 1))
-    readings = np.zeros((sensor.delay + 1, nv))  # the delay line, a ring
+    readings = np.zeros((sensor.delay + 1, nq))  # the delay line, a ring
     if shaped:
         sample_sensor(S, readings, noise, 0, 0)
     else:
         S[SAMPLE] = S[Q]
     S[Y] = S[X1] = S[SAMPLE]  # the first sample, the observer's initial x̂1
-    S[X2] = plant.velocity if isinstance(observer, TrueVelocity) else observer_velocity
-    R = np.ascontiguousarray(np.stack([reference_q, reference_velocity, reference_acceleration], axis=1))
+    S[X2, :nv] = plant.velocity if isinstance(observer, TrueVelocity) else observer_velocity
+    R = np.zeros((ticks, 3, nq))  # q_d, and q̇_d, q̈_d in the first nv columns
+    R[:, 0], R[:, 1, :nv], R[:, 2, :nv] = reference_q, reference_velocity, reference_acceleration
 
     network = controller.network if isinstance(controller, OnnCompensatedController) else None
     NET, unit, W, psi = np.ones((2, 1)), np.zeros(1), np.zeros((1, 1)), np.zeros((1, 1))
@@ -597,13 +737,14 @@ def run_compiled(
         groups, inputs = (nv, m) if per_joint else (1, m * nv)
         table = np.empty((network.basis.order + 1, groups, inputs))
         psi = np.empty((network.basis.size, groups))
-        psi_single, out, theta = psi[:, 0], S[OUT], np.empty(m * nv)
+        psi_single, out, theta = psi[:, 0], S[OUT, :nv], np.empty(m * nv)
         indices = np.ascontiguousarray(network.basis.indices, dtype=np.int64)
         W = network.weights
         acceleration_output = controller.output == "acceleration"
     # Rows the Pinocchio and NumPy calls read or write (views: the kernels update them in place).
-    y, x2, tau, a_cmd, q, v, qs, vs, te = S[Y], S[X2], S[TAU], S[ACMD], S[Q], S[V], S[QS], S[VS], S[TE]
-    arg, th, abs_e1, root = S[ARG], S[TH], S[ABS_E1], np.empty(nv)
+    y, q, qs = S[Y], S[Q], S[QS]
+    x2, tau, a_cmd, v, vs, te = S[X2, :nv], S[TAU, :nv], S[ACMD, :nv], S[V, :nv], S[VS, :nv], S[TE, :nv]
+    arg, th, abs_e1, root = S[ARG, :nv], S[TH, :nv], S[ABS_E1, :nv], np.empty(nv)
     coulomb, third_order = bool(S[COULOMB, 0]), bool(S[THIRD_ORDER, 0])
     sliding_mode = S[OBSERVER_KIND, 0] == SLIDING_MODE
     observer_substeps = observer.substeps if sliding_mode else 1
@@ -670,7 +811,7 @@ def run_compiled(
     except SimulationDiverged as err:
         return k + 1, err
     finally:
-        saturated += S[SATURATED].astype(saturated.dtype)
+        saturated += S[SATURATED, :nv].astype(saturated.dtype)
         sensor.faulty_samples = int(S[FAULTY, 0])
     _write_back(plant, observer, controller, S, t_plant)
     return ticks, None
@@ -678,14 +819,15 @@ def run_compiled(
 
 def _write_back(plant, observer, controller, S, t_plant) -> None:
     """Leave the blocks in the state the plain loop leaves them in."""
-    plant.reset(S[Q].copy(), S[V].copy(), t_plant)
+    nv = plant.model.nv
+    plant.reset(S[Q].copy(), S[V, :nv].copy(), t_plant)
     if not isinstance(observer, TrueVelocity):
-        observer.position, observer.velocity = S[X1].copy(), S[X2].copy()
+        observer.position, observer.velocity = S[X1].copy(), S[X2, :nv].copy()
     if isinstance(observer, TosmObserver):
-        observer.uncertainty = S[Z].copy()
+        observer.uncertainty = S[Z, :nv].copy()
     if isinstance(observer, (TosmObserver, SosmObserver)):
         observer.last_measurement = S[Y].copy()
     if isinstance(controller, OnnCompensatedController):
-        controller.compensation = S[OUT].copy()
+        controller.compensation = S[OUT, :nv].copy()
 
 

@@ -200,9 +200,10 @@ def simulate(
 
     log = SimulationLog.allocate(ticks, model.nq, model.nv, model.joint_names)
     if not why_plain:  # the compiled kernels write the logged series as rows of one block
-        block = np.full((7, ticks, model.nv), np.nan)
-        (log.position, log.velocity, log.measured_position, log.velocity_estimate, log.uncertainty_estimate,
-         log.torque, log.tracking_error) = block
+        block = np.full((7, ticks, model.nq), np.nan)  # tangent series in the first nv columns
+        log.position, log.measured_position = block[0], block[2]
+        log.velocity, log.velocity_estimate, log.uncertainty_estimate, log.torque, log.tracking_error = (
+            block[i, :, :model.nv] for i in (1, 3, 4, 5, 6))
     log.time[:] = times  # the rows known before the run; a divergence truncates them with the rest
     log.reference_position[:] = reference_q
     log.reference_velocity[:] = reference.velocity

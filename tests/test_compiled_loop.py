@@ -18,6 +18,7 @@ from framework.config import load_config
 from framework.exceptions import DIVERGENCE_BOUND, ConfigError
 from framework.scenario import Scenario
 from framework.simulation import SimulationLog
+from framework.studies.track import config_for
 
 from .conftest import ROOT
 
@@ -207,8 +208,8 @@ def test_what_it_does_not_cover_runs_plain_with_the_reason():
         Scenario.from_config(_with_engine(config, "compiled")).run("ctc", "tosm")
 
 
-def test_a_continuous_joint_runs_plain(tmp_path):
-    """A continuous joint's configuration is (cos θ, sin θ): not a vector, so no kernel."""
+def _paper_arm_with_a_continuous_joint(tmp_path, duration: float, **sections):
+    """The paper's config on its arm with the first joint continuous: q = (cos θ1, sin θ1, θ2)."""
     urdf = (ROOT / "urdf" / "paper_2dof.urdf").read_text()
     first = urdf.index('type="revolute"')
     (tmp_path / "arm.urdf").write_text(urdf[:first] + 'type="continuous"' + urdf[first + len('type="revolute"'):])
@@ -217,10 +218,43 @@ def test_a_continuous_joint_runs_plain(tmp_path):
     assert str(tmp_path / "arm.urdf") in config_text
     (tmp_path / "arm.toml").write_text(config_text)
     config = load_config(tmp_path / "arm.toml")
-    config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, duration=0.01),
-                                 uncertainty=dataclasses.replace(config.uncertainty, position_friction=0.0))
-    log = Scenario.from_config(config).run("ctc", "tosm")
-    assert log.meta["engine"] == "plain" and "nq != nv" in log.meta["engine_note"]
+    changes = {name: dataclasses.replace(getattr(config, name), **values) for name, values in sections.items()}
+    return dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, duration=duration),
+                               uncertainty=dataclasses.replace(config.uncertainty, position_friction=0.0),
+                               **changes)
+
+
+@pytest.mark.parametrize("observer", ["tosm", "sosm", "fd"])
+def test_a_continuous_joint(tmp_path, observer):
+    """SO(2) ⊕ and ⊖ as Pinocchio forms them (rotation, first-order renormalisation; the log's branches)."""
+    config = _paper_arm_with_a_continuous_joint(tmp_path, 0.5)
+    plain, compiled, scenario, _ = _both(config, "proposed", observer)
+    assert scenario.true_model.nq == 3 and scenario.true_model.nv == 2
+    _assert_identical(plain, compiled)
+
+
+def test_a_continuous_joint_behind_a_shaped_sensor(tmp_path):
+    """Quantisation, noise, delay, a stuck window and a spike, all on the circle."""
+    config = _paper_arm_with_a_continuous_joint(
+        tmp_path, 0.3, sensor={"counts_per_revolution": 65536, "noise": 1e-5, "delay": 2, "stuck_start": 0.1,
+                               "stuck_duration": 0.02, "spike_time": 0.2, "spike": 0.01})
+    plain, compiled, *_ = _both(config, "proposed", "tosm")
+    assert plain.meta["faulty_samples"] > 0
+    _assert_identical(plain, compiled)
+
+
+@pytest.mark.parametrize("robot", ["kinova", "bravo7_no_ee"])
+def test_arms_with_continuous_joints(robot):
+    """Kinova Gen3 (four continuous joints) and Bravo 7 with their n-DOF defaults."""
+    config = config_for(robot=robot)
+    config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, duration=0.1))
+    plain, compiled, scenario, _ = _both(config, "proposed", "tosm")
+    assert scenario.true_model.nq > scenario.true_model.nv
+    _assert_identical(plain, compiled)
+
+
+def test_the_kernels_so2_equals_pinocchios():
+    assert compiled_loop._so2_matches_pinocchio() is None
 
 
 def test_an_unknown_engine_names_the_key():
@@ -255,6 +289,7 @@ def test_quantisation_rounds_half_to_even_as_the_plain_sensor(paper_model):
     sensor = PositionSensor(paper_model, resolution=np.array([step, step]))
     S = np.zeros((compiled_loop.UNCERTAINTY, 2))
     S[compiled_loop.SHAPES_READING], S[compiled_loop.RESOLUTION], S[compiled_loop.CONTROL_PERIOD] = 1.0, step, 1e-3
+    S[compiled_loop.NV], S[compiled_loop.IQ] = 2, [0, 1]  # two revolute joints, neutral 0
     for q in ([0.625, -0.125], [0.375, 2.625], [-0.375, 0.1]):
         S[compiled_loop.Q] = q
         compiled_loop.sample_sensor(S, np.zeros((1, 2)), np.zeros((1, 2)), 0, 0)
