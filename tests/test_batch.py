@@ -233,6 +233,33 @@ def test_sweep_scenarios_match_their_single_runs(tmp_path):
         np.testing.assert_allclose(row["tracking_rms"], expected, rtol=1e-12)
 
 
+def test_a_sweep_the_batch_cannot_run_runs_one_by_one_with_the_same_numbers(tmp_path, monkeypatch):
+    """Where Batch refuses (a BatchError), the sweep runs the scenarios singly, on all cores: the same
+    draws and, here where both can run, the same metrics to the last bit; sweep.json says which ran."""
+    import framework.studies.sweep as sweep_module
+
+    config = _config("paper_2dof", 0.05)
+    batched = sweep(config, 3, tmp_path / "batch", seed=4, threads=1, show_progress=False)
+
+    def refuse(*args, **kwargs):
+        raise BatchError("refused for the test")
+
+    monkeypatch.setattr(sweep_module, "Batch", refuse)
+    single = sweep(config, 3, tmp_path / "single", seed=4, threads=1, show_progress=False)
+    assert batched["engine"] == "batch" and single["engine"] == "single runs: refused for the test"
+    assert single["scenarios"] == batched["scenarios"]
+    assert (tmp_path / "single" / "sweep.csv").read_text() == (tmp_path / "batch" / "sweep.csv").read_text()
+
+
+def test_a_sweep_on_an_arm_with_continuous_joints(tmp_path):
+    """Kinova Gen3 (continuous joints, which Batch refuses) sweeps through single runs."""
+    config = config_for(robot="kinova")
+    result = sweep(config, 2, tmp_path, seed=1, duration=0.05, show_progress=False)
+    assert result["engine"].startswith("single runs: ") and "nq != nv" in result["engine"]
+    assert len(result["scenarios"]) == 4 and all(len(r["tracking_rms"]) == 6 for r in result["scenarios"])
+    assert all(r["diverged"] is None for r in result["scenarios"])
+
+
 # -- the faster paths issue 5 added to the single-scenario code: same numbers as the plain ones ----------
 
 

@@ -43,15 +43,15 @@ def _ticks(config: Config) -> int:
     return int(config.simulation.duration / config.simulation.control_period + 1e-9) + 1
 
 
-def _run_in_worker(job: Job, factory: ScenarioFactory, progress_queue) -> SimulationLog:
-    scenario = factory(job.config)
-    return scenario.run(job.controller, job.observer, progress=progress_queue.put)
+def _run_in_worker(job: Job, factory: ScenarioFactory, progress_queue, summarise=None):
+    log = factory(job.config).run(job.controller, job.observer, progress=progress_queue.put)
+    return summarise(log) if summarise is not None else log
 
 
 def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_config,
              workers: int | None = None, show_progress: bool = True,
              description: str = "simulating", monitors: Mapping[str, Monitor] | None = None,
-             ) -> dict[str, SimulationLog]:
+             summarise: Callable[[SimulationLog], object] | None = None) -> dict[str, SimulationLog]:
     """Run every job and return label → log, in the order of ``jobs``.
 
     Args:
@@ -64,6 +64,9 @@ def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_confi
         monitors: Label → per-tick monitor. These runs run in this process,
             one after the other, while the others run in ``workers − 1``
             worker processes (at least one).
+        summarise: If given, applied to each log where it was run (a
+            picklable function): the result maps labels to what it returns,
+            and no log crosses a process boundary or stays in memory (many runs).
     """
     from tqdm import tqdm
 
@@ -80,8 +83,9 @@ def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_confi
     results: dict[str, SimulationLog] = {}
 
     def run_here(job: Job, progress: Callable[[int], None]) -> None:
-        results[job.label] = factory(job.config).run(job.controller, job.observer, progress=progress,
-                                                     monitor=monitors.get(job.label))
+        log = factory(job.config).run(job.controller, job.observer, progress=progress,
+                                      monitor=monitors.get(job.label))
+        results[job.label] = summarise(log) if summarise is not None else log
 
     if workers == 1 or not pooled:
         for job in here + pooled:
@@ -101,7 +105,8 @@ def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_confi
                     return
 
         with ProcessPoolExecutor(max_workers=pool_size, mp_context=context) as pool:
-            futures = {job.label: pool.submit(_run_in_worker, job, factory, progress_queue) for job in pooled}
+            futures = {job.label: pool.submit(_run_in_worker, job, factory, progress_queue, summarise)
+                       for job in pooled}
             for job in here:
                 run_here(job, lambda ticks: (bar.update(ticks), drain()))
             while not all(f.done() for f in futures.values()):

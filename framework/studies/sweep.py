@@ -14,7 +14,11 @@ and in this order:
 
 Both controllers run every scenario with the TOSM observer, as two batches
 (framework/batch.py), so the true and the nominal model are the config's
-for all scenarios: payload and mass mismatch are not drawn. The observer
+for all scenarios: payload and mass mismatch are not drawn. Where the batch
+engine cannot run the config (continuous joints, a shaped sensor: a
+BatchError), the scenarios run one by one on all cores instead (the
+compiled single-run loop; the same draws and the same models), and
+``sweep.json`` says which engine ran and why. The observer
 gains are those of the unscaled config (derived once if it leaves them
 out): a design made on nominal knowledge, then faced with the draws.
 
@@ -28,20 +32,23 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 import json
 import math
 from pathlib import Path
 
 import numpy as np
 
-from ..batch import Batch
+from ..batch import Batch, BatchError
 from ..config import Config
 from ..exceptions import InputError
 from ..observers import TosmObserver
 from ..plant import Plant
 from ..scenario import Scenario
 from ..uncertainty import LoadDisturbance, PositionQuadraticFriction, VelocitySineDisturbance, ViscousCoulombFriction
+from ..metrics import tracking_metrics, velocity_metrics
 from .reproduce import settings_of
+from .runner import Job, run_jobs
 
 CONTROLLERS = ("ctc", "proposed")
 
@@ -156,25 +163,37 @@ def sweep(config: Config, n: int, out: Path, seed: int = 0, *, duration: float |
     ticks = int(math.floor(sim.duration / sim.control_period + 1e-9)) + 1
     bar = tqdm(total=len(CONTROLLERS) * ticks, desc=f"sweep {config.name} (n = {n})", unit="tick",
                unit_scale=True, disable=not show_progress, leave=False, mininterval=0.5)
-    runs = {}
-    for controller in CONTROLLERS:
-        runs[controller] = Batch(scenarios, controller, threads=threads).run(progress=bar.update)
-    bar.close()
+    try:
+        batches = [Batch(scenarios, controller, threads=threads) for controller in CONTROLLERS]
+    except BatchError as error:  # one by one instead, on all cores
+        bar.close()
+        engine = f"single runs: {error}"
+        summaries = run_jobs([Job(f"{c}_{i}", s.config, c, "tosm") for c in CONTROLLERS
+                              for i, s in enumerate(scenarios)], show_progress=show_progress,
+                             description=f"sweep {config.name} (n = {n})",
+                             summarise=functools.partial(_summary_of_run, start=sim.metrics_start))
+        outcome = {c: [summaries[f"{c}_{i}"] for i in range(n)] for c in CONTROLLERS}
+    else:
+        engine = "batch"
+        outcome = {}
+        for controller, batch in zip(CONTROLLERS, batches):
+            run = batch.run(progress=bar.update)
+            outcome[controller] = [(run.metrics[i], str(run.diverged[i]) if run.diverged[i] else None)
+                                   for i in range(n)]
+        bar.close()
 
     rows = []
     for i, d in enumerate(draws):
         for controller in CONTROLLERS:
-            run = runs[controller]
-            metrics = run.metrics[i]
+            metrics, diverged = outcome[controller][i]
             rows.append({
                 "scenario": i, "controller": controller, "friction_scale": d.friction_scale,
                 "load_scale": d.load_scale, "initial_error": list(d.initial_error),
                 "tracking_rms": metrics["tracking"]["rms"], "tracking_max": metrics["tracking"]["max"],
-                "velocity_rms": metrics["velocity"]["rms"],
-                "diverged": str(run.diverged[i]) if run.diverged[i] else None,
+                "velocity_rms": metrics["velocity"]["rms"], "diverged": diverged,
             })
     result = {
-        "robot": config.name, "n": n, "seed": seed, "duration": sim.duration, "joints": joints,
+        "robot": config.name, "n": n, "seed": seed, "duration": sim.duration, "joints": joints, "engine": engine,
         "ranges": {"friction_scale": list(FRICTION_SCALE), "load_scale": list(LOAD_SCALE),
                    "initial_error_half_width": INITIAL_ERROR},
         "summary": _summary(rows, joints),
@@ -187,6 +206,12 @@ def sweep(config: Config, n: int, out: Path, seed: int = 0, *, duration: float |
     (out / "sweep.json").write_text(json.dumps(result, indent=2) + "\n")
     _figure(rows, joints, n, config.name, out / "sweep.png")
     return result
+
+
+def _summary_of_run(log, start: float) -> tuple[dict, str | None]:
+    """A single run's metrics in the batch's format (framework.metrics), and its divergence message."""
+    return ({"tracking": tracking_metrics(log, start), "velocity": velocity_metrics(log, start)},
+            str(log.diverged) if log.diverged else None)
 
 
 def _summary(rows: list[dict], joints: list[str]) -> dict:
