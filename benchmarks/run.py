@@ -96,48 +96,52 @@ def config_of(name: str, duration: float | None = None, engine: str = "auto"):
 
 def bare_tick(scenario: Scenario, states: dict, rounds: int, geometry: bool) -> float:
     """Seconds per tick of the rigid-body calls one tick makes (with ``geometry``: also the plain
-    loop's integrate/difference calls), on the logged states."""
+    loop's integrate/difference calls), on the logged states.
+
+    Each tick's states are bound to local names once, before its calls, as the loops bind theirs:
+    indexing a NumPy row inside every call would add about 0.075 µs per argument (0.22 µs per ABA
+    call, a fifth of a 2-DOF ABA) and flatter the ratio.
+    """
     sim, tosm = scenario.config.simulation, scenario.config.observers.tosm
     plant_substeps = substeps_per_tick(sim.control_period, sim.plant_step)
     observer_substeps = tosm.substeps
     true, nominal = scenario.true_model.model, scenario.nominal_model.model
     true_data, nominal_data = true.createData(), nominal.createData()
-    q, v, tau, y, x1, x2, qd, a = (states[k] for k in ("q", "v", "tau", "y", "x1", "x2", "qd", "a"))
-    dq = 1e-5 * v
+    names = ("q", "v", "tau", "y", "x1", "x2", "qd", "a")
+    ticks = list(zip(*(list(states[name]) for name in names), list(1e-5 * states["v"])))  # rows as 1-D arrays
     aba, rnea, integrate, difference, world = pin.aba, pin.rnea, pin.integrate, pin.difference, pin.Convention.WORLD
-    count = len(q)
     start = time.perf_counter()
     if geometry:
         for _ in range(rounds):
-            for k in range(count):
+            for q, v, tau, y, x1, x2, qd, a, dq in ticks:
                 for _ in range(plant_substeps):
-                    aba(true, true_data, q[k], v[k], tau[k], world)
-                    integrate(true, q[k], dq[k])
-                    aba(true, true_data, q[k], v[k], tau[k], world)
-                    integrate(true, q[k], dq[k])
-                    aba(true, true_data, q[k], v[k], tau[k], world)
-                    integrate(true, q[k], dq[k])
-                    aba(true, true_data, q[k], v[k], tau[k], world)
-                    integrate(true, q[k], dq[k])
+                    aba(true, true_data, q, v, tau, world)
+                    integrate(true, q, dq)
+                    aba(true, true_data, q, v, tau, world)
+                    integrate(true, q, dq)
+                    aba(true, true_data, q, v, tau, world)
+                    integrate(true, q, dq)
+                    aba(true, true_data, q, v, tau, world)
+                    integrate(true, q, dq)
                 for _ in range(observer_substeps):
-                    difference(nominal, x1[k], y[k])
-                    aba(nominal, nominal_data, y[k], x2[k], tau[k], world)
-                    integrate(nominal, x1[k], dq[k])
-                difference(nominal, y[k], qd[k])
-                rnea(nominal, nominal_data, y[k], x2[k], a[k])
-                difference(true, q[k], qd[k])
+                    difference(nominal, x1, y)
+                    aba(nominal, nominal_data, y, x2, tau, world)
+                    integrate(nominal, x1, dq)
+                difference(nominal, y, qd)
+                rnea(nominal, nominal_data, y, x2, a)
+                difference(true, q, qd)
     else:
         for _ in range(rounds):
-            for k in range(count):
+            for q, v, tau, y, x1, x2, qd, a, dq in ticks:
                 for _ in range(plant_substeps):
-                    aba(true, true_data, q[k], v[k], tau[k], world)
-                    aba(true, true_data, q[k], v[k], tau[k], world)
-                    aba(true, true_data, q[k], v[k], tau[k], world)
-                    aba(true, true_data, q[k], v[k], tau[k], world)
+                    aba(true, true_data, q, v, tau, world)
+                    aba(true, true_data, q, v, tau, world)
+                    aba(true, true_data, q, v, tau, world)
+                    aba(true, true_data, q, v, tau, world)
                 for _ in range(observer_substeps):
-                    aba(nominal, nominal_data, y[k], x2[k], tau[k], world)
-                rnea(nominal, nominal_data, y[k], x2[k], a[k])
-    return (time.perf_counter() - start) / (rounds * count)
+                    aba(nominal, nominal_data, y, x2, tau, world)
+                rnea(nominal, nominal_data, y, x2, a)
+    return (time.perf_counter() - start) / (rounds * len(ticks))
 
 
 def representative_states(scenario: Scenario, count: int = 64) -> dict:

@@ -252,7 +252,7 @@ def test_a_sweep_the_batch_cannot_run_runs_one_by_one_with_the_same_numbers(tmp_
 
 
 def test_a_sweep_on_an_arm_with_continuous_joints(tmp_path):
-    """Kinova Gen3 (continuous joints, which Batch refuses) sweeps through single runs."""
+    """The Kinova Jaco 2 (`kinova`: continuous joints, which Batch refuses) sweeps through single runs."""
     config = config_for(robot="kinova")
     result = sweep(config, 2, tmp_path, seed=1, duration=0.05, show_progress=False)
     assert result["engine"].startswith("single runs: ") and "nq != nv" in result["engine"]

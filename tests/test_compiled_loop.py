@@ -245,7 +245,7 @@ def test_a_continuous_joint_behind_a_shaped_sensor(tmp_path):
 
 @pytest.mark.parametrize("robot", ["kinova", "bravo7_no_ee"])
 def test_arms_with_continuous_joints(robot):
-    """Kinova Gen3 (four continuous joints) and Bravo 7 with their n-DOF defaults."""
+    """The Kinova Jaco 2 (`kinova`, three continuous joints) and the Bravo 7 with their n-DOF defaults."""
     config = config_for(robot=robot)
     config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, duration=0.1))
     plain, compiled, scenario, _ = _both(config, "proposed", "tosm")
