@@ -13,7 +13,6 @@ from framework.batch import SERIES, Batch, BatchError, simulate_batch
 from framework.config import load_config
 from framework.exceptions import SimulationDiverged
 from framework.metrics import tracking_metrics, velocity_metrics
-from framework.model import RobotModel
 from framework.onn import ChebyshevBasis, scale_to_unit
 from framework.scenario import Scenario
 from framework.simulation import DIVERGENCE_BOUND, _bounded, check_finite
