@@ -382,17 +382,8 @@ class BatchController:
             self.sliding_gain = np.array([c.sliding_gain for c in controllers])  # Γ [1/s]
             self._networks = [c.network for c in controllers]
             # Network inputs per joint, as OnnCompensatedController interleaves them: (e, ė) or (e, ė, q̇_d).
-            self.inputs_per_joint = self._network_inputs(controllers[0]) // len(self.kp[0])
-            if self.inputs_per_joint not in (2, 3):
-                raise BatchError(f"ONN with {self.inputs_per_joint} inputs per joint is not supported in a batch")
+            self.inputs_per_joint = controllers[0].inputs_per_joint
             self.reset()
-
-    @staticmethod
-    def _network_inputs(controller: OnnCompensatedController) -> int:
-        network = controller.network
-        if isinstance(network, PerJointNetworks):
-            return network.input_lower.size
-        return network.basis.indices.shape[1]
 
     def reset(self) -> None:
         """Zero the networks' weights."""

@@ -303,8 +303,8 @@ def build_parser() -> argparse.ArgumentParser:
         "sweep", help="Monte-Carlo study over the config's uncertainty, batched", epilog=EPILOG,
         description="Draw N scenarios (friction and load scaled in [0.5, 1.5], initial errors within "
                     "±0.05 rad), run CTC and the proposed controller on all of them in lockstep "
-                    "(pin.abaInParallel / rneaInParallel) and write per-scenario metrics and their "
-                    "distribution.")
+                    "(pin.abaInParallel / rneaInParallel; one by one on all cores where the batch engine "
+                    "cannot run the robot) and write per-scenario metrics and their distribution.")
     _add_robot_source(sweep)
     sweep.add_argument("--n", type=int, required=True, help="number of scenarios")
     sweep.add_argument("--seed", type=int, default=0, help="seed of the draws (default: %(default)s)")

@@ -620,7 +620,7 @@ def _settings(S: np.ndarray, plant: Plant, observer, controller, sensor: Positio
     if isinstance(controller, OnnCompensatedController):
         network = controller.network
         S[GAMMA] = controller.sliding_gain
-        S[INPUTS] = controller._per_joint
+        S[INPUTS] = controller.inputs_per_joint
         S[NETWORK] = PER_JOINT if isinstance(network, PerJointNetworks) else SINGLE
         S[ACCELERATION_OUTPUT] = controller.output == "acceleration"
         S[LEARNING] = control_period * network.learning_rate
@@ -661,7 +661,7 @@ def _settings(S: np.ndarray, plant: Plant, observer, controller, sensor: Positio
             S[COULOMB], S[SMOOTHING] = 1.0, term.smoothing
         else:
             kind[:], rows[0][:], rows[1][:], rows[2][:] = LOAD, term.amplitude, term.angular_frequency, term.phase
-    scalar_rows = [NV, LEARNING, PLANT_STEP, OBSERVER_STEP, SMOOTHING, CONTROL_PERIOD, FD_ALPHA, STUCK_START,
+    scalar_rows = [LEARNING, PLANT_STEP, OBSERVER_STEP, SMOOTHING, CONTROL_PERIOD, FD_ALPHA, STUCK_START,
                    STUCK_END, SPIKE_TIME, DELAY, INPUTS, NETWORK, ACCELERATION_OUTPUT, SUBTRACT_Z, COULOMB,
                    OBSERVER_KIND, THIRD_ORDER, TAYLOR, TERMS, HAS_STUCK, HAS_SPIKE, HAS_NOISE, SHAPES_READING]
     scalar_rows += [UNCERTAINTY + 4 * i for i in range(len(terms))]  # the kinds
@@ -693,8 +693,8 @@ def run_compiled(
     """The tick loop of ``simulate`` on the compiled kernels; fills ``log_block`` (7, ticks, nq; the tangent
     series in the first nv columns).
 
-    ``plant`` is already reset to the initial state and the controller
-    reset; the sensor is reset here and takes every sample from t = 0 on.
+    ``plant``, the controller and the sensor are already reset, and the
+    sensor has taken no sample: the kernels take every sample from t = 0 on.
     ``check_state(t, q, q̇)`` raises SimulationDiverged when the bound check
     fails. Returns (ticks run, None), or (ticks logged, the error) after a
     divergence. A run that ends leaves the blocks in the state the plain
@@ -713,7 +713,6 @@ def run_compiled(
     _settings(S, plant, observer, controller, sensor, plant_step=plant_step, control_period=control_period,
               torque_limit=torque_limit)
     S[Q], S[V, :nv] = plant.position, plant.velocity
-    sensor.reset()  # the samples are the kernels' from t = 0 on: the noise draws restart with them
     shaped, noisy = not sensor.is_ideal, bool(S[HAS_NOISE, 0])
     block = min(NOISE_BLOCK, ticks + 1)  # noise drawn a block of samples at a time: the same stream
     noise = sensor.noise_draws(block) if noisy else np.zeros((1, 1))
@@ -731,7 +730,7 @@ def run_compiled(
     NET, unit, W, psi = np.ones((2, 1)), np.zeros(1), np.zeros((1, 1)), np.zeros((1, 1))
     if network is not None:
         per_joint = isinstance(network, PerJointNetworks)
-        m = controller._per_joint
+        m = controller.inputs_per_joint
         lower, upper = network.input_lower.ravel(), network.input_upper.ravel()
         NET, unit = np.stack([lower + upper, upper - lower]), np.zeros(m * nv)  # as scale_to_unit forms them
         groups, inputs = (nv, m) if per_joint else (1, m * nv)

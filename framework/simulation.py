@@ -74,23 +74,26 @@ class SimulationLog:
     joint_names: tuple[str, ...] = ()
     diverged: SimulationDiverged | None = None
     meta: dict = field(default_factory=dict)
+    series_block: np.ndarray | None = field(default=None, repr=False)  # see allocate
 
     @classmethod
     def allocate(cls, ticks: int, nq: int, nv: int, joint_names: tuple[str, ...]) -> "SimulationLog":
-        """Empty arrays for ``ticks`` rows."""
-        def q_rows():
-            return np.full((ticks, nq), np.nan)
-
-        def v_rows():
-            return np.full((ticks, nv), np.nan)
-
-        return cls(np.full(ticks, np.nan), q_rows(), v_rows(), q_rows(), v_rows(), q_rows(),
-                   v_rows(), v_rows(), v_rows(), v_rows(), joint_names)
+        """NaN-filled series for ``ticks`` rows; the seven the loop writes tick by tick are the rows of one
+        block (7, ticks, nq), tangent series in its first nv columns (``series_block``), which the
+        compiled loop fills directly (compiled_loop.LOG_Q …)."""
+        block = np.full((7, ticks, nq), np.nan)
+        position, velocity, measured, estimate, uncertainty, torque, error = (
+            block[i] if i in (0, 2) else block[i, :, :nv] for i in range(7))
+        log = cls(np.full(ticks, np.nan), position, velocity, np.full((ticks, nq), np.nan),
+                  np.full((ticks, nv), np.nan), measured, estimate, uncertainty, torque, error, joint_names)
+        log.series_block = block
+        return log
 
     def truncate(self, ticks: int) -> None:
         """Keep only the first ``ticks`` rows (after a divergence)."""
         for name in self.array_names():
             setattr(self, name, getattr(self, name)[:ticks])
+        self.series_block = None  # no longer the series' storage as a whole
 
     @staticmethod
     def array_names() -> tuple[str, ...]:
@@ -199,35 +202,30 @@ def simulate(
     reference_q = np.array([model.configuration(theta) for theta in reference.position])
 
     log = SimulationLog.allocate(ticks, model.nq, model.nv, model.joint_names)
-    if not why_plain:  # the compiled kernels write the logged series as rows of one block
-        block = np.full((7, ticks, model.nq), np.nan)  # tangent series in the first nv columns
-        log.position, log.measured_position = block[0], block[2]
-        log.velocity, log.velocity_estimate, log.uncertainty_estimate, log.torque, log.tracking_error = (
-            block[i, :, :model.nv] for i in (1, 3, 4, 5, 6))
     log.time[:] = times  # the rows known before the run; a divergence truncates them with the rest
     log.reference_position[:] = reference_q
     log.reference_velocity[:] = reference.velocity
     plant.reset(initial_position, initial_velocity)
     sensor.reset()
     controller.reset()
-    measured = sensor.sample(0.0, plant.position)
-    estimate = observer.reset(measured, observer_velocity)
-    report_every = max(1, ticks // 200)
     saturated = np.zeros(model.nv, dtype=int)
     log.meta["engine"] = "plain" if why_plain else "compiled"
     if why_plain and engine == "auto":
         log.meta["engine_note"] = why_plain  # why the compiled loop did not run
-    if not why_plain:
+    if not why_plain:  # the compiled loop takes every sample from t = 0 on and sets the observer's end state
         done, log.diverged = run_compiled(
             plant, observer, controller, sensor, ticks=ticks, times=times, reference_q=reference_q,
             reference_velocity=reference.velocity, reference_acceleration=reference.acceleration,
             substeps=substeps, control_period=control_period, plant_step=plant_step,
-            observer_velocity=np.array(observer_velocity, dtype=float), log_block=block, saturated=saturated,
-            torque_limit=torque_limit, progress=progress, monitor=monitor,
+            observer_velocity=np.array(observer_velocity, dtype=float), log_block=log.series_block,
+            saturated=saturated, torque_limit=torque_limit, progress=progress, monitor=monitor,
             check_state=lambda t, q, v: check_finite(t, q, v, model.dof_names, model.configuration_names))
         if log.diverged is not None:
             log.truncate(done)
         return _finish(log, sensor, saturated, torque_limit)
+    measured = sensor.sample(0.0, plant.position)
+    estimate = observer.reset(measured, observer_velocity)
+    report_every = max(1, ticks // 200)
     k = 0
     try:
         for k in range(ticks):

@@ -160,8 +160,19 @@ def test_divergence_stops_both_at_the_same_tick_naming_the_same_joint():
     _assert_identical(plain, compiled)
 
 
-def test_the_kernels_bound_is_the_simulations():
-    assert compiled_loop.BOUND == DIVERGENCE_BOUND
+def test_the_kernels_bound_check_is_the_plain_loops(paper_model):
+    """rk4_stage's bound check against simulation._bounded: strict, and False for NaN, on q and q̇ alike."""
+    from framework.simulation import _bounded
+
+    S = np.zeros((compiled_loop.UNCERTAINTY, 2))
+    S[compiled_loop.NV], S[compiled_loop.IQ] = 2, [0, 1]  # two revolute joints; PLANT_STEP 0: the state stays
+    edge = np.nextafter(DIVERGENCE_BOUND, 0.0)
+    for row in (compiled_loop.Q, compiled_loop.V):
+        for value in (edge, DIVERGENCE_BOUND, -DIVERGENCE_BOUND, -edge, np.nan, np.inf, 0.0):
+            S[compiled_loop.Q], S[compiled_loop.V] = 0.0, 0.0
+            S[row, 1] = value
+            bounded = compiled_loop.rk4_stage(S, np.zeros(2), 3, 0.0)
+            assert bounded == (_bounded(S[compiled_loop.Q]) and _bounded(S[compiled_loop.V])), (row, value)
 
 
 def test_auto_uses_the_compiled_loop_and_says_so():

@@ -53,8 +53,8 @@ class OnnCompensatedController(Controller):
         self.sliding_gain = np.broadcast_to(np.asarray(sliding_gain, dtype=float), (nv,)).copy()
         # Inputs per joint: (e, ė) as in eq. (16), or (e, ė, q̇_d) so the network can
         # represent forces that depend on the joint's speed (friction) and not only on errors.
-        self._per_joint = 3 if reference_velocity_input else 2
-        self._network_input = np.empty(self._per_joint * nv)
+        self.inputs_per_joint = 3 if reference_velocity_input else 2
+        self._network_input = np.empty(self.inputs_per_joint * nv)
         self.compensation = np.zeros(nv)  # last f_ONN [N·m or rad/s²]
 
     def reset(self) -> None:
@@ -65,7 +65,7 @@ class OnnCompensatedController(Controller):
         ctc = self.computed_torque
         error, error_rate = ctc.errors(measured_position, estimate, reference)
         a_ref = ctc.reference_acceleration(error, error_rate, reference)
-        x, m = self._network_input, self._per_joint
+        x, m = self._network_input, self.inputs_per_joint
         x[0::m] = error
         x[1::m] = error_rate
         if m == 3:
