@@ -52,6 +52,7 @@ runs on the plain loop: :func:`unsupported_reason` says why.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import numpy as np
@@ -491,54 +492,41 @@ def probe(x, W, psi):
     return out, sums, products
 
 
-_PROBE_RESULT: str | None = None
-
-
+@functools.cache
 def _kernels_match_numpy() -> str | None:
     """None if the kernels' sin, cos, sqrt, per-joint output sum and node product equal NumPy's on a
-    probe sample, else what differs (then the compiled loop is not used)."""
-    global _PROBE_RESULT
-    if _PROBE_RESULT is None:
-        rng = np.random.default_rng(0)
-        x = np.concatenate([rng.uniform(-4.0, 4.0, 4000), rng.uniform(-40.0, 40.0, 4000),
-                            rng.uniform(-1e4, 1e4, 4000)])  # Chebyshev o θ up to order · π, load ω t + φ
-        W, psi = rng.standard_normal((7, 300)), rng.standard_normal((300, 7))
-        values, sums, products = probe(x, W, psi)
-        checks = list(zip(("sin", "cos", "sqrt"), values, (np.sin(x), np.cos(x), np.sqrt(np.abs(x)))))
-        checks.append(("einsum", sums, np.einsum("jn,nj->j", W, psi)))
-        checks.append(("prod", products, psi.prod(axis=1)))
-        bad = [name for name, ours, numpy_s in checks if not np.array_equal(ours, numpy_s)]
-        _PROBE_RESULT = f"the kernels' {', '.join(bad)} differ from NumPy's on this machine" if bad else ""
-    return _PROBE_RESULT or None
+    probe sample, else what differs (then the compiled loop is not used). Probed once per process."""
+    rng = np.random.default_rng(0)
+    x = np.concatenate([rng.uniform(-4.0, 4.0, 4000), rng.uniform(-40.0, 40.0, 4000),
+                        rng.uniform(-1e4, 1e4, 4000)])  # Chebyshev o θ up to order · π, load ω t + φ
+    W, psi = rng.standard_normal((7, 300)), rng.standard_normal((300, 7))
+    values, sums, products = probe(x, W, psi)
+    checks = list(zip(("sin", "cos", "sqrt"), values, (np.sin(x), np.cos(x), np.sqrt(np.abs(x)))))
+    checks.append(("einsum", sums, np.einsum("jn,nj->j", W, psi)))
+    checks.append(("prod", products, psi.prod(axis=1)))
+    bad = [name for name, ours, numpy_s in checks if not np.array_equal(ours, numpy_s)]
+    return f"the kernels' {', '.join(bad)} differ from NumPy's on this machine" if bad else None
 
 
-_SO2_RESULT: str | None = None
-
-
+@functools.cache
 def _so2_matches_pinocchio() -> str | None:
     """None if the kernels' SO(2) integrate and difference equal Pinocchio's on a continuous joint, on a
-    probe sample (near and far angles), else what differs."""
-    global _SO2_RESULT
-    if _SO2_RESULT is None:
-        model = pin.Model()
-        model.addJoint(0, pin.JointModelRUBZ(), pin.SE3.Identity(), "continuous")
-        rng = np.random.default_rng(1)
-        angles = np.concatenate([rng.uniform(-np.pi, np.pi, 3000), rng.uniform(-1e-3, 1e-3, 1000)])
-        steps = np.concatenate([rng.uniform(-4.0, 4.0, 2000), rng.uniform(-1e-4, 1e-4, 1000),
-                                np.pi + rng.uniform(-1e-6, 1e-6, 1000)])
-        starts = np.stack([np.cos(angles), np.sin(angles)], axis=1)
-        ours = probe_so2(starts, steps)
-        bad = []
-        for k in range(len(steps)):
-            moved = pin.integrate(model, starts[k], steps[k:k + 1])
-            if not np.array_equal(ours[k, :2], moved):
-                bad.append("integrate")
-                break
-            if ours[k, 2] != pin.difference(model, starts[k], moved)[0]:
-                bad.append("difference")
-                break
-        _SO2_RESULT = f"the kernels' SO(2) {bad[0]} differs from Pinocchio's (continuous joints)" if bad else ""
-    return _SO2_RESULT or None
+    probe sample (near and far angles), else what differs. Probed once per process."""
+    model = pin.Model()
+    model.addJoint(0, pin.JointModelRUBZ(), pin.SE3.Identity(), "continuous")
+    rng = np.random.default_rng(1)
+    angles = np.concatenate([rng.uniform(-np.pi, np.pi, 3000), rng.uniform(-1e-3, 1e-3, 1000)])
+    steps = np.concatenate([rng.uniform(-4.0, 4.0, 2000), rng.uniform(-1e-4, 1e-4, 1000),
+                            np.pi + rng.uniform(-1e-6, 1e-6, 1000)])
+    starts = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    ours = probe_so2(starts, steps)
+    for k in range(len(steps)):
+        moved = pin.integrate(model, starts[k], steps[k:k + 1])
+        for name, differs in (("integrate", not np.array_equal(ours[k, :2], moved)),
+                              ("difference", ours[k, 2] != pin.difference(model, starts[k], moved)[0])):
+            if differs:
+                return f"the kernels' SO(2) {name} differs from Pinocchio's (continuous joints)"
+    return None
 
 
 def unsupported_reason(plant: Plant, observer: Observer, controller: Controller, sensor: PositionSensor) -> str | None:
