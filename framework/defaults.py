@@ -75,7 +75,7 @@ def sample_reference(model: RobotModel, trajectory: Trajectory, duration: float,
     """Times, configurations, velocities and accelerations along a reference."""
     t = np.linspace(0.0, duration, samples)
     ref = trajectory.sample(t)
-    q = np.array([model.configuration(theta) for theta in ref.position])
+    q = model.configurations(ref.position)
     return t, q, ref.velocity, ref.acceleration
 
 

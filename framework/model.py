@@ -146,6 +146,17 @@ class RobotModel:
         """
         return pin.integrate(self.model, pin.neutral(self.model), joint_coordinates)
 
+    def configurations(self, joint_coordinates: np.ndarray) -> np.ndarray:
+        """:meth:`configuration` of each row of ``joint_coordinates`` (shape (T, nv)); returns (T, nq).
+
+        Where nq = nv every joint's configuration space is a vector space with a zero neutral, and
+        ``integrate(neutral, θ)`` is ``neutral + θ``: one array operation, the same numbers.
+        """
+        rows = np.asarray(joint_coordinates, dtype=float).reshape(-1, self.nv)
+        if self.nq == self.nv:
+            return pin.neutral(self.model) + rows
+        return np.array([self.configuration(theta) for theta in rows]).reshape(-1, self.nq)
+
     def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
         """A configuration drawn uniformly within the limits (±π where unbounded)."""
         lower, upper = self.position_limits

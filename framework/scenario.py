@@ -176,7 +176,7 @@ class Scenario:
         times = np.linspace(0.0, sim.duration, max(2, min(20001, int(sim.duration / sim.control_period) + 1)))
         theta = trajectory.sample(times).position
         lower, upper = model.position_limits
-        q = np.array([model.configuration(x) for x in theta])
+        q = model.configurations(theta)
         # A URDF joint without limits reads as lower = upper (0, 0): nothing to check there.
         limited = lower < upper
         outside = limited & ((q < lower - 1e-9) | (q > upper + 1e-9))

@@ -199,7 +199,7 @@ def simulate(
         raise ConfigError(f"the compiled engine cannot run this loop: {why_plain}", key="simulation.engine")
     times = np.arange(ticks) * control_period
     reference = trajectory.sample(times)
-    reference_q = np.array([model.configuration(theta) for theta in reference.position])
+    reference_q = model.configurations(reference.position)
 
     log = SimulationLog.allocate(ticks, model.nq, model.nv, model.joint_names)
     log.time[:] = times  # the rows known before the run; a divergence truncates them with the rest

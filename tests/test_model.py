@@ -79,3 +79,22 @@ def test_mass_matrix_derivative_minus_twice_coriolis_is_skew(paper_model):
 def test_missing_urdf_is_a_model_error(tmp_path):
     with pytest.raises(ModelError, match="not found"):
         RobotModel.from_urdf(tmp_path / "nope.urdf")
+
+
+@pytest.mark.parametrize("continuous", [False, True])
+def test_configurations_of_many_rows_equal_one_at_a_time(tmp_path, continuous):
+    """configurations (one array operation where nq = nv) gives configuration's numbers, bit for bit,
+    on revolute joints and on a continuous one (q = (cos θ1, sin θ1, θ2))."""
+    from pathlib import Path
+
+    urdf = (Path(__file__).parents[1] / "urdf" / "paper_2dof.urdf").read_text()
+    if continuous:
+        urdf = urdf.replace('type="revolute"', 'type="continuous"', 1)
+    (tmp_path / "arm.urdf").write_text(urdf)
+    model = RobotModel.from_urdf(tmp_path / "arm.urdf")
+    assert model.nq == (3 if continuous else 2)
+    theta = np.random.default_rng(3).uniform(-4.0, 4.0, (50, 2))
+    theta[0] = -0.0
+    rows = model.configurations(theta)
+    assert rows.shape == (50, model.nq)
+    assert np.array_equal(rows, np.array([model.configuration(t) for t in theta]))
