@@ -40,11 +40,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from . import libm
 from .controllers import ComputedTorqueController, ObserverCompensatedController, OnnCompensatedController
 from .exceptions import InputError, SimulationDiverged
 from .model import RobotModel
 from .observers import TosmObserver
-from .onn import OrthogonalNeuralNetwork, PerJointNetworks, scale_to_unit
+from .onn import OrthogonalNeuralNetwork, PerJointNetworks, chebyshev_table, scale_to_unit
 from .plant import Plant
 from .scenario import Scenario
 from .simulation import DIVERGENCE_BOUND, SimulationLog, check_finite, substeps_per_tick
@@ -175,7 +176,7 @@ class BatchUncertainty:
             elif kind is VelocitySineDisturbance:
                 total += self.sine_amplitude * np.sin(self.sine_frequency * v)
             elif kind is ViscousCoulombFriction:
-                total += self.viscous * v + self.coulomb * np.tanh(v / self.smoothing)
+                total += self.viscous * v + self.coulomb * libm.tanh(v / self.smoothing)
             else:
                 total += self.load_amplitude * np.sin(self.load_frequency * t + self.load_phase)
         return total
@@ -257,7 +258,7 @@ class BatchTosm:
         e1 = y - self.position
         nominal = self.dynamics.forward(y, self.velocity, torque) + self.uncertainty
         sign = np.sign(e1)
-        cube_root = np.cbrt(np.abs(e1))
+        cube_root = libm.cbrt(np.abs(e1))
         u1, u2, u3 = self.k1 * cube_root * cube_root * sign, self.k2 * cube_root * sign, self.k3 * sign
         position_rate = self.velocity + u1
         velocity_rate = nominal + u2
@@ -287,6 +288,11 @@ def _same_basis(networks, structure: str):
     return first.basis
 
 
+def _table(unit: np.ndarray, order: int) -> np.ndarray:
+    """chebyshev_table of each scenario's inputs, the order axis second: (N, order+1, ...)."""
+    return np.moveaxis(chebyshev_table(unit, order), 0, 1)
+
+
 class BatchSingleNetwork:
     """N copies of :class:`framework.onn.OrthogonalNeuralNetwork`; weights (N, nodes, outputs)."""
 
@@ -295,7 +301,7 @@ class BatchSingleNetwork:
         self.identity_gather = basis.name == "diagonal"  # node i is row i of the table, as in ChebyshevBasis
         self.indices = basis.indices
         self.columns = np.arange(basis.indices.shape[1])
-        self.orders = np.arange(basis.order + 1, dtype=float)[None, :, None]  # float: no int→float cast per tick
+        self.order = basis.order
         self.lower = np.array([n.input_lower for n in networks])
         self.upper = np.array([n.input_upper for n in networks])
         self.rate = np.array([n.learning_rate for n in networks])[:, None, None]  # η
@@ -303,7 +309,7 @@ class BatchSingleNetwork:
 
     def step(self, x: np.ndarray, learning_error: np.ndarray, dt: float) -> np.ndarray:
         """Outputs Wᵀ Ψ(x) per scenario, then W += dt η Ψ sᵀ (OrthogonalNeuralNetwork.step)."""
-        table = np.cos(self.orders * np.arccos(scale_to_unit(x, self.lower, self.upper))[:, None, :])
+        table = _table(scale_to_unit(x, self.lower, self.upper), self.order)  # (N, order+1, inputs)
         # Advanced indexing may put the batch axis innermost; the copy gives each scenario the layout it
         # has alone, so that prod and the gemv below reduce in the same order.
         gathered = table if self.identity_gather else table[:, self.indices, self.columns]
@@ -323,7 +329,7 @@ class BatchPerJointNetworks:
         inputs, orders = basis.indices.shape[1], basis.order + 1
         grid = np.array(list(itertools.product(range(orders), repeat=inputs))).reshape(-1, inputs)
         self.tensor = np.array_equal(basis.indices, grid)  # every product, the last input's order fastest
-        self.orders = np.arange(basis.order + 1, dtype=float)[None, :, None, None]
+        self.order = basis.order
         self.lower = np.array([n.input_lower for n in networks])  # (N, joints, inputs)
         self.upper = np.array([n.input_upper for n in networks])
         self.rate = np.array([n.learning_rate for n in networks])[:, None, None]
@@ -332,7 +338,7 @@ class BatchPerJointNetworks:
     def step(self, x: np.ndarray, learning_error: np.ndarray, dt: float) -> np.ndarray:
         """Outputs per scenario and joint, then W_j += dt η s_j Ψ_j (PerJointNetworks.step)."""
         unit = scale_to_unit(x.reshape(self.lower.shape), self.lower, self.upper)
-        table = np.cos(self.orders * np.arccos(unit)[:, None])  # (N, order+1, joints, inputs)
+        table = _table(unit, self.order)  # (N, order+1, joints, inputs)
         psi = self._hidden(table)  # (N, nodes, joints), each scenario laid out as alone (einsum's order)
         output = np.einsum("bjn,bnj->bj", self.weights, psi)  # each scenario as einsum("jn,nj->j") alone
         self.weights += (dt * self.rate) * (learning_error[:, :, None] * psi.transpose(0, 2, 1))
@@ -613,7 +619,7 @@ class Batch:
         model, n, nv = self.model, self.size, self.model.nv
         times = np.arange(ticks) * dt
         reference = self.scenarios[0].trajectory.sample(times)
-        reference_q = np.array([model.configuration(theta) for theta in reference.position])
+        reference_q = model.configurations(reference.position)
         shared = {"reference_position": reference_q, "reference_velocity": reference.velocity}
         series = {name: np.full((ticks, n, nv), np.nan) for name in record if name not in shared}
         metrics = RunningMetrics(times, sim.metrics_start, (n, nv))

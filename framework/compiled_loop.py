@@ -1,37 +1,49 @@
 """The closed loop of ``simulation.py`` with the arithmetic between Pinocchio calls compiled.
 
-A tick makes the rigid-body calls the plain loop makes, in the same order
-and on the same numbers: one RNEA for the controller, four ABA per plant
-RK4 step and one ABA per observer step (the plain loop's ``integrate`` and
-``difference`` the kernels do themselves, below). What the plain blocks do between
-those calls (about 150 NumPy calls on vectors of n entries, each costing
-more than the arithmetic it does) is done here by a few numba kernels
-working in place on one state array, so that the Pinocchio calls are most
-of a tick's cost.
+A tick makes the rigid-body calls the plain loop makes, on the same
+numbers: one RNEA for the controller, four ABA per plant RK4 step and one
+ABA per observer step (the plain loop's ``integrate`` and ``difference``
+the kernels do themselves, below). What the plain blocks do between those
+calls (about 150 NumPy calls on vectors of n entries, each costing more
+than the arithmetic it does) is done here by five numba kernel calls per
+tick, working in place on one state array, so that the Pinocchio calls are
+most of a tick's cost:
+
+* ``apply_torque``: τ_k from the RNEA result (+ f_ONN), saturated; the
+  tick's log row; the plant step's first RK4 stage;
+* ``observe_and_stage``: the observer's step (it reads y_k, x̂ and τ_k
+  only, so it is taken before the plant step, its ABA call beside the
+  plant's first one), and the plant's first stage acceleration;
+* ``rk4_stage``, twice: the next two stages;
+* ``last_stage``: the new state, the ideal sensor's y_k+1, and the
+  controller's front for tick k+1 (errors, Chebyshev nodes, a per-joint
+  network's output and learning), which the next RNEA call reads.
+
+Each is called through its compiled entry point (:func:`entry_point`),
+not numba's dispatcher, and a single network's output is one NumPy call.
 
 The same numbers, bit for bit. Each kernel does the floating-point
 operations of the plain block it replaces in the same order (numba
 without fast-math does not fuse multiply-adds), and what a kernel cannot
-reproduce exactly is left to the NumPy call the plain block makes:
+reproduce exactly is left to the NumPy call the plain block makes: the
+single network's output Wᵀ Ψ, a BLAS product (``np.dot`` into a
+preallocated row, the very call ``psi @ W`` makes). The Chebyshev nodes
+come from the recursion (plain arithmetic) in both; ``tanh`` (Coulomb
+friction) and ``cbrt`` (TOSM) are the C library's in both (libm.py says
+why not NumPy's).
 
-* the functions NumPy computes with its own SIMD code, which can differ
-  from the C library's in the last bit: ``arccos`` (the ONN's Chebyshev
-  nodes), ``cbrt`` (the TOSM injections), ``tanh`` (Coulomb friction);
-* the single network's output Wᵀ Ψ, a BLAS product (``np.dot`` into a
-  preallocated row, the very call ``psi @ W`` makes).
-
-The kernels' ``sin``, ``cos`` and ``sqrt`` are the C library's, and the
-per-joint networks' output is summed in node order, which is what
-``np.einsum("jn,nj->j")`` does on those layouts, and a node's product is
-taken in input order, as NumPy's ``prod`` does; at first use
-:func:`unsupported_reason` checks on a probe sample that all five equal
-NumPy's on this machine, and refuses the compiled loop otherwise. Because
-the closed loop is sensitive to its last bits (the observer's sign(e1)),
-"the same numbers" means exactly the same: tests/test_compiled_loop.py
-compares every logged series of whole runs with ``np.array_equal``. So a
-change to a block's arithmetic must be made in its kernel here too; those
-tests fail until it is (or until :func:`unsupported_reason` sends the
-changed block to the plain loop).
+The kernels' ``sin``, ``cos``, ``sqrt``, ``tanh`` and ``cbrt`` are the C
+library's, the per-joint networks' output is summed in node order, which
+is what ``np.einsum("jn,nj->j")`` does on those layouts, and a node's
+product is taken in input order, as NumPy's ``prod`` does; at first use
+:func:`unsupported_reason` checks on a probe sample that all of them equal
+the plain blocks' on this machine, and refuses the compiled loop
+otherwise. Because the closed loop is sensitive to its last bits (the
+observer's sign(e1)), "the same numbers" means exactly the same:
+tests/test_compiled_loop.py compares every logged series of whole runs
+with ``np.array_equal``. So a change to a block's arithmetic must be made
+in its kernel here too; those tests fail until it is (or until
+:func:`unsupported_reason` sends the changed block to the plain loop).
 
 What it covers: the RK4 plant with any mix of the four uncertainty terms
 (at most one viscous/Coulomb term) and any number of substeps; the TOSM
@@ -53,11 +65,13 @@ runs on the plain loop: :func:`unsupported_reason` says why.
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
 
+from . import libm
 from .controllers import ComputedTorqueController, ObserverCompensatedController, OnnCompensatedController
 from .controllers.controller import Controller
 from .exceptions import DIVERGENCE_BOUND, SimulationDiverged
@@ -75,7 +89,7 @@ from .uncertainty import (
 )
 
 try:
-    from numba import njit
+    from numba import njit, typeof
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover - numba is a dependency; this keeps the plain loop usable without it
     HAVE_NUMBA = False
@@ -98,15 +112,15 @@ def kernel(function):
 # degree of freedom) use the first nv. State rows first, then the settings the kernels read, as rows (a
 # scalar setting fills its row), so that a kernel takes S and little else.
 (Y, X1, Q, QS, SAMPLE, FROZEN, NEUTRAL,  # configurations: y, x̂1, q, the RK4 stage's q, y_k+1, the stuck reading
- X2, Z, V, TAU, SLIDE, ACMD, OUT, TRACKING, VS, TE, A1, A2, A3, V2, V3, V4, ARG, TH, E1, ABS_E1, SATURATED,
+ X2, Z, V, TAU, SLIDE, ACMD, OUT, TRACKING, VS, TE, A1, A2, A3, V2, V3, V4, E1, ABS_E1, SATURATED,
  #   tangent state: x̂2, ẑ, q̇, τ, s, a_cmd, f_ONN, q_d ⊖ q, RK4 stages, e1, saturated ticks
  IQ, CIRCLE,  # per degree of freedom: its first configuration column, whether it is a continuous joint
  KP, KD, GAMMA, K1, K2, K3, LIMIT, RESOLUTION, NOISE, SPIKE,  # per degree of freedom: gains, limits, sensor
  NV, LEARNING, PLANT_STEP, OBSERVER_STEP, SMOOTHING, CONTROL_PERIOD, FD_ALPHA,  # scalars: nv, dt η, steps, ε, α
  STUCK_START, STUCK_END, SPIKE_TIME, DELAY,  # scalars: the sensor's faults and delay [s, s, s, samples]
- INPUTS, NETWORK, ACCELERATION_OUTPUT, SUBTRACT_Z, COULOMB, OBSERVER_KIND, THIRD_ORDER, TAYLOR, TERMS,  # flags
+ INPUTS, NETWORK, ACCELERATION_OUTPUT, SUBTRACT_Z, OBSERVER_KIND, THIRD_ORDER, TAYLOR, TERMS,  # flags
  HAS_STUCK, HAS_SPIKE, HAS_NOISE, SHAPES_READING, FROZEN_VALID, SPIKE_DONE, FAULTY,  # sensor flags and state
- UNCERTAINTY) = range(68)  # then 4 rows per uncertainty term: its kind and 3 parameters
+ UNCERTAINTY) = range(65)  # then 4 rows per uncertainty term: its kind and 3 parameters
 SLIDING_MODE, FINITE_DIFFERENCE, TRUE_VELOCITY = range(3)  # OBSERVER_KIND
 NO_NETWORK, SINGLE, PER_JOINT = range(3)
 QUADRATIC, VELOCITY_SINE, VISCOUS_COULOMB, LOAD = range(4)
@@ -212,14 +226,18 @@ def control_errors(S, R, k, NET, unit):
 
 
 @kernel
-def chebyshev_nodes(theta, indices, table, psi):
+def chebyshev_nodes(unit, indices, table, psi):
     """Ψ[i, g] = Π_c T_{α_ic}(x_gc) for each group g of inputs (the one network, or joint g's),
-    T_o(x) = cos(o θ) with θ = arccos x, multiplied in input order as NumPy's prod does."""
-    groups, inputs = table.shape[1], table.shape[2]
-    for o in range(table.shape[0]):
-        for g in range(groups):
-            for c in range(inputs):
-                table[o, g, c] = np.cos(float(o) * theta[g * inputs + c])
+    T_o(x) by the recursion T_{o+1} = 2x T_o − T_{o−1}, multiplied in input order as NumPy's prod does."""
+    groups, inputs, orders = table.shape[1], table.shape[2], table.shape[0]
+    for g in range(groups):
+        for c in range(inputs):
+            x = unit[g * inputs + c]
+            table[0, g, c] = 1.0
+            if orders > 1:
+                table[1, g, c] = x
+            for o in range(1, orders - 1):  # onn.chebyshev_table's recursion, in its operation order
+                table[o + 1, g, c] = 2.0 * x * table[o, g, c] - table[o - 1, g, c]
     for i in range(indices.shape[0]):
         for g in range(groups):
             p = table[indices[i, 0], g, 0]
@@ -249,10 +267,10 @@ def learn(S, W, psi):
 
 
 @kernel
-def per_joint_network(S, theta, indices, table, psi, W):
+def per_joint_network(S, unit, indices, table, psi, W):
     """Per-joint networks in one kernel: nodes, the output f_j = Σ_i W[j, i] Ψ[i, j] summed in node
     order (what np.einsum("jn,nj->j") does on these layouts; checked by the probe), then learning."""
-    chebyshev_nodes(theta, indices, table, psi)
+    chebyshev_nodes(unit, indices, table, psi)
     for j in range(int(S[NV, 0])):
         total = 0.0
         for i in range(W.shape[1]):
@@ -263,7 +281,7 @@ def per_joint_network(S, theta, indices, table, psi, W):
 
 @kernel
 def disturbance(S, t):
-    """TE = τ − d(t, q_s, v_s): the uncertainty terms summed in the plant's order (row TH: tanh(v_s / ε))."""
+    """TE = τ − d(t, q_s, v_s): the uncertainty terms summed in the plant's order."""
     for j in range(int(S[NV, 0])):
         total = 0.0
         for term in range(int(S[TERMS, 0])):
@@ -274,21 +292,11 @@ def disturbance(S, t):
             elif kind == VELOCITY_SINE:
                 value = S[r + 1, j] * np.sin(S[r + 2, j] * S[VS, j])
             elif kind == VISCOUS_COULOMB:
-                value = S[r + 1, j] * S[VS, j] + S[r + 2, j] * S[TH, j]
+                value = S[r + 1, j] * S[VS, j] + S[r + 2, j] * math.tanh(S[VS, j] / S[SMOOTHING, j])
             else:
                 value = S[r + 1, j] * np.sin(S[r + 2, j] * t + S[r + 3, j])
             total = total + value
         S[TE, j] = S[TAU, j] - total
-
-
-@kernel
-def stage_torque(S, t):
-    """The stage's TE, or with Coulomb friction its tanh argument v_s / ε (row ARG; TE once NumPy's tanh is known)."""
-    if S[COULOMB, 0] != 0.0:
-        for j in range(int(S[NV, 0])):
-            S[ARG, j] = S[VS, j] / S[SMOOTHING, j]
-    else:
-        disturbance(S, t)
 
 
 @kernel
@@ -297,7 +305,7 @@ def rk4_begin(S, t):
     copy_configuration(S, Q, QS)
     for j in range(int(S[NV, 0])):
         S[VS, j] = S[V, j]
-    stage_torque(S, t)
+    disturbance(S, t)
 
 
 @kernel
@@ -360,14 +368,14 @@ def rk4_stage(S, a, stage, t):
                 bounded = False
         rk4_begin(S, t)
         return bounded
-    stage_torque(S, t)
+    disturbance(S, t)
     return True
 
 
 @kernel
-def observer_step(S, nominal_acceleration, root, last):
-    """One internal observer step (sliding_mode.py) from e1 (row E1), f(y, x̂2, τ) and, for the TOSM,
-    root = |e1|^(1/3). Then e1 for the next step, or after the last step y ← the new sample."""
+def observer_step(S, nominal_acceleration):
+    """One internal observer step (sliding_mode.py) from e1 (row E1) and f(y, x̂2, τ), then e1 for the next
+    step. It reads only y_k, x̂ and τ_k, so the loop takes it before the plant step; y ← y_k+1 is end_tick's."""
     h = S[OBSERVER_STEP, 0]
     hh = 0.5 * h * h
     third_order, taylor = S[THIRD_ORDER, 0] != 0.0, S[TAYLOR, 0] != 0.0
@@ -375,8 +383,9 @@ def observer_step(S, nominal_acceleration, root, last):
         nominal = nominal_acceleration[j] + S[Z, j]
         sign = np.sign(S[E1, j])
         if third_order:
-            u1 = S[K1, j] * root[j] * root[j] * sign
-            u2 = S[K2, j] * root[j] * sign
+            root = np.cbrt(S[ABS_E1, j])  # numba's np.cbrt is the C library's, as libm.cbrt
+            u1 = S[K1, j] * root * root * sign
+            u2 = S[K2, j] * root * sign
             u3 = S[K3, j] * sign
         else:  # SOSM
             u1 = S[K1, j] * np.sqrt(S[ABS_E1, j]) * sign
@@ -394,27 +403,56 @@ def observer_step(S, nominal_acceleration, root, last):
         S[X2, j] = S[X2, j] + velocity_step
         if third_order:
             S[Z, j] = S[Z, j] + h * u3
-        if not last:
-            e1 = difference_dof(S, j, S[X1], S[Y])
-            S[E1, j] = e1
-            S[ABS_E1, j] = abs(e1)
-    if last:
-        copy_configuration(S, SAMPLE, Y)
+        e1 = difference_dof(S, j, S[X1], S[Y])
+        S[E1, j] = e1
+        S[ABS_E1, j] = abs(e1)
 
 
 @kernel
-def direct_observer_step(S):
-    """The finite-difference observer (v̂ += α ((y_k+1 ⊖ y_k) / dt − v̂), x̂1 ← y_k+1) or the true
-    velocity (reference runs); then y ← the new sample."""
-    finite_difference, dt, alpha = S[OBSERVER_KIND, 0] == FINITE_DIFFERENCE, S[CONTROL_PERIOD, 0], S[FD_ALPHA, 0]
-    for j in range(int(S[NV, 0])):
-        if finite_difference:
-            raw = difference_dof(S, j, S[X1], S[SAMPLE]) / dt
-            S[X2, j] = S[X2, j] + alpha * (raw - S[X2, j])
-        else:
-            S[X2, j] = S[V, j]
-    copy_configuration(S, SAMPLE, X1)
+def observe_and_stage(S, nominal_acceleration, a, t):
+    """The observer's last step, then the plant's first RK4 stage (the two share no rows)."""
+    observer_step(S, nominal_acceleration)
+    rk4_stage(S, a, 0, t)
+
+
+@kernel
+def controller_front(S, R, k, NET, unit, indices, table, psi, W):
+    """The controller up to its RNEA call for tick k: the errors, and the network (a single network's
+    output Wᵀ Ψ is the NumPy call the loop makes next, so for it only the nodes)."""
+    control_errors(S, R, k, NET, unit)
+    if S[NETWORK, 0] == PER_JOINT:
+        per_joint_network(S, unit, indices, table, psi, W)
+    elif S[NETWORK, 0] == SINGLE:
+        chebyshev_nodes(unit, indices, table, psi)
+
+
+@kernel
+def end_tick(S, R, k, NET, unit, indices, table, psi, W):
+    """After the plant step and the sample y_k+1 (row SAMPLE): a finite-difference or true-velocity observer's
+    step, y ← y_k+1, and the controller's front for tick k (none after the last tick)."""
+    kind = S[OBSERVER_KIND, 0]
+    if kind != SLIDING_MODE:
+        finite_difference, dt, alpha = kind == FINITE_DIFFERENCE, S[CONTROL_PERIOD, 0], S[FD_ALPHA, 0]
+        for j in range(int(S[NV, 0])):
+            if finite_difference:
+                raw = difference_dof(S, j, S[X1], S[SAMPLE]) / dt
+                S[X2, j] = S[X2, j] + alpha * (raw - S[X2, j])
+            else:
+                S[X2, j] = S[V, j]
+        copy_configuration(S, SAMPLE, X1)
     copy_configuration(S, SAMPLE, Y)
+    if k < R.shape[0]:
+        controller_front(S, R, k, NET, unit, indices, table, psi, W)
+
+
+@kernel
+def last_stage(S, a, t, R, k, NET, unit, indices, table, psi, W):
+    """The plant step's last RK4 stage and, with the ideal sensor's reading and the state bounded, end_tick.
+    Returns whether the state is bounded (end_tick is then the loop's, after the divergence check)."""
+    bounded = rk4_stage(S, a, 3, t)
+    if bounded:
+        end_tick(S, R, k, NET, unit, indices, table, psi, W)
+    return bounded
 
 
 @kernel
@@ -471,12 +509,15 @@ def probe_so2(starts, steps):
 
 @kernel
 def probe(x, W, psi):
-    """The kernels' sin, cos, sqrt, node-order sum and input-order product, for the check against NumPy's."""
-    out = np.empty((3, x.shape[0]))
+    """The kernels' sin, cos, sqrt, tanh and cbrt, node-order sum and input-order product, for the check
+    against the plain blocks' (NumPy's, and libm.py's)."""
+    out = np.empty((5, x.shape[0]))
     for i in range(x.shape[0]):
         out[0, i] = np.sin(x[i])
         out[1, i] = np.cos(x[i])
         out[2, i] = np.sqrt(abs(x[i]))
+        out[3, i] = math.tanh(x[i])
+        out[4, i] = np.cbrt(abs(x[i]))
     sums = np.empty(W.shape[0])
     for j in range(W.shape[0]):
         total = 0.0
@@ -493,19 +534,21 @@ def probe(x, W, psi):
 
 
 @functools.cache
-def _kernels_match_numpy() -> str | None:
-    """None if the kernels' sin, cos, sqrt, per-joint output sum and node product equal NumPy's on a
-    probe sample, else what differs (then the compiled loop is not used). Probed once per process."""
+def _kernels_match_reference() -> str | None:
+    """None if the kernels' sin, cos, sqrt (against NumPy's), tanh, cbrt (against libm.py's), per-joint
+    output sum and node product (against NumPy's) equal the plain blocks' on a probe sample, else what
+    differs (then the compiled loop is not used). Probed once per process."""
     rng = np.random.default_rng(0)
     x = np.concatenate([rng.uniform(-4.0, 4.0, 4000), rng.uniform(-40.0, 40.0, 4000),
                         rng.uniform(-1e4, 1e4, 4000)])  # Chebyshev o θ up to order · π, load ω t + φ
     W, psi = rng.standard_normal((7, 300)), rng.standard_normal((300, 7))
     values, sums, products = probe(x, W, psi)
-    checks = list(zip(("sin", "cos", "sqrt"), values, (np.sin(x), np.cos(x), np.sqrt(np.abs(x)))))
+    references = (np.sin(x), np.cos(x), np.sqrt(np.abs(x)), libm.tanh(x), libm.cbrt(np.abs(x)))
+    checks = list(zip(("sin", "cos", "sqrt", "tanh", "cbrt"), values, references))
     checks.append(("einsum", sums, np.einsum("jn,nj->j", W, psi)))
     checks.append(("prod", products, psi.prod(axis=1)))
     bad = [name for name, ours, numpy_s in checks if not np.array_equal(ours, numpy_s)]
-    return f"the kernels' {', '.join(bad)} differ from NumPy's on this machine" if bad else None
+    return f"the kernels' {', '.join(bad)} differ from the plain blocks' on this machine" if bad else None
 
 
 @functools.cache
@@ -577,7 +620,7 @@ def unsupported_reason(plant: Plant, observer: Observer, controller: Controller,
             type(controller.network) not in (OrthogonalNeuralNetwork, PerJointNetworks)
             or type(controller.network.basis) is not ChebyshevBasis):
         return f"network {type(controller.network).__name__} has no kernel"
-    return _kernels_match_numpy()
+    return _kernels_match_reference()
 
 
 def observer_model_of(observer: Observer, plant: Plant):
@@ -646,14 +689,21 @@ def _settings(S: np.ndarray, plant: Plant, observer, controller, sensor: Positio
             kind[:], rows[0][:], rows[1][:] = VELOCITY_SINE, term.amplitude, term.frequency
         elif isinstance(term, ViscousCoulombFriction):
             kind[:], rows[0][:], rows[1][:] = VISCOUS_COULOMB, term.viscous, term.coulomb
-            S[COULOMB], S[SMOOTHING] = 1.0, term.smoothing
+            S[SMOOTHING] = term.smoothing
         else:
             kind[:], rows[0][:], rows[1][:], rows[2][:] = LOAD, term.amplitude, term.angular_frequency, term.phase
     scalar_rows = [LEARNING, PLANT_STEP, OBSERVER_STEP, SMOOTHING, CONTROL_PERIOD, FD_ALPHA, STUCK_START,
-                   STUCK_END, SPIKE_TIME, DELAY, INPUTS, NETWORK, ACCELERATION_OUTPUT, SUBTRACT_Z, COULOMB,
+                   STUCK_END, SPIKE_TIME, DELAY, INPUTS, NETWORK, ACCELERATION_OUTPUT, SUBTRACT_Z,
                    OBSERVER_KIND, THIRD_ORDER, TAYLOR, TERMS, HAS_STUCK, HAS_SPIKE, HAS_NOISE, SHAPES_READING]
     scalar_rows += [UNCERTAINTY + 4 * i for i in range(len(terms))]  # the kinds
     full[scalar_rows] = full[scalar_rows, :1]  # a scalar fills its whole row
+
+
+def entry_point(dispatcher, *example):
+    """The kernel's compiled function for the types of ``example`` (compiled, or loaded from numba's cache,
+    now): a call to it skips the dispatcher's per-call type resolution. It must then only be given
+    arguments of those types, which the loop's are, call after call."""
+    return dispatcher.compile(tuple(typeof(x) for x in example))
 
 
 def run_compiled(
@@ -691,7 +741,7 @@ def run_compiled(
     counts of saturated ticks.
     """
     aba, rnea, world = pin.aba, pin.rnea, pin.Convention.WORLD
-    arccos, cbrt, tanh, dot = np.arccos, np.cbrt, np.tanh, np.dot
+    dot = np.dot
     true_model, control_model = plant.model.model, controller_model(controller).model
     observer_model = observer_model_of(observer, plant).model
     true_data, control_data, observer_data = (m.createData() for m in (true_model, control_model, observer_model))
@@ -716,83 +766,87 @@ def run_compiled(
 
     network = controller.network if isinstance(controller, OnnCompensatedController) else None
     NET, unit, W, psi = np.ones((2, 1)), np.zeros(1), np.zeros((1, 1)), np.zeros((1, 1))
+    indices, table = np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1, 1))
+    single = False
     if network is not None:
-        per_joint = isinstance(network, PerJointNetworks)
+        single = not isinstance(network, PerJointNetworks)
         m = controller.inputs_per_joint
         lower, upper = network.input_lower.ravel(), network.input_upper.ravel()
         NET, unit = np.stack([lower + upper, upper - lower]), np.zeros(m * nv)  # as scale_to_unit forms them
-        groups, inputs = (nv, m) if per_joint else (1, m * nv)
+        groups, inputs = (1, m * nv) if single else (nv, m)
         table = np.empty((network.basis.order + 1, groups, inputs))
         psi = np.empty((network.basis.size, groups))
-        psi_single, out, theta = psi[:, 0], S[OUT, :nv], np.empty(m * nv)
         indices = np.ascontiguousarray(network.basis.indices, dtype=np.int64)
         W = network.weights
-        acceleration_output = controller.output == "acceleration"
-    # Rows the Pinocchio and NumPy calls read or write (views: the kernels update them in place).
+    psi_single, out = psi[:, 0], S[OUT, :nv]
+    learn_before_rnea = single and controller.output == "acceleration"  # a_cmd += f_ONN feeds the RNEA call
+    # Rows the Pinocchio and NumPy calls read (views: the kernels update them in place).
     y, q, qs = S[Y], S[Q], S[QS]
     x2, tau, a_cmd, v, vs, te = S[X2, :nv], S[TAU, :nv], S[ACMD, :nv], S[V, :nv], S[VS, :nv], S[TE, :nv]
-    arg, th, abs_e1, root = S[ARG, :nv], S[TH, :nv], S[ABS_E1, :nv], np.empty(nv)
-    coulomb, third_order = bool(S[COULOMB, 0]), bool(S[THIRD_ORDER, 0])
     sliding_mode = S[OBSERVER_KIND, 0] == SLIDING_MODE
-    observer_substeps = observer.substeps if sliding_mode else 1
-    last_substep = observer_substeps - 1
+    early_observer_steps = observer.substeps - 1 if sliding_mode else 0  # the last is fused with RK4 stage 1
+    early_plant_steps = substeps - 1
     report_every = max(1, ticks // 200)
     half = 0.5 * plant_step
     t_plant = 0.0
     k = 0
+    # One tick: the controller's front (errors, network) was done by the previous tick's last kernel; then
+    # RNEA and τ_k; the observer's steps (they read y_k, x̂ and τ_k only) with its last step fused into the
+    # plant's first RK4 stage; the RK4 stages; the sample y_k+1, and end_tick (y ← y_k+1, the next front).
+    # Each kernel's compiled entry point for this run's argument types: calling it skips numba's per-call
+    # type dispatch, about 0.15 µs of a 0.3 µs call (measured), 1.4 µs of the paper arm's 11 µs tick.
+    # Only the kernels this run calls are compiled (the first time; numba's cache after that).
+    result, end_args = np.zeros(nv), (R, 1, NET, unit, indices, table, psi, W)  # a Pinocchio result's type
+    learn_now = entry_point(learn, S, W, psi) if learn_before_rnea else None
+    torque = entry_point(apply_torque, S, result, log_block, 0, 0.0, W, psi)
+    stage = entry_point(rk4_stage, S, result, 0, 0.0)
+    observe = entry_point(observer_step, S, result) if early_observer_steps else None
+    observe_then_stage = entry_point(observe_and_stage, S, result, result, 0.0) if sliding_mode else None
+    end = entry_point(end_tick, S, *end_args) if shaped else None
+    last = None if shaped else entry_point(last_stage, S, result, 0.0, *end_args)
+    sample = entry_point(sample_sensor, S, readings, noise, 1, 1) if shaped else None
+    controller_front(S, R, 0, NET, unit, indices, table, psi, W)
     try:
         for k in range(ticks):
-            # controller: τ_k from y_k, x̂2 (and ẑ), the reference at t_k
-            control_errors(S, R, k, NET, unit)
-            if network is not None:
-                if per_joint:
-                    per_joint_network(S, arccos(unit, out=theta), indices, table, psi, W)
-                else:
-                    chebyshev_nodes(arccos(unit, out=theta), indices, table, psi)
-                    dot(psi_single, W, out=out)  # the BLAS product of psi @ W
-                    if acceleration_output:  # a_cmd += f_ONN before the RNEA call (else apply_torque learns)
-                        learn(S, W, psi)
-            apply_torque(S, rnea(control_model, control_data, y, x2, a_cmd), log_block, k, t_plant, W, psi)
+            if single:
+                dot(psi_single, W, out=out)  # the BLAS product psi @ W, as the plain network forms it
+                if learn_before_rnea:
+                    learn_now(S, W, psi)
+            torque(S, rnea(control_model, control_data, y, x2, a_cmd), log_block, k, t_plant, W, psi)
             if monitor is not None:
                 monitor(times[k], q.copy(), reference_q[k])
 
-            # plant: RK4 steps with τ_k held, stages at t, t + dt/2, t + dt/2, t + dt
-            for _ in range(substeps):
+            for _ in range(early_plant_steps):  # RK4 steps with τ_k held, stages at t, t + dt/2, t + dt/2, t + dt
                 t = t_plant
                 t_half, t_plant = t + half, t + plant_step
-                if coulomb:  # each stage's tanh(v_s / ε) by NumPy, then its torque
-                    tanh(arg, out=th)
-                    disturbance(S, t)
-                    rk4_stage(S, aba(true_model, true_data, qs, vs, te, world), 0, t_half)
-                    tanh(arg, out=th)
-                    disturbance(S, t_half)
-                    rk4_stage(S, aba(true_model, true_data, qs, vs, te, world), 1, t_half)
-                    tanh(arg, out=th)
-                    disturbance(S, t_half)
-                    rk4_stage(S, aba(true_model, true_data, qs, vs, te, world), 2, t_plant)
-                    tanh(arg, out=th)
-                    disturbance(S, t_plant)
-                    bounded = rk4_stage(S, aba(true_model, true_data, qs, vs, te, world), 3, t_plant)
-                else:
-                    rk4_stage(S, aba(true_model, true_data, qs, vs, te, world), 0, t_half)
-                    rk4_stage(S, aba(true_model, true_data, qs, vs, te, world), 1, t_half)
-                    rk4_stage(S, aba(true_model, true_data, qs, vs, te, world), 2, t_plant)
-                    bounded = rk4_stage(S, aba(true_model, true_data, qs, vs, te, world), 3, t_plant)
-            if not bounded:
-                check_state(t_plant, q.copy(), v.copy())
-
-            # sensor: y_k+1; observer: from x̂(t_k) to x̂(t_k+1) (a sliding mode one with y_k and τ_k held)
+                stage(S, aba(true_model, true_data, qs, vs, te, world), 0, t_half)
+                stage(S, aba(true_model, true_data, qs, vs, te, world), 1, t_half)
+                stage(S, aba(true_model, true_data, qs, vs, te, world), 2, t_plant)
+                if not stage(S, aba(true_model, true_data, qs, vs, te, world), 3, t_plant):
+                    check_state(t_plant, q.copy(), v.copy())
+            t = t_plant
+            t_half, t_plant = t + half, t + plant_step
+            if sliding_mode:
+                for _ in range(early_observer_steps):
+                    observe(S, aba(observer_model, observer_data, y, x2, tau, world))
+                observe_then_stage(S, aba(observer_model, observer_data, y, x2, tau, world),
+                                   aba(true_model, true_data, qs, vs, te, world), t_half)
+            else:
+                stage(S, aba(true_model, true_data, qs, vs, te, world), 0, t_half)
+            stage(S, aba(true_model, true_data, qs, vs, te, world), 1, t_half)
+            stage(S, aba(true_model, true_data, qs, vs, te, world), 2, t_plant)
             if shaped:
+                if not stage(S, aba(true_model, true_data, qs, vs, te, world), 3, t_plant):
+                    check_state(t_plant, q.copy(), v.copy())
                 row = (k + 1) % block
                 if noisy and row == 0:
                     noise = sensor.noise_draws(block)
-                sample_sensor(S, readings, noise, k + 1, row)
-            if sliding_mode:
-                for sub in range(observer_substeps):
-                    observer_step(S, aba(observer_model, observer_data, y, x2, tau, world),
-                                  cbrt(abs_e1, out=root) if third_order else abs_e1, sub == last_substep)
-            else:
-                direct_observer_step(S)
+                sample(S, readings, noise, k + 1, row)
+                end(S, R, k + 1, NET, unit, indices, table, psi, W)
+            elif not last(S, aba(true_model, true_data, qs, vs, te, world), t_plant,
+                          R, k + 1, NET, unit, indices, table, psi, W):
+                check_state(t_plant, q.copy(), v.copy())
+                end_tick(S, R, k + 1, NET, unit, indices, table, psi, W)  # not reached: check_state raises
             if progress is not None and (k + 1) % report_every == 0:
                 progress(report_every)
     except SimulationDiverged as err:

@@ -47,8 +47,10 @@ def chebyshev_table(x: np.ndarray, order: int) -> np.ndarray:
     table[0] = 1.0
     if order >= 1:
         table[1] = x
-    for i in range(1, order):
-        table[i + 1] = 2.0 * x * table[i] - table[i - 1]
+    two_x = 2.0 * x
+    for i in range(1, order):  # (2x T_i) − T_{i−1}, in place: two array operations per order
+        np.multiply(two_x, table[i], out=table[i + 1])
+        table[i + 1] -= table[i - 1]
     return table
 
 
@@ -93,7 +95,6 @@ class ChebyshevBasis:
         self.order = order
         self.indices = multi_indices(basis, n_inputs, order)
         self._columns = np.arange(n_inputs)
-        self._orders = np.arange(order + 1, dtype=float)[:, None]  # float: no int → float cast per call
         # The diagonal basis takes row i of the table for node i: its gather is the identity.
         self._identity_gather = basis == "diagonal"
 
@@ -105,11 +106,11 @@ class ChebyshevBasis:
     def evaluate(self, x: np.ndarray) -> np.ndarray:
         """Ψ(x) for one input x ∈ [−1, 1]^m; returns (nodes,).
 
-        On [−1, 1], T_i(x) = cos(i arccos x) is the recursion's polynomial in
-        closed form (tests check the two agree to 1e-12) and costs one call
-        instead of ``order`` array operations.
+        The table is the recursion's (eq. 19), not the closed form
+        T_i(x) = cos(i arccos x): plain arithmetic, which the compiled loop's
+        kernel repeats bit for bit with no transcendental call.
         """
-        table = np.cos(self._orders * np.arccos(x))  # (order+1, m)
+        table = chebyshev_table(x, self.order)  # (order+1, m)
         if self._identity_gather:  # same values, same layout as the gathered copy: same products
             return table.prod(axis=1)
         return table[self.indices, self._columns].prod(axis=1)
@@ -190,7 +191,6 @@ class PerJointNetworks:
         self.input_upper = np.asarray(input_upper, dtype=float).reshape(n_joints, self.inputs_per_joint)
         self.n_outputs = n_joints
         self.learning_rate = float(learning_rate)
-        self._orders = np.arange(basis.order + 1, dtype=float)[:, None, None]
         self.reset()
 
     def reset(self) -> None:
@@ -200,7 +200,7 @@ class PerJointNetworks:
     def step(self, x: np.ndarray, learning_error: np.ndarray, dt: float) -> np.ndarray:
         """Outputs for input ``x``, then W_j' = η s_j Ψ_j for every joint."""
         unit = scale_to_unit(x.reshape(self.n_outputs, self.inputs_per_joint), self.input_lower, self.input_upper)
-        table = np.cos(self._orders * np.arccos(unit))  # (order+1, joints, inputs)
+        table = chebyshev_table(unit, self.basis.order)  # (order+1, joints, inputs)
         indices = self.basis.indices
         psi = table[indices[:, 0], :, 0]  # (nodes, joints)
         for k in range(1, self.inputs_per_joint):

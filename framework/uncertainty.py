@@ -13,6 +13,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from . import libm
+
 
 class UncertaintyTerm(ABC):
     """One generalised force unknown to the controller."""
@@ -80,7 +82,8 @@ class ViscousCoulombFriction(UncertaintyTerm):
     """Joint friction b ⊙ q̇ + F_c ⊙ tanh(q̇ / ε).
 
     The Coulomb part is smoothed over ε so that the plant's ODE stays
-    Lipschitz and RK4 keeps its order; ε ≪ the reference velocities.
+    Lipschitz and RK4 keeps its order; ε ≪ the reference velocities. Its
+    tanh is the C library's (libm.py), as the compiled loop's.
 
     Args:
         viscous: b per joint [N·m·s/rad].
@@ -94,7 +97,7 @@ class ViscousCoulombFriction(UncertaintyTerm):
         self.smoothing = float(smoothing)
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return self.viscous * v + self.coulomb * np.tanh(v / self.smoothing)
+        return self.viscous * v + self.coulomb * libm.tanh(v / self.smoothing)
 
 
 class LoadDisturbance(UncertaintyTerm):

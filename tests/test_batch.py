@@ -13,7 +13,7 @@ from framework.batch import SERIES, Batch, BatchError, simulate_batch
 from framework.config import load_config
 from framework.exceptions import SimulationDiverged
 from framework.metrics import tracking_metrics, velocity_metrics
-from framework.onn import ChebyshevBasis, scale_to_unit
+from framework.onn import ChebyshevBasis, chebyshev_table, scale_to_unit
 from framework.scenario import Scenario
 from framework.simulation import DIVERGENCE_BOUND, _bounded, check_finite
 from framework.studies.sweep import draw, scenarios_for, sweep
@@ -282,10 +282,9 @@ def test_scale_to_unit_clips_exactly_as_np_clip():
 def test_chebyshev_basis_evaluates_as_the_plain_gather(basis, inputs, order):
     hidden = ChebyshevBasis(basis, inputs, order)
     rng = np.random.default_rng(1)
-    int_orders = np.arange(order + 1)[:, None]  # the plain path: integer orders, gathered table
-    for _ in range(200):
+    for _ in range(200):  # the diagonal basis skips the gather: the same products
         x = rng.uniform(-1, 1, inputs) * 10.0 ** rng.uniform(-8, 0)
-        plain = np.cos(int_orders * np.arccos(x))[hidden.indices, np.arange(inputs)].prod(axis=1)
+        plain = chebyshev_table(x, order)[hidden.indices, np.arange(inputs)].prod(axis=1)
         assert hidden.evaluate(x).tobytes() == plain.tobytes()
 
 

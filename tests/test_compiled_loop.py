@@ -275,15 +275,15 @@ def test_an_unknown_engine_names_the_key():
 
 
 def test_a_machine_whose_libm_differs_from_numpy_runs_plain(monkeypatch):
-    """The probe's verdict decides: if the kernels' sin/cos/sqrt/sums/products did not equal NumPy's
-    on this machine, auto would run plain and say why."""
-    monkeypatch.setattr(compiled_loop, "_kernels_match_numpy",
-                        lambda: "the kernels' sin differ from NumPy's on this machine")
+    """The probe's verdict decides: if the kernels' sin/cos/sqrt/tanh/cbrt/arccos/sums/products did not
+    equal the plain blocks' on this machine, auto would run plain and say why."""
+    monkeypatch.setattr(compiled_loop, "_kernels_match_reference",
+                        lambda: "the kernels' sin differ from the plain blocks' on this machine")
     log = Scenario.from_config(_config("paper_2dof", 0.01)).run("proposed", "tosm")
     assert log.meta["engine"] == "plain" and "sin differ" in log.meta["engine_note"]
     monkeypatch.undo()
-    compiled_loop._kernels_match_numpy.cache_clear()
-    assert compiled_loop._kernels_match_numpy() is None  # recomputed: on this machine they do match
+    compiled_loop._kernels_match_reference.cache_clear()
+    assert compiled_loop._kernels_match_reference() is None  # recomputed: on this machine they do match
 
 
 def test_noise_drawn_block_by_block_is_the_same_stream(monkeypatch):

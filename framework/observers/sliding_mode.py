@@ -35,6 +35,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .. import libm
 from ..exceptions import ConfigError
 from ..model import RobotModel
 from .observer import Estimate, Observer
@@ -84,7 +85,7 @@ class SlidingModeObserver(Observer):
             z = 0.5 * (np.sqrt(c * c + 4.0 * target) - c)
             return np.sign(predicted) * z * z
         # α = 2/3: e = z³, z³ + c z² = |r|; convex in z ≥ 0, so Newton from above converges monotonically.
-        z = np.cbrt(target)
+        z = libm.cbrt(target)
         for _ in range(30):
             g = z * z * (z + c) - target
             step = g / np.maximum(z * (3.0 * z + 2.0 * c), 1e-300)

@@ -19,6 +19,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .. import libm
 from ..model import RobotModel
 from .sliding_mode import SlidingModeObserver, per_dof
 
@@ -53,5 +54,5 @@ class TosmObserver(SlidingModeObserver):
 
     def injections(self, e1):
         sign = np.sign(e1)
-        cube_root = np.cbrt(np.abs(e1))
+        cube_root = libm.cbrt(np.abs(e1))
         return self.k1 * cube_root * cube_root * sign, self.k2 * cube_root * sign, self.k3 * sign
