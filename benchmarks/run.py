@@ -16,6 +16,8 @@ Measures, in this one process, with time.perf_counter:
      its ticks, with the compiled engine and with the plain one;
    * ratios: compiled full / bare (the issue's target ≤ 2), plain full /
      (bare + geometry), and plain / compiled;
+   * all four timed in interleaved rounds (each round times each once), so
+     that a slow spell of a shared machine does not fall on one of them only;
 2. the wall time of ``framework.studies.reproduce.reproduce`` (the four
    20 s runs; 2 s runs with --quick), with the kernels already compiled,
    and the one-off compilation of the kernels with an empty numba cache
@@ -155,33 +157,40 @@ def representative_states(scenario: Scenario, count: int = 64) -> dict:
 
 
 def single_step(name: str, quick: bool) -> dict:
-    duration = 0.2 if quick else 0.5  # [s] of the timed full runs
+    """Bare calls, bare + geometry, and the full tick on both engines, measured in rounds: each round
+    times each of them once, so that a slow spell of this shared machine falls on all of them alike,
+    and each figure is the minimum (and median) over the rounds."""
+    duration = 0.2  # [s] of the timed full runs (2001 ticks at 10 kHz)
     scenarios = {engine: Scenario.from_config(config_of(name, duration, engine)) for engine in ("compiled", "plain")}
     base = scenarios["compiled"]
     states = representative_states(Scenario(config_of(name, 0.05), base.true_model, base.nominal_model))
-    rounds, repeats = (20, 5) if quick else (60, 9)
-    bare, bare_median = repeat(lambda: bare_tick(base, states, rounds, geometry=False), repeats)
-    bare_geometry, _ = repeat(lambda: bare_tick(base, states, rounds, geometry=True), repeats)
+    bare_rounds, rounds = (10, 5) if quick else (20, 15)
     ticks = int(duration / base.config.simulation.control_period + 1e-9) + 1
-    full = {}
     for engine, scenario in scenarios.items():
         log = scenario.run("proposed", "tosm")  # warm up (and compile)
         assert log.meta["engine"] == engine, log.meta
 
-        def run(scenario=scenario) -> float:
-            start = time.perf_counter()
-            scenario.run("proposed", "tosm")
-            return (time.perf_counter() - start) / ticks
+    def full(scenario: Scenario) -> float:
+        start = time.perf_counter()
+        scenario.run("proposed", "tosm")
+        return (time.perf_counter() - start) / ticks
 
-        full[engine] = repeat(run, 3 if quick else 5)
-    (compiled, compiled_median), (plain, plain_median) = full["compiled"], full["plain"]
+    measured = {"bare": [], "bare_geometry": [], "compiled": [], "plain": []}
+    for round_ in range(rounds):
+        measured["bare"].append(bare_tick(base, states, bare_rounds, geometry=False))
+        measured["bare_geometry"].append(bare_tick(base, states, bare_rounds, geometry=True))
+        measured["compiled"].append(full(scenarios["compiled"]))
+        if round_ % 3 == 0:  # the plain tick is 5-10x longer: fewer rounds give it as many seconds
+            measured["plain"].append(full(scenarios["plain"]))
+    (bare, bare_median), (bare_geometry, _), (compiled, compiled_median), (plain, plain_median) = (
+        (min(v), statistics.median(v)) for v in measured.values())
     onn = base.config.onn
     return {"bare_us": 1e6 * bare, "bare_us_median": 1e6 * bare_median, "bare_with_geometry_us": 1e6 * bare_geometry,
             "full_us": 1e6 * compiled, "full_us_median": 1e6 * compiled_median,
             "plain_full_us": 1e6 * plain, "plain_full_us_median": 1e6 * plain_median,
             "full_to_bare_ratio": compiled / bare, "full_to_bare_ratio_median": compiled_median / bare_median,
             "plain_full_to_bare_with_geometry_ratio": plain / bare_geometry,
-            "plain_to_compiled_ratio": plain / compiled, "ticks_timed": ticks,
+            "plain_to_compiled_ratio": plain / compiled, "ticks_timed": ticks, "rounds": rounds,
             "onn": f"{onn.structure}/{onn.output}/{onn.basis}{onn.order}"}
 
 

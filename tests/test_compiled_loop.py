@@ -275,7 +275,7 @@ def test_an_unknown_engine_names_the_key():
 
 
 def test_a_machine_whose_libm_differs_from_numpy_runs_plain(monkeypatch):
-    """The probe's verdict decides: if the kernels' sin/cos/sqrt/tanh/cbrt/arccos/sums/products did not
+    """The probe's verdict decides: if the kernels' sin/cos/sqrt/tanh/cbrt/sums/products did not
     equal the plain blocks' on this machine, auto would run plain and say why."""
     monkeypatch.setattr(compiled_loop, "_kernels_match_reference",
                         lambda: "the kernels' sin differ from the plain blocks' on this machine")
