@@ -170,6 +170,18 @@ def so2_difference(c0, s0, c1, s1):
 
 
 @kernel
+def sign_of(x):
+    """np.sign of one float: ±1, 0.0 for ±0, the NaN itself for NaN (numba's np.sign costs 0.5 s to compile)."""
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    if x == 0.0:
+        return 0.0
+    return x
+
+
+@kernel
 def difference_dof(S, j, q0, q1):
     """(q1 ⊖ q0) of degree of freedom j."""
     i = int(S[IQ, j])
@@ -381,7 +393,7 @@ def observer_step(S, nominal_acceleration):
     third_order, taylor = S[THIRD_ORDER, 0] != 0.0, S[TAYLOR, 0] != 0.0
     for j in range(int(S[NV, 0])):
         nominal = nominal_acceleration[j] + S[Z, j]
-        sign = np.sign(S[E1, j])
+        sign = sign_of(S[E1, j])
         if third_order:
             root = np.cbrt(S[ABS_E1, j])  # numba's np.cbrt is the C library's, as libm.cbrt
             u1 = S[K1, j] * root * root * sign
@@ -469,7 +481,7 @@ def sample_sensor(S, readings, noise, i, row):
             theta = difference_dof(S, j, S[NEUTRAL], S[Q])
             step = S[RESOLUTION, j]
             if step > 0:
-                theta = np.round(theta / step) * step
+                theta = np.rint(theta / step) * step  # np.round's own operation at 0 decimals, cheaper to compile
             if S[HAS_NOISE, 0] != 0.0:
                 theta = theta + S[NOISE, j] * noise[row, j]
             integrate_dof(S, j, S[NEUTRAL], theta, readings[slot])

@@ -349,3 +349,11 @@ def test_the_command_line_engines_write_the_same_metrics(tmp_path):
         assert metrics["settings"]["simulation"].pop("engine") == engine
         written[engine] = metrics
     assert written["plain"] == written["compiled"]
+
+
+def test_the_kernels_sign_is_numpys_on_special_values():
+    """sign_of replaces np.sign in the observer kernel: ±1, 0.0 for both zeros, NaN kept, ±inf, subnormals."""
+    values = [0.0, -0.0, np.nan, -np.nan, np.inf, -np.inf, 1e-320, -1e-320, 2.5, -3.0, 5e-324]
+    for x in values:
+        ours, numpy_s = compiled_loop.sign_of(x), np.sign(x)
+        assert np.array([ours]).tobytes() == np.array([numpy_s]).tobytes(), x
