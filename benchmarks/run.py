@@ -160,11 +160,11 @@ def single_step(name: str, quick: bool) -> dict:
     """Bare calls, bare + geometry, and the full tick on both engines, measured in rounds: each round
     times each of them once, so that a slow spell of this shared machine falls on all of them alike,
     and each figure is the minimum (and median) over the rounds."""
-    duration = 0.2  # [s] of the timed full runs (2001 ticks at 10 kHz)
+    duration = 1.0  # [s] of the timed full runs (10001 ticks at 10 kHz: the run's setup is about 1 % of it)
     scenarios = {engine: Scenario.from_config(config_of(name, duration, engine)) for engine in ("compiled", "plain")}
     base = scenarios["compiled"]
     states = representative_states(Scenario(config_of(name, 0.05), base.true_model, base.nominal_model))
-    bare_rounds, rounds = (10, 5) if quick else (20, 15)
+    bare_rounds, rounds = (20, 4) if quick else (60, 12)
     ticks = int(duration / base.config.simulation.control_period + 1e-9) + 1
     for engine, scenario in scenarios.items():
         log = scenario.run("proposed", "tosm")  # warm up (and compile)

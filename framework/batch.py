@@ -311,10 +311,10 @@ class BatchSingleNetwork:
         """Outputs Wᵀ Ψ(x) per scenario, then W += dt η Ψ sᵀ (OrthogonalNeuralNetwork.step)."""
         table = _table(scale_to_unit(x, self.lower, self.upper), self.order)  # (N, order+1, inputs)
         # Advanced indexing may put the batch axis innermost; the copy gives each scenario the layout it
-        # has alone, so that prod and the gemv below reduce in the same order.
+        # has alone, so that prod reduces in the same order.
         gathered = table if self.identity_gather else table[:, self.indices, self.columns]
         psi = np.ascontiguousarray(gathered).prod(axis=2)  # (N, nodes)
-        output = np.matmul(psi[:, None, :], self.weights)[:, 0, :]  # one gemv per scenario, as psi @ W alone
+        output = np.add.reduce(psi[:, :, None] * self.weights, axis=1)  # node order, as each scenario alone
         self.weights += (dt * self.rate) * (psi[:, :, None] * learning_error[:, None, :])
         return output
 

@@ -16,26 +16,26 @@ most of a tick's cost:
   plant's first one), and the plant's first stage acceleration;
 * ``rk4_stage``, twice: the next two stages;
 * ``last_stage``: the new state, the ideal sensor's y_k+1, and the
-  controller's front for tick k+1 (errors, Chebyshev nodes, a per-joint
-  network's output and learning), which the next RNEA call reads.
+  controller's front for tick k+1 (errors, Chebyshev nodes, the network's
+  output and learning), which the next RNEA call reads.
 
 Each is called through its compiled entry point (:func:`entry_point`),
-not numba's dispatcher, and a single network's output is one NumPy call.
+not numba's dispatcher; no NumPy call is left between the Pinocchio calls.
 
 The same numbers, bit for bit. Each kernel does the floating-point
 operations of the plain block it replaces in the same order (numba
-without fast-math does not fuse multiply-adds), and what a kernel cannot
-reproduce exactly is left to the NumPy call the plain block makes: the
-single network's output Wᵀ Ψ, a BLAS product (``np.dot`` into a
-preallocated row, the very call ``psi @ W`` makes). The Chebyshev nodes
-come from the recursion (plain arithmetic) in both; ``tanh`` (Coulomb
-friction) and ``cbrt`` (TOSM) are the C library's in both (libm.py says
-why not NumPy's).
+without fast-math does not fuse multiply-adds). The plain blocks are
+written so that a kernel can: the Chebyshev nodes come from the
+recursion (plain arithmetic), ``tanh`` (Coulomb friction) and ``cbrt``
+(TOSM) are the C library's (libm.py says why not NumPy's), and the single
+network sums its output in node order (``np.add.reduce`` over the nodes,
+not BLAS's ``psi @ W``, whose order is its own).
 
 The kernels' ``sin``, ``cos``, ``sqrt``, ``tanh`` and ``cbrt`` are the C
-library's, the per-joint networks' output is summed in node order, which
-is what ``np.einsum("jn,nj->j")`` does on those layouts, and a node's
-product is taken in input order, as NumPy's ``prod`` does; at first use
+library's, the networks' outputs are summed in node order, which is what
+``np.einsum("jn,nj->j")`` (per-joint) and ``np.add.reduce`` (single) do
+on those layouts, and a node's product is taken in input order, as
+NumPy's ``prod`` does; at first use
 :func:`unsupported_reason` checks on a probe sample that all of them equal
 the plain blocks' on this machine, and refuses the compiled loop
 otherwise. Because the closed loop is sensitive to its last bits (the
@@ -279,6 +279,19 @@ def learn(S, W, psi):
 
 
 @kernel
+def single_network(S, unit, indices, table, psi, W):
+    """The single network: nodes, the output f_j = Σ_i Ψ_i W[i, j] summed in node order (what the plain
+    network's np.add.reduce(Ψ[:, None] W, axis=0) does; checked by the probe), then learning."""
+    chebyshev_nodes(unit, indices, table, psi)
+    for j in range(int(S[NV, 0])):
+        total = psi[0, 0] * W[0, j]  # add.reduce starts from the first term, not from 0.0 (-0.0 stays -0.0)
+        for i in range(1, W.shape[0]):
+            total = total + psi[i, 0] * W[i, j]
+        S[OUT, j] = total
+    learn(S, W, psi)
+
+
+@kernel
 def per_joint_network(S, unit, indices, table, psi, W):
     """Per-joint networks in one kernel: nodes, the output f_j = Σ_i W[j, i] Ψ[i, j] summed in node
     order (what np.einsum("jn,nj->j") does on these layouts; checked by the probe), then learning."""
@@ -321,13 +334,10 @@ def rk4_begin(S, t):
 
 
 @kernel
-def apply_torque(S, rnea_tau, L, k, t, W, psi):
+def apply_torque(S, rnea_tau, L, k, t):
     """τ = RNEA (+ f_ONN for the torque output) saturated to ±limit (counted), the tick's log row,
-    and the first stage of the plant step at time t. A single network with the torque output learns
-    here (its update does not feed the RNEA call, and one kernel call fewer is 2 % of a tick)."""
+    and the first stage of the plant step at time t."""
     add_output = S[NETWORK, 0] != NO_NETWORK and S[ACCELERATION_OUTPUT, 0] == 0.0
-    if add_output and S[NETWORK, 0] == SINGLE:
-        learn(S, W, psi)
     for j in range(int(S[NV, 0])):
         tau = rnea_tau[j] + S[OUT, j] if add_output else rnea_tau[j]
         bound = S[LIMIT, j]
@@ -429,13 +439,13 @@ def observe_and_stage(S, nominal_acceleration, a, t):
 
 @kernel
 def controller_front(S, R, k, NET, unit, indices, table, psi, W):
-    """The controller up to its RNEA call for tick k: the errors, and the network (a single network's
-    output Wᵀ Ψ is the NumPy call the loop makes next, so for it only the nodes)."""
+    """The controller up to its RNEA call for tick k: the errors, then the network's nodes, output and
+    learning (the output is taken before the update, as the plain networks take it)."""
     control_errors(S, R, k, NET, unit)
     if S[NETWORK, 0] == PER_JOINT:
         per_joint_network(S, unit, indices, table, psi, W)
     elif S[NETWORK, 0] == SINGLE:
-        chebyshev_nodes(unit, indices, table, psi)
+        single_network(S, unit, indices, table, psi, W)
 
 
 @kernel
@@ -536,28 +546,35 @@ def probe(x, W, psi):
         for i in range(W.shape[1]):
             total = total + W[j, i] * psi[i, j]
         sums[j] = total
+    singles = np.empty(psi.shape[1])  # a single network's output: nodes W[0], weights psi
+    for j in range(psi.shape[1]):
+        total = W[0, 0] * psi[0, j]
+        for i in range(1, psi.shape[0]):
+            total = total + W[0, i] * psi[i, j]
+        singles[j] = total
     products = np.empty(W.shape[1])
     for i in range(W.shape[1]):
         p = psi[i, 0]
         for c in range(1, psi.shape[1]):
             p = p * psi[i, c]
         products[i] = p
-    return out, sums, products
+    return out, sums, singles, products
 
 
 @functools.cache
 def _kernels_match_reference() -> str | None:
-    """None if the kernels' sin, cos, sqrt (against NumPy's), tanh, cbrt (against libm.py's), per-joint
-    output sum and node product (against NumPy's) equal the plain blocks' on a probe sample, else what
+    """None if the kernels' sin, cos, sqrt (against NumPy's), tanh, cbrt (against libm.py's), network
+    output sums and node product (against NumPy's) equal the plain blocks' on a probe sample, else what
     differs (then the compiled loop is not used). Probed once per process."""
     rng = np.random.default_rng(0)
     x = np.concatenate([rng.uniform(-4.0, 4.0, 4000), rng.uniform(-40.0, 40.0, 4000),
                         rng.uniform(-1e4, 1e4, 4000)])  # Chebyshev o θ up to order · π, load ω t + φ
     W, psi = rng.standard_normal((7, 300)), rng.standard_normal((300, 7))
-    values, sums, products = probe(x, W, psi)
+    values, sums, singles, products = probe(x, W, psi)
     references = (np.sin(x), np.cos(x), np.sqrt(np.abs(x)), libm.tanh(x), libm.cbrt(np.abs(x)))
     checks = list(zip(("sin", "cos", "sqrt", "tanh", "cbrt"), values, references))
     checks.append(("einsum", sums, np.einsum("jn,nj->j", W, psi)))
+    checks.append(("add.reduce", singles, np.add.reduce(W[0][:, None] * psi, axis=0)))
     checks.append(("prod", products, psi.prod(axis=1)))
     bad = [name for name, ours, numpy_s in checks if not np.array_equal(ours, numpy_s)]
     return f"the kernels' {', '.join(bad)} differ from the plain blocks' on this machine" if bad else None
@@ -753,7 +770,6 @@ def run_compiled(
     counts of saturated ticks.
     """
     aba, rnea, world = pin.aba, pin.rnea, pin.Convention.WORLD
-    dot = np.dot
     true_model, control_model = plant.model.model, controller_model(controller).model
     observer_model = observer_model_of(observer, plant).model
     true_data, control_data, observer_data = (m.createData() for m in (true_model, control_model, observer_model))
@@ -779,7 +795,6 @@ def run_compiled(
     network = controller.network if isinstance(controller, OnnCompensatedController) else None
     NET, unit, W, psi = np.ones((2, 1)), np.zeros(1), np.zeros((1, 1)), np.zeros((1, 1))
     indices, table = np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1, 1))
-    single = False
     if network is not None:
         single = not isinstance(network, PerJointNetworks)
         m = controller.inputs_per_joint
@@ -790,8 +805,6 @@ def run_compiled(
         psi = np.empty((network.basis.size, groups))
         indices = np.ascontiguousarray(network.basis.indices, dtype=np.int64)
         W = network.weights
-    psi_single, out = psi[:, 0], S[OUT, :nv]
-    learn_before_rnea = single and controller.output == "acceleration"  # a_cmd += f_ONN feeds the RNEA call
     # Rows the Pinocchio and NumPy calls read (views: the kernels update them in place).
     y, q, qs = S[Y], S[Q], S[QS]
     x2, tau, a_cmd, v, vs, te = S[X2, :nv], S[TAU, :nv], S[ACMD, :nv], S[V, :nv], S[VS, :nv], S[TE, :nv]
@@ -809,8 +822,7 @@ def run_compiled(
     # type dispatch, about 0.15 µs of a 0.3 µs call (measured), 1.4 µs of the paper arm's 11 µs tick.
     # Only the kernels this run calls are compiled (the first time; numba's cache after that).
     result, end_args = np.zeros(nv), (R, 1, NET, unit, indices, table, psi, W)  # a Pinocchio result's type
-    learn_now = entry_point(learn, S, W, psi) if learn_before_rnea else None
-    torque = entry_point(apply_torque, S, result, log_block, 0, 0.0, W, psi)
+    torque = entry_point(apply_torque, S, result, log_block, 0, 0.0)
     stage = entry_point(rk4_stage, S, result, 0, 0.0)
     observe = entry_point(observer_step, S, result) if early_observer_steps else None
     observe_then_stage = entry_point(observe_and_stage, S, result, result, 0.0) if sliding_mode else None
@@ -820,11 +832,7 @@ def run_compiled(
     controller_front(S, R, 0, NET, unit, indices, table, psi, W)
     try:
         for k in range(ticks):
-            if single:
-                dot(psi_single, W, out=out)  # the BLAS product psi @ W, as the plain network forms it
-                if learn_before_rnea:
-                    learn_now(S, W, psi)
-            torque(S, rnea(control_model, control_data, y, x2, a_cmd), log_block, k, t_plant, W, psi)
+            torque(S, rnea(control_model, control_data, y, x2, a_cmd), log_block, k, t_plant)
             if monitor is not None:
                 monitor(times[k], q.copy(), reference_q[k])
 

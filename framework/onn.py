@@ -162,7 +162,7 @@ class OrthogonalNeuralNetwork:
             The output Wᵀ Ψ(x) with the weights as they were before the update.
         """
         psi = self.basis.evaluate(scale_to_unit(x, self.input_lower, self.input_upper))
-        output = psi @ self.weights
+        output = np.add.reduce(psi[:, None] * self.weights, axis=0)  # in node order, as the compiled kernel
         self.weights += (dt * self.learning_rate) * (psi[:, None] * learning_error)  # the outer product
         return output
 

@@ -288,7 +288,8 @@ def test_chebyshev_basis_evaluates_as_the_plain_gather(basis, inputs, order):
         assert hidden.evaluate(x).tobytes() == plain.tobytes()
 
 
-def test_network_update_equals_the_outer_product_update():
+def test_network_output_is_summed_in_node_order_and_the_update_is_the_outer_product():
+    """Ψ_0 W_0 + Ψ_1 W_1 + … left to right (the compiled kernel's order), then W += dt η Ψ sᵀ."""
     config = _config("paper_2dof", 0.01)
     network = Scenario.from_config(config).network()
     weights = network.weights.copy()
@@ -296,7 +297,9 @@ def test_network_update_equals_the_outer_product_update():
     for _ in range(100):
         x, s = rng.uniform(-0.5, 0.5, 4), rng.normal(size=2)
         psi = network.basis.evaluate(scale_to_unit(x, network.input_lower, network.input_upper))
-        expected_output = psi @ weights
+        expected_output = psi[0] * weights[0]
+        for i in range(1, len(psi)):
+            expected_output = expected_output + psi[i] * weights[i]
         weights = weights + (1e-4 * network.learning_rate) * np.outer(psi, s)
         assert network.step(x, s, 1e-4).tobytes() == expected_output.tobytes()
         assert network.weights.tobytes() == weights.tobytes()
