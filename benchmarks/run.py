@@ -27,7 +27,10 @@ Measures, in this one process, with time.perf_counter:
    with 1 thread and with every CPU.
 
 Every figure is the minimum over repeats (the least disturbed by other
-processes, which is what the code costs); medians are in the JSON too.
+processes, which is what the code costs); medians are in the JSON too. The
+tick's and the batch's figures and their yardsticks are timed in
+interleaved rounds (one of each per round), so that their ratios compare
+timings taken under the same load.
 Every ratio in the JSON is a number under a key containing ``ratio``, and no other key contains it.
 """
 
@@ -79,12 +82,6 @@ def machine() -> dict:
             "python": platform.python_version(), "pinocchio": pin.__version__, "numpy": np.__version__,
             "numba": importlib.metadata.version("numba"),
             "load_average_at_start": list(os.getloadavg())}
-
-
-def repeat(function, repeats: int) -> tuple[float, float]:
-    """(min, median) over ``repeats`` calls of the seconds ``function()`` returns."""
-    values = [function() for _ in range(repeats)]
-    return min(values), statistics.median(values)
 
 
 def config_of(name: str, duration: float | None = None, engine: str = "auto"):
@@ -241,7 +238,6 @@ def batch(name: str, size: int, quick: bool) -> dict:
             return (time.perf_counter() - start) / (ticks * size)
 
         run()  # warm up
-        step, step_median = repeat(run, 3)
         plant = engine.plant
         q, v = plant.position, plant.velocity
         tau = engine.controller.dynamics.inverse(q, v, np.zeros_like(v))
@@ -260,8 +256,13 @@ def batch(name: str, size: int, quick: bool) -> dict:
                 pin.rneaInParallel(threads, nominal_pool, q.T, v.T, tau.T, out.T)
             return (time.perf_counter() - start) / (reps * size)
 
-        aba, aba_median = repeat(aba_call, 5)
-        rnea, _ = repeat(rnea_call, 5)
+        steps, abas, rneas = [], [], []
+        for _ in range(3 if quick else 5):  # interleaved rounds, as in single_step
+            steps.append(run())
+            abas.append(aba_call())
+            rneas.append(rnea_call())
+        (step, step_median), (aba, aba_median), (rnea, _) = (
+            (min(v), statistics.median(v)) for v in (steps, abas, rneas))
         substeps = substeps_per_tick(config.simulation.control_period, config.simulation.plant_step)
         tick_calls = (4 * substeps + config.observers.tosm.substeps) * aba + rnea
         results[f"threads_{threads}"] = {
