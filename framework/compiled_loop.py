@@ -6,8 +6,10 @@ ABA per observer step (the plain loop's ``integrate`` and ``difference``
 the kernels do themselves, below). What the plain blocks do between those
 calls (about 150 NumPy calls on vectors of n entries, each costing more
 than the arithmetic it does) is done here by five numba kernel calls per
-tick, working in place on one state array, so that the Pinocchio calls are
-most of a tick's cost:
+tick (with the ideal sensor and one plant and one observer step per tick; a
+shaped sensor adds two, each further plant step four, each further
+observer step one), working in place on one state array, so that the
+Pinocchio calls are most of a tick's cost:
 
 * ``apply_torque``: τ_k from the RNEA result (+ f_ONN), saturated; the
   tick's log row; the plant step's first RK4 stage;
@@ -97,8 +99,9 @@ except ImportError:  # pragma: no cover - numba is a dependency; this keeps the 
 
 def kernel(function):
     """Compile ``function`` with numba, cached on disk (where no cache directory is writable, compiled in
-    each process instead). No fast-math: IEEE operations in source order. NumPy's error model: x / 0 is
-    ±inf or NaN, as in the plain blocks, not a ZeroDivisionError."""
+    each process instead). No fast-math: IEEE operations in source order (numba's own np.cbrt sets it
+    locally, and is lowered to the C library's cbrt; the probe checks the result). NumPy's error model:
+    x / 0 is ±inf or NaN, as in the plain blocks, not a ZeroDivisionError."""
     if not HAVE_NUMBA:  # pragma: no cover
         return function
     try:
@@ -405,7 +408,7 @@ def observer_step(S, nominal_acceleration):
         nominal = nominal_acceleration[j] + S[Z, j]
         sign = sign_of(S[E1, j])
         if third_order:
-            root = np.cbrt(S[ABS_E1, j])  # numba's np.cbrt is the C library's, as libm.cbrt
+            root = np.cbrt(S[ABS_E1, j])  # lowered to the C library's cbrt here, as libm.cbrt (the probe checks)
             u1 = S[K1, j] * root * root * sign
             u2 = S[K2, j] * root * sign
             u3 = S[K3, j] * sign
@@ -568,7 +571,7 @@ def _kernels_match_reference() -> str | None:
     differs (then the compiled loop is not used). Probed once per process."""
     rng = np.random.default_rng(0)
     x = np.concatenate([rng.uniform(-4.0, 4.0, 4000), rng.uniform(-40.0, 40.0, 4000),
-                        rng.uniform(-1e4, 1e4, 4000)])  # Chebyshev o θ up to order · π, load ω t + φ
+                        rng.uniform(-1e4, 1e4, 4000)])  # friction and sine arguments; the load's ω t + φ
     W, psi = rng.standard_normal((7, 300)), rng.standard_normal((300, 7))
     values, sums, singles, products = probe(x, W, psi)
     references = (np.sin(x), np.cos(x), np.sqrt(np.abs(x)), libm.tanh(x), libm.cbrt(np.abs(x)))
@@ -649,6 +652,10 @@ def unsupported_reason(plant: Plant, observer: Observer, controller: Controller,
             type(controller.network) not in (OrthogonalNeuralNetwork, PerJointNetworks)
             or type(controller.network.basis) is not ChebyshevBasis):
         return f"network {type(controller.network).__name__} has no kernel"
+    if isinstance(controller, OnnCompensatedController) and plant.model.nv == 1:
+        # With one output the plain networks' sums (np.add.reduce, np.einsum) run along a contiguous axis,
+        # where NumPy sums pairwise, not in node order as the kernels do.
+        return "a network on a robot with one degree of freedom (NumPy sums its output pairwise)"
     return _kernels_match_reference()
 
 
@@ -819,9 +826,12 @@ def run_compiled(
     # RNEA and τ_k; the observer's steps (they read y_k, x̂ and τ_k only) with its last step fused into the
     # plant's first RK4 stage; the RK4 stages; the sample y_k+1, and end_tick (y ← y_k+1, the next front).
     # Each kernel's compiled entry point for this run's argument types: calling it skips numba's per-call
-    # type dispatch, about 0.15 µs of a 0.3 µs call (measured), 1.4 µs of the paper arm's 11 µs tick.
-    # Only the kernels this run calls are compiled (the first time; numba's cache after that).
-    result, end_args = np.zeros(nv), (R, 1, NET, unit, indices, table, psi, W)  # a Pinocchio result's type
+    # type dispatch, about 0.15 µs of a 0.3 µs call (measured), 0.75 µs of the paper arm's 8 µs tick. An
+    # entry point checks no type, so the examples are the loop's own arguments (the result of a real ABA
+    # call stands for every Pinocchio result). Only the kernels this run calls are compiled (the first time;
+    # numba's cache after that).
+    result = aba(true_model, true_data, pin.neutral(true_model), np.zeros(nv), np.zeros(nv), world)
+    end_args = (R, 1, NET, unit, indices, table, psi, W)
     torque = entry_point(apply_torque, S, result, log_block, 0, 0.0)
     stage = entry_point(rk4_stage, S, result, 0, 0.0)
     observe = entry_point(observer_step, S, result) if early_observer_steps else None
@@ -842,8 +852,7 @@ def run_compiled(
                 stage(S, aba(true_model, true_data, qs, vs, te, world), 0, t_half)
                 stage(S, aba(true_model, true_data, qs, vs, te, world), 1, t_half)
                 stage(S, aba(true_model, true_data, qs, vs, te, world), 2, t_plant)
-                if not stage(S, aba(true_model, true_data, qs, vs, te, world), 3, t_plant):
-                    check_state(t_plant, q.copy(), v.copy())
+                stage(S, aba(true_model, true_data, qs, vs, te, world), 3, t_plant)  # checked after the last step
             t = t_plant
             t_half, t_plant = t + half, t + plant_step
             if sliding_mode:

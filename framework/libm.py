@@ -39,7 +39,7 @@ if njit is not None:
             if kind == TANH:
                 out[i] = math.tanh(x[i])
             else:
-                out[i] = np.cbrt(x[i])  # numba's np.cbrt is the C library's cbrt (math.cbrt is not supported)
+                out[i] = np.cbrt(x[i])  # lowered to the C library's cbrt (numba has no math.cbrt); probed below
 
     try:
         _compiled = njit(cache=True, error_model="numpy")(_loop)
@@ -51,6 +51,10 @@ if njit is not None:
 def _use_compiled() -> bool:
     """Whether the numba loop equals CPython's math module on a probe sample (checked once per process)."""
     if njit is None:
+        return False
+    try:
+        _compiled(TANH, np.zeros(1), np.zeros(1))
+    except Exception:  # pragma: no cover - numba present but unable to compile: the Python loop serves
         return False
     rng = np.random.default_rng(0)
     x = np.concatenate([rng.normal(0.0, 1.0, 4000), rng.normal(0.0, 1e-3, 2000), rng.normal(0.0, 30.0, 2000),

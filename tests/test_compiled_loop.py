@@ -150,9 +150,12 @@ def test_the_blocks_end_in_the_same_state_and_hooks_see_the_same_calls():
         assert np.array_equal(a, b)
 
 
-def test_divergence_stops_both_at_the_same_tick_naming_the_same_joint():
-    """A 10⁶ N·m load throws the arm far out within a few ticks."""
-    config = _config("paper_2dof", 0.2, uncertainty={"load_disturbance": 1e9, "load_disturbance_frequency": 1.0})
+@pytest.mark.parametrize("control_period", [1e-4, 4e-4])  # 1 and 4 plant steps per tick
+def test_divergence_stops_both_at_the_same_tick_naming_the_same_joint(control_period):
+    """A 10⁹ N·m load throws the arm far out within a few ticks. The state is checked once per tick, after
+    its last plant step, by both engines: the same time, joint and value in the message."""
+    config = _config("paper_2dof", 0.2, uncertainty={"load_disturbance": 1e9, "load_disturbance_frequency": 1.0},
+                     simulation={"duration": 0.2, "control_period": control_period, "plant_step": 1e-4})
     plain, compiled, *_ = _both(config, "ctc", "tosm")
     assert plain.diverged is not None and compiled.diverged is not None
     assert str(plain.diverged) == str(compiled.diverged)
@@ -357,3 +360,27 @@ def test_the_kernels_sign_is_numpys_on_special_values():
     for x in values:
         ours, numpy_s = compiled_loop.sign_of(x), np.sign(x)
         assert np.array([ours]).tobytes() == np.array([numpy_s]).tobytes(), x
+
+
+def _one_joint_arm(duration: float):
+    """The paper's config on its arm with joint2 locked: a 1-DOF pendulum."""
+    config = _config("paper_2dof", duration)
+    return dataclasses.replace(
+        config, robot=dataclasses.replace(config.robot, locked_joints=("joint2",)),
+        trajectory=dataclasses.replace(config.trajectory, amplitude=(1.0,), angular_frequency=(0.6366197723675814,),
+                                       phase=(0.0,), offset=(-1.0,)),
+        uncertainty=dataclasses.replace(config.uncertainty, position_friction=(1.2,), velocity_sine_amplitude=(0.25,)))
+
+
+def test_a_network_on_one_degree_of_freedom_runs_plain_and_says_why():
+    """With one output NumPy sums a network's output pairwise (a contiguous axis), which the kernels do not
+    repeat: auto runs such a robot's ONN plain and says why; without a network it runs compiled."""
+    config = _one_joint_arm(0.05)
+    scenario = Scenario.from_config(config)
+    assert scenario.true_model.nv == 1
+    proposed = scenario.run("proposed", "tosm")
+    assert proposed.meta["engine"] == "plain" and "one degree of freedom" in proposed.meta["engine_note"]
+    plain, compiled, *_ = _both(config, "ctc", "tosm")
+    _assert_identical(plain, compiled)
+    with pytest.raises(ConfigError, match="one degree of freedom"):
+        Scenario.from_config(_with_engine(config, "compiled")).run("proposed", "tosm")
