@@ -6,7 +6,7 @@ a ``pin.ModelPool`` with ``pin.abaInParallel`` / ``pin.rneaInParallel`` (one
 column per scenario). The twins do the single blocks' floating-point
 operations in the same order, and every per-scenario slice of a batched
 array has the single block's memory layout, so that numpy's reductions
-(``prod``, the ONN's ``@`` and ``einsum``) run the same inner loop on it. A
+(``prod``, the ONN's ``cumsum``) run the same inner loop on it. A
 scenario in a batch therefore gives bit for bit the numbers
 ``Scenario.run`` gives. (``abaInParallel`` computes ABA in Pinocchio's WORLD
 convention; ``RobotModel.forward_dynamics`` uses the same one for that reason.
@@ -45,7 +45,7 @@ from .controllers import ComputedTorqueController, ObserverCompensatedController
 from .exceptions import InputError, SimulationDiverged
 from .model import RobotModel
 from .observers import TosmObserver
-from .onn import OrthogonalNeuralNetwork, PerJointNetworks, chebyshev_table, scale_to_unit
+from .onn import OrthogonalNeuralNetwork, PerJointNetworks, chebyshev_table, node_order_sum, scale_to_unit
 from .plant import Plant
 from .scenario import Scenario
 from .simulation import DIVERGENCE_BOUND, SimulationLog, check_finite, substeps_per_tick
@@ -314,7 +314,7 @@ class BatchSingleNetwork:
         # has alone, so that prod reduces in the same order.
         gathered = table if self.identity_gather else table[:, self.indices, self.columns]
         psi = np.ascontiguousarray(gathered).prod(axis=2)  # (N, nodes)
-        output = np.add.reduce(psi[:, :, None] * self.weights, axis=1)  # node order, as each scenario alone
+        output = node_order_sum(psi[:, :, None] * self.weights, axis=1)  # as each scenario alone
         self.weights += (dt * self.rate) * (psi[:, :, None] * learning_error[:, None, :])
         return output
 
@@ -339,8 +339,8 @@ class BatchPerJointNetworks:
         """Outputs per scenario and joint, then W_j += dt η s_j Ψ_j (PerJointNetworks.step)."""
         unit = scale_to_unit(x.reshape(self.lower.shape), self.lower, self.upper)
         table = _table(unit, self.order)  # (N, order+1, joints, inputs)
-        psi = self._hidden(table)  # (N, nodes, joints), each scenario laid out as alone (einsum's order)
-        output = np.einsum("bjn,bnj->bj", self.weights, psi)  # each scenario as einsum("jn,nj->j") alone
+        psi = self._hidden(table)  # (N, nodes, joints), each scenario laid out as alone
+        output = node_order_sum(self.weights * psi.transpose(0, 2, 1), axis=2)  # as each scenario alone
         self.weights += (dt * self.rate) * (learning_error[:, :, None] * psi.transpose(0, 2, 1))
         return output
 

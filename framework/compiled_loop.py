@@ -30,14 +30,13 @@ without fast-math does not fuse multiply-adds). The plain blocks are
 written so that a kernel can: the Chebyshev nodes come from the
 recursion (plain arithmetic), ``tanh`` (Coulomb friction) and ``cbrt``
 (TOSM) are the C library's (libm.py says why not NumPy's), and the single
-network sums its output in node order (``np.add.reduce`` over the nodes,
-not BLAS's ``psi @ W``, whose order is its own).
+networks sum their outputs in node order (``onn.node_order_sum``, not
+BLAS's ``psi @ W`` or NumPy's pairwise sums).
 
 The kernels' ``sin``, ``cos``, ``sqrt``, ``tanh`` and ``cbrt`` are the C
-library's, the networks' outputs are summed in node order, which is what
-``np.einsum("jn,nj->j")`` (per-joint) and ``np.add.reduce`` (single) do
-on those layouts, and a node's product is taken in input order, as
-NumPy's ``prod`` does; at first use
+library's, the networks' outputs are summed in node order, as
+``onn.node_order_sum`` does, and a node's product is taken in input order,
+as NumPy's ``prod`` does; at first use
 :func:`unsupported_reason` checks on a probe sample that all of them equal
 the plain blocks' on this machine, and refuses the compiled loop
 otherwise. Because the closed loop is sensitive to its last bits (the
@@ -77,9 +76,10 @@ from . import libm
 from .controllers import ComputedTorqueController, ObserverCompensatedController, OnnCompensatedController
 from .controllers.controller import Controller
 from .exceptions import DIVERGENCE_BOUND, SimulationDiverged
+from .kernel import HAVE_NUMBA, entry_point, kernel
 from .observers import FiniteDifferenceObserver, SosmObserver, TosmObserver, TrueVelocity
 from .observers.observer import Observer
-from .onn import ChebyshevBasis, OrthogonalNeuralNetwork, PerJointNetworks
+from .onn import ChebyshevBasis, OrthogonalNeuralNetwork, PerJointNetworks, node_order_sum
 from .plant import Plant
 from .sensor import PositionSensor
 from .uncertainty import (
@@ -90,40 +90,20 @@ from .uncertainty import (
     ViscousCoulombFriction,
 )
 
-try:
-    from numba import njit, typeof
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover - numba is a dependency; this keeps the plain loop usable without it
-    HAVE_NUMBA = False
-
-
-def kernel(function):
-    """Compile ``function`` with numba, cached on disk (where no cache directory is writable, compiled in
-    each process instead). No fast-math: IEEE operations in source order (numba's own np.cbrt sets it
-    locally, and is lowered to the C library's cbrt; the probe checks the result). NumPy's error model:
-    x / 0 is ±inf or NaN, as in the plain blocks, not a ZeroDivisionError."""
-    if not HAVE_NUMBA:  # pragma: no cover
-        return function
-    try:
-        return njit(cache=True, error_model="numpy")(function)
-    except RuntimeError:  # numba found no writable place for its cache
-        return njit(error_model="numpy")(function)
-
-
 # The array S: one column per configuration coordinate (nq of them; a continuous joint has two, cos θ and
 # sin θ). Configuration rows use all nq columns; tangent rows (velocities, torques, gains: one entry per
 # degree of freedom) use the first nv. State rows first, then the settings the kernels read, as rows (a
 # scalar setting fills its row), so that a kernel takes S and little else.
 (Y, X1, Q, QS, SAMPLE, FROZEN, NEUTRAL,  # configurations: y, x̂1, q, the RK4 stage's q, y_k+1, the stuck reading
- X2, Z, V, TAU, SLIDE, ACMD, OUT, TRACKING, VS, TE, A1, A2, A3, V2, V3, V4, E1, ABS_E1, SATURATED,
- #   tangent state: x̂2, ẑ, q̇, τ, s, a_cmd, f_ONN, q_d ⊖ q, RK4 stages, e1, saturated ticks
+ X2, Z, V, TAU, SLIDE, ACMD, OUT, TRACKING, VS, TE, A1, A2, A3, V2, V3, V4, SATURATED,
+ #   tangent state: x̂2, ẑ, q̇, τ, s, a_cmd, f_ONN, q_d ⊖ q, RK4 stages, saturated ticks
  IQ, CIRCLE,  # per degree of freedom: its first configuration column, whether it is a continuous joint
  KP, KD, GAMMA, K1, K2, K3, LIMIT, RESOLUTION, NOISE, SPIKE,  # per degree of freedom: gains, limits, sensor
  NV, LEARNING, PLANT_STEP, OBSERVER_STEP, SMOOTHING, CONTROL_PERIOD, FD_ALPHA,  # scalars: nv, dt η, steps, ε, α
  STUCK_START, STUCK_END, SPIKE_TIME, DELAY,  # scalars: the sensor's faults and delay [s, s, s, samples]
  INPUTS, NETWORK, ACCELERATION_OUTPUT, SUBTRACT_Z, OBSERVER_KIND, THIRD_ORDER, TAYLOR, TERMS,  # flags
  HAS_STUCK, HAS_SPIKE, HAS_NOISE, SHAPES_READING, FROZEN_VALID, SPIKE_DONE, FAULTY,  # sensor flags and state
- UNCERTAINTY) = range(65)  # then 4 rows per uncertainty term: its kind and 3 parameters
+ UNCERTAINTY) = range(63)  # then 4 rows per uncertainty term: its kind and 3 parameters
 SLIDING_MODE, FINITE_DIFFERENCE, TRUE_VELOCITY = range(3)  # OBSERVER_KIND
 NO_NETWORK, SINGLE, PER_JOINT = range(3)
 QUADRATIC, VELOCITY_SINE, VISCOUS_COULOMB, LOAD = range(4)
@@ -215,7 +195,7 @@ def copy_configuration(S, source, target):
 def control_errors(S, R, k, NET, unit):
     """Controller, first part: e = q_d ⊖ y, ė = q̇_d − x̂2, a_ref = q̈_d + K_v ė + K_e e (− ẑ for ctc-z),
     s = ė + Γ e, and the ONN input (e, ė[, q̇_d] per joint) scaled onto [−1, 1] and clipped.
-    Also the logged tracking error q_d ⊖ q and the observer's output error e1 = y ⊖ x̂1 for its first step."""
+    Also the logged tracking error q_d ⊖ q."""
     m, subtract_z = int(S[INPUTS, 0]), S[SUBTRACT_Z, 0] != 0.0
     for j in range(int(S[NV, 0])):
         e = difference_dof(S, j, S[Y], R[k, 0])
@@ -235,9 +215,6 @@ def control_errors(S, R, k, NET, unit):
                 u = 1.0
             unit[i] = u
         S[TRACKING, j] = difference_dof(S, j, S[Q], R[k, 0])
-        e1 = difference_dof(S, j, S[X1], S[Y])
-        S[E1, j] = e1
-        S[ABS_E1, j] = abs(e1)
 
 
 @kernel
@@ -283,11 +260,11 @@ def learn(S, W, psi):
 
 @kernel
 def single_network(S, unit, indices, table, psi, W):
-    """The single network: nodes, the output f_j = Σ_i Ψ_i W[i, j] summed in node order (what the plain
-    network's np.add.reduce(Ψ[:, None] W, axis=0) does; checked by the probe), then learning."""
+    """The single network: nodes, the output f_j = Σ_i Ψ_i W[i, j] summed in node order (onn.node_order_sum;
+    checked by the probe), then learning."""
     chebyshev_nodes(unit, indices, table, psi)
     for j in range(int(S[NV, 0])):
-        total = psi[0, 0] * W[0, j]  # add.reduce starts from the first term, not from 0.0 (-0.0 stays -0.0)
+        total = psi[0, 0] * W[0, j]  # from the first term, not from 0.0 (-0.0 stays -0.0), as cumsum
         for i in range(1, W.shape[0]):
             total = total + psi[i, 0] * W[i, j]
         S[OUT, j] = total
@@ -297,11 +274,11 @@ def single_network(S, unit, indices, table, psi, W):
 @kernel
 def per_joint_network(S, unit, indices, table, psi, W):
     """Per-joint networks in one kernel: nodes, the output f_j = Σ_i W[j, i] Ψ[i, j] summed in node
-    order (what np.einsum("jn,nj->j") does on these layouts; checked by the probe), then learning."""
+    order (onn.node_order_sum; checked by the probe), then learning."""
     chebyshev_nodes(unit, indices, table, psi)
     for j in range(int(S[NV, 0])):
-        total = 0.0
-        for i in range(W.shape[1]):
+        total = W[j, 0] * psi[0, j]  # from the first term, as cumsum
+        for i in range(1, W.shape[1]):
             total = total + W[j, i] * psi[i, j]
         S[OUT, j] = total
     learn(S, W, psi)
@@ -364,56 +341,66 @@ def apply_torque(S, rnea_tau, L, k, t):
 
 @kernel
 def rk4_stage(S, a, stage, t):
-    """Take stage ``stage``'s acceleration a; form the next stage (at time t) or, after the fourth, the new
-    state and then the first stage of the next plant step (at time t). Returns whether every |q|, |q̇|
-    < BOUND (False for NaN)."""
-    n, dt = int(S[NV, 0]), S[PLANT_STEP, 0]
-    half = 0.5 * dt
-    if stage < 3:  # a_s; v_{s+1} = v + h a_s and q_{s+1} = q ⊕ h v_s, h = dt/2, dt/2, dt (plant.py)
-        h = dt if stage == 2 else half
-        acceleration, velocity, previous = A1 + stage, V2 + stage, V if stage == 0 else V2 + stage - 1
-        for j in range(n):
-            S[acceleration, j] = a[j]
-            S[velocity, j] = S[V, j] + h * a[j]
-            integrate_dof(S, j, S[Q], h * S[previous, j], S[QS])
-            S[VS, j] = S[velocity, j]
-    else:  # the RK4 combination
-        sixth = dt / 6.0
-        bounded = True
-        for j in range(n):
-            integrate_dof(S, j, S[Q], sixth * (S[V, j] + 2.0 * (S[V2, j] + S[V3, j]) + S[V4, j]), S[Q])
-            v = S[V, j] + sixth * (S[A1, j] + 2.0 * (S[A2, j] + S[A3, j]) + a[j])
-            S[V, j] = v
-            if not -BOUND < v < BOUND:
-                bounded = False
-        for i in range(S.shape[1]):
-            q = S[Q, i]
-            S[SAMPLE, i] = q  # the ideal sensor's reading; sample_sensor overwrites it for any other
-            if not -BOUND < q < BOUND:
-                bounded = False
+    """Take stage ``stage``'s acceleration a and form the next stage (at time t); after the fourth, the new
+    state (rk4_combine) and then the first stage of the tick's next plant step (at time t). Returns whether
+    the state is bounded (True before the fourth stage)."""
+    if stage == 3:
+        bounded = rk4_combine(S, a)
         rk4_begin(S, t)
         return bounded
+    n, dt = int(S[NV, 0]), S[PLANT_STEP, 0]
+    h = dt if stage == 2 else 0.5 * dt  # a_s; v_{s+1} = v + h a_s and q_{s+1} = q ⊕ h v_s, h = dt/2, dt/2, dt
+    acceleration, velocity, previous = A1 + stage, V2 + stage, V if stage == 0 else V2 + stage - 1
+    for j in range(n):
+        S[acceleration, j] = a[j]
+        S[velocity, j] = S[V, j] + h * a[j]
+        integrate_dof(S, j, S[Q], h * S[previous, j], S[QS])
+        S[VS, j] = S[velocity, j]
     disturbance(S, t)
     return True
 
 
 @kernel
+def rk4_combine(S, a):
+    """The fourth stage's acceleration a and the RK4 combination (plant.py): the new state, also the ideal
+    sensor's reading (row SAMPLE; sample_sensor overwrites it for any other). Returns whether every |q|,
+    |q̇| < BOUND (False for NaN). The tick's last plant step ends here: apply_torque begins the next."""
+    n, dt = int(S[NV, 0]), S[PLANT_STEP, 0]
+    sixth = dt / 6.0
+    bounded = True
+    for j in range(n):
+        integrate_dof(S, j, S[Q], sixth * (S[V, j] + 2.0 * (S[V2, j] + S[V3, j]) + S[V4, j]), S[Q])
+        v = S[V, j] + sixth * (S[A1, j] + 2.0 * (S[A2, j] + S[A3, j]) + a[j])
+        S[V, j] = v
+        if not -BOUND < v < BOUND:
+            bounded = False
+    for i in range(S.shape[1]):
+        q = S[Q, i]
+        S[SAMPLE, i] = q
+        if not -BOUND < q < BOUND:
+            bounded = False
+    return bounded
+
+
+@kernel
 def observer_step(S, nominal_acceleration):
-    """One internal observer step (sliding_mode.py) from e1 (row E1) and f(y, x̂2, τ), then e1 for the next
-    step. It reads only y_k, x̂ and τ_k, so the loop takes it before the plant step; y ← y_k+1 is end_tick's."""
+    """One internal observer step (sliding_mode.py) from e1 = y ⊖ x̂1 and f(y, x̂2, τ). It reads only y_k, x̂
+    and τ_k, so the loop takes it before the plant step; y ← y_k+1 is end_tick's."""
     h = S[OBSERVER_STEP, 0]
     hh = 0.5 * h * h
     third_order, taylor = S[THIRD_ORDER, 0] != 0.0, S[TAYLOR, 0] != 0.0
     for j in range(int(S[NV, 0])):
+        e1 = difference_dof(S, j, S[X1], S[Y])
+        abs_e1 = abs(e1)
         nominal = nominal_acceleration[j] + S[Z, j]
-        sign = sign_of(S[E1, j])
+        sign = sign_of(e1)
         if third_order:
-            root = np.cbrt(S[ABS_E1, j])  # lowered to the C library's cbrt here, as libm.cbrt (the probe checks)
+            root = np.cbrt(abs_e1)  # lowered to the C library's cbrt here, as libm.cbrt (the probe checks)
             u1 = S[K1, j] * root * root * sign
             u2 = S[K2, j] * root * sign
             u3 = S[K3, j] * sign
         else:  # SOSM
-            u1 = S[K1, j] * np.sqrt(S[ABS_E1, j]) * sign
+            u1 = S[K1, j] * np.sqrt(abs_e1) * sign
             u2 = S[K2, j] * sign
             u3 = 0.0
         position_rate = S[X2, j] + u1
@@ -428,9 +415,6 @@ def observer_step(S, nominal_acceleration):
         S[X2, j] = S[X2, j] + velocity_step
         if third_order:
             S[Z, j] = S[Z, j] + h * u3
-        e1 = difference_dof(S, j, S[X1], S[Y])
-        S[E1, j] = e1
-        S[ABS_E1, j] = abs(e1)
 
 
 @kernel
@@ -471,10 +455,10 @@ def end_tick(S, R, k, NET, unit, indices, table, psi, W):
 
 
 @kernel
-def last_stage(S, a, t, R, k, NET, unit, indices, table, psi, W):
-    """The plant step's last RK4 stage and, with the ideal sensor's reading and the state bounded, end_tick.
+def last_stage(S, a, R, k, NET, unit, indices, table, psi, W):
+    """The tick's last RK4 combination and, with the ideal sensor's reading and the state bounded, end_tick.
     Returns whether the state is bounded (end_tick is then the loop's, after the divergence check)."""
-    bounded = rk4_stage(S, a, 3, t)
+    bounded = rk4_combine(S, a)
     if bounded:
         end_tick(S, R, k, NET, unit, indices, table, psi, W)
     return bounded
@@ -543,10 +527,10 @@ def probe(x, W, psi):
         out[2, i] = np.sqrt(abs(x[i]))
         out[3, i] = math.tanh(x[i])
         out[4, i] = np.cbrt(abs(x[i]))
-    sums = np.empty(W.shape[0])
+    sums = np.empty(W.shape[0])  # per-joint networks' outputs
     for j in range(W.shape[0]):
-        total = 0.0
-        for i in range(W.shape[1]):
+        total = W[j, 0] * psi[0, j]
+        for i in range(1, W.shape[1]):
             total = total + W[j, i] * psi[i, j]
         sums[j] = total
     singles = np.empty(psi.shape[1])  # a single network's output: nodes W[0], weights psi
@@ -573,11 +557,14 @@ def _kernels_match_reference() -> str | None:
     x = np.concatenate([rng.uniform(-4.0, 4.0, 4000), rng.uniform(-40.0, 40.0, 4000),
                         rng.uniform(-1e4, 1e4, 4000)])  # friction and sine arguments; the load's ω t + φ
     W, psi = rng.standard_normal((7, 300)), rng.standard_normal((300, 7))
-    values, sums, singles, products = probe(x, W, psi)
+    values, _, _, products = probe(x, W, psi)
     references = (np.sin(x), np.cos(x), np.sqrt(np.abs(x)), libm.tanh(x), libm.cbrt(np.abs(x)))
     checks = list(zip(("sin", "cos", "sqrt", "tanh", "cbrt"), values, references))
-    checks.append(("einsum", sums, np.einsum("jn,nj->j", W, psi)))
-    checks.append(("add.reduce", singles, np.add.reduce(W[0][:, None] * psi, axis=0)))
+    for outputs in (7, 1):  # one output: the layout on which NumPy's own reductions would sum pairwise
+        w, p = np.ascontiguousarray(W[:outputs]), np.ascontiguousarray(psi[:, :outputs])
+        _, sums, singles, _ = probe(x[:1], w, p)
+        checks.append(("per-joint sum", sums, node_order_sum(w * p.T, axis=1)))
+        checks.append(("single sum", singles, node_order_sum(w[0][:, None] * p, axis=0)))
     checks.append(("prod", products, psi.prod(axis=1)))
     bad = [name for name, ours, numpy_s in checks if not np.array_equal(ours, numpy_s)]
     return f"the kernels' {', '.join(bad)} differ from the plain blocks' on this machine" if bad else None
@@ -652,10 +639,6 @@ def unsupported_reason(plant: Plant, observer: Observer, controller: Controller,
             type(controller.network) not in (OrthogonalNeuralNetwork, PerJointNetworks)
             or type(controller.network.basis) is not ChebyshevBasis):
         return f"network {type(controller.network).__name__} has no kernel"
-    if isinstance(controller, OnnCompensatedController) and plant.model.nv == 1:
-        # With one output the plain networks' sums (np.add.reduce, np.einsum) run along a contiguous axis,
-        # where NumPy sums pairwise, not in node order as the kernels do.
-        return "a network on a robot with one degree of freedom (NumPy sums its output pairwise)"
     return _kernels_match_reference()
 
 
@@ -733,13 +716,6 @@ def _settings(S: np.ndarray, plant: Plant, observer, controller, sensor: Positio
                    OBSERVER_KIND, THIRD_ORDER, TAYLOR, TERMS, HAS_STUCK, HAS_SPIKE, HAS_NOISE, SHAPES_READING]
     scalar_rows += [UNCERTAINTY + 4 * i for i in range(len(terms))]  # the kinds
     full[scalar_rows] = full[scalar_rows, :1]  # a scalar fills its whole row
-
-
-def entry_point(dispatcher, *example):
-    """The kernel's compiled function for the types of ``example`` (compiled, or loaded from numba's cache,
-    now): a call to it skips the dispatcher's per-call type resolution. It must then only be given
-    arguments of those types, which the loop's are, call after call."""
-    return dispatcher.compile(tuple(typeof(x) for x in example))
 
 
 def run_compiled(
@@ -837,7 +813,8 @@ def run_compiled(
     observe = entry_point(observer_step, S, result) if early_observer_steps else None
     observe_then_stage = entry_point(observe_and_stage, S, result, result, 0.0) if sliding_mode else None
     end = entry_point(end_tick, S, *end_args) if shaped else None
-    last = None if shaped else entry_point(last_stage, S, result, 0.0, *end_args)
+    combine = entry_point(rk4_combine, S, result) if shaped else None
+    last = None if shaped else entry_point(last_stage, S, result, *end_args)
     sample = entry_point(sample_sensor, S, readings, noise, 1, 1) if shaped else None
     controller_front(S, R, 0, NET, unit, indices, table, psi, W)
     try:
@@ -865,14 +842,14 @@ def run_compiled(
             stage(S, aba(true_model, true_data, qs, vs, te, world), 1, t_half)
             stage(S, aba(true_model, true_data, qs, vs, te, world), 2, t_plant)
             if shaped:
-                if not stage(S, aba(true_model, true_data, qs, vs, te, world), 3, t_plant):
+                if not combine(S, aba(true_model, true_data, qs, vs, te, world)):
                     check_state(t_plant, q.copy(), v.copy())
                 row = (k + 1) % block
                 if noisy and row == 0:
                     noise = sensor.noise_draws(block)
                 sample(S, readings, noise, k + 1, row)
                 end(S, R, k + 1, NET, unit, indices, table, psi, W)
-            elif not last(S, aba(true_model, true_data, qs, vs, te, world), t_plant,
+            elif not last(S, aba(true_model, true_data, qs, vs, te, world),
                           R, k + 1, NET, unit, indices, table, psi, W):
                 check_state(t_plant, q.copy(), v.copy())
                 end_tick(S, R, k + 1, NET, unit, indices, table, psi, W)  # not reached: check_state raises

@@ -25,35 +25,28 @@ import math
 
 import numpy as np
 
-try:
-    from numba import njit
-except ImportError:  # pragma: no cover - numba is a dependency
-    njit = None
+from .kernel import HAVE_NUMBA, kernel
 
 TANH, CBRT = range(2)
 _MATH = {TANH: math.tanh, CBRT: math.cbrt}
 
-if njit is not None:
-    def _loop(kind, x, out):
-        for i in range(x.size):
-            if kind == TANH:
-                out[i] = math.tanh(x[i])
-            else:
-                out[i] = np.cbrt(x[i])  # lowered to the C library's cbrt (numba has no math.cbrt); probed below
 
-    try:
-        _compiled = njit(cache=True, error_model="numpy")(_loop)
-    except RuntimeError:  # no writable cache directory
-        _compiled = njit(error_model="numpy")(_loop)
+@kernel
+def _loop(kind, x, out):
+    for i in range(x.size):
+        if kind == TANH:
+            out[i] = math.tanh(x[i])
+        else:
+            out[i] = np.cbrt(x[i])  # lowered to the C library's cbrt (numba has no math.cbrt); probed below
 
 
 @functools.cache
 def _use_compiled() -> bool:
     """Whether the numba loop equals CPython's math module on a probe sample (checked once per process)."""
-    if njit is None:
+    if not HAVE_NUMBA:
         return False
     try:
-        _compiled(TANH, np.zeros(1), np.zeros(1))
+        _loop(TANH, np.zeros(1), np.zeros(1))
     except Exception:  # pragma: no cover - numba present but unable to compile: the Python loop serves
         return False
     rng = np.random.default_rng(0)
@@ -61,7 +54,7 @@ def _use_compiled() -> bool:
                         [0.0, -0.0, 1.0, -1.0, 1e-300, 5e-324]])
     for kind in (TANH, CBRT):
         ours = np.empty_like(x)
-        _compiled(kind, x, ours)
+        _loop(kind, x, ours)
         if not np.array_equal(ours, _python(kind, x)):
             return False
     return True
@@ -77,7 +70,7 @@ def _apply(kind: int, x) -> np.ndarray:
     if not _use_compiled():
         return _python(kind, x)
     out = np.empty_like(x)
-    _compiled(kind, x.reshape(-1), out.reshape(-1))
+    _loop(kind, x.reshape(-1), out.reshape(-1))
     return out
 
 

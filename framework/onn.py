@@ -116,6 +116,15 @@ class ChebyshevBasis:
         return table[self.indices, self._columns].prod(axis=1)
 
 
+def node_order_sum(terms: np.ndarray, axis: int) -> np.ndarray:
+    """Σ of ``terms`` over ``axis``, first term first, one addition at a time (np.cumsum's last entry).
+
+    A network's output is summed in this order, the compiled loop's kernels' order, whatever the
+    array's layout: np.add.reduce and np.einsum sum a contiguous axis pairwise instead.
+    """
+    return np.take(np.cumsum(terms, axis=axis), -1, axis=axis)
+
+
 def scale_to_unit(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     """Map [a, b] onto [−1, 1] by (2x − (a + b)) / (b − a), then clip (NOTES item 4).
 
@@ -162,7 +171,7 @@ class OrthogonalNeuralNetwork:
             The output Wᵀ Ψ(x) with the weights as they were before the update.
         """
         psi = self.basis.evaluate(scale_to_unit(x, self.input_lower, self.input_upper))
-        output = np.add.reduce(psi[:, None] * self.weights, axis=0)  # in node order, as the compiled kernel
+        output = node_order_sum(psi[:, None] * self.weights, axis=0)
         self.weights += (dt * self.learning_rate) * (psi[:, None] * learning_error)  # the outer product
         return output
 
@@ -205,6 +214,6 @@ class PerJointNetworks:
         psi = table[indices[:, 0], :, 0]  # (nodes, joints)
         for k in range(1, self.inputs_per_joint):
             psi = psi * table[indices[:, k], :, k]
-        output = np.einsum("jn,nj->j", self.weights, psi)
+        output = node_order_sum(self.weights * psi.T, axis=1)
         self.weights += (dt * self.learning_rate) * (learning_error[:, None] * psi.T)
         return output

@@ -372,15 +372,14 @@ def _one_joint_arm(duration: float):
         uncertainty=dataclasses.replace(config.uncertainty, position_friction=(1.2,), velocity_sine_amplitude=(0.25,)))
 
 
-def test_a_network_on_one_degree_of_freedom_runs_plain_and_says_why():
-    """With one output NumPy sums a network's output pairwise (a contiguous axis), which the kernels do not
-    repeat: auto runs such a robot's ONN plain and says why; without a network it runs compiled."""
-    config = _one_joint_arm(0.05)
-    scenario = Scenario.from_config(config)
+@pytest.mark.parametrize("structure", ["single", "per-joint"])
+def test_a_network_on_one_degree_of_freedom(structure):
+    """With one output, NumPy's own reductions would sum a network's output pairwise (a contiguous axis);
+    onn.node_order_sum keeps node order there too, so the compiled loop runs it, bit for bit."""
+    config = _one_joint_arm(0.5)
+    config = dataclasses.replace(config, onn=dataclasses.replace(config.onn, structure=structure))
+    plain, compiled, scenario, _ = _both(config, "proposed", "tosm")
     assert scenario.true_model.nv == 1
-    proposed = scenario.run("proposed", "tosm")
-    assert proposed.meta["engine"] == "plain" and "one degree of freedom" in proposed.meta["engine_note"]
+    _assert_identical(plain, compiled)
     plain, compiled, *_ = _both(config, "ctc", "tosm")
     _assert_identical(plain, compiled)
-    with pytest.raises(ConfigError, match="one degree of freedom"):
-        Scenario.from_config(_with_engine(config, "compiled")).run("proposed", "tosm")
