@@ -46,12 +46,12 @@ def _viewer_session(args: argparse.Namespace, config, title: str):
                          html=args.html, title=title)
 
 
-def _add_engine_option(parser: argparse.ArgumentParser) -> None:
-    from .simulation import ENGINES
-
-    parser.add_argument("--engine", choices=ENGINES,
-                        help="the loop's engine (default: the config's, auto): compiled and plain give the same "
-                             "numbers bit for bit, compiled 4-5x faster; auto takes compiled where it can")
+def _add_sensing_options(parser: argparse.ArgumentParser) -> None:
+    sensing = parser.add_argument_group("sensing (override the config's [simulation] and [sensor])")
+    sensing.add_argument("--rate", type=float, metavar="HZ", help="sampling and control rate [Hz]")
+    sensing.add_argument("--counts-per-rev", type=int, metavar="N", help="encoder counts per revolution")
+    sensing.add_argument("--noise", type=float, metavar="RAD", help="encoder noise standard deviation [rad]")
+    sensing.add_argument("--delay", type=int, metavar="SAMPLES", help="measurement delay [samples]")
 
 
 def _reproduce(args: argparse.Namespace) -> int:
@@ -61,7 +61,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     config_path = Path(args.config) if args.config else PAPER_CONFIG
     session = _viewer_session(args, load_config(config_path), f"reproduce: {LIVE_RUN}")
     try:
-        metrics = reproduce(Path(args.out), config_path, duration=args.duration, engine=args.engine,
+        metrics = reproduce(Path(args.out), config_path, duration=args.duration,
                             workers=args.workers, monitor=session.monitor if session else None)
     finally:
         if session:
@@ -98,8 +98,7 @@ def _track(args: argparse.Namespace) -> int:
     from .studies.track import config_for, live_run, track, with_overrides
 
     config = with_overrides(config_for(args.robot, args.urdf, args.config), args.duration, args.seed,
-                            args.torque_limits, args.rate, args.counts_per_rev, args.noise, args.delay,
-                            args.engine)
+                            args.torque_limits, args.rate, args.counts_per_rev, args.noise, args.delay)
     controllers = args.controller.split(",")
     observers = args.observer.split(",")
     session = _viewer_session(args, config, f"track {config.name}: {live_run(controllers, observers)}")
@@ -141,15 +140,28 @@ def _sweep(args: argparse.Namespace) -> int:
     from .studies.sweep import sweep
     from .studies.track import config_for
 
-    result = sweep(config_for(args.robot, args.urdf, args.config), args.n, Path(args.out), seed=args.seed,
-                   duration=args.duration, threads=args.threads)
+    from .exceptions import InputError
+    from .scenario import CONTROLLERS, OBSERVERS
+    from .studies.track import check_names, with_overrides
+
+    config = with_overrides(config_for(args.robot, args.urdf, args.config), None, None, False, args.rate,
+                            args.counts_per_rev, args.noise, args.delay)
+    controllers = [c.strip() for c in args.controller.split(",")]
+    check_names(controllers, CONTROLLERS, "controller")
+    check_names([args.observer], OBSERVERS, "observer")
+    if len(controllers) < 2:
+        raise InputError(f"--controller needs at least two controllers to compare, got {controllers}")
+    result = sweep(config, args.n, Path(args.out), seed=args.seed, duration=args.duration, threads=args.threads,
+                   controllers=controllers, observer=args.observer)
     summary, joints = result["summary"], result["joints"]
     rows = [[f"median tracking rms [rad] {c}"] + [f"{x:.3g}" for x in summary[c]["tracking_rms_median"]]
-            for c in ("ctc", "proposed")]
-    rows.append(["median proposed / CTC"] + [f"{x:.3f}" for x in summary["tracking_rms_ratio_median"]])
+            for c in controllers]
+    first, last = controllers[0], controllers[-1]
+    rows.append([f"median {last} / {first}"] + [f"{x:.3f}" for x in summary["tracking_rms_ratio_median"]])
     print(_format_table([f"{args.n} scenarios"] + list(joints), rows))
-    print(f"proposed better than CTC on every joint in {100 * summary['proposed_better_on_every_joint_fraction']:.0f} %"
-          " of the scenarios")
+    print(f"{last} better than {first} on every joint in "
+          f"{100 * summary['proposed_better_on_every_joint_fraction']:.0f} % of the scenarios (engine: "
+          f"{result['engine']})")
     print(f"wrote {args.out}/sweep.csv, sweep.json and sweep.png")
     return 0
 
@@ -247,7 +259,6 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--config", help="robot config (default: robots/paper_2dof.toml)")
     reproduce.add_argument("--duration", type=float, help="override the run length [s]")
     reproduce.add_argument("--workers", type=int, help="processes to use (default: all cores)")
-    _add_engine_option(reproduce)
     _add_viewer_options(reproduce, "the proposed controller with the TOSM observer (proposed_tosm)")
     reproduce.set_defaults(handler=_reproduce)
 
@@ -267,15 +278,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="ctc, proposed, ctc-z (CTC minus M ẑ), or several comma-separated (default: %(default)s)")
     track.add_argument("--torque-limits", action="store_true",
                        help="saturate the torque at the URDF's effort limits and report how often")
-    track.add_argument("--observer", default="tosm", help="tosm, sosm, fd, true, or several comma-separated (default: %(default)s)")
+    track.add_argument("--observer", default="tosm", help="tosm, sosm, levant, fd, true, or several comma-separated (default: %(default)s)")
     track.add_argument("--duration", type=float, help="run length [s] (default: the config's, 10 s)")
     track.add_argument("--seed", type=int, help="seed of the uncertainty draw (default: the config's, 0)")
-    _add_engine_option(track)
-    sensing = track.add_argument_group("sensing (override the config's [simulation] and [sensor])")
-    sensing.add_argument("--rate", type=float, metavar="HZ", help="sampling and control rate [Hz]")
-    sensing.add_argument("--counts-per-rev", type=int, metavar="N", help="encoder counts per revolution")
-    sensing.add_argument("--noise", type=float, metavar="RAD", help="encoder noise standard deviation [rad]")
-    sensing.add_argument("--delay", type=int, metavar="SAMPLES", help="measurement delay [samples]")
+    _add_sensing_options(track)
     _add_output_options(track, "results/track")
     _add_viewer_options(track, "the proposed controller (else the first one given) with the first observer")
     track.set_defaults(handler=_track)
@@ -302,14 +308,17 @@ def build_parser() -> argparse.ArgumentParser:
     sweep = commands.add_parser(
         "sweep", help="Monte-Carlo study over the config's uncertainty, batched", epilog=EPILOG,
         description="Draw N scenarios (friction and load scaled in [0.5, 1.5], initial errors within "
-                    "±0.05 rad), run CTC and the proposed controller on all of them in lockstep "
-                    "(pin.abaInParallel / rneaInParallel; one by one on all cores where the batch engine "
-                    "cannot run the robot) and write per-scenario metrics and their distribution.")
+                    "±0.05 rad), run the controllers on all of them in lockstep, in batches "
+                    "(pin.abaInParallel / rneaInParallel), and write per-scenario metrics and their distribution.")
     _add_robot_source(sweep)
     sweep.add_argument("--n", type=int, required=True, help="number of scenarios")
     sweep.add_argument("--seed", type=int, default=0, help="seed of the draws (default: %(default)s)")
     sweep.add_argument("--duration", type=float, help="run length [s] (default: the config's)")
     sweep.add_argument("--threads", type=int, help="OpenMP threads of the batched calls (default: 1)")
+    sweep.add_argument("--controller", default="ctc,proposed",
+                       help="controllers to compare, comma-separated; ratios are last / first (default: %(default)s)")
+    sweep.add_argument("--observer", default="tosm", help="the observer feeding them (default: %(default)s)")
+    _add_sensing_options(sweep)
     sweep.add_argument("--out", default="results/sweep", help="output directory (default: %(default)s)")
     sweep.set_defaults(handler=_sweep)
 

@@ -47,7 +47,6 @@ class SimulationSection:
     control_period: float = field(default=1e-4, metadata=_positive())  # sampling = control [s]
     metrics_start: float = 1.0  # metrics use t ≥ this [s]
     seed: int = 0
-    engine: str = "auto"  # auto | compiled | plain: the loop's engine (simulation.py); same numbers
 
 
 @dataclass(frozen=True)

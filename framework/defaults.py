@@ -94,9 +94,10 @@ def uncertainty_bound(true_model: RobotModel, nominal_model: RobotModel, uncerta
     and φ = ABA_true(q_d, q̇_d, τ − d) − q̈_d; φ̇ by finite differences.
     """
     t, q, v, a = sample_reference(true_model, trajectory, duration, 4000)
+    d = uncertainty.torque(t, q, v)
     phi = np.empty_like(v)
     for k in range(len(t)):
         tau = nominal_model.inverse_dynamics(q[k], v[k], a[k])
-        phi[k] = true_model.forward_dynamics(q[k], v[k], tau - uncertainty.torque(t[k], q[k], v[k])) - a[k]
+        phi[k] = true_model.forward_dynamics(q[k], v[k], tau - d[k]) - a[k]
     rate = np.abs(np.diff(phi, axis=0)) / np.diff(t)[:, None]
     return np.maximum(safety * np.max(rate, axis=0), floor)

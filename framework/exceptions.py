@@ -58,6 +58,10 @@ class SimulationDiverged(FrameworkError):
         self.quantity = quantity
         self.value = value
 
+    def __reduce__(self) -> tuple:
+        # A run in a worker process returns its log, divergence included, through pickle.
+        return type(self), (self.time, self.joint, self.quantity, self.value)
+
 
 class ViewerError(FrameworkError):
     """The meshcat viewer cannot start: no server at the address, the server died, bad URL or model."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .simulation import SimulationLog
+from .log import SimulationLog
 
 
 def _after(log: SimulationLog, start: float) -> np.ndarray:

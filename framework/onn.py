@@ -13,7 +13,11 @@ the first kind, Ψ_i(X) = Π_k T_{α_ik}(x_k) (eq. 13), where the multi-index
 * ``total-degree``: every α with Σ α_k ≤ n — C(n + m, m) nodes.
 
 Each output column j is trained on its own (eq. 22–23):
-W_j' = η s_j Ψ with s = ė + Γ e, integrated with explicit Euler.
+W_j' = η s_j Ψ with s = ė + Γ e, integrated with explicit Euler over the
+control period, the output taken with the weights before the update.
+T_i comes from the recursion T_{i+1} = 2x T_i − T_{i−1} (eq. 19).
+These classes hold the structure and the weights; the arithmetic is the
+kernel's (framework/kernels/onn.py).
 """
 
 from __future__ import annotations
@@ -30,28 +34,6 @@ BASES = ("diagonal", "tensor", "total-degree")
 
 #: Refuse bases larger than this: the weight update is O(nodes · outputs) per tick.
 MAX_NODES = 20000
-
-
-def chebyshev_table(x: np.ndarray, order: int) -> np.ndarray:
-    """T_0(x) … T_order(x) by the recursion T_{i+1} = 2x T_i − T_{i−1} (eq. 19).
-
-    Args:
-        x: Points, any shape.
-        order: Highest order n ≥ 0.
-
-    Returns:
-        Array of shape ``(order + 1,) + x.shape``.
-    """
-    x = np.asarray(x, dtype=float)
-    table = np.empty((order + 1,) + x.shape)
-    table[0] = 1.0
-    if order >= 1:
-        table[1] = x
-    two_x = 2.0 * x
-    for i in range(1, order):  # (2x T_i) − T_{i−1}, in place: two array operations per order
-        np.multiply(two_x, table[i], out=table[i + 1])
-        table[i + 1] -= table[i - 1]
-    return table
 
 
 def node_count(basis: str, n_inputs: int, order: int) -> int:
@@ -94,44 +76,11 @@ class ChebyshevBasis:
         self.name = basis
         self.order = order
         self.indices = multi_indices(basis, n_inputs, order)
-        self._columns = np.arange(n_inputs)
-        # The diagonal basis takes row i of the table for node i: its gather is the identity.
-        self._identity_gather = basis == "diagonal"
 
     @property
     def size(self) -> int:
         """Number of hidden nodes."""
         return self.indices.shape[0]
-
-    def evaluate(self, x: np.ndarray) -> np.ndarray:
-        """Ψ(x) for one input x ∈ [−1, 1]^m; returns (nodes,).
-
-        The table is the recursion's (eq. 19), not the closed form
-        T_i(x) = cos(i arccos x): plain arithmetic, which the compiled loop's
-        kernel repeats bit for bit with no transcendental call.
-        """
-        table = chebyshev_table(x, self.order)  # (order+1, m)
-        if self._identity_gather:  # same values, same layout as the gathered copy: same products
-            return table.prod(axis=1)
-        return table[self.indices, self._columns].prod(axis=1)
-
-
-def node_order_sum(terms: np.ndarray, axis: int) -> np.ndarray:
-    """Σ of ``terms`` over ``axis``, first term first, one addition at a time (np.cumsum's last entry).
-
-    A network's output is summed in this order, the compiled loop's kernels' order, whatever the
-    array's layout: np.add.reduce and np.einsum sum a contiguous axis pairwise instead.
-    """
-    return np.take(np.cumsum(terms, axis=axis), -1, axis=axis)
-
-
-def scale_to_unit(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """Map [a, b] onto [−1, 1] by (2x − (a + b)) / (b − a), then clip (NOTES item 4).
-
-    The clip is np.clip's minimum(maximum(·)) without its Python wrapper
-    (NaN still propagates); tests/test_batch.py checks the two agree bit for bit.
-    """
-    return np.minimum(np.maximum((2.0 * x - (lower + upper)) / (upper - lower), -1.0), 1.0)
 
 
 class OrthogonalNeuralNetwork:
@@ -164,17 +113,6 @@ class OrthogonalNeuralNetwork:
         """Zero the weights: the network starts knowing nothing."""
         self.weights = np.zeros((self.basis.size, self.n_outputs))  # W
 
-    def step(self, x: np.ndarray, learning_error: np.ndarray, dt: float) -> np.ndarray:
-        """Output for input ``x``, then one Euler step of W' = η Ψ sᵀ over ``dt`` [s].
-
-        Returns:
-            The output Wᵀ Ψ(x) with the weights as they were before the update.
-        """
-        psi = self.basis.evaluate(scale_to_unit(x, self.input_lower, self.input_upper))
-        output = node_order_sum(psi[:, None] * self.weights, axis=0)
-        self.weights += (dt * self.learning_rate) * (psi[:, None] * learning_error)  # the outer product
-        return output
-
 
 class PerJointNetworks:
     """One Chebyshev network per joint over that joint's own inputs (e_j, ė_j[, q̇_d,j]).
@@ -205,15 +143,3 @@ class PerJointNetworks:
     def reset(self) -> None:
         """Zero the weights of every joint's network."""
         self.weights = np.zeros((self.n_outputs, self.basis.size))  # row j: joint j's W
-
-    def step(self, x: np.ndarray, learning_error: np.ndarray, dt: float) -> np.ndarray:
-        """Outputs for input ``x``, then W_j' = η s_j Ψ_j for every joint."""
-        unit = scale_to_unit(x.reshape(self.n_outputs, self.inputs_per_joint), self.input_lower, self.input_upper)
-        table = chebyshev_table(unit, self.basis.order)  # (order+1, joints, inputs)
-        indices = self.basis.indices
-        psi = table[indices[:, 0], :, 0]  # (nodes, joints)
-        for k in range(1, self.inputs_per_joint):
-            psi = psi * table[indices[:, k], :, k]
-        output = node_order_sum(self.weights * psi.T, axis=1)
-        self.weights += (dt * self.learning_rate) * (learning_error[:, None] * psi.T)
-        return output

@@ -2,14 +2,24 @@
 
 The plant integrates M(q) q̈ + H(q, q̇) + d(t, q, q̇) = τ with classical
 fourth-order Runge-Kutta on the configuration manifold (positions advanced
-with ``integrate``, so continuous joints stay on their circle). The torque
-is held constant over a step: it is the controller's zero-order hold.
+with ⊕, so continuous joints stay on their circle), τ held over each step
+(the controller's zero-order hold). With step h and f(t, q, v) = ABA(q, v,
+τ − d(t, q, v)) on the true model:
+
+    a_1 = f(t, q, v),               v_2 = v + h/2 a_1,  q_2 = q ⊕ h/2 v
+    a_2 = f(t + h/2, q_2, v_2),     v_3 = v + h/2 a_2,  q_3 = q ⊕ h/2 v_2
+    a_3 = f(t + h/2, q_3, v_3),     v_4 = v + h a_3,    q_4 = q ⊕ h v_3
+    a_4 = f(t + h, q_4, v_4)
+    q ← q ⊕ h/6 (v + 2 (v_2 + v_3) + v_4),   v ← v + h/6 (a_1 + 2 (a_2 + a_3) + a_4)
+
+Kernel: framework/kernels/plant.py (the stages between the ABA calls).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from .layout import State
 from .model import RobotModel
 from .uncertainty import Uncertainty
 
@@ -25,35 +35,14 @@ class Plant:
     def __init__(self, model: RobotModel, uncertainty: Uncertainty):
         self.model = model
         self.uncertainty = uncertainty
-        self.time = 0.0  # [s]
-        self.position = model.neutral()  # configuration q (size nq)
-        self.velocity = np.zeros(model.nv)  # [rad/s or m/s]
+        self.reset(model.neutral(), np.zeros(model.nv))
 
     def reset(self, position: np.ndarray, velocity: np.ndarray, time: float = 0.0) -> None:
-        """Set the state (q, q̇) at ``time`` [s]."""
-        self.position = np.array(position, dtype=float)
-        self.velocity = np.array(velocity, dtype=float)
-        self.time = float(time)
+        """Set the state (q, q̇) at ``time`` [s]; a run leaves its final state here."""
+        self.position = np.array(position, dtype=float)  # configuration q (nq)
+        self.velocity = np.array(velocity, dtype=float)  # [rad/s or m/s] (nv)
+        self.time = float(time)  # [s]
 
-    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """True joint acceleration under torque ``tau`` [rad/s²]."""
-        return self.model.forward_dynamics(q, v, tau - self.uncertainty.torque(t, q, v))
-
-    def step(self, tau: np.ndarray, dt: float) -> None:
-        """Advance the state by one RK4 step of ``dt`` [s] with ``tau`` held."""
-        model, t, q, v = self.model, self.time, self.position, self.velocity
-        half = 0.5 * dt
-        a1 = self.acceleration(t, q, v, tau)
-        v2 = v + half * a1
-        q2 = model.integrate(q, half * v)
-        a2 = self.acceleration(t + half, q2, v2, tau)
-        v3 = v + half * a2
-        q3 = model.integrate(q, half * v2)
-        a3 = self.acceleration(t + half, q3, v3, tau)
-        v4 = v + dt * a3
-        q4 = model.integrate(q, dt * v3)
-        a4 = self.acceleration(t + dt, q4, v4, tau)
-        sixth = dt / 6.0
-        self.position = model.integrate(q, sixth * (v + 2.0 * (v2 + v3) + v4))
-        self.velocity = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
-        self.time = t + dt
+    def write(self, state: State, n: int) -> None:
+        """The plant's parameters into scenario row n: its uncertainty terms (the model is the dynamics')."""
+        self.uncertainty.write(state, n)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .simulation import SimulationLog
+from .log import SimulationLog
 
 Series = Callable[[SimulationLog], np.ndarray]
 

@@ -24,14 +24,22 @@ from .controllers import (
 )
 from .exceptions import ConfigError
 from .model import RobotModel
-from .observers import FiniteDifferenceObserver, Observer, SosmObserver, TosmObserver, TrueVelocity
+from .observers import (
+    FiniteDifferenceObserver,
+    LevantDifferentiator,
+    Observer,
+    SosmObserver,
+    TosmObserver,
+    TrueVelocity,
+)
 from . import defaults
 from .controllers.onn_compensated import OUTPUTS
 from .onn import BASES, ChebyshevBasis, OrthogonalNeuralNetwork, PerJointNetworks
 from .robots import load_example_robot
 from .plant import Plant
 from .sensor import PositionSensor
-from .simulation import ENGINES, SimulationLog, simulate
+from .engine import Run
+from .simulation import SimulationLog, simulate_batch
 from .trajectories import QuinticViaPoints, Sinusoid, Trajectory, read_csv_trajectory
 from .uncertainty import (
     LoadDisturbance,
@@ -42,9 +50,12 @@ from .uncertainty import (
 )
 
 CONTROLLERS = ("ctc", "proposed", "ctc-z")
-OBSERVERS = ("tosm", "sosm", "fd", "true")
+OBSERVERS = ("tosm", "sosm", "levant", "fd", "true")
 STRUCTURES = ("single", "per-joint")
 TRAJECTORY_KINDS = ("auto", "sinusoid", "quintic", "csv")
+
+#: Levant's bound L = LEVANT_SAFETY × (max |q⃛_d| + |e⃛(0)|) + the bound on |φ̇| (Scenario.motion_bound).
+LEVANT_SAFETY = 3.0
 
 
 def tosm_gains_from_bound(bound: float) -> tuple[float, float, float]:
@@ -133,7 +144,7 @@ class Scenario:
             if model.nq != model.nv:
                 raise ConfigError("position_friction needs every joint's configuration to be its angle "
                                   "(no continuous joints)", file=self.config.path, key="uncertainty.position_friction")
-            terms.append(PositionQuadraticFriction(friction, np.arange(model.nv)))
+            terms.append(PositionQuadraticFriction(friction))
         amplitude = self.per_joint(section.velocity_sine_amplitude, "uncertainty.velocity_sine_amplitude")
         if np.any(amplitude != 0):
             frequency = self.per_joint(section.velocity_sine_frequency, "uncertainty.velocity_sine_frequency")
@@ -223,6 +234,10 @@ class Scenario:
             k = self._gains((section.sosm.k1, section.sosm.k2), sosm_gains_from_bound, "sosm")
             return SosmObserver(model, *k, discretisation=section.sosm.discretisation,
                                 substeps=section.sosm.substeps)
+        if name == "levant":
+            k = tosm_gains_from_bound(self.motion_bound)
+            return LevantDifferentiator(model, *(self.per_joint(g, "observers.levant") for g in k),
+                                        discretisation=section.tosm.discretisation)
         if name == "fd":
             return FiniteDifferenceObserver(model, section.finite_difference.cutoff_frequency)
         if name == "true":
@@ -234,6 +249,29 @@ class Scenario:
         derived = rule(self.uncertainty_bound) if None in given else given
         return [self.per_joint(g if g is not None else d, f"observers.{observer}.k{i + 1}")
                 for i, (g, d) in enumerate(zip(given, derived))]
+
+    @cached_property
+    def motion_bound(self) -> np.ndarray:
+        """L per joint for Levant's differentiator, a bound on |q⃛| [rad/s³ or m/s³].
+
+        q = q_d − e, so |q⃛| ≤ |q⃛_d| + |e⃛|. Along the reference, max |q⃛_d| comes from finite differences of
+        q̈_d. The error's third derivative is largest at the start, where the initial errors e(0), ė(0)
+        meet the controller's gains: with ë = −K_v ė − K_e e, e⃛(0) = (K_v² − K_e) ė(0) + K_v K_e e(0). Once
+        the error has settled, the uncertainty's rate φ̇ is what is left (:attr:`uncertainty_bound`). So
+        L = ``LEVANT_SAFETY`` (max |q⃛_d| + |e⃛(0)|) + the bound on |φ̇|, and the largest over the joints for
+        every joint: the arm's inertial coupling carries one joint's transient into the others' q⃛ as soon as
+        the velocity estimates are off.
+        """
+        times = np.linspace(0.0, self.config.simulation.duration, 4001)
+        reference = self.trajectory.sample(times)
+        jerk = np.max(np.abs(np.diff(reference.acceleration, axis=0) / np.diff(times)[:, None]), axis=0)
+        init, section = self.config.initial_state, self.config.controller
+        kp, kd = self.per_joint(section.kp, "controller.kp"), self.per_joint(section.kd, "controller.kd")
+        error = -self.per_joint(init.position_error, "initial_state.position_error")
+        error_rate = reference.velocity[0] - self.per_joint(init.velocity, "initial_state.velocity")
+        transient = np.abs((kd * kd - kp) * error_rate + kd * kp * error)
+        bound = LEVANT_SAFETY * (jerk + transient) + self.uncertainty_bound
+        return np.full_like(bound, np.max(bound))
 
     @cached_property
     def uncertainty_bound(self) -> np.ndarray:
@@ -307,40 +345,25 @@ class Scenario:
         limits = self.true_model.effort_limits
         return np.where((limits > 0) & np.isfinite(limits), limits, np.inf)
 
-    def engine(self) -> str:
-        """The loop's engine, ``simulation.engine`` (checked)."""
-        engine = self.config.simulation.engine
-        if engine not in ENGINES:
-            raise ConfigError(f'engine "{engine}" is not one of {list(ENGINES)}', file=self.config.path,
-                              key="simulation.engine")
-        return engine
-
     # -- running -----------------------------------------------------------
+    def build(self, controller: str, observer: str) -> Run:
+        """The named controller and observer (CONTROLLERS, OBSERVERS) with this scenario's plant, sensor and
+        initial state, ready for :func:`framework.simulation.simulate_batch`."""
+        init = self.config.initial_state
+        model = self.true_model
+        plant = Plant(model, self.uncertainty)
+        start = self.trajectory.sample(np.array([0.0])).position[0]
+        start = start + self.per_joint(init.position_error, "initial_state.position_error")
+        return Run(plant, self.observer(observer, plant), self.controller(controller), self.sensor(),
+                   model.configuration(start), self.per_joint(init.velocity, "initial_state.velocity"),
+                   self.per_joint(init.observer_velocity, "initial_state.observer_velocity"), self.torque_limit())
+
     def run(self, controller: str, observer: str, progress: Callable[[int], None] | None = None,
             monitor: Callable[[float, np.ndarray, np.ndarray], None] | None = None) -> SimulationLog:
         """Simulate the named controller fed by the named observer (``monitor``: see ``simulate``)."""
-        sim, init = self.config.simulation, self.config.initial_state
-        model = self.true_model
-        plant = Plant(model, self.uncertainty)
-        trajectory = self.trajectory
-        start = trajectory.sample(np.array([0.0])).position[0]
-        start = start + self.per_joint(init.position_error, "initial_state.position_error")
-        log = simulate(
-            plant,
-            self.observer(observer, plant),
-            self.controller(controller),
-            trajectory,
-            duration=sim.duration,
-            control_period=sim.control_period,
-            plant_step=sim.plant_step,
-            initial_position=model.configuration(start),
-            initial_velocity=self.per_joint(init.velocity, "initial_state.velocity"),
-            observer_velocity=self.per_joint(init.observer_velocity, "initial_state.observer_velocity"),
-            sensor=self.sensor(),
-            progress=progress,
-            monitor=monitor,
-            torque_limit=self.torque_limit(),
-            engine=self.engine(),
-        )
+        sim = self.config.simulation
+        log = simulate_batch([self.build(controller, observer)], self.trajectory, duration=sim.duration,
+                             control_period=sim.control_period, plant_step=sim.plant_step, progress=progress,
+                             monitor=monitor)[0]
         log.meta.update(controller=controller, observer=observer, robot=self.config.name)
         return log

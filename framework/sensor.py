@@ -13,15 +13,16 @@ A measurement of joint coordinate θ (angle [rad] or displacement [m]):
 It can also inject the two faults a controller should ride through: a
 *stuck* reading that keeps the value it had when it froze, and a
 one-sample *spike* (an outlier). Without any of these it is the ideal
-encoder and returns the configuration unchanged.
+encoder and returns the configuration unchanged. Kernel:
+framework/kernels/sensor.py.
 """
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 
+from .exceptions import ConfigError
+from .layout import GF, SF, State
 from .model import RobotModel
 
 
@@ -53,6 +54,10 @@ class PositionSensor:
         self.resolution = zeros if resolution is None else np.asarray(resolution, dtype=float)
         self.noise = zeros if noise is None else np.asarray(noise, dtype=float)
         self.delay = int(delay)
+        if self.delay < 0 or self.delay != delay:
+            raise ConfigError(f"the sensor delay must be a whole number of samples ≥ 0, got {delay}")
+        if np.any(self.resolution < 0) or np.any(self.noise < 0):
+            raise ConfigError("the sensor's resolution and noise must be ≥ 0")
         self.seed = seed
         self._shapes_reading = bool(np.any(self.resolution > 0) or np.any(self.noise > 0))
         self.reset()
@@ -63,8 +68,8 @@ class PositionSensor:
         return self._shapes_reading
 
     def noise_draws(self, count: int) -> np.ndarray:
-        """The standard-normal draws of the next ``count`` readings, (count, nv): the values ``read``
-        would draw one reading at a time (NumPy's generator gives the same stream in one call or many)."""
+        """The standard-normal draws of the next ``count`` readings, (count, nv), from the seeded stream
+        (NumPy's generator gives the same stream in one call or many)."""
         return self._rng.standard_normal((count, self.model.nv))
 
     @property
@@ -72,39 +77,23 @@ class PositionSensor:
         """Whether every sample is the configuration itself (no quantisation, noise, delay or fault)."""
         return not self._shapes_reading and self.delay == 0 and self.stuck_start is None and self.spike_time is None
 
+    @property
+    def has_noise(self) -> bool:
+        """Whether any joint's reading is noisy."""
+        return bool(np.any(self.noise > 0))
+
     def reset(self) -> None:
-        """Forget the frozen value, the spike, the delay line; restart the noise."""
-        self._frozen: np.ndarray | None = None
-        self._spike_done = False
-        self._pipe: deque[np.ndarray] = deque(maxlen=self.delay + 1)
+        """Restart the noise stream (a run's sensor state, the delay line and the faults, is the kernel's)."""
         self._rng = np.random.default_rng(self.seed)
-        self.faulty_samples = 0  # samples that were stuck or spiked
+        self.faulty_samples = 0  # samples that were stuck or spiked in the last run
 
-    def read(self, position: np.ndarray) -> np.ndarray:
-        """Quantised and noisy reading of a configuration (no delay, no faults)."""
-        if not self._shapes_reading:
-            return position.copy()
-        model = self.model
-        theta = model.difference(model.neutral(), position)
-        step = self.resolution
-        theta = np.where(step > 0, np.round(theta / np.where(step > 0, step, 1.0)) * step, theta)
-        if np.any(self.noise > 0):
-            theta = theta + self.noise * self._rng.standard_normal(model.nv)
-        return model.configuration(theta)
-
-    def sample(self, t: float, position: np.ndarray) -> np.ndarray:
-        """Measured configuration at time ``t`` [s] for the true configuration ``position``."""
-        reading = self.read(position)
-        self._pipe.append(reading)
-        reading = self._pipe[0]  # `delay` samples old once the pipe is full, the first sample before
-        if self.stuck_start is not None and self.stuck_start <= t < self.stuck_start + self.stuck_duration:
-            if self._frozen is None:
-                self._frozen = reading.copy()
-            self.faulty_samples += 1
-            return self._frozen.copy()
-        self._frozen = None
-        if self.spike_time is not None and not self._spike_done and t >= self.spike_time:
-            self._spike_done = True
-            self.faulty_samples += 1
-            return self.model.integrate(reading, self.spike)
-        return reading.copy()
+    def write(self, state: State, n: int) -> None:
+        """The sensor's settings into scenario row n of the packed state."""
+        T, P, I = state.T, state.P, state.I
+        T[SF.RESOLUTION, n], T[SF.NOISE, n], T[SF.SPIKE, n] = self.resolution, self.noise, self.spike
+        I[GF.SHAPED, n], I[GF.HAS_NOISE, n], I[GF.DELAY, n] = self.shapes_reading, self.has_noise, self.delay
+        if self.stuck_start is not None:
+            I[GF.HAS_STUCK, n], P[SF.STUCK_START, n] = 1, self.stuck_start
+            P[SF.STUCK_END, n] = self.stuck_start + self.stuck_duration
+        if self.spike_time is not None:
+            I[GF.HAS_SPIKE, n], P[SF.SPIKE_TIME, n] = 1, self.spike_time

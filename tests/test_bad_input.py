@@ -15,7 +15,6 @@ import pytest
 from framework.cli import main
 from framework.config import load_config
 from framework.metrics import tracking_metrics
-from framework.onn import ChebyshevBasis, OrthogonalNeuralNetwork, PerJointNetworks
 from framework.scenario import Scenario
 
 from .conftest import PAPER_CONFIG, PAPER_URDF
@@ -134,24 +133,6 @@ def test_divergence_stops_names_time_and_joint_and_keeps_partial_results(tmp_pat
     series = np.load(out_dir / "ctc_true.npz")
     assert bool(series["diverged"]) and 0 < len(series["time"]) < 501  # stopped early, rows kept
     assert np.all(np.isfinite(series["position"]))
-
-
-# -- 9: ONN inputs far out of range -------------------------------------------
-
-@pytest.mark.parametrize("structure", ["single", "per-joint"])
-def test_onn_inputs_far_outside_range_are_clipped_and_weights_stay_finite(structure):
-    rng = np.random.default_rng(9)
-    if structure == "single":
-        net = OrthogonalNeuralNetwork(ChebyshevBasis("diagonal", 4, 10), [-1] * 4, [1] * 4, 2, 0.5)
-    else:
-        net = PerJointNetworks(ChebyshevBasis("tensor", 2, 10), [-1] * 4, [1] * 4, 2, 0.5)
-    bound = 0.0
-    for _ in range(2000):
-        x = rng.normal(scale=1e6, size=4)  # a million times the range
-        output = net.step(x, np.array([1.0, -1.0]), 1e-3)
-        bound += 1e-3 * 0.5 * net.basis.size  # |Ψ_i| ≤ 1 after clipping, so |ΔW| ≤ dt η |s|
-        assert np.all(np.isfinite(output))
-    assert np.all(np.isfinite(net.weights)) and np.max(np.abs(net.weights)) <= bound
 
 
 # -- 10: measurement faults ------------------------------------------------------

@@ -108,7 +108,7 @@ def test_mismatch_and_payload_reach_plant_not_controller():
     assert controller.model is scenario.nominal_model
     uncertainty = scenario.uncertainty
     v = np.full(scenario.true_model.nv, 0.3)
-    assert np.all(uncertainty.torque(0.0, q, v) != 0.0)  # friction and load act on every joint
+    assert np.all(uncertainty.torque(0.0, q, v)[0] != 0.0)  # friction and load act on every joint
 
 
 def test_same_seed_same_models_different_seed_different_models():

@@ -1,4 +1,4 @@
-"""Realistic sensing (issue 7): encoder model, observer discretisations, the ẑ baseline."""
+"""Realistic sensing: the encoder model in a run, observer discretisations, the ẑ baseline."""
 
 from __future__ import annotations
 
@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from framework.config import load_config
-from framework.controllers import ComputedTorqueController, ObserverCompensatedController
-from framework.observers import TosmObserver
+from framework.controllers import ComputedTorqueController, Controller, ObserverCompensatedController
+from framework.observers import Estimate, FiniteDifferenceObserver, Observer, TosmObserver
+from framework.sensor import PositionSensor
 from framework.plant import Plant
 from framework.scenario import tosm_gains_from_bound
-from framework.sensor import PositionSensor
 from framework.simulation import simulate
 from framework.trajectories import Sinusoid
 from framework.uncertainty import LoadDisturbance, Uncertainty
@@ -20,47 +20,22 @@ from framework.uncertainty import LoadDisturbance, Uncertainty
 from .conftest import PAPER_CONFIG
 
 
-def test_quantisation_gives_only_multiples_of_the_step(paper_model):
-    step = 2 * np.pi / 2**16
-    sensor = PositionSensor(paper_model, resolution=np.full(2, step))
-    rng = np.random.default_rng(7)
-    for _ in range(200):
-        q = rng.uniform(-3, 3, 2)
-        counts = sensor.sample(0.0, q) / step
-        np.testing.assert_allclose(counts, np.round(counts), rtol=0, atol=1e-6)
-        assert np.all(np.abs(sensor.sample(0.0, q) - q) <= step / 2 + 1e-15)
+class ConstantTorque(Controller):
+    """A controller written in Python (the loop's generic slot): the arm swings under gravity."""
 
-
-def test_noise_is_reproducible_by_seed(paper_model):
-    def readings(seed):
-        sensor = PositionSensor(paper_model, noise=np.full(2, 1e-3), seed=seed)
-        return np.array([sensor.sample(k * 1e-3, np.zeros(2)) for k in range(100)])
-
-    a, b, c = readings(1), readings(1), readings(2)
-    assert np.array_equal(a, b) and not np.allclose(a, c)
-    assert 0.7e-3 < np.std(a) < 1.3e-3  # stated σ = 1e-3 rad, 200 draws
-
-
-def test_delay_returns_the_sample_from_d_ticks_before(paper_model):
-    sensor = PositionSensor(paper_model, delay=3)
-    out = [sensor.sample(k, np.array([float(k), 0.0]))[0] for k in range(10)]
-    assert out == [0.0, 0.0, 0.0, 0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+    def step(self, measured_position, estimate, reference, dt):
+        return np.array([1.0, 0.5])
 
 
 def _observer_run(model, discretisation: str, h: float, duration: float = 0.1) -> np.ndarray:
     """x̂2 at the times 0, 0.01, …, duration of an observer started 0.5 rad/s off."""
     plant = Plant(model, Uncertainty([], model.nv))
-    plant.reset(np.array([-0.5, 0.8]), np.zeros(2))
     observer = TosmObserver(model, *tosm_gains_from_bound(50.0), discretisation=discretisation)
-    observer.reset(plant.position, np.array([0.5, -0.5]))
-    samples, every = [], int(round(0.01 / h))
-    for k in range(int(round(duration / h))):
-        if k % every == 0:
-            samples.append(observer.velocity.copy())
-        tau = np.array([1.0, 0.5])  # constant torque: the arm swings under gravity
-        plant.step(tau, h)
-        observer.update(plant.position, tau, h)
-    return np.array(samples)
+    still = Sinusoid([0.0, 0.0], [1.0, 1.0], [0.0, 0.0], [-0.5, 0.8])
+    log = simulate(plant, observer, ConstantTorque(), still, duration=duration, control_period=h, plant_step=h,
+                   initial_position=np.array([-0.5, 0.8]), initial_velocity=np.zeros(2),
+                   observer_velocity=np.array([0.5, -0.5]))
+    return log.velocity_estimate[::int(round(0.01 / h))]
 
 
 @pytest.mark.parametrize("discretisation", ["euler", "taylor", "semi-implicit"])
@@ -123,3 +98,38 @@ def test_sensing_options_on_the_command_line(tmp_path):
     series = np.load(out / "ctc_tosm.npz")
     assert len(series["time"]) == 201  # 0.2 s at 1 kHz
     assert main(["track", "--config", str(PAPER_CONFIG), "--rate", "-5", "--out", str(out)]) == 2
+
+
+class PythonFiniteDifference(Observer):
+    """The finite-difference observer written in Python, as a user would write an observer."""
+
+    def __init__(self, model, cutoff):
+        self.model, self.alpha_time = model, 1.0 / (2.0 * np.pi * cutoff)
+
+    def reset(self, position, velocity):
+        self.position, self.velocity = position.copy(), velocity.copy()
+        return Estimate(self.position, self.velocity, np.zeros_like(velocity))
+
+    def update(self, measured_position, torque, dt):
+        raw = self.model.difference(self.position, measured_position) / dt
+        self.velocity = self.velocity + dt / (self.alpha_time + dt) * (raw - self.velocity)
+        self.position = measured_position.copy()
+        return Estimate(self.position, self.velocity, np.zeros_like(self.velocity))
+
+
+def test_a_python_observer_runs_in_the_loop_and_matches_the_kernel_it_restates(paper_model):
+    """The generic slot: a user's observer in Python, beside the kernels, gives the kernel's numbers (the
+    same equations in another operation order: within 1e-9)."""
+    reference = Sinusoid([0.3, 0.3], [1.0, 1.5], [0, 0], [-0.5, 0.5], ramp_time=0.5)
+    start = reference.sample(np.array([0.0])).position[0]
+    logs = []
+    for observer in (FiniteDifferenceObserver(paper_model, 200.0), PythonFiniteDifference(paper_model, 200.0)):
+        plant = Plant(paper_model, Uncertainty([], 2))
+        logs.append(simulate(plant, observer, ComputedTorqueController(paper_model, 100, 20), reference,
+                             duration=0.5, control_period=1e-3, plant_step=1e-4, initial_position=start,
+                             initial_velocity=np.zeros(2), observer_velocity=np.zeros(2),
+                             sensor=PositionSensor(paper_model, resolution=np.full(2, 2 * np.pi / 2 ** 16))))
+    assert logs[0].meta["engine"] == "kernels"
+    assert logs[1].meta["engine"] == "kernels, with PythonFiniteDifference in Python"
+    np.testing.assert_allclose(logs[1].velocity_estimate, logs[0].velocity_estimate, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(logs[1].position, logs[0].position, rtol=0, atol=1e-9)

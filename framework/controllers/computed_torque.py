@@ -1,10 +1,11 @@
-"""Computed torque control (CTC), eq. (4) of the paper with NOTES item 1.
+"""Computed torque control (CTC), eq. (4) of the paper, its K_v term read as K_v (q̇_d − q̇̂).
 
     τ = M(q) [q̈_d + K_v (q̇_d − q̇̂) + K_e (q_d ⊖ q)] + H(q, q̇̂)
 
 which is one inverse-dynamics call: τ = RNEA(q, q̇̂, a_ref) with the
 reference acceleration a_ref in brackets. q is the measured position and
-q̇̂ the observer's velocity estimate.
+q̇̂ the observer's velocity estimate (the paper prints K_v (q̇_d − q), a typo).
+Kernel: ``front`` and ``torque`` in framework/kernels/controllers.py.
 """
 
 from __future__ import annotations
@@ -13,9 +14,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..exceptions import ConfigError
+from ..layout import SF, State
 from ..model import RobotModel
-from ..observers.observer import Estimate
-from .controller import Controller, ReferencePoint
+from .controller import Controller
 
 
 class ComputedTorqueController(Controller):
@@ -31,19 +33,8 @@ class ComputedTorqueController(Controller):
         self.model = model
         self.kp = np.broadcast_to(np.asarray(kp, dtype=float), (model.nv,)).copy()
         self.kd = np.broadcast_to(np.asarray(kd, dtype=float), (model.nv,)).copy()
+        if not (np.all(np.isfinite(self.kp)) and np.all(np.isfinite(self.kd))):
+            raise ConfigError(f"CTC gains must be finite, got kp = {self.kp.tolist()}, kd = {self.kd.tolist()}")
 
-    def errors(
-        self, measured_position: np.ndarray, estimate: Estimate, reference: ReferencePoint
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Tracking error e = q_d ⊖ q [rad] and its rate ė = q̇_d − q̇̂ [rad/s]."""
-        error = self.model.difference(measured_position, reference.position)
-        return error, reference.velocity - estimate.velocity
-
-    def reference_acceleration(self, error: np.ndarray, error_rate: np.ndarray, reference: ReferencePoint) -> np.ndarray:
-        """a_ref = q̈_d + K_v ė + K_e e [rad/s²]."""
-        return reference.acceleration + self.kd * error_rate + self.kp * error
-
-    def step(self, measured_position, estimate, reference, dt):
-        error, error_rate = self.errors(measured_position, estimate, reference)
-        a_ref = self.reference_acceleration(error, error_rate, reference)
-        return self.model.inverse_dynamics(measured_position, estimate.velocity, a_ref)
+    def write(self, state: State, n: int, control_period: float) -> None:
+        state.T[SF.KP, n], state.T[SF.KD, n] = self.kp, self.kd

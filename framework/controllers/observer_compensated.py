@@ -11,6 +11,7 @@ This measures what the ONN adds over what the observer already knows.
 
 from __future__ import annotations
 
+from ..layout import GF, State
 from .computed_torque import ComputedTorqueController
 from .controller import Controller
 
@@ -25,8 +26,6 @@ class ObserverCompensatedController(Controller):
     def __init__(self, computed_torque: ComputedTorqueController):
         self.computed_torque = computed_torque
 
-    def step(self, measured_position, estimate, reference, dt):
-        ctc = self.computed_torque
-        error, error_rate = ctc.errors(measured_position, estimate, reference)
-        a_ref = ctc.reference_acceleration(error, error_rate, reference)
-        return ctc.model.inverse_dynamics(measured_position, estimate.velocity, a_ref - estimate.uncertainty)
+    def write(self, state: State, n: int, control_period: float) -> None:
+        self.computed_torque.write(state, n, control_period)
+        state.I[GF.SUBTRACT_Z, n] = 1

@@ -7,7 +7,8 @@ The network input X interleaves each joint's error and error rate,
 CTC's, as in the paper (``output="torque"``), or an acceleration [rad/s²]
 added to CTC's reference acceleration, τ = RNEA(q, q̇̂, a_ref + f_ONN)
 (``output="acceleration"``), which makes the same η and Γ mean the same
-thing on a 1 kg arm and on a 30 kg one.
+thing on a 1 kg arm and on a 30 kg one. Kernel: ``front`` and ``torque`` in
+framework/kernels/controllers.py, and framework/kernels/onn.py.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..exceptions import ConfigError
+from ..layout import GF, PER_JOINT, SF, SINGLE, State
 from ..onn import OrthogonalNeuralNetwork, PerJointNetworks
 from .computed_torque import ComputedTorqueController
 from .controller import Controller
@@ -54,24 +56,18 @@ class OnnCompensatedController(Controller):
         # Inputs per joint: (e, ė) as in eq. (16), or (e, ė, q̇_d) so the network can
         # represent forces that depend on the joint's speed (friction) and not only on errors.
         self.inputs_per_joint = 3 if reference_velocity_input else 2
-        self._network_input = np.empty(self.inputs_per_joint * nv)
-        self.compensation = np.zeros(nv)  # last f_ONN [N·m or rad/s²]
 
     def reset(self) -> None:
         self.network.reset()
-        self.compensation = np.zeros_like(self.compensation)
 
-    def step(self, measured_position, estimate, reference, dt):
-        ctc = self.computed_torque
-        error, error_rate = ctc.errors(measured_position, estimate, reference)
-        a_ref = ctc.reference_acceleration(error, error_rate, reference)
-        x, m = self._network_input, self.inputs_per_joint
-        x[0::m] = error
-        x[1::m] = error_rate
-        if m == 3:
-            x[2::m] = reference.velocity
-        sliding = error_rate + self.sliding_gain * error
-        self.compensation = self.network.step(x, sliding, dt)
-        if self.output == "acceleration":
-            return ctc.model.inverse_dynamics(measured_position, estimate.velocity, a_ref + self.compensation)
-        return ctc.model.inverse_dynamics(measured_position, estimate.velocity, a_ref) + self.compensation
+    def write(self, state: State, n: int, control_period: float) -> None:
+        self.computed_torque.write(state, n, control_period)
+        network, m, T = self.network, self.inputs_per_joint, state.T
+        lower = np.asarray(network.input_lower, dtype=float).reshape(-1, m)  # (nv, m): interleaved by joint
+        upper = np.asarray(network.input_upper, dtype=float).reshape(-1, m)
+        for c in range(m):
+            T[SF.SUM0 + c, n], T[SF.SPAN0 + c, n] = lower[:, c] + upper[:, c], upper[:, c] - lower[:, c]
+        T[SF.GAMMA, n] = self.sliding_gain
+        state.I[GF.NETWORK, n] = PER_JOINT if isinstance(network, PerJointNetworks) else SINGLE
+        state.I[GF.INPUTS, n], state.I[GF.ACCELERATION_OUTPUT, n] = m, self.output == "acceleration"
+        state.P[SF.LEARNING, n] = control_period * network.learning_rate

@@ -1,6 +1,7 @@
-"""Joint velocity observers: TOSM (the paper's), SOSM, finite difference, true velocity."""
+"""Joint velocity observers: TOSM (the paper's), SOSM, Levant's differentiator, finite difference, true velocity."""
 
 from .finite_difference import FiniteDifferenceObserver
+from .levant import LevantDifferentiator
 from .observer import Estimate, Observer
 from .sliding_mode import DISCRETISATIONS, SlidingModeObserver
 from .sosm import SosmObserver
@@ -9,10 +10,11 @@ from .true_velocity import TrueVelocity
 
 __all__ = [
     "DISCRETISATIONS",
-    "SlidingModeObserver",
     "Estimate",
     "FiniteDifferenceObserver",
+    "LevantDifferentiator",
     "Observer",
+    "SlidingModeObserver",
     "SosmObserver",
     "TosmObserver",
     "TrueVelocity",

@@ -1,4 +1,4 @@
-"""Second-order sliding-mode (SOSM) observer, for comparison (NOTES item 3).
+"""Second-order sliding-mode (SOSM) observer, for comparison.
 
 The super-twisting observer of Davila, Fridman and Levant (2005), per joint,
 with e1 = y ⊖ x̂1:
@@ -15,8 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import numpy as np
-
+from ..layout import SOSM
 from ..model import RobotModel
 from .sliding_mode import SlidingModeObserver, per_dof
 
@@ -32,13 +31,9 @@ class SosmObserver(SlidingModeObserver):
         substeps: Internal steps per sample interval.
     """
 
+    kind = SOSM
+
     def __init__(self, model: RobotModel, k1: float | Sequence[float], k2: float | Sequence[float],
                  discretisation: str = "taylor", substeps: int = 1):
         self.k1, self.k2 = (per_dof(k, model.nv) for k in (k1, k2))
         super().__init__(model, discretisation, substeps)
-
-    position_exponent = 0.5
-
-    def injections(self, e1):
-        sign = np.sign(e1)
-        return self.k1 * np.sqrt(np.abs(e1)) * sign, self.k2 * sign, None

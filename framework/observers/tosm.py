@@ -1,8 +1,8 @@
 """Third-order sliding-mode (TOSM) observer, eq. (5) of the paper.
 
-Read as in NOTES item 2 (Levant's non-recursive second-order
-differentiator with the nominal model as a feed-forward), per joint, with
-e1 = y ⊖ x̂1 the output error:
+The printed eq. (5) is garbled; it is read as Levant's non-recursive
+second-order differentiator with the nominal model as a feed-forward, per
+joint, with e1 = y ⊖ x̂1 the output error (docs/paper.md):
 
     x̂1' = x̂2 + k1 |e1|^(2/3) sign(e1)
     x̂2' = f(y, x̂2, τ) + k2 |e1|^(1/3) sign(e1) + ẑ
@@ -17,9 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import numpy as np
-
-from .. import libm
+from ..layout import TOSM
 from ..model import RobotModel
 from .sliding_mode import SlidingModeObserver, per_dof
 
@@ -37,22 +35,9 @@ class TosmObserver(SlidingModeObserver):
     """
 
     estimates_uncertainty = True
+    kind = TOSM
 
-    def __init__(
-        self,
-        model: RobotModel,
-        k1: float | Sequence[float],
-        k2: float | Sequence[float],
-        k3: float | Sequence[float],
-        discretisation: str = "taylor",
-        substeps: int = 1,
-    ):
+    def __init__(self, model: RobotModel, k1: float | Sequence[float], k2: float | Sequence[float],
+                 k3: float | Sequence[float], discretisation: str = "taylor", substeps: int = 1):
         self.k1, self.k2, self.k3 = (per_dof(k, model.nv) for k in (k1, k2, k3))
         super().__init__(model, discretisation, substeps)
-
-    position_exponent = 2 / 3
-
-    def injections(self, e1):
-        sign = np.sign(e1)
-        cube_root = libm.cbrt(np.abs(e1))
-        return self.k1 * cube_root * cube_root * sign, self.k2 * cube_root * sign, self.k3 * sign

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import numpy as np
-
+from ..layout import GF, TRUE_VELOCITY, State
 from ..plant import Plant
-from .observer import Estimate, Observer
+from .observer import Observer
 
 
 class TrueVelocity(Observer):
-    """Not an observer: reads the simulated robot's velocity, for reference runs.
+    """Not an observer: reads the simulated robot's velocity (x̂2 ← q̇ after each plant step).
 
     Args:
         plant: The simulated robot whose velocity is passed through.
@@ -17,10 +16,7 @@ class TrueVelocity(Observer):
 
     def __init__(self, plant: Plant):
         self.plant = plant
-        self._zero = np.zeros(plant.model.nv)
+        self.model = plant.model
 
-    def reset(self, position: np.ndarray, velocity: np.ndarray) -> Estimate:
-        return Estimate(np.array(position, dtype=float), self.plant.velocity.copy(), self._zero)
-
-    def update(self, measured_position: np.ndarray, torque: np.ndarray, dt: float) -> Estimate:
-        return Estimate(np.array(measured_position, dtype=float), self.plant.velocity.copy(), self._zero)
+    def write(self, state: State, n: int, control_period: float) -> None:
+        state.I[GF.OBSERVER, n] = TRUE_VELOCITY

@@ -33,7 +33,7 @@ def settings_of(config: Config) -> dict:
 
 
 def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | None = None,
-              engine: str | None = None, workers: int | None = None, show_progress: bool = True,
+              workers: int | None = None, show_progress: bool = True,
               monitor: Monitor | None = None) -> dict:
     """Run the reproduction, write metrics, figures and time series into ``out``.
 
@@ -41,7 +41,6 @@ def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | 
         out: Output directory (created).
         config_path: The paper config.
         duration: Override of ``simulation.duration`` [s] (for quick checks).
-        engine: Override of ``simulation.engine`` (``auto``, ``compiled``, ``plain``).
         workers: Processes (default: all cores).
         show_progress: Draw a progress bar.
         monitor: Per-tick hook of the run :data:`LIVE_RUN` (the proposed
@@ -52,7 +51,7 @@ def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | 
         The metrics dictionary written to ``out/metrics.json``.
     """
     config = load_config(config_path)
-    overrides = {key: value for key, value in (("duration", duration), ("engine", engine)) if value is not None}
+    overrides = {key: value for key, value in (("duration", duration),) if value is not None}
     if overrides:
         config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, **overrides))
     jobs = [Job(f"{c}_{o}", config, c, o) for c in ("ctc", "proposed") for o in ("tosm", "sosm")]

@@ -21,7 +21,7 @@ import numpy as np
 from ..config import Config
 from ..exceptions import InputError
 from ..scenario import Scenario
-from ..simulation import SimulationLog
+from ..log import SimulationLog
 
 
 @dataclass(frozen=True)
@@ -125,8 +125,8 @@ def diverged_runs(logs: dict[str, SimulationLog]) -> dict[str, str]:
 
 
 def engines_used(logs: dict[str, SimulationLog]) -> dict[str, str]:
-    """Label → the engine that ran it ("compiled", or "plain" with the reason when auto fell back)."""
-    return {label: log.meta["engine"] + (f": {log.meta['engine_note']}" if "engine_note" in log.meta else "")
+    """Label → the engine that ran it ("kernels", or which blocks ran in Python)."""
+    return {label: log.meta["engine"]
             for label, log in logs.items()}
 
 

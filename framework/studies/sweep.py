@@ -12,15 +12,14 @@ and in this order:
   U[−0.005, 0.005] m (prismatic), added to the config's
   ``initial_state.position_error``.
 
-Both controllers run every scenario with the TOSM observer, as two batches
-(framework/batch.py), so the true and the nominal model are the config's
-for all scenarios: payload and mass mismatch are not drawn. Where the batch
-engine cannot run the config (continuous joints, a shaped sensor: a
-BatchError), the scenarios run one by one on all cores instead (the
-compiled single-run loop; the same draws and the same models), and
-``sweep.json`` says which engine ran and why. The observer
-gains are those of the unscaled config (derived once if it leaves them
-out): a design made on nominal knowledge, then faced with the draws.
+The controllers (CTC and the proposed one by default) run every scenario
+with the observer asked for (TOSM by default), in batches of ``BATCH_SIZE``
+scenarios in lockstep (framework/simulation.py's ``simulate_batch``: each
+scenario gives the numbers it gives alone, bit for bit). The true and the
+nominal model are the config's for all scenarios: payload and mass mismatch
+are not drawn. The observer gains are those of the unscaled config (derived
+once if it leaves them out): a design made on nominal knowledge, then faced
+with the draws.
 
 Writes ``sweep.csv`` and ``sweep.json`` (one entry per scenario and
 controller: the draws, tracking and velocity metrics per joint, divergence)
@@ -32,25 +31,28 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import functools
 import json
 import math
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from ..batch import Batch, BatchError
 from ..config import Config
 from ..exceptions import InputError
-from ..observers import TosmObserver
+from ..observers import SosmObserver, TosmObserver
 from ..plant import Plant
 from ..scenario import Scenario
+from ..simulation import simulate_batch, tick_count
 from ..uncertainty import LoadDisturbance, PositionQuadraticFriction, VelocitySineDisturbance, ViscousCoulombFriction
 from ..metrics import tracking_metrics, velocity_metrics
 from .reproduce import settings_of
-from .runner import Job, run_jobs
 
 CONTROLLERS = ("ctc", "proposed")
+
+#: Scenarios per batch by default: a batch keeps its series (7 × ticks × nq floats per scenario) until the
+#: metrics are taken.
+BATCH_SIZE = 64
 
 #: Ranges of the draws (module docstring).
 FRICTION_SCALE = (0.5, 1.5)
@@ -106,11 +108,13 @@ def scenarios_for(base: Scenario, draws: list[Draw]) -> list[Scenario]:
     """One scenario per draw, all sharing the base scenario's models (and so its mass mismatch)."""
     config = base.config
     coefficients = _coefficients(base)
-    observer = base.observer("tosm", Plant(base.true_model, base.uncertainty))
-    assert isinstance(observer, TosmObserver)
-    gains = dataclasses.replace(config.observers.tosm, k1=_as_tuple(observer.k1), k2=_as_tuple(observer.k2),
-                                k3=_as_tuple(observer.k3))
-    observers = dataclasses.replace(config.observers, tosm=gains)
+    plant = Plant(base.true_model, base.uncertainty)
+    tosm, sosm = base.observer("tosm", plant), base.observer("sosm", plant)
+    assert isinstance(tosm, TosmObserver) and isinstance(sosm, SosmObserver)
+    tosm_gains = dataclasses.replace(config.observers.tosm, k1=_as_tuple(tosm.k1), k2=_as_tuple(tosm.k2),
+                                     k3=_as_tuple(tosm.k3))
+    sosm_gains = dataclasses.replace(config.observers.sosm, k1=_as_tuple(sosm.k1), k2=_as_tuple(sosm.k2))
+    observers = dataclasses.replace(config.observers, tosm=tosm_gains, sosm=sosm_gains)
     start_error = base.per_joint(config.initial_state.position_error, "initial_state.position_error")
     scenarios = []
     for d in draws:
@@ -134,8 +138,9 @@ def _finite_or_none(values):
 
 
 def sweep(config: Config, n: int, out: Path, seed: int = 0, *, duration: float | None = None,
-          threads: int | None = None, show_progress: bool = True) -> dict:
-    """Run CTC and the proposed controller on ``n`` random scenarios; write CSV, JSON and PNG into ``out``.
+          threads: int | None = None, show_progress: bool = True, controllers: Sequence[str] = CONTROLLERS,
+          observer: str = "tosm", batch_size: int = BATCH_SIZE) -> dict:
+    """Run the controllers on ``n`` random scenarios; write CSV, JSON and PNG into ``out``.
 
     Args:
         config: The robot config whose uncertainty is scaled (module docstring).
@@ -143,8 +148,11 @@ def sweep(config: Config, n: int, out: Path, seed: int = 0, *, duration: float |
         out: Output directory (created).
         seed: Seed of the draws; the same seed gives the same files.
         duration: Override of ``simulation.duration`` [s].
-        threads: OpenMP threads of the batched Pinocchio calls (framework.batch.Batch).
-        show_progress: Draw a tqdm bar over all ticks of both batches.
+        threads: OpenMP threads of the batched Pinocchio calls.
+        show_progress: Draw a tqdm bar over all ticks of all batches.
+        controllers: The controllers to compare (the first is the baseline of the ratios).
+        observer: The observer feeding them.
+        batch_size: Scenarios per batch (memory: each keeps its series until its metrics are taken).
 
     Returns:
         The dictionary written to ``sweep.json``.
@@ -160,31 +168,24 @@ def sweep(config: Config, n: int, out: Path, seed: int = 0, *, duration: float |
     scenarios = scenarios_for(base, draws)
     joints = list(base.true_model.dof_names)
     sim = config.simulation
-    ticks = int(math.floor(sim.duration / sim.control_period + 1e-9)) + 1
-    bar = tqdm(total=len(CONTROLLERS) * ticks, desc=f"sweep {config.name} (n = {n})", unit="tick",
+    ticks = tick_count(sim.duration, sim.control_period)
+    chunks = [scenarios[i:i + batch_size] for i in range(0, n, batch_size)]
+    bar = tqdm(total=len(controllers) * len(chunks) * ticks, desc=f"sweep {config.name} (n = {n})", unit="tick",
                unit_scale=True, disable=not show_progress, leave=False, mininterval=0.5)
-    try:
-        batches = [Batch(scenarios, controller, threads=threads) for controller in CONTROLLERS]
-    except BatchError as error:  # one by one instead, on all cores
-        bar.close()
-        engine = f"single runs: {error}"
-        summaries = run_jobs([Job(f"{c}_{i}", s.config, c, "tosm") for c in CONTROLLERS
-                              for i, s in enumerate(scenarios)], show_progress=show_progress,
-                             description=f"sweep {config.name} (n = {n})",
-                             summarise=functools.partial(_summary_of_run, start=sim.metrics_start))
-        outcome = {c: [summaries[f"{c}_{i}"] for i in range(n)] for c in CONTROLLERS}
-    else:
-        engine = "batch"
-        outcome = {}
-        for controller, batch in zip(CONTROLLERS, batches):
-            run = batch.run(progress=bar.update)
-            outcome[controller] = [(run.metrics[i], str(run.diverged[i]) if run.diverged[i] else None)
-                                   for i in range(n)]
-        bar.close()
+    outcome: dict[str, list] = {}
+    with bar:
+        for controller in controllers:
+            outcome[controller] = []
+            for chunk in chunks:
+                logs = simulate_batch([s.build(controller, observer) for s in chunk], base.trajectory,
+                                      duration=sim.duration, control_period=sim.control_period,
+                                      plant_step=sim.plant_step, threads=threads or 1, progress=bar.update)
+                outcome[controller] += [_summary_of_run(log, sim.metrics_start) for log in logs]
+    engine = "batch"
 
     rows = []
     for i, d in enumerate(draws):
-        for controller in CONTROLLERS:
+        for controller in controllers:
             metrics, diverged = outcome[controller][i]
             rows.append({
                 "scenario": i, "controller": controller, "friction_scale": d.friction_scale,
@@ -196,7 +197,8 @@ def sweep(config: Config, n: int, out: Path, seed: int = 0, *, duration: float |
         "robot": config.name, "n": n, "seed": seed, "duration": sim.duration, "joints": joints, "engine": engine,
         "ranges": {"friction_scale": list(FRICTION_SCALE), "load_scale": list(LOAD_SCALE),
                    "initial_error_half_width": INITIAL_ERROR},
-        "summary": _summary(rows, joints),
+        "controllers": list(controllers), "observer": observer,
+        "summary": _summary(rows, joints, list(controllers)),
         "scenarios": [{**row, **{k: _finite_or_none(row[k]) for k in ("tracking_rms", "tracking_max",
                                                                         "velocity_rms")}} for row in rows],
         "settings": settings_of(config),
@@ -204,7 +206,7 @@ def sweep(config: Config, n: int, out: Path, seed: int = 0, *, duration: float |
     out.mkdir(parents=True, exist_ok=True)
     _write_csv(out / "sweep.csv", rows, joints)
     (out / "sweep.json").write_text(json.dumps(result, indent=2) + "\n")
-    _figure(rows, joints, n, config.name, out / "sweep.png")
+    _figure(rows, joints, n, config.name, out / "sweep.png", list(controllers), observer)
     return result
 
 
@@ -214,15 +216,16 @@ def _summary_of_run(log, start: float) -> tuple[dict, str | None]:
             str(log.diverged) if log.diverged else None)
 
 
-def _summary(rows: list[dict], joints: list[str]) -> dict:
-    """Median and 90th percentile of the tracking RMS per joint, and how often the ONN helps."""
-    by = {c: np.array([r["tracking_rms"] for r in rows if r["controller"] == c]) for c in CONTROLLERS}
-    summary = {}
-    for c in CONTROLLERS:
+def _summary(rows: list[dict], joints: list[str], controllers: list[str]) -> dict:
+    """Median and 90th percentile of the tracking RMS per joint, and how often the last controller beats the
+    first (the ratios are last / first: proposed / CTC by default)."""
+    by = {c: np.array([r["tracking_rms"] for r in rows if r["controller"] == c]) for c in controllers}
+    summary: dict = {}
+    for c in controllers:
         summary[c] = {"tracking_rms_median": _finite_or_none(np.nanmedian(by[c], axis=0).tolist()),
                       "tracking_rms_p90": _finite_or_none(np.nanpercentile(by[c], 90, axis=0).tolist()),
                       "diverged": sum(1 for r in rows if r["controller"] == c and r["diverged"])}
-    ratio = by["proposed"] / by["ctc"]
+    ratio = by[controllers[-1]] / by[controllers[0]]
     summary["tracking_rms_ratio_median"] = _finite_or_none(np.nanmedian(ratio, axis=0).tolist())
     summary["proposed_better_on_every_joint_fraction"] = float(np.mean(np.all(ratio < 1, axis=1)))
     return summary
@@ -241,19 +244,20 @@ def _write_csv(path: Path, rows: list[dict], joints: list[str]) -> None:
             writer.writerow(values + [r["diverged"] or ""])
 
 
-def _figure(rows: list[dict], joints: list[str], n: int, robot: str, path: Path) -> None:
-    """Box plots of the tracking RMS per joint, CTC vs proposed, every scenario drawn as a dot."""
+def _figure(rows: list[dict], joints: list[str], n: int, robot: str, path: Path, controllers: list[str],
+            observer: str) -> None:
+    """Box plots of the tracking RMS per joint, one box per controller, every scenario drawn as a dot."""
     from ..plots import _pyplot
 
     plt = _pyplot()
     fig, axes = plt.subplots(1, len(joints), figsize=(2.2 * len(joints) + 1.5, 4.2), squeeze=False)
-    fig.suptitle(f"{robot}: tracking RMS over {n} random scenarios (TOSM observer)")
+    fig.suptitle(f"{robot}: tracking RMS over {n} random scenarios ({observer} observer)")
     rng = np.random.default_rng(0)  # jitter of the dots only
     for j, ax in enumerate(axes[0]):
-        data = [np.array([r["tracking_rms"][j] for r in rows if r["controller"] == c]) for c in CONTROLLERS]
+        data = [np.array([r["tracking_rms"][j] for r in rows if r["controller"] == c]) for c in controllers]
         data = [d[np.isfinite(d)] for d in data]
         ax.boxplot(data, widths=0.5, showfliers=False)
-        ax.set_xticks([1, 2], ["CTC", "proposed"])
+        ax.set_xticks(range(1, len(controllers) + 1), controllers)
         for k, d in enumerate(data, start=1):
             ax.plot(k + rng.uniform(-0.12, 0.12, len(d)), d, ".", alpha=0.5, ms=3)
         ax.set_title(joints[j], fontsize="small")

@@ -37,19 +37,16 @@ def config_for(robot: str | None = None, urdf: str | None = None, config: str | 
 def with_overrides(config: Config, duration: float | None = None, seed: int | None = None,
                    torque_limits: bool = False, rate_hz: float | None = None,
                    counts_per_revolution: int | None = None, noise: float | None = None,
-                   delay: int | None = None, engine: str | None = None) -> Config:
+                   delay: int | None = None) -> Config:
     """The config with the command line's overrides applied.
 
     ``rate_hz`` sets the sampling and control rate; the plant step becomes the
     largest step not above the config's that divides the new period.
-    ``counts_per_revolution``, ``noise`` [rad] and ``delay`` [samples] set the encoder;
-    ``engine`` the loop's engine (simulation.py).
+    ``counts_per_revolution``, ``noise`` [rad] and ``delay`` [samples] set the encoder.
     """
     simulation = {}
     if duration is not None:
         simulation["duration"] = duration
-    if engine is not None:
-        simulation["engine"] = engine
     if seed is not None:
         simulation["seed"] = seed
     if rate_hz is not None:
@@ -73,7 +70,8 @@ def with_overrides(config: Config, duration: float | None = None, seed: int | No
     return config
 
 
-def _check_names(names: Sequence[str], valid: Sequence[str], what: str) -> None:
+def check_names(names: Sequence[str], valid: Sequence[str], what: str) -> None:
+    """An InputError naming the first of ``names`` that is not one of ``valid``, and the valid ones."""
     for name in names:
         if name not in valid:
             raise InputError(f'unknown {what} "{name}"; valid {what}s are {list(valid)}')
@@ -98,8 +96,8 @@ def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "propo
     ``monitor`` (a live viewer) watches the run :func:`live_run` names, which
     then runs in this process while the others run in workers.
     """
-    _check_names(controllers, CONTROLLERS, "controller")
-    _check_names(observers, OBSERVERS, "observer")
+    check_names(controllers, CONTROLLERS, "controller")
+    check_names(observers, OBSERVERS, "observer")
     scenario = Scenario.from_config(config)  # fails early, in this process, on a bad robot or config
     scenario.controller(controllers[0])
     jobs = [Job(f"{c}_{o}", config, c, o) for c in controllers for o in observers]

@@ -1,0 +1,283 @@
+"""One engine: a scenario in a batch gives exactly its single run's numbers; the sweep built on batches."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from framework.config import load_config
+from framework.engine import BatchError
+from framework.log import SimulationLog
+from framework.metrics import tracking_metrics, velocity_metrics
+from framework.scenario import Scenario
+from framework.simulation import simulate_batch
+from framework.studies.sweep import draw, scenarios_for, sweep
+from framework.studies.track import config_for
+
+from .conftest import ROOT
+
+
+def _config(robot: str, duration: float, **sections):
+    path = ROOT / "robots" / f"{robot}.toml"
+    config = load_config(path) if path.is_file() else config_for(robot=robot)
+    sections = {**sections, "simulation": {**sections.get("simulation", {}), "duration": duration}}
+    return _replace(config, **sections)
+
+
+def _replace(config, **sections):
+    return dataclasses.replace(config, **{name: dataclasses.replace(getattr(config, name), **values)
+                                          for name, values in sections.items()})
+
+
+def _variants(config):
+    """Three scenarios of one robot: the config, and two with other gains, uncertainty and start."""
+    nv = Scenario.from_config(config).true_model.nv
+    second = _replace(config, controller={"kp": 1.3 * np.asarray(config.controller.kp).item(0)},
+                      initial_state={"position_error": tuple(0.02 * (-1) ** j for j in range(nv)), "velocity": 0.05},
+                      onn={"learning_rate": 1.5 * config.onn.learning_rate, "sliding_gain": 30.0},
+                      uncertainty={"velocity_sine_amplitude": 0.0, "load_disturbance": 0.0})  # fewer terms
+    tosm = config.observers.tosm
+    observers = ({"uncertainty_bound": 80.0} if tosm.k1 is None else  # other derived gains, or other given ones
+                 {"tosm": dataclasses.replace(tosm, k1=1.2 * tosm.k1, k2=0.9 * tosm.k2, k3=1.5 * tosm.k3)})
+    third = _replace(config, controller={"kd": 0.8 * np.asarray(config.controller.kd).item(0)},
+                     initial_state={"observer_velocity": 0.1}, observers=observers,
+                     uncertainty=_scaled_uncertainty(config, 1.4))
+    return [config, second, third]
+
+
+#: Uncertainty term attribute → config key (uncertainty.py, scenario.py).
+TERM_KEYS = {
+    "PositionQuadraticFriction": {"coefficients": "position_friction"},
+    "VelocitySineDisturbance": {"amplitude": "velocity_sine_amplitude"},
+    "ViscousCoulombFriction": {"viscous": "viscous_friction", "coulomb": "coulomb_friction"},
+    "LoadDisturbance": {"amplitude": "load_disturbance"},
+}
+
+
+def _scaled_uncertainty(config, factor):
+    """Explicit uncertainty coefficients, the robot-scaled defaults included, times ``factor``."""
+    values = {}
+    for term in Scenario.from_config(config).uncertainty.terms:
+        for attribute, key in TERM_KEYS[type(term).__name__].items():
+            values[key] = tuple(factor * float(x) for x in getattr(term, attribute))
+    return values
+
+
+def _scenarios(configs):
+    base = Scenario.from_config(configs[0])
+    return [Scenario(c, base.true_model, base.nominal_model) for c in configs]
+
+
+def _batch(scenarios, controller, observer="tosm", threads=1):
+    sim = scenarios[0].config.simulation
+    return simulate_batch([s.build(controller, observer) for s in scenarios], scenarios[0].trajectory,
+                          duration=sim.duration, control_period=sim.control_period, plant_step=sim.plant_step,
+                          threads=threads)
+
+
+def _assert_same(batched, log):
+    """Every logged series equal to the last bit, and the divergence the same."""
+    assert str(batched.diverged) == str(log.diverged)
+    for name in SimulationLog.array_names():
+        assert np.array_equal(getattr(batched, name), getattr(log, name), equal_nan=True), name
+    assert batched.meta.get("saturated_ticks") == log.meta.get("saturated_ticks")
+    assert batched.meta["faulty_samples"] == log.meta["faulty_samples"]
+
+
+PAPER_TOSM = load_config(ROOT / "robots" / "paper_2dof.toml").observers.tosm
+QUANTISED_NOISY = {"sensor": {"counts_per_revolution": 2 ** 16, "noise": 2.4e-5, "delay": 2}}
+FAULTS = {"sensor": {"stuck_start": 0.1, "stuck_duration": 0.05, "spike_time": 0.2, "spike": 0.01}}
+
+CASES = [
+    # robot, duration [s], controller, observer, section overrides: every observer, discretisation, sensor
+    # setting, both ONN structures and outputs, torque limits, continuous joints
+    ("paper_2dof", 0.5, "proposed", "tosm", {}),  # single network, torque output (the paper)
+    ("paper_2dof", 0.3, "ctc", "sosm", {}),
+    ("paper_2dof", 0.3, "ctc-z", "tosm", {}),
+    ("paper_2dof", 0.3, "proposed", "tosm", {"onn": {"structure": "per-joint", "output": "acceleration"}}),
+    ("paper_2dof", 0.3, "proposed", "tosm", {"onn": {"structure": "single", "output": "acceleration",
+                                                     "basis": "tensor", "order": 3}}),
+    ("paper_2dof", 0.3, "proposed", "tosm", {"observers": {"tosm": dataclasses.replace(
+        PAPER_TOSM, discretisation="euler", substeps=2)}}),
+    ("paper_2dof", 0.3, "proposed", "sosm", {"observers": {"sosm": dataclasses.replace(
+        load_config(ROOT / "robots" / "paper_2dof.toml").observers.sosm, discretisation="semi-implicit")}}),
+    ("paper_2dof", 0.3, "ctc", "fd", {"simulation": {"plant_step": 5e-5}}),  # two plant steps per tick
+    ("paper_2dof", 0.3, "ctc", "true", {}),
+    ("paper_2dof", 0.3, "ctc", "levant", {}),
+    ("paper_2dof", 0.3, "proposed", "tosm", FAULTS),
+    ("ur5", 0.2, "proposed", "tosm", {}),  # per-joint networks, acceleration output (the n-DOF default)
+    ("ur5", 0.2, "proposed", "sosm", QUANTISED_NOISY),
+    ("ur5", 0.2, "proposed", "tosm", {"onn": {"structure": "per-joint", "output": "torque", "learning_rate": 0.5}}),
+    ("ur5", 0.2, "ctc", "tosm", {"controller": {"torque_limits": True}}),
+    ("kinova", 0.1, "proposed", "tosm", QUANTISED_NOISY),  # continuous joints
+]
+
+
+@pytest.mark.parametrize("robot,duration,controller,observer,sections", CASES)
+def test_batched_scenarios_give_exactly_their_single_runs(robot, duration, controller, observer, sections):
+    configs = _variants(_config(robot, duration, **sections))
+    scenarios = _scenarios(configs)
+    for batched, scenario in zip(_batch(scenarios, controller, observer), scenarios):
+        _assert_same(batched, scenario.run(controller, observer))
+
+
+def test_batches_on_two_threads_give_exactly_the_single_runs():
+    scenarios = _scenarios(_variants(_config("ur5", 0.03)))
+    for batched, scenario in zip(_batch(scenarios, "proposed", threads=2), scenarios):
+        _assert_same(batched, scenario.run("proposed", "tosm"))
+
+
+def test_scenarios_with_their_own_models_batch_exactly():
+    """Each scenario's own mass-mismatch draw and payload: one Pinocchio call per scenario, the same numbers."""
+    config = _config("ur5", 0.05)
+    configs = [config, _replace(config, simulation={"seed": 1}),
+               _replace(config, uncertainty={"payload_mass": 1.5, "mass_mismatch": 0.2})]
+    scenarios = [Scenario.from_config(c) for c in configs]
+    assert scenarios[0].nominal_model.model != scenarios[1].nominal_model.model
+    for batched, scenario in zip(_batch(scenarios, "proposed"), scenarios):
+        _assert_same(batched, scenario.run("proposed", "tosm"))
+
+
+@pytest.mark.parametrize("robot", ["paper_2dof", "ur5", "panda"])
+def test_aba_in_parallel_equals_the_models_aba(robot):
+    """Both in Pinocchio's WORLD convention (RobotModel.forward_dynamics says why)."""
+    model = Scenario.from_config(_config(robot, 1.0)).true_model
+    rng = np.random.default_rng(3)
+    q = np.array([model.random_configuration(rng) for _ in range(50)])
+    v, tau = rng.uniform(-2, 2, (2, 50, model.nv))
+    batched = np.empty((50, model.nv))
+    pin.abaInParallel(1, pin.ModelPool(model.model, 1), q.T, v.T, tau.T, batched.T)
+    single = np.array([model.forward_dynamics(*row) for row in zip(q, v, tau)])
+    np.testing.assert_array_equal(batched, single)
+
+
+def test_a_diverging_scenario_stops_alone_and_names_the_joint_as_a_single_run_does():
+    config = _config("paper_2dof", 0.3)
+    unstable = _replace(config, controller={"kp": 1e6, "kd": 1e5})  # far beyond what 10 kHz sampling holds
+    scenarios = _scenarios([config, unstable])
+    stable, diverged = _batch(scenarios, "ctc")
+    single = scenarios[1].run("ctc", "tosm")
+    assert single.diverged is not None and stable.diverged is None
+    assert "on joint 'joint" in str(single.diverged)
+    _assert_same(diverged, single)
+    _assert_same(stable, scenarios[0].run("ctc", "tosm"))
+
+
+@pytest.mark.parametrize("change,observer,message", [
+    (lambda c: _replace(c, onn={"order": 4}), "tosm", "network differs in structure"),
+    (lambda c: _replace(c, observers={"tosm": dataclasses.replace(c.observers.tosm, substeps=2)}), "tosm",
+     "observer .* differs in kind or substeps"),
+    (lambda c: c, "sosm", "observer .* differs in kind or substeps"),
+])
+def test_scenarios_that_cannot_share_a_batch_are_refused_with_the_reason(change, observer, message):
+    config = _config("paper_2dof", 0.01)
+    first, second = _scenarios([config, change(config)])
+    runs = [first.build("proposed", "tosm"), second.build("proposed", observer)]
+    with pytest.raises(BatchError, match=message):
+        simulate_batch(runs, first.trajectory, duration=0.01, control_period=1e-4, plant_step=1e-4)
+
+
+# -- the sweep ---------------------------------------------------------------------
+
+
+def test_sweep_writes_one_row_per_scenario_and_controller(tmp_path):
+    config = _config("paper_2dof", 0.05)
+    result = sweep(config, 3, tmp_path, seed=7, threads=1, show_progress=False)
+    lines = (tmp_path / "sweep.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    assert len(lines) == 1 + 2 * 3
+    assert len(header) == 4 + 4 * 2 + 1  # ids and draws, 4 per-joint quantities × 2 joints, diverged
+    assert all(len(line.split(",")) == len(header) for line in lines[1:])
+    stored = json.loads((tmp_path / "sweep.json").read_text())
+    assert stored["n"] == 3 and len(stored["scenarios"]) == 6 == len(result["scenarios"])
+    assert {row["controller"] for row in stored["scenarios"]} == {"ctc", "proposed"}
+    assert all(len(row["tracking_rms"]) == 2 for row in stored["scenarios"])
+    assert (tmp_path / "sweep.png").stat().st_size > 0
+    for row in stored["scenarios"]:
+        assert 0.5 <= row["friction_scale"] <= 1.5 and 0.5 <= row["load_scale"] <= 1.5
+        assert all(abs(e) <= 0.05 for e in row["initial_error"])  # [rad]
+
+
+def test_sweep_is_determined_by_its_seed(tmp_path):
+    config = _config("paper_2dof", 0.05)
+    for name, seed in (("a", 11), ("b", 11), ("c", 12)):
+        sweep(config, 2, tmp_path / name, seed=seed, threads=1, show_progress=False)
+    csv = {name: (tmp_path / name / "sweep.csv").read_text() for name in "abc"}
+    assert csv["a"] == csv["b"]
+    assert csv["a"] != csv["c"]
+
+
+def test_sweep_scenarios_match_their_single_runs(tmp_path):
+    config = _config("ur5", 0.05)
+    result = sweep(config, 2, tmp_path, seed=5, threads=1, show_progress=False)
+    base = Scenario.from_config(config)
+    scenarios = scenarios_for(base, draw(2, 5, base.true_model.dof_kinds))
+    for row in result["scenarios"]:
+        log = scenarios[row["scenario"]].run(row["controller"], "tosm")
+        expected = tracking_metrics(log, config.simulation.metrics_start)["rms"]
+        assert row["tracking_rms"] == expected  # the same numbers, to the last bit
+
+
+def test_a_sweep_on_an_arm_with_continuous_joints(tmp_path):
+    """The Kinova Jaco 2 (`kinova`: continuous joints) sweeps as one batch per controller."""
+    config = config_for(robot="kinova")
+    result = sweep(config, 2, tmp_path, seed=1, duration=0.05, show_progress=False)
+    assert result["engine"] == "batch"
+    assert len(result["scenarios"]) == 4 and all(len(r["tracking_rms"]) == 6 for r in result["scenarios"])
+    assert all(r["diverged"] is None for r in result["scenarios"])
+
+
+def test_a_diverged_single_run_keeps_its_reference_rows_truncated_with_the_rest():
+    config = _replace(_config("paper_2dof", 0.3), controller={"kp": 1e6, "kd": 1e5})
+    log = Scenario.from_config(config).run("ctc", "tosm")
+    assert log.diverged is not None
+    rows = len(log.time)
+    assert all(len(getattr(log, name)) == rows for name in log.array_names())
+    np.testing.assert_array_equal(log.time, np.arange(rows) * config.simulation.control_period)
+
+
+def test_sweep_command_line(tmp_path, capsys):
+    from framework.cli import main
+
+    assert main(["sweep", "--robot", "ur5", "--n", "3", "--duration", "0.1", "--out", str(tmp_path)]) == 0
+    assert "median proposed / ctc" in capsys.readouterr().out
+    for name in ("sweep.csv", "sweep.json", "sweep.png"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+def test_the_issue_sweep_on_kinova_with_sosm_and_a_real_encoder_is_one_batch_equal_to_single_runs(tmp_path):
+    """Continuous joints, the SOSM observer, a quantised and noisy encoder: batches, the same numbers."""
+    config = config_for(robot="kinova")
+    config = _replace(config, sensor={"counts_per_revolution": 65536, "noise": 2.4e-5})
+    result = sweep(config, 3, tmp_path, seed=2, duration=0.05, show_progress=False, observer="sosm")
+    assert result["engine"] == "batch" and result["observer"] == "sosm"
+    base = Scenario.from_config(_replace(config, simulation={"duration": 0.05}))
+    scenarios = scenarios_for(base, draw(3, 2, base.true_model.dof_kinds))
+    for row in result["scenarios"]:
+        log = scenarios[row["scenario"]].run(row["controller"], "sosm")
+        assert row["tracking_rms"] == tracking_metrics(log, config.simulation.metrics_start)["rms"]
+        assert row["velocity_rms"] == velocity_metrics(log, config.simulation.metrics_start)["rms"]
+
+
+def test_a_divergence_survives_pickling_as_a_worker_process_returns_it():
+    import pickle
+
+    from framework.exceptions import SimulationDiverged
+
+    error = SimulationDiverged(2.5, "joint1", "velocity", 1e7)
+    copy = pickle.loads(pickle.dumps(error))
+    assert str(copy) == str(error) and (copy.time, copy.joint, copy.quantity, copy.value) == (2.5, "joint1",
+                                                                                                "velocity", 1e7)
+
+
+def test_levant_differentiator_tracks_the_paper_arm_without_the_model():
+    """The model-free observer on the paper's arm and gains (CTC, K_v = 100): stable, with its bound L from
+    the reference and the start's error transient (Scenario.motion_bound)."""
+    config = _config("paper_2dof", 3.0)
+    log = Scenario.from_config(config).run("ctc", "levant")
+    assert log.diverged is None
+    assert np.all(np.array(velocity_metrics(log, 1.0)["rms"]) < 1e-3)  # measured 2.0e-4, 2.2e-4 rad/s
