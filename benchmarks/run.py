@@ -25,6 +25,9 @@ Measures, in this one process, with time.perf_counter:
    tick, with 1 thread and with every CPU: with the TOSM observer and the
    ideal sensor, and with the SOSM observer and a quantised, noisy encoder.
 
+4. ``ControlLoop.step`` (the controller side alone: the proposed controller with the TOSM observer)
+   against its own Pinocchio calls, one ABA (the observer's) and one RNEA, in interleaved rounds.
+
 Every figure is the minimum over repeats (the least disturbed by other
 processes, which is what the code costs); medians are in the JSON too.
 Every ratio in the JSON is a number under a key containing ``ratio``, and no other key contains it.
@@ -249,6 +252,42 @@ def batch(name: str, size: int, quick: bool) -> dict:
     return results
 
 
+# -- 4. the controller side alone ------------------------------------------------------
+
+def control_loop(name: str, quick: bool) -> dict:
+    from framework import ControlLoop
+
+    loop = ControlLoop.from_config(ROBOTS / f"{name}.toml", controller="proposed", observer="tosm")
+    rng = np.random.default_rng(0)
+    model = loop.model
+    samples = [model.random_configuration(rng) for _ in range(64)]
+    calls = 2000 if quick else 10000
+    pin_model, data = model.model, model.model.createData()
+    v = np.zeros(model.nv)
+
+    def steps() -> float:
+        loop.reset(samples[0])
+        start = time.perf_counter()
+        for i in range(calls):
+            loop.step(samples[i % 64])
+        return (time.perf_counter() - start) / calls
+
+    def bare() -> float:
+        aba, rnea, world = pin.aba, pin.rnea, pin.Convention.WORLD
+        start = time.perf_counter()
+        for i in range(calls):
+            q = samples[i % 64]
+            aba(pin_model, data, q, v, v, world)
+            rnea(pin_model, data, q, v, v)
+        return (time.perf_counter() - start) / calls
+
+    steps()  # warm up
+    rounds = [(steps(), bare()) for _ in range(4 if quick else 10)]
+    step, calls_time = min(r[0] for r in rounds), min(r[1] for r in rounds)
+    return {"step_us": 1e6 * step, "bare_us": 1e6 * calls_time, "step_to_bare_ratio": step / calls_time,
+            "calls_timed": calls}
+
+
 # -- report ---------------------------------------------------------------------------
 
 def table(report: dict) -> str:
@@ -276,6 +315,10 @@ def table(report: dict) -> str:
                          f"{row['step_to_tick_parallel_calls_ratio']:>11.2f}")
     lines.append(f"   ('tick calls': the abaInParallel and rneaInParallel calls one batched tick makes; "
                  f"target ≤ {TARGET_BATCH_RATIO:g})")
+    lines += ["", "4. ControlLoop.step (proposed, TOSM) vs its own ABA + RNEA calls [µs]",
+              f"{'robot':<12}{'bare':>8}{'step':>8}{'step/bare':>11}"]
+    for name, row in report["control_loop"].items():
+        lines.append(f"{name:<12}{row['bare_us']:>8.2f}{row['step_us']:>8.2f}{row['step_to_bare_ratio']:>11.2f}")
     return "\n".join(lines)
 
 
@@ -285,12 +328,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, help="also write the numbers to this JSON file")
     args = parser.parse_args(argv)
     report = {"machine": machine(), "timing": "time.perf_counter; minimum over repeats (median in *_median)",
-              "quick": args.quick, "single_step": {}, "batch": {}}
+              "quick": args.quick, "single_step": {}, "batch": {}, "control_loop": {}}
     for name in ROBOT_NAMES:
         report["single_step"][name] = single_step(name, args.quick)
     size = 64 if args.quick else 256
     for name in ROBOT_NAMES:
         report["batch"][name] = batch(name, size, args.quick)
+    for name in ROBOT_NAMES:
+        report["control_loop"][name] = control_loop(name, args.quick)
     report["reproduction"] = reproduction(args.quick)
     print(table(report))
     if args.json:

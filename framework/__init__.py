@@ -10,6 +10,7 @@ them, for one scenario or a batch, :mod:`~framework.simulation`.
 """
 
 from .config import Config, load_config
+from .control_loop import ControlLoop
 from .engine import Run
 from .exceptions import ConfigError, FrameworkError, InputError, ModelError, SimulationDiverged
 from .model import RobotModel
@@ -20,6 +21,7 @@ __all__ = [
     "CONTROLLERS",
     "OBSERVERS",
     "Config",
+    "ControlLoop",
     "ConfigError",
     "FrameworkError",
     "InputError",

@@ -140,7 +140,8 @@ def pack(runs: Sequence[Run], *, control_period: float, plant_step: float, ticks
             run.controller.write(state, n, control_period)
         T[SF.X2, n] = run.initial_velocity if isinstance(run.observer, TrueVelocity) else run.observer_velocity
 
-    weights, psi, table, indices = _network_arrays(runs, nv) if not python_controller else _no_network(size)
+    weights, psi, table, indices = (network_arrays([run.controller for run in runs], nv) if not python_controller
+                                    else _no_network(size))
     delay = max(run.sensor.delay for run in runs)
     ideal = all(run.sensor.is_ideal for run in runs)
     block = min(NOISE_BLOCK, ticks + 1)
@@ -198,17 +199,18 @@ def _no_network(size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarr
     return np.zeros((size, 1, 1)), np.zeros((size, 1, 1)), np.zeros((size, 1, 1, 1)), np.zeros((1, 1), np.int64)
 
 
-def _network_arrays(runs: Sequence[Run], nv: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The networks' weights (each scenario's current W) and work arrays."""
-    controller = runs[0].controller
+def network_arrays(controllers: Sequence[Controller], nv: int) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                                         np.ndarray]:
+    """The networks' weights (each controller's current W) and work arrays, one row per controller."""
+    controller = controllers[0]
     if not isinstance(controller, OnnCompensatedController):
-        return _no_network(len(runs))
+        return _no_network(len(controllers))
     network = controller.network
     single = not isinstance(network, PerJointNetworks)
     m = controller.inputs_per_joint
     groups, inputs = (1, m * nv) if single else (nv, m)
-    weights = np.stack([run.controller.network.weights for run in runs])  # type: ignore[attr-defined]
-    psi = np.zeros((len(runs), network.basis.size, groups))
-    table = np.zeros((len(runs), network.basis.order + 1, groups, inputs))
+    weights = np.stack([c.network.weights for c in controllers])  # type: ignore[attr-defined]
+    psi = np.zeros((len(controllers), network.basis.size, groups))
+    table = np.zeros((len(controllers), network.basis.order + 1, groups, inputs))
     indices = np.ascontiguousarray(network.basis.indices, dtype=np.int64)
     return weights, psi, table, indices

@@ -84,3 +84,22 @@ def end_tick_ideal(S, G, a, R, k, indices, table, psi, W):
     if unbounded == 0:
         finish_tick(S, G, W, W, -1, 0, R, k, indices, table, psi, W)
     return unbounded
+
+
+@kernel
+def take_sample(S, G, f, q, R, k, indices, table, psi, W):
+    """The controller side's update for a new measurement q (scenario 0, framework/control_loop.py): the
+    sliding-mode observer's last internal step (f: its ABA), then q as the sample, the sampled observers,
+    y ← q, and the controller's front for row k of R. Returns the index of the first entry of q that is not
+    finite (nothing is changed then), or −1."""
+    for i in range(q.shape[0]):
+        if not (q[i] - q[i] == 0.0):  # NaN and ±inf
+            return i
+    sliding_mode_step(S, G, f)
+    for c in range(S.shape[2]):
+        S[SF.SAMPLE, 0, c] = q[c]
+    sampled_step(S, G)
+    for c in range(S.shape[2]):
+        S[SF.Y, 0, c] = q[c]
+    front(S, G, R, k, indices, table, psi, W)
+    return -1
