@@ -95,10 +95,11 @@ def _gamma_sweep(args: argparse.Namespace) -> int:
 
 
 def _track(args: argparse.Namespace) -> int:
-    from .studies.track import config_for, live_run, track, with_overrides
+    from .studies.track import config_for, live_run, track, with_overrides, with_plant
 
     config = with_overrides(config_for(args.robot, args.urdf, args.config), args.duration, args.seed,
                             args.torque_limits, args.rate, args.counts_per_rev, args.noise, args.delay)
+    config = with_plant(config, args.plant, args.plant_model, args.joint_map)
     controllers = args.controller.split(",")
     observers = args.observer.split(",")
     session = _viewer_session(args, config, f"track {config.name}: {live_run(controllers, observers)}")
@@ -282,6 +283,13 @@ def build_parser() -> argparse.ArgumentParser:
     track.add_argument("--duration", type=float, help="run length [s] (default: the config's, 10 s)")
     track.add_argument("--seed", type=int, help="seed of the uncertainty draw (default: the config's, 0)")
     _add_sensing_options(track)
+    plant = track.add_argument_group("plant (override the config's [plant])")
+    plant.add_argument("--plant", choices=("pinocchio", "mujoco"),
+                       help="the simulated robot: the framework's RK4 on Pinocchio (default) or MuJoCo")
+    plant.add_argument("--plant-model", metavar="FILE",
+                       help="MuJoCo: an MJCF or URDF of the plant, used as it is (default: the robot's URDF)")
+    plant.add_argument("--joint-map", metavar="A=B,...",
+                       help="MuJoCo: controller joint A is the plant model's joint B")
     _add_output_options(track, "results/track")
     _add_viewer_options(track, "the proposed controller (else the first one given) with the first observer")
     track.set_defaults(handler=_track)

@@ -181,6 +181,17 @@ class SensorSection:
 
 
 @dataclass(frozen=True)
+class PlantSection:
+    """The simulated robot's engine: the framework's own (RK4 on Pinocchio) or MuJoCo's."""
+
+    engine: str = "pinocchio"  # pinocchio | mujoco
+    model: str | None = None  # mujoco: an MJCF or URDF of the plant (relative to the config); default: the robot's URDF
+    joint_map: tuple[str, ...] = ()  # mujoco: "CONTROLLER_JOINT=PLANT_JOINT" entries for joints named differently
+    timestep: float | None = field(default=None, metadata=_positive())  # mujoco: its step [s]; default: plant_step
+    integrator: str | None = None  # mujoco: RK4 | Euler | implicit | implicitfast; default: RK4 (own model: its own)
+
+
+@dataclass(frozen=True)
 class Config:
     """A whole robot config."""
 
@@ -193,6 +204,7 @@ class Config:
     observers: ObserversSection = ObserversSection()
     uncertainty: UncertaintySection = UncertaintySection()
     sensor: SensorSection = SensorSection()
+    plant: PlantSection = PlantSection()
     name: str = ""
     path: Path | None = None  # the file it was read from
 

@@ -9,6 +9,7 @@ the uncertainty; the observer and controller get only the nominal model.
 from __future__ import annotations
 
 from collections.abc import Callable
+import dataclasses
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -37,6 +38,7 @@ from .controllers.onn_compensated import OUTPUTS
 from .onn import BASES, ChebyshevBasis, OrthogonalNeuralNetwork, PerJointNetworks
 from .robots import load_example_robot
 from .plant import Plant
+from .plants.mujoco import MujocoPlant
 from .sensor import PositionSensor
 from .engine import Run
 from .simulation import SimulationLog, simulate_batch
@@ -53,6 +55,7 @@ CONTROLLERS = ("ctc", "proposed", "ctc-z")
 OBSERVERS = ("tosm", "sosm", "levant", "fd", "true")
 STRUCTURES = ("single", "per-joint")
 TRAJECTORY_KINDS = ("auto", "sinusoid", "quintic", "csv")
+PLANT_ENGINES = ("pinocchio", "mujoco")
 
 #: Levant's bound L = LEVANT_SAFETY × (max |q⃛_d| + |e⃛(0)|) + the bound on |φ̇| (Scenario.motion_bound).
 LEVANT_SAFETY = 3.0
@@ -111,6 +114,13 @@ class Scenario:
         """
         model = load_robot(config)
         section = config.uncertainty
+        if config.plant.model is not None:
+            # A plant model of its own: the synthetic uncertainty describes the framework's plant, so only
+            # what the config states explicitly is kept (its None defaults become zero).
+            section = dataclasses.replace(section, **{f.name: 0.0 for f in dataclasses.fields(section)
+                                                      if getattr(section, f.name) is None
+                                                      and f.name != "payload_offset"})
+            config = dataclasses.replace(config, uncertainty=section)
         payload = section.payload_mass
         if payload is None:
             # "The last link" of a branched tree (a humanoid torso with two hands) is one finger
@@ -345,6 +355,50 @@ class Scenario:
         limits = self.true_model.effort_limits
         return np.where((limits > 0) & np.isfinite(limits), limits, np.inf)
 
+    def plant_engine(self) -> str:
+        """``[plant] engine``, checked."""
+        engine = self.config.plant.engine
+        if engine not in PLANT_ENGINES:
+            raise ConfigError(f'plant engine "{engine}" is not one of {list(PLANT_ENGINES)}', file=self.config.path,
+                              key="plant.engine")
+        return engine
+
+    def mujoco_plant(self, sensor: PositionSensor | None = None) -> MujocoPlant:
+        """The MuJoCo plant the config describes: its ``[plant] model``, or the robot's own URDF with the true
+        model's inertias and the synthetic uncertainty (framework/plants/mujoco.py)."""
+        from .plants.mujoco import MujocoPlant, parse_joint_map
+
+        section, sim = self.config.plant, self.config.simulation
+        joint_map = parse_joint_map(",".join(section.joint_map))
+        options = dict(control_period=sim.control_period, joint_map=joint_map, sensor=sensor,
+                       integrator=section.integrator)
+        if section.model is not None:
+            base = self.config.path.parent if self.config.path else Path.cwd()
+            return MujocoPlant.from_file(base / section.model, self.nominal_model, timestep=section.timestep,
+                                         uncertainty=self.uncertainty, **options)
+        return MujocoPlant.from_robot(self.true_model, self.nominal_model, uncertainty=self.uncertainty,
+                                      timestep=section.timestep or sim.plant_step, **options)
+
+    def _run_on_mujoco(self, controller: str, observer: str, progress: Callable[[int], None] | None,
+                       monitor: Callable[[float, np.ndarray, np.ndarray], None] | None) -> SimulationLog:
+        from .control_loop import ControlLoop
+        from .simulation import simulate_on
+
+        if observer == "true":
+            raise ConfigError("the true-velocity observer reads the framework's own plant; on MuJoCo use tosm, "
+                              "sosm, levant or fd", file=self.config.path, key="plant.engine")
+        run = self.build(controller, observer)
+        plant = self.mujoco_plant(run.sensor)
+        loop = ControlLoop(self.nominal_model, run.observer, run.controller,
+                           control_period=self.config.simulation.control_period, trajectory=self.trajectory,
+                           torque_limit=run.torque_limit)
+        log = simulate_on(plant, loop, duration=self.config.simulation.duration,
+                          initial_position=run.initial_position, initial_velocity=run.initial_velocity,
+                          observer_velocity=run.observer_velocity, progress=progress, monitor=monitor)
+        if plant.notes:
+            log.meta["notes"] = plant.notes
+        return log
+
     # -- running -----------------------------------------------------------
     def build(self, controller: str, observer: str) -> Run:
         """The named controller and observer (CONTROLLERS, OBSERVERS) with this scenario's plant, sensor and
@@ -360,8 +414,13 @@ class Scenario:
 
     def run(self, controller: str, observer: str, progress: Callable[[int], None] | None = None,
             monitor: Callable[[float, np.ndarray, np.ndarray], None] | None = None) -> SimulationLog:
-        """Simulate the named controller fed by the named observer (``monitor``: see ``simulate``)."""
+        """Simulate the named controller fed by the named observer (``monitor``: see ``simulate``), on the
+        config's plant (``[plant] engine``)."""
         sim = self.config.simulation
+        if self.plant_engine() == "mujoco":
+            log = self._run_on_mujoco(controller, observer, progress, monitor)
+            log.meta.update(controller=controller, observer=observer, robot=self.config.name)
+            return log
         log = simulate_batch([self.build(controller, observer)], self.trajectory, duration=sim.duration,
                              control_period=sim.control_period, plant_step=sim.plant_step, progress=progress,
                              monitor=monitor)[0]

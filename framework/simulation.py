@@ -321,3 +321,55 @@ def _python_observer(observer: Observer, state: Any, control_period: float) -> C
         else:
             store(observer.update(C[SF.Y, 0].copy(), T[SF.TAU, 0].copy(), control_period))
     return update
+
+
+def simulate_on(plant: Any, loop: Any, *, duration: float, initial_position: np.ndarray,
+                initial_velocity: np.ndarray, observer_velocity: np.ndarray | None = None,
+                progress: Progress | None = None, monitor: Monitor | None = None) -> SimulationLog:
+    """Run a :class:`~framework.control_loop.ControlLoop` against any plant backend
+    (framework/plants/: ``reset``, ``step``, ``measure``) and log it as :func:`simulate` does.
+
+    The loop is the one a user's own driver would run: per tick, the
+    plant's measurement goes to ``loop.step`` and the torque back to the
+    plant for one control period. A plant whose state leaves the bound ends
+    the log there, with the divergence named.
+    """
+    model, dt = loop.model, loop.control_period
+    ticks = tick_count(duration, dt)
+    times = np.arange(ticks) * dt
+    reference = loop.trajectory.sample(times)
+    reference_q = model.configurations(reference.position)
+    series = {name: np.full((ticks, model.nq if name in ("position", "measured_position") else model.nv), np.nan)
+              for name in ("position", "velocity", "measured_position", "velocity_estimate", "uncertainty_estimate",
+                           "torque", "tracking_error")}
+    plant.reset(initial_position, initial_velocity)
+    measured = plant.measure()
+    loop.reset(measured, observer_velocity)
+    report_every = max(1, ticks // 200)
+    diverged, rows = None, ticks
+    for k in range(ticks):
+        q = plant.position
+        tau = loop.step(measured)
+        estimate = loop.estimate
+        for name, value in (("position", q), ("velocity", plant.velocity), ("measured_position", measured),
+                            ("velocity_estimate", estimate.velocity), ("uncertainty_estimate", estimate.uncertainty),
+                            ("torque", tau), ("tracking_error", model.difference(q, reference_q[k]))):
+            series[name][k] = value
+        if monitor is not None:
+            monitor(times[k], q, reference_q[k])
+        try:
+            plant.step(tau)
+        except SimulationDiverged as error:
+            diverged, rows = error, k + 1
+            break
+        measured = plant.measure()
+        if progress is not None and (k + 1) % report_every == 0:
+            progress(report_every)
+    log = SimulationLog(times[:rows].copy(), series["position"][:rows], series["velocity"][:rows],
+                        reference_q[:rows].copy(), reference.velocity[:rows].copy(),
+                        series["measured_position"][:rows], series["velocity_estimate"][:rows],
+                        series["uncertainty_estimate"][:rows], series["torque"][:rows],
+                        series["tracking_error"][:rows], model.joint_names, diverged)
+    log.meta.update(engine=f"ControlLoop on {type(plant).__name__}", saturated_ticks=loop.saturated_ticks.tolist(),
+                    faulty_samples=0)
+    return log

@@ -8,14 +8,13 @@ from ..dynamics import Dynamics
 from ..engine import joint_layout, write_joints
 from ..exceptions import DIVERGENCE_BOUND
 from ..kernels import plant as plant_kernels
-from ..kernels import sensor as sensor_kernels
 from ..kernels.jit import entry_point
 from ..layout import GF, SF, State
 from ..log import check_finite
 from ..plant import Plant
 from ..sensor import PositionSensor
 from ..simulation import substeps_per_tick
-from .plant import PlantBackend
+from .plant import PlantBackend, Sampler
 
 
 class PinocchioPlant(PlantBackend):
@@ -37,15 +36,13 @@ class PinocchioPlant(PlantBackend):
         self.joint_names = plant.model.dof_names
         joint_layout(plant.model)  # refuses joints the kernels cannot integrate
         self.state = State(1, plant.model.nq, plant.model.nv)
-        self._readings = np.zeros((1, self.sensor.delay + 1, plant.model.nq))
-        self._noise = np.zeros((1, 4096, plant.model.nv))
+        self.sampler = Sampler(self.sensor, plant.model)
         S, G = self.state.arrays
         self._aba = Dynamics([plant.model]).forward(self.state.C[SF.QS], self.state.T[SF.VS], self.state.T[SF.TE])
         a = self._aba()
         self._stage = entry_point(plant_kernels.rk4_stage, S, G, a, 0, 0.0)
         self._last = entry_point(plant_kernels.rk4_last_stage, S, G, a, 0.0)
         self._begin = entry_point(plant_kernels.rk4_begin, S, G, 0.0)
-        self._samples = 0
 
     def reset(self, position: np.ndarray, velocity: np.ndarray) -> None:
         state = self.state
@@ -53,12 +50,10 @@ class PinocchioPlant(PlantBackend):
         state.I[GF.ALIVE] = 1
         write_joints(state, 0, self.model)
         self.plant.write(state, 0)
-        self.sensor.reset()
-        self.sensor.write(state, 0)
+        self.sampler.reset()
         state.P[SF.PLANT_STEP, 0], state.P[SF.CONTROL_PERIOD, 0] = self.plant_step, self.control_period
         state.C[SF.Q, 0], state.T[SF.V, 0] = position, velocity
         self._time = 0.0
-        self._samples = 0
 
     def step(self, torque: np.ndarray) -> None:
         S, G = self.state.arrays
@@ -77,14 +72,7 @@ class PinocchioPlant(PlantBackend):
             check_finite(t, q, v, self.model.dof_names, self.model.configuration_names)
 
     def measure(self) -> np.ndarray:
-        if self.sensor.is_ideal:
-            return self.position
-        i, row = self._samples, self._samples % self._noise.shape[1]
-        if row == 0 and self.sensor.has_noise:
-            self._noise[0] = self.sensor.noise_draws(self._noise.shape[1])
-        sensor_kernels.sample(*self.state.arrays, self._readings, self._noise, i, row)
-        self._samples += 1
-        return self.state.C[SF.SAMPLE, 0].copy()
+        return self.sampler.sample(self.state.C[SF.Q, 0], self.control_period)
 
     @property
     def position(self) -> np.ndarray:

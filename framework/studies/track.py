@@ -70,6 +70,28 @@ def with_overrides(config: Config, duration: float | None = None, seed: int | No
     return config
 
 
+def with_plant(config: Config, engine: str | None = None, model: str | None = None,
+               joint_map: str | None = None) -> Config:
+    """The config with the command line's plant: ``--plant``, ``--plant-model`` (a path as given, made
+    absolute: the config's own ``[plant] model`` is relative to the config file) and ``--joint-map``."""
+    from ..scenario import PLANT_ENGINES
+
+    changes: dict = {}
+    if engine is not None:
+        check_names([engine], PLANT_ENGINES, "plant")
+        changes["engine"] = engine
+    if model is not None:
+        changes["model"] = str(Path(model).resolve())
+        changes.setdefault("engine", "mujoco")
+    if joint_map is not None:
+        from ..plants.mujoco import parse_joint_map
+
+        changes["joint_map"] = tuple(f"{a}={b}" for a, b in parse_joint_map(joint_map).items())
+    if (model is not None or joint_map is not None) and changes.get("engine", config.plant.engine) != "mujoco":
+        raise InputError("--plant-model and --joint-map describe a MuJoCo plant: use them with --plant mujoco")
+    return dataclasses.replace(config, plant=dataclasses.replace(config.plant, **changes)) if changes else config
+
+
 def check_names(names: Sequence[str], valid: Sequence[str], what: str) -> None:
     """An InputError naming the first of ``names`` that is not one of ``valid``, and the valid ones."""
     for name in names:
