@@ -32,9 +32,9 @@ def _positive(**meta):
 class RobotSection:
     """Which robot: a URDF file (relative to the config file) or an example-robot-data name."""
 
-    urdf: str | None = None
-    example_robot_data: str | None = None
-    package_dirs: tuple[str, ...] = ()
+    urdf: str | None = None  # the robot's URDF, relative to the config file (give this or example_robot_data)
+    example_robot_data: str | None = None  # an example-robot-data name (python -m framework list-robots)
+    package_dirs: tuple[str, ...] = ()  # where package:// mesh paths resolve (the viewer only)
     locked_joints: tuple[str, ...] = ()  # held at zero and removed (grippers, mimic joints)
 
 
@@ -46,7 +46,7 @@ class SimulationSection:
     plant_step: float = field(default=1e-4, metadata=_positive())  # RK4 step [s]
     control_period: float = field(default=1e-4, metadata=_positive())  # sampling = control [s]
     metrics_start: float = 1.0  # metrics use t ≥ this [s]
-    seed: int = 0
+    seed: int = 0  # seeds the mass-mismatch draw and the sensor noise
 
 
 @dataclass(frozen=True)
@@ -70,7 +70,7 @@ class TrajectorySection:
     Every kind is checked against the URDF's position limits.
     """
 
-    kind: str = "auto"
+    kind: str = "auto"  # auto (derived from the joint limits) | sinusoid | quintic | csv
     amplitude: PerJoint | None = None  # [rad or m]
     angular_frequency: PerJoint | None = None  # ω [rad/s]
     phase: PerJoint = 0.0  # [rad]
@@ -99,7 +99,7 @@ class OnnSection:
     basis: str = "tensor"  # diagonal (the paper's, eq. 13) | tensor | total-degree
     order: int = field(default=3, metadata=_positive())  # highest Chebyshev order n (paper: 10)
     learning_rate: float = field(default=4.0, metadata=_positive())  # η (paper: 0.5 with torque output)
-    sliding_gain: PerJoint = field(default=100.0, metadata=_positive())  # Γ [1/s] (README, n-DOF defaults)
+    sliding_gain: PerJoint = field(default=100.0, metadata=_positive())  # Γ [1/s] (docs/robots.md: the n-DOF defaults)
     error_range: float = field(default=1.0, metadata=_positive())  # e scaled from [−r, r] [rad]
     error_rate_range: float = field(default=1.0, metadata=_positive())  # ė from [−r, r] [rad/s]
     reference_velocity_input: bool = True  # also feed q̇_d,j (scaled by its peak along the reference)
@@ -107,21 +107,21 @@ class OnnSection:
 
 @dataclass(frozen=True)
 class TosmSection:
-    """TOSM observer gains (NOTES item 2); None: derived from the robot."""
+    """TOSM observer gains (docs/paper.md: the reading of eq. 5); unset: derived from the bound L."""
 
-    k1: PerJoint | None = field(default=None, metadata=_positive())
-    k2: PerJoint | None = field(default=None, metadata=_positive())
-    k3: PerJoint | None = field(default=None, metadata=_positive())
+    k1: PerJoint | None = field(default=None, metadata=_positive())  # on |e1|^(2/3) [rad^(1/3)/s]; unset: 2 L^(1/3)
+    k2: PerJoint | None = field(default=None, metadata=_positive())  # on |e1|^(1/3) [rad^(2/3)/s²]; unset: 2.12 L^(2/3)
+    k3: PerJoint | None = field(default=None, metadata=_positive())  # on sign(e1) [rad/s³]; unset: 1.1 L
     discretisation: str = "taylor"  # taylor | euler | semi-implicit (observers/sliding_mode.py)
     substeps: int = field(default=1, metadata=_positive())  # internal steps per sample
 
 
 @dataclass(frozen=True)
 class SosmSection:
-    """SOSM (super-twisting) observer gains (NOTES item 3); None: derived."""
+    """SOSM (super-twisting) observer gains (docs/paper.md); unset: derived from the bound L."""
 
-    k1: PerJoint | None = field(default=None, metadata=_positive())
-    k2: PerJoint | None = field(default=None, metadata=_positive())
+    k1: PerJoint | None = field(default=None, metadata=_positive())  # on |e1|^(1/2) [rad^(1/2)/s]; unset: 1.5 √L
+    k2: PerJoint | None = field(default=None, metadata=_positive())  # on sign(e1) [rad/s²]; unset: 1.1 L
     discretisation: str = "taylor"  # taylor | euler | semi-implicit
     substeps: int = field(default=1, metadata=_positive())  # internal steps per sample
 
@@ -137,7 +137,7 @@ class FiniteDifferenceSection:
 class ObserversSection:
     """Gains of every observer."""
 
-    uncertainty_bound: float | None = field(default=None, metadata=_positive())  # L [rad/s³]
+    uncertainty_bound: float | None = field(default=None, metadata=_positive())  # L [rad/s³]; unset: 3 × max |φ̇| along the reference
     tosm: TosmSection = TosmSection()
     sosm: SosmSection = SosmSection()
     finite_difference: FiniteDifferenceSection = FiniteDifferenceSection()
@@ -155,14 +155,14 @@ class UncertaintySection:
     position_friction: PerJoint = 0.0  # paper's F_f = c q² [N·m/rad²]
     velocity_sine_amplitude: PerJoint = 0.0  # paper's τ_c = A sin(ω q̇) [N·m]
     velocity_sine_frequency: PerJoint = 2.0  # ω [s/rad]
-    viscous_friction: PerJoint | None = None  # b [N·m·s/rad]
-    coulomb_friction: PerJoint | None = None  # F_c [N·m]
+    viscous_friction: PerJoint | None = None  # b [N·m·s/rad]; unset: 5 % of the torque scale at the peak speed
+    coulomb_friction: PerJoint | None = None  # F_c [N·m]; unset: 5 % of the joint's torque scale
     coulomb_smoothing: float = field(default=0.01, metadata=_positive())  # ε of tanh(q̇/ε) [rad/s]
-    load_disturbance: PerJoint | None = None  # amplitude of A sin(ω t + φ_j) [N·m]
+    load_disturbance: PerJoint | None = None  # amplitude of A sin(ω t + φ_j) [N·m]; unset: 5 % of the torque scale
     load_disturbance_frequency: float = 2.0  # ω [rad/s]
-    payload_mass: float | None = None  # point mass on the last link [kg]
+    payload_mass: float | None = None  # point mass on the last link [kg]; unset: 5 % of the robot's mass
     payload_offset: tuple[float, ...] | None = None  # in the last joint's frame [m]; None: that body's CoM
-    mass_mismatch: float | None = None  # δ: controller's masses/inertias × U(1 − δ, 1 + δ), seeded
+    mass_mismatch: float | None = None  # δ: controller's masses/inertias × U(1 − δ, 1 + δ), seeded; unset: 0.1
 
 
 @dataclass(frozen=True)
@@ -205,7 +205,7 @@ class Config:
     uncertainty: UncertaintySection = UncertaintySection()
     sensor: SensorSection = SensorSection()
     plant: PlantSection = PlantSection()
-    name: str = ""
+    name: str = ""  # the robot's name in outputs; default: the file's stem
     path: Path | None = None  # the file it was read from
 
 

@@ -1,7 +1,7 @@
 """Chebyshev orthogonal neural network (ONN), section IV–V of the paper.
 
 The network maps an input X ∈ R^m, scaled onto [−1, 1] (eq. 17 as
-corrected in NOTES item 4, and clipped), to outputs y = Wᵀ Ψ(X) (eq. 21).
+corrected: the printed offset is wrong; see docs/paper.md) and clipped, to outputs y = Wᵀ Ψ(X) (eq. 21).
 Each hidden node is a product of one-dimensional Chebyshev polynomials of
 the first kind, Ψ_i(X) = Π_k T_{α_ik}(x_k) (eq. 13), where the multi-index
 α_i says which order each input takes. Three choices of the node set:

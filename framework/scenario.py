@@ -62,12 +62,12 @@ LEVANT_SAFETY = 3.0
 
 
 def tosm_gains_from_bound(bound: float) -> tuple[float, float, float]:
-    """Levant's balanced non-recursive gains for a bound L [rad/s³] (NOTES, last section)."""
+    """Levant's balanced non-recursive gains for a bound L [rad/s³] (docs/paper.md)."""
     return 2.0 * bound ** (1 / 3), 2.12 * bound ** (2 / 3), 1.1 * bound
 
 
 def sosm_gains_from_bound(bound: float) -> tuple[float, float]:
-    """Davila-Fridman-Levant super-twisting gains k1 = 1.5 √L, k2 = 1.1 L (NOTES item 3)."""
+    """Davila-Fridman-Levant super-twisting gains k1 = 1.5 √L, k2 = 1.1 L (docs/paper.md)."""
     return 1.5 * np.sqrt(bound), 1.1 * bound
 
 

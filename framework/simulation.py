@@ -370,6 +370,7 @@ def simulate_on(plant: Any, loop: Any, *, duration: float, initial_position: np.
                         series["measured_position"][:rows], series["velocity_estimate"][:rows],
                         series["uncertainty_estimate"][:rows], series["torque"][:rows],
                         series["tracking_error"][:rows], model.joint_names, diverged)
+    sampler = getattr(plant, "sampler", None)
     log.meta.update(engine=f"ControlLoop on {type(plant).__name__}", saturated_ticks=loop.saturated_ticks.tolist(),
-                    faulty_samples=0)
+                    faulty_samples=int(sampler.state.I[GF.FAULTY, 0]) if sampler is not None else 0)
     return log

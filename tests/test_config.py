@@ -65,3 +65,15 @@ def test_control_period_must_be_whole_multiple_of_plant_step(period, step):
 def test_whole_multiples_are_accepted():
     assert substeps_per_tick(1e-3, 1e-4) == 10
     assert substeps_per_tick(1e-4, 1e-4) == 1
+
+
+def test_the_config_reference_page_is_current():
+    """docs/config.md is generated from the config dataclasses: regenerate it with
+    python -m framework.config_reference > docs/config.md."""
+    from framework.config_reference import markdown
+
+    from .conftest import ROOT
+
+    assert (ROOT / "docs" / "config.md").read_text() == markdown() + "\n"
+    for key in ("`mass_mismatch`", "## [plant]", "## [observers.tosm]", "`joint_map`"):
+        assert key in markdown()

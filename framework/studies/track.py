@@ -138,6 +138,8 @@ def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "propo
         "uncertainty_bound": scenario.uncertainty_bound.tolist(),
         "diverged": diverged_runs(logs),
         "engines": engines_used(logs),
+        "plant": config.plant.engine,
+        "notes": sorted({note for log in logs.values() for note in log.meta.get("notes", [])}),
         "settings": settings_of(config),
     }
     if config.controller.torque_limits:
