@@ -9,20 +9,19 @@ simulator runs: MuJoCo steps itself, the ControlLoop turns positions into torque
 """
 
 import argparse
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from framework import ControlLoop
+from framework.resources import ROBOTS_DIR, URDF_DIR
 
-ROOT = Path(__file__).resolve().parents[1]
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 parser.add_argument("--duration", type=float, default=2.0, help="run length [s]")
 args = parser.parse_args()
 
-loop = ControlLoop.from_config(ROOT / "robots" / "ur5.toml", controller="proposed", observer="fd")
-model = mujoco.MjModel.from_xml_path(str(ROOT / "urdf" / "ur5_mujoco_plant.xml"))
+loop = ControlLoop.from_config(ROBOTS_DIR / "ur5.toml", controller="proposed", observer="fd")
+model = mujoco.MjModel.from_xml_path(str(URDF_DIR / "ur5_mujoco_plant.xml"))
 data = mujoco.MjData(model)
 # The plant's joints are joint1..joint6, in the controller's order.
 dofs = [model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"joint{i}")] for i in range(1, 7)]

@@ -191,6 +191,7 @@ def test_torque_limits_saturate_and_are_counted(tmp_path, capsys):
 
 # -- 12: determinism --------------------------------------------------------------
 
+@pytest.mark.slow
 def test_same_seed_byte_identical_metrics_different_seed_different_draw(tmp_path, capsys):
     args = ["track", "--robot", "ur5", "--duration", "0.2", "--controller", "ctc"]
     for name, seed in (("a", "3"), ("b", "3"), ("c", "4")):

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.slow  # every observer × controller at two rates and two sensors
+
 from framework.config import load_config
 from framework.metrics import tracking_metrics, velocity_metrics
 from framework.scenario import Scenario

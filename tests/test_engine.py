@@ -249,7 +249,7 @@ def test_sweep_command_line(tmp_path, capsys):
         assert (tmp_path / name).stat().st_size > 0
 
 
-def test_the_issue_sweep_on_kinova_with_sosm_and_a_real_encoder_is_one_batch_equal_to_single_runs(tmp_path):
+def test_a_kinova_sweep_with_sosm_and_a_real_encoder_is_one_batch_equal_to_single_runs(tmp_path):
     """Continuous joints, the SOSM observer, a quantised and noisy encoder: batches, the same numbers."""
     config = config_for(robot="kinova")
     config = _replace(config, sensor={"counts_per_revolution": 65536, "noise": 2.4e-5})

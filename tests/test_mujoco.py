@@ -34,6 +34,7 @@ def _config(robot: str, exact: bool):
     return config
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("robot", ["paper_2dof", "ur5", "panda"])
 @pytest.mark.parametrize("exact,tolerance", [(True, 0.02), (False, 0.05)])
 def test_the_same_urdf_tracks_alike_on_mujoco_and_on_the_framework_plant(robot, exact, tolerance):
@@ -60,10 +61,12 @@ def test_a_plant_model_of_its_own_runs_with_a_joint_map_and_reports_per_joint():
     assert log.diverged is None and len(velocity_metrics(log, 0.0)["rms"]) == 6
 
 
-def _track(*arguments, tmp_path):
-    return subprocess.run([sys.executable, "-m", "framework", "track", "--robot", "ur5", "--duration", "0.01",
-                           "--controller", "ctc", "--out", str(tmp_path / "out"), *arguments],
-                          capture_output=True, text=True, timeout=300)
+def _track(*arguments, tmp_path, capsys):
+    from framework.cli import main
+
+    code = main(["track", "--robot", "ur5", "--duration", "0.01", "--controller", "ctc", "--out",
+                 str(tmp_path / "out"), "--workers", "1", *arguments])
+    return code, capsys.readouterr().err
 
 
 FREE_BODY = """<mujoco><worldbody><body name="b"><freejoint name="float"/><geom size="0.1"/></body></worldbody></mujoco>"""
@@ -81,16 +84,15 @@ PAPER_MJCF = """<mujoco><worldbody><body name="l1"><joint name="joint1" axis="0 
     (None, ["--plant", "mujoco", "--joint-map", "elbow_joint"], "expected CONTROLLER_JOINT=PLANT_JOINT"),
     (None, ["--plant-model", "missing.xml"], "plant model file not found"),
 ])
-def test_bad_plant_input_exits_2_naming_the_file_or_joint(tmp_path, write, arguments, message):
+def test_bad_plant_input_exits_2_naming_the_file_or_joint(tmp_path, capsys, write, arguments, message):
     import re
 
     file = ""
     if write:
         file = tmp_path / write[0]
         file.write_text(write[1])
-    result = _track(*[a.format(file=file) for a in arguments], tmp_path=tmp_path)
-    assert result.returncode == 2, result.stderr
-    assert re.search(message, result.stderr) and "Traceback" not in result.stderr, result.stderr
+    code, err = _track(*[a.format(file=file) for a in arguments], tmp_path=tmp_path, capsys=capsys)
+    assert code == 2 and re.search(message, err), err
 
 
 def test_without_mujoco_installed_the_plant_says_how_to_install_it(monkeypatch):
@@ -111,6 +113,7 @@ def test_without_mujoco_installed_the_plant_says_how_to_install_it(monkeypatch):
         plant_module._mujoco()
 
 
+@pytest.mark.slow
 def test_the_mujoco_loop_demo_runs():
     result = subprocess.run([sys.executable, str(ROOT / "demos" / "mujoco_loop.py"), "--duration", "0.2"],
                             capture_output=True, text=True, timeout=300)

@@ -9,6 +9,8 @@ import pytest
 
 from framework.cli import main
 
+pytestmark = pytest.mark.slow  # one full reproduction (four 20 s runs at 10 kHz)
+
 
 @pytest.fixture(scope="module")
 def reproduction(tmp_path_factory):

@@ -427,6 +427,7 @@ def test_bad_viewer_options_fail_before_simulating(args, message, tmp_path, caps
 
 # -- a real browser -----------------------------------------------------------------
 
+@pytest.mark.browser
 def test_live_page_shows_the_robot_and_follows_frames(server, browser, paper, ur5):
     for robot, name in ((paper, "link2_1"), (ur5, "forearm_link_0")):
         models = load_viewer_models(robot)
@@ -450,6 +451,7 @@ def test_live_page_shows_the_robot_and_follows_frames(server, browser, paper, ur
         assert _differing(shown, moved) > 0.001, robot.source.name  # and it moves with the frames
 
 
+@pytest.mark.browser
 def test_html_replay_opens_offline_and_shows_the_run(browser, paper, tmp_path):
     recording = Recording()
     for t, q, qd in _ticks(paper, 2.0, dt=1 / 30):

@@ -14,9 +14,10 @@ from pathlib import Path
 from ..config import Config, load_config
 from ..metrics import tracking_metrics, velocity_metrics
 from ..plots import decimate, tracking_error_figure, velocity_error_figure, velocity_figure
+from ..resources import ROBOTS_DIR
 from .runner import Job, Monitor, diverged_runs, engines_used, run_jobs, write_results
 
-PAPER_CONFIG = Path(__file__).resolve().parents[2] / "robots" / "paper_2dof.toml"
+PAPER_CONFIG = ROBOTS_DIR / "paper_2dof.toml"
 
 #: The run a monitor (live viewer) watches: the paper's proposed loop.
 LIVE_RUN = "proposed_tosm"

@@ -10,12 +10,11 @@ from pathlib import Path
 from ..config import Config, RobotSection, from_dict, load_config
 from ..exceptions import InputError
 from ..metrics import tracking_metrics, velocity_metrics
+from ..resources import ROBOTS_DIR
 from ..plots import decimate, torque_figure, tracking_error_figure, velocity_error_figure
 from ..scenario import CONTROLLERS, OBSERVERS, Scenario
 from .reproduce import settings_of
 from .runner import Job, Monitor, diverged_runs, engines_used, run_jobs, write_results
-
-ROBOTS_DIR = Path(__file__).resolve().parents[2] / "robots"
 
 
 def config_for(robot: str | None = None, urdf: str | None = None, config: str | None = None) -> Config:

@@ -1,0 +1,362 @@
+"""Command line: ``python -m framework <command>`` (also installed as ``framework``).
+
+Exit codes: 0 success, 2 bad input (file, config key, value, name),
+3 a run diverged, 1 any other framework error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from .exceptions import FrameworkError, InputError
+
+EPILOG = "exit codes: 0 success, 1 other framework error, 2 bad input, 3 a run diverged"
+
+
+def _format_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    widths = [max(len(str(x)) for x in column) for column in zip(header, *rows)]
+    lines = ["  ".join(str(x).ljust(w) for x, w in zip(header, widths))]
+    lines.append("  ".join("-" * w for w in widths))
+    lines += ["  ".join(str(x).ljust(w) for x, w in zip(row, widths)) for row in rows]
+    return "\n".join(lines)
+
+
+def _exit_code(metrics: dict) -> int:
+    """3 (and a message per run) if any run diverged, else 0."""
+    for label, message in metrics["diverged"].items():
+        print(f"error: run {label}: {message}", file=sys.stderr)
+    return 3 if metrics["diverged"] else 0
+
+
+def _viewer_session(args: argparse.Namespace, config, title: str):
+    """The live view and/or replay the viewer options ask for (None if none); started before any run."""
+    live = args.viz or args.zmq_url is not None
+    if args.realtime_factor is not None and not live:
+        raise InputError("--realtime-factor paces the live view; add --viz")
+    if not live and args.html is None:
+        return None
+    from .scenario import load_robot
+    from .viz import ViewerSession
+
+    factor = 1.0 if args.realtime_factor is None else args.realtime_factor
+    return ViewerSession(load_robot(config), live=live, zmq_url=args.zmq_url, realtime_factor=factor,
+                         html=args.html, title=title)
+
+
+def _add_sensing_options(parser: argparse.ArgumentParser) -> None:
+    sensing = parser.add_argument_group("sensing (override the config's [simulation] and [sensor])")
+    sensing.add_argument("--rate", type=float, metavar="HZ", help="sampling and control rate [Hz]")
+    sensing.add_argument("--counts-per-rev", type=int, metavar="N", help="encoder counts per revolution")
+    sensing.add_argument("--noise", type=float, metavar="RAD", help="encoder noise standard deviation [rad]")
+    sensing.add_argument("--delay", type=int, metavar="SAMPLES", help="measurement delay [samples]")
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from .config import load_config
+    from .studies.reproduce import LIVE_RUN, PAPER_CONFIG, reproduce
+
+    config_path = Path(args.config) if args.config else PAPER_CONFIG
+    session = _viewer_session(args, load_config(config_path), f"reproduce: {LIVE_RUN}")
+    try:
+        metrics = reproduce(Path(args.out), config_path, duration=args.duration,
+                            workers=args.workers, monitor=session.monitor if session else None)
+    finally:
+        if session:
+            session.close()
+    joints = metrics["joints"]
+    rows = []
+    for label, key in (("CTC (TOSM)", "ctc"), ("proposed (TOSM)", "proposed")):
+        rows.append([f"tracking rms [rad] {label}"] + [f"{x:.4g}" for x in metrics["tracking"][key]["rms"]])
+    for label, key in (("TOSM", "tosm"), ("SOSM", "sosm")):
+        v = metrics["velocity"][key]
+        rows.append([f"velocity rms [rad/s] {label}"] + [f"{x:.4g}" for x in v["rms"]])
+        rows.append([f"chattering [rad/s] {label}"] + [f"{x:.4g}" for x in v["chattering"]])
+    print(_format_table(["metric (t ≥ %g s)" % metrics["settings"]["simulation"]["metrics_start"]] + joints, rows))
+    print(f"wrote {args.out}/metrics.json, velocity.png, velocity_error.png, tracking_error.png "
+          "and one .npz per run")
+    return _exit_code(metrics)
+
+
+def _gamma_sweep(args: argparse.Namespace) -> int:
+    from .studies.gamma_sweep import gamma_sweep
+
+    gammas = [float(x) for x in args.values.split(",")]
+    rows = gamma_sweep(Path(args.out), gammas, workers=args.workers)
+    table = [[("—" if r["gamma"] is None else f"{r['gamma']:g}"), r["controller"]]
+             + [f"{x:.4g}" for x in r["rms"]] + [" ".join(f"{x:.3f}" for x in r["ratio_to_ctc"])]
+             for r in rows]
+    print(_format_table(["Γ [1/s]", "controller", "rms joint1 [rad]", "rms joint2 [rad]", "ratio to CTC"],
+                        table))
+    print(f"wrote {args.out}/gamma_sweep.json")
+    return 0
+
+
+def _track(args: argparse.Namespace) -> int:
+    from .studies.track import config_for, live_run, track, with_overrides, with_plant
+
+    config = with_overrides(config_for(args.robot, args.urdf, args.config), args.duration, args.seed,
+                            args.torque_limits, args.rate, args.counts_per_rev, args.noise, args.delay)
+    config = with_plant(config, args.plant, args.plant_model, args.joint_map)
+    controllers = args.controller.split(",")
+    observers = args.observer.split(",")
+    session = _viewer_session(args, config, f"track {config.name}: {live_run(controllers, observers)}")
+    try:
+        metrics = track(config, Path(args.out), controllers, observers, workers=args.workers,
+                        monitor=session.monitor if session else None)
+    finally:
+        if session:
+            session.close()
+    joints = metrics["joints"]
+    rows = []
+    for c in controllers:
+        for o in observers:
+            label = f"{c}_{o}"
+            rows.append([f"{c} + {o}", "tracking rms [rad]"] + [f"{x:.3g}" for x in metrics["tracking"][label]["rms"]])
+            rows.append([f"{c} + {o}", "velocity rms [rad/s]"] + [f"{x:.3g}" for x in metrics["velocity"][label]["rms"]])
+            if "saturation" in metrics:
+                rows.append([f"{c} + {o}", "saturated [% ticks]"]
+                            + [f"{100 * x:.3g}" for x in metrics["saturation"][label]["fraction"]])
+    print(_format_table(["run", "metric"] + list(joints), rows))
+    print(f"wrote {args.out}/metrics.json, tracking_error.png, velocity_error.png, torque.png and one .npz per run")
+    return _exit_code(metrics)
+
+
+def _check_defaults(args: argparse.Namespace) -> int:
+    from .studies.check_defaults import check_defaults
+
+    robots = args.robots.split(",") if args.robots else _known_robots()
+    rows = check_defaults(robots, Path(args.out), duration=args.duration, workers=args.workers)
+    table = [[r["robot"], len(r["joints"]), f"{max(r['ctc_rms']):.3g}", f"{r['worst_ratio']:.3f}",
+              "yes" if r["worst_ratio"] <= 1 and not r["diverged"] else "NO"] for r in rows]
+    print(_format_table(["robot", "joints", "CTC rms, worst joint [rad]", "proposed/CTC, worst joint",
+                         "proposed ≤ CTC on every joint"], table))
+    print(f"wrote {args.out}/check_defaults.json")
+    return 3 if any(r["diverged"] for r in rows) else 0
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from .studies.sweep import sweep
+    from .studies.track import config_for
+
+    from .exceptions import InputError
+    from .scenario import CONTROLLERS, OBSERVERS
+    from .studies.track import check_names, with_overrides
+
+    config = with_overrides(config_for(args.robot, args.urdf, args.config), None, None, False, args.rate,
+                            args.counts_per_rev, args.noise, args.delay)
+    controllers = [c.strip() for c in args.controller.split(",")]
+    check_names(controllers, CONTROLLERS, "controller")
+    check_names([args.observer], OBSERVERS, "observer")
+    if len(controllers) < 2:
+        raise InputError(f"--controller needs at least two controllers to compare, got {controllers}")
+    result = sweep(config, args.n, Path(args.out), seed=args.seed, duration=args.duration, threads=args.threads,
+                   controllers=controllers, observer=args.observer)
+    summary, joints = result["summary"], result["joints"]
+    rows = [[f"median tracking rms [rad] {c}"] + [f"{x:.3g}" for x in summary[c]["tracking_rms_median"]]
+            for c in controllers]
+    first, last = controllers[0], controllers[-1]
+    rows.append([f"median {last} / {first}"] + [f"{x:.3f}" for x in summary["tracking_rms_ratio_median"]])
+    print(_format_table([f"{args.n} scenarios"] + list(joints), rows))
+    print(f"{last} better than {first} on every joint in "
+          f"{100 * summary['proposed_better_on_every_joint_fraction']:.0f} % of the scenarios (engine: "
+          f"{result['engine']})")
+    print(f"wrote {args.out}/sweep.csv, sweep.json and sweep.png")
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from .config import load_config
+    from .studies.compare import compare
+
+    configs = [load_config(path) for path in args.config]
+    rows = compare(configs, Path(args.out), duration=args.duration, workers=args.workers)
+    table = [[r["robot"], f"{r['rate_hz'] // 1000} kHz", r["sensing"], r["observer"], r["controller"],
+              f"{max(r['velocity_rms']):.3g}", f"{max(r['tracking_rms']):.3g}"] for r in rows]
+    print(_format_table(["robot", "rate", "sensing", "observer", "controller", "velocity rms (worst joint)",
+                         "tracking rms (worst joint)"], table))
+    figures = ", ".join(f"compare_{config.name}.png" for config in configs)
+    print(f"wrote {args.out}/compare.json and {figures}")
+    diverged = [r for r in rows if r["diverged"]]
+    for r in diverged:
+        print(f"error: {r['robot']} {r['rate_hz']} Hz {r['sensing']} {r['observer']} {r['controller']}: "
+              f"{r['diverged']}", file=sys.stderr)
+    return 3 if diverged else 0
+
+
+def _view(args: argparse.Namespace) -> int:
+    from .scenario import load_robot
+    from .studies.track import config_for
+    from .viz import show_model
+
+    show_model(load_robot(config_for(args.robot, args.urdf, args.config)), zmq_url=args.zmq_url,
+               wait=not args.no_wait, html=args.html)
+    return 0
+
+
+def _add_viewer_options(parser: argparse.ArgumentParser, watched: str) -> None:
+    group = parser.add_argument_group(
+        "live view and replay", f"The run shown and recorded is {watched}; it runs in this process while "
+                                "the others run in worker processes.")
+    group.add_argument("--viz", action="store_true",
+                       help="show the run live in meshcat (starts a server and prints the URL to open)")
+    group.add_argument("--zmq-url", metavar="URL",
+                       help="use the meshcat server at this ZeroMQ address, e.g. tcp://127.0.0.1:6000 "
+                            "(implies --viz)")
+    group.add_argument("--realtime-factor", type=float, metavar="X",
+                       help="simulated seconds per wall-clock second of the live run (default: 1; "
+                            "0: as fast as possible)")
+    group.add_argument("--html", metavar="FILE",
+                       help="write a standalone HTML replay of the run (opens offline in a browser)")
+
+
+def _known_robots() -> list[str]:
+    """example-robot-data arms that load as they are, and those a robots/NAME.toml makes load."""
+    from .robots import fixed_base_robots
+    from .studies.track import ROBOTS_DIR
+
+    configured = {p.stem for p in ROBOTS_DIR.glob("*.toml") if p.stem != "paper_2dof"}
+    return sorted(set(fixed_base_robots()) | configured)
+
+
+def _list_robots(args: argparse.Namespace) -> int:
+    from .studies.track import ROBOTS_DIR
+
+    for name in _known_robots():
+        note = f"  (robots/{name}.toml)" if (ROBOTS_DIR / f"{name}.toml").is_file() else ""
+        print(f"{name}{note}")
+    return 0
+
+
+def _add_output_options(parser: argparse.ArgumentParser, default_out: str) -> None:
+    parser.add_argument("--out", default=default_out, help="output directory (default: %(default)s)")
+    parser.add_argument("--workers", type=int, help="processes to use (default: all cores)")
+
+
+def _add_robot_source(parser: argparse.ArgumentParser) -> None:
+    source = parser.add_mutually_exclusive_group(required=True)
+    source.add_argument("--robot", help="example-robot-data name (see list-robots); uses robots/NAME.toml if present")
+    source.add_argument("--urdf", help="a URDF file")
+    source.add_argument("--config", help="a robot config (TOML)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="framework",
+        description="CTC + Chebyshev ONN + TOSM observer for robot manipulators (Pinocchio).",
+        epilog=EPILOG,
+    )
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    reproduce = commands.add_parser(
+        "reproduce", help="reproduce the paper's simulation (Figs. 4-5, metrics.json)", epilog=EPILOG,
+        description="Run CTC and the proposed controller with the TOSM and SOSM observers on the "
+                    "paper's 2-DOF arm and write metrics.json, velocity.png, velocity_error.png, "
+                    "tracking_error.png and the time series of every run.")
+    reproduce.add_argument("--out", default="results/reproduce", help="output directory (default: %(default)s)")
+    reproduce.add_argument("--config", help="robot config (default: robots/paper_2dof.toml)")
+    reproduce.add_argument("--duration", type=float, help="override the run length [s]")
+    reproduce.add_argument("--workers", type=int, help="processes to use (default: all cores)")
+    _add_viewer_options(reproduce, "the proposed controller with the TOSM observer (proposed_tosm)")
+    reproduce.set_defaults(handler=_reproduce)
+
+    sweep = commands.add_parser("gamma-sweep", help="tracking error of the proposed controller against Γ",
+                                epilog=EPILOG)
+    sweep.add_argument("--values", default="0.1,1,5,20,50,100,200,500", help="comma-separated Γ values [1/s]")
+    _add_output_options(sweep, "results/gamma_sweep")
+    sweep.set_defaults(handler=_gamma_sweep)
+
+    track = commands.add_parser(
+        "track", help="track a reference on any fixed-base robot", epilog=EPILOG,
+        description="Run the controllers with the observers on a robot (default: CTC and the proposed "
+                    "controller with the TOSM observer, under the robot-scaled default uncertainty) and "
+                    "write metrics.json, plots and time series.")
+    _add_robot_source(track)
+    track.add_argument("--controller", default="ctc,proposed",
+                       help="ctc, proposed, ctc-z (CTC minus M ẑ), or several comma-separated (default: %(default)s)")
+    track.add_argument("--torque-limits", action="store_true",
+                       help="saturate the torque at the URDF's effort limits and report how often")
+    track.add_argument("--observer", default="tosm", help="tosm, sosm, levant, fd, true, or several comma-separated (default: %(default)s)")
+    track.add_argument("--duration", type=float, help="run length [s] (default: the config's, 10 s)")
+    track.add_argument("--seed", type=int, help="seed of the uncertainty draw (default: the config's, 0)")
+    _add_sensing_options(track)
+    plant = track.add_argument_group("plant (override the config's [plant])")
+    plant.add_argument("--plant", choices=("pinocchio", "mujoco"),
+                       help="the simulated robot: the framework's RK4 on Pinocchio (default) or MuJoCo")
+    plant.add_argument("--plant-model", metavar="FILE",
+                       help="MuJoCo: an MJCF or URDF of the plant, used as it is (default: the robot's URDF)")
+    plant.add_argument("--joint-map", metavar="A=B,...",
+                       help="MuJoCo: controller joint A is the plant model's joint B")
+    _add_output_options(track, "results/track")
+    _add_viewer_options(track, "the proposed controller (else the first one given) with the first observer")
+    track.set_defaults(handler=_track)
+
+    view = commands.add_parser(
+        "view", help="show a robot in meshcat at its neutral configuration", epilog=EPILOG,
+        description="Load a robot's URDF visuals into meshcat at the neutral configuration, print the URL "
+                    "and keep serving until Ctrl-C (to check a URDF before simulating it).")
+    _add_robot_source(view)
+    view.add_argument("--zmq-url", metavar="URL", help="use this meshcat server instead of starting one "
+                                                        "(the command then returns at once)")
+    view.add_argument("--html", metavar="FILE", help="also write the scene as a standalone HTML file")
+    view.add_argument("--no-wait", action="store_true", help="return after loading instead of serving until Ctrl-C")
+    view.set_defaults(handler=_view)
+
+    check = commands.add_parser(
+        "check-defaults", help="CTC against the proposed controller on every arm, with the n-DOF defaults",
+        epilog=EPILOG)
+    check.add_argument("--robots", help="comma-separated names (default: every robot list-robots shows)")
+    check.add_argument("--duration", type=float, default=5.0, help="run length [s] (default: %(default)s)")
+    _add_output_options(check, "results/check_defaults")
+    check.set_defaults(handler=_check_defaults)
+
+    sweep = commands.add_parser(
+        "sweep", help="Monte-Carlo study over the config's uncertainty, batched", epilog=EPILOG,
+        description="Draw N scenarios (friction and load scaled in [0.5, 1.5], initial errors within "
+                    "±0.05 rad), run the controllers on all of them in lockstep, in batches "
+                    "(pin.abaInParallel / rneaInParallel), and write per-scenario metrics and their distribution.")
+    _add_robot_source(sweep)
+    sweep.add_argument("--n", type=int, required=True, help="number of scenarios")
+    sweep.add_argument("--seed", type=int, default=0, help="seed of the draws (default: %(default)s)")
+    sweep.add_argument("--duration", type=float, help="run length [s] (default: the config's)")
+    sweep.add_argument("--threads", type=int, help="OpenMP threads of the batched calls (default: 1)")
+    sweep.add_argument("--controller", default="ctc,proposed",
+                       help="controllers to compare, comma-separated; ratios are last / first (default: %(default)s)")
+    sweep.add_argument("--observer", default="tosm", help="the observer feeding them (default: %(default)s)")
+    _add_sensing_options(sweep)
+    sweep.add_argument("--out", default="results/sweep", help="output directory (default: %(default)s)")
+    sweep.set_defaults(handler=_sweep)
+
+    compare = commands.add_parser(
+        "compare", help="observers × controllers at 1 and 10 kHz, ideal and quantised sensing", epilog=EPILOG,
+        description="For each config: TOSM, SOSM, finite difference and true velocity feeding CTC, CTC + ẑ "
+                    "and the proposed controller, at 1 kHz and 10 kHz, with ideal and quantised sensing; "
+                    "writes compare.json and one figure per robot.")
+    compare.add_argument("--config", action="append", required=True, help="robot config (repeat for several)")
+    compare.add_argument("--duration", type=float, help="run length [s] (default: each config's)")
+    _add_output_options(compare, "results/compare")
+    compare.set_defaults(handler=_compare)
+
+    listing = commands.add_parser("list-robots", help="example-robot-data robots that load as fixed-base arms")
+    listing.set_defaults(handler=_list_robots)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    try:
+        return args.handler(args)
+    except FrameworkError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return err.exit_code
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,317 @@
+"""Robot configs: ``robots/*.toml`` read with :mod:`tomllib` into frozen dataclasses.
+
+Every table and key is checked: an unknown key, a wrong type, a missing
+required value or a non-positive gain is a :class:`ConfigError` naming the
+file and the dotted key. Per-joint values may be given as one number (the
+same for every joint) or as a list with one entry per joint; their length is
+checked against the robot when the run is built. Values left out take the
+defaults below; ``None`` means "derive it from the robot" where a derivation
+exists (see ``defaults.py``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Union
+
+from .exceptions import ConfigError
+
+PerJoint = Union[float, tuple[float, ...]]
+
+
+def _positive(**meta):
+    return {"positive": True, **meta}
+
+
+@dataclass(frozen=True)
+class RobotSection:
+    """Which robot: a URDF file (relative to the config file) or an example-robot-data name."""
+
+    urdf: str | None = None  # the robot's URDF, relative to the config file (give this or example_robot_data)
+    example_robot_data: str | None = None  # an example-robot-data name (python -m framework list-robots)
+    package_dirs: tuple[str, ...] = ()  # where package:// mesh paths resolve (the viewer only)
+    locked_joints: tuple[str, ...] = ()  # held at zero and removed (grippers, mimic joints)
+
+
+@dataclass(frozen=True)
+class SimulationSection:
+    """Time discretisation and run length."""
+
+    duration: float = field(default=10.0, metadata=_positive())  # [s]
+    plant_step: float = field(default=1e-4, metadata=_positive())  # RK4 step [s]
+    control_period: float = field(default=1e-4, metadata=_positive())  # sampling = control [s]
+    metrics_start: float = 1.0  # metrics use t ≥ this [s]
+    seed: int = 0  # seeds the mass-mismatch draw and the sensor noise
+
+
+@dataclass(frozen=True)
+class InitialStateSection:
+    """State at t = 0, relative to the reference."""
+
+    position_error: PerJoint = 0.0  # q(0) = q_d(0) ⊕ this [rad or m]
+    velocity: PerJoint = 0.0  # q̇(0) [rad/s or m/s]
+    observer_velocity: PerJoint = 0.0  # initial velocity estimate [rad/s]; x̂1(0) = y(0), ẑ(0) = 0
+
+
+@dataclass(frozen=True)
+class TrajectorySection:
+    """Reference motion in joint coordinates.
+
+    ``auto``: derived from the URDF limits (defaults.reference_motion);
+    ``sinusoid``: θ = offset + r(t) amplitude sin(ω t + phase), r a start-up ramp;
+    ``quintic``: rest-to-rest quintic segments through ``via_points``;
+    ``csv``: samples of θ(t) in ``file`` (header ``time,<joint names>``),
+    joined by a C² piecewise quintic.
+    Every kind is checked against the URDF's position limits.
+    """
+
+    kind: str = "auto"  # auto (derived from the joint limits) | sinusoid | quintic | csv
+    amplitude: PerJoint | None = None  # [rad or m]
+    angular_frequency: PerJoint | None = None  # ω [rad/s]
+    phase: PerJoint = 0.0  # [rad]
+    offset: PerJoint = 0.0  # [rad or m]
+    ramp_time: float = 0.0  # [s]
+    via_points: tuple[tuple[float, ...], ...] | None = None  # one row per point [rad or m]
+    segment_time: float = field(default=2.0, metadata=_positive())  # [s]
+    file: str | None = None  # CSV of θ(t), relative to the config file
+
+
+@dataclass(frozen=True)
+class ControllerSection:
+    """Computed-torque gains."""
+
+    kp: PerJoint = field(default=225.0, metadata=_positive())  # K_e [1/s²] (ω_n = 15 rad/s)
+    kd: PerJoint = field(default=30.0, metadata=_positive())  # K_v [1/s] (critically damped)
+    torque_limits: bool = False  # saturate τ at the URDF's effort limits (and count it)
+
+
+@dataclass(frozen=True)
+class OnnSection:
+    """The Chebyshev ONN of the proposed controller."""
+
+    structure: str = "per-joint"  # single (all joints' e, ė; the paper) | per-joint (e_j, ė_j)
+    output: str = "acceleration"  # torque (the paper's eq. 15) | acceleration (added to a_ref)
+    basis: str = "tensor"  # diagonal (the paper's, eq. 13) | tensor | total-degree
+    order: int = field(default=3, metadata=_positive())  # highest Chebyshev order n (paper: 10)
+    learning_rate: float = field(default=4.0, metadata=_positive())  # η (paper: 0.5 with torque output)
+    sliding_gain: PerJoint = field(default=100.0, metadata=_positive())  # Γ [1/s] (docs/robots.md: the n-DOF defaults)
+    error_range: float = field(default=1.0, metadata=_positive())  # e scaled from [−r, r] [rad]
+    error_rate_range: float = field(default=1.0, metadata=_positive())  # ė from [−r, r] [rad/s]
+    reference_velocity_input: bool = True  # also feed q̇_d,j (scaled by its peak along the reference)
+
+
+@dataclass(frozen=True)
+class TosmSection:
+    """TOSM observer gains (docs/paper.md: the reading of eq. 5); unset: derived from the bound L."""
+
+    k1: PerJoint | None = field(default=None, metadata=_positive())  # on |e1|^(2/3) [rad^(1/3)/s]; unset: 2 L^(1/3)
+    k2: PerJoint | None = field(default=None, metadata=_positive())  # on |e1|^(1/3) [rad^(2/3)/s²]; unset: 2.12 L^(2/3)
+    k3: PerJoint | None = field(default=None, metadata=_positive())  # on sign(e1) [rad/s³]; unset: 1.1 L
+    discretisation: str = "taylor"  # taylor | euler | semi-implicit (observers/sliding_mode.py)
+    substeps: int = field(default=1, metadata=_positive())  # internal steps per sample
+
+
+@dataclass(frozen=True)
+class SosmSection:
+    """SOSM (super-twisting) observer gains (docs/paper.md); unset: derived from the bound L."""
+
+    k1: PerJoint | None = field(default=None, metadata=_positive())  # on |e1|^(1/2) [rad^(1/2)/s]; unset: 1.5 √L
+    k2: PerJoint | None = field(default=None, metadata=_positive())  # on sign(e1) [rad/s²]; unset: 1.1 L
+    discretisation: str = "taylor"  # taylor | euler | semi-implicit
+    substeps: int = field(default=1, metadata=_positive())  # internal steps per sample
+
+
+@dataclass(frozen=True)
+class FiniteDifferenceSection:
+    """Finite-difference baseline."""
+
+    cutoff_frequency: float = field(default=50.0, metadata=_positive())  # low-pass f_c [Hz]
+
+
+@dataclass(frozen=True)
+class ObserversSection:
+    """Gains of every observer."""
+
+    uncertainty_bound: float | None = field(default=None, metadata=_positive())  # L [rad/s³]; unset: 3 × max |φ̇| along the reference
+    tosm: TosmSection = TosmSection()
+    sosm: SosmSection = SosmSection()
+    finite_difference: FiniteDifferenceSection = FiniteDifferenceSection()
+
+
+@dataclass(frozen=True)
+class UncertaintySection:
+    """What the plant adds and the controller does not know; 0 switches a term off.
+
+    None (the default) means the robot-scaled default of ``scenario.py``:
+    5 % of each joint's torque scale for friction and load, a payload of
+    5 % of the robot's mass, and masses and inertias mis-scaled by up to ±10 %.
+    """
+
+    position_friction: PerJoint = 0.0  # paper's F_f = c q² [N·m/rad²]
+    velocity_sine_amplitude: PerJoint = 0.0  # paper's τ_c = A sin(ω q̇) [N·m]
+    velocity_sine_frequency: PerJoint = 2.0  # ω [s/rad]
+    viscous_friction: PerJoint | None = None  # b [N·m·s/rad]; unset: 5 % of the torque scale at the peak speed
+    coulomb_friction: PerJoint | None = None  # F_c [N·m]; unset: 5 % of the joint's torque scale
+    coulomb_smoothing: float = field(default=0.01, metadata=_positive())  # ε of tanh(q̇/ε) [rad/s]
+    load_disturbance: PerJoint | None = None  # amplitude of A sin(ω t + φ_j) [N·m]; unset: 5 % of the torque scale
+    load_disturbance_frequency: float = 2.0  # ω [rad/s]
+    payload_mass: float | None = None  # point mass on the last link [kg]; unset: 5 % of the robot's mass
+    payload_offset: tuple[float, ...] | None = None  # in the last joint's frame [m]; None: that body's CoM
+    mass_mismatch: float | None = None  # δ: controller's masses/inertias × U(1 − δ, 1 + δ), seeded; unset: 0.1
+
+
+@dataclass(frozen=True)
+class SensorSection:
+    """Encoder model and measurement faults (the ideal encoder if none is set)."""
+
+    counts_per_revolution: int | None = field(default=None, metadata=_positive())  # revolute joints
+    linear_resolution: float | None = field(default=None, metadata=_positive())  # prismatic joints [m]
+    noise: PerJoint = 0.0  # standard deviation of additive noise [rad or m]
+    delay: int = 0  # transport delay [samples]
+
+    stuck_start: float | None = None  # the reading freezes from this time [s]
+    stuck_duration: float = 0.0  # for this long [s]
+    spike_time: float | None = None  # a one-sample outlier at this time [s]
+    spike: PerJoint = 0.0  # added to each joint coordinate [rad or m]
+
+
+@dataclass(frozen=True)
+class PlantSection:
+    """The simulated robot's engine: the framework's own (RK4 on Pinocchio) or MuJoCo's."""
+
+    engine: str = "pinocchio"  # pinocchio | mujoco
+    model: str | None = None  # mujoco: an MJCF or URDF of the plant (relative to the config); default: the robot's URDF
+    joint_map: tuple[str, ...] = ()  # mujoco: "CONTROLLER_JOINT=PLANT_JOINT" entries for joints named differently
+    timestep: float | None = field(default=None, metadata=_positive())  # mujoco: its step [s]; default: plant_step
+    integrator: str | None = None  # mujoco: RK4 | Euler | implicit | implicitfast; default: RK4 (own model: its own)
+
+
+@dataclass(frozen=True)
+class Config:
+    """A whole robot config."""
+
+    robot: RobotSection = RobotSection()
+    simulation: SimulationSection = SimulationSection()
+    initial_state: InitialStateSection = InitialStateSection()
+    trajectory: TrajectorySection = TrajectorySection()
+    controller: ControllerSection = ControllerSection()
+    onn: OnnSection = OnnSection()
+    observers: ObserversSection = ObserversSection()
+    uncertainty: UncertaintySection = UncertaintySection()
+    sensor: SensorSection = SensorSection()
+    plant: PlantSection = PlantSection()
+    name: str = ""  # the robot's name in outputs; default: the file's stem
+    path: Path | None = None  # the file it was read from
+
+
+# -- reading ----------------------------------------------------------------
+
+def load_config(path: str | Path) -> Config:
+    """Read and check a robot config file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError("config file not found", file=path)
+    try:
+        with path.open("rb") as stream:
+            table = tomllib.load(stream)
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"not valid TOML: {err}", file=path) from None
+    config = from_dict(table, file=path)
+    return dataclasses.replace(config, name=config.name or path.stem, path=path.resolve())
+
+
+def from_dict(table: dict[str, Any], *, file: object = "<dict>") -> Config:
+    """Build a Config from nested dicts (as TOML gives them), checking everything."""
+    return _build(Config, table, file, prefix="", exclude=("path",))
+
+
+def _build(cls, table: Any, file, prefix: str, exclude: tuple[str, ...] = ()):
+    if not isinstance(table, dict):
+        raise ConfigError(f"expected a table, got {type(table).__name__}", file=file, key=prefix.rstrip("."))
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.name not in exclude}
+    unknown = sorted(set(table) - set(fields))
+    if unknown:
+        where = prefix.rstrip(".") or "top level"
+        raise ConfigError(
+            f"unknown key(s) {unknown} in [{where}]; valid keys are {sorted(fields)}",
+            file=file, key=prefix + unknown[0],
+        )
+    values = {}
+    for name, value in table.items():
+        key = prefix + name
+        hint = hints[name]
+        if dataclasses.is_dataclass(hint):
+            values[name] = _build(hint, value, file, key + ".")
+            continue
+        converted = _coerce(value, hint, key, file)
+        if fields[name].metadata.get("positive") and converted is not None:
+            numbers = converted if isinstance(converted, tuple) else (converted,)
+            if not all(x > 0 for x in numbers):
+                raise ConfigError(f"must be positive, got {value!r}", file=file, key=key)
+        values[name] = converted
+    return cls(**values)
+
+
+def _coerce(value: Any, hint: Any, key: str, file):
+    """Check ``value`` against a type hint; return it converted (lists → tuples, ints → floats)."""
+    options = typing.get_args(hint) if typing.get_origin(hint) in (Union, types.UnionType) else (hint,)
+    for option in options:
+        ok, converted = _try(value, option)
+        if ok:
+            return converted
+    raise ConfigError(f"expected {_describe(hint)}, got {value!r}", file=file, key=key)
+
+
+def _try(value: Any, option: Any) -> tuple[bool, Any]:
+    if option is type(None):
+        return False, None  # TOML has no null; None is only ever a default
+    if option is float:
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            return True, float(value)
+        return False, None
+    if option is str and isinstance(value, str):
+        return True, value
+    if option in (int, str, bool):
+        ok = isinstance(value, option) and not (option is int and isinstance(value, bool))
+        return ok, value
+    if typing.get_origin(option) is tuple:
+        (item,) = typing.get_args(option)[:1]
+        if not isinstance(value, list) or not value:
+            return False, None
+        items = [_try(v, item) for v in value]
+        if all(ok for ok, _ in items):
+            return True, tuple(v for _, v in items)
+        return False, None
+    raise TypeError(f"unsupported config type {option}")
+
+
+def _describe(hint: Any) -> str:
+    names = {float: "a number", int: "an integer", str: "a string", bool: "true or false"}
+    options = typing.get_args(hint) if typing.get_origin(hint) in (Union, types.UnionType) else (hint,)
+    parts = []
+    for option in options:
+        if option is type(None):
+            continue
+        if typing.get_origin(option) is tuple:
+            item = typing.get_args(option)[0]
+            inner = "lists of numbers" if typing.get_origin(item) is tuple else names[item].split(" ", 1)[1] + "s"
+            parts.append(f"a non-empty list of {inner}")
+        else:
+            parts.append(names[option])
+    return " or ".join(parts)
+
+
+def per_joint(value: PerJoint, nv: int, key: str, file: object = None) -> tuple[float, ...]:
+    """Expand a scalar to ``nv`` entries, or check a list has ``nv`` entries."""
+    if isinstance(value, tuple):
+        if len(value) != nv:
+            raise ConfigError(f"expected {nv} entries (one per degree of freedom), got {len(value)}",
+                              file=file, key=key)
+        return value
+    return (float(value),) * nv

@@ -1,0 +1,85 @@
+"""docs/config.md, generated from the config dataclasses: every key, its type, default and meaning.
+
+    python -m framework.config_reference > docs/config.md
+
+The meaning is each field's comment in framework/config.py (the text after
+``#`` on its line); tests/test_config.py checks that docs/config.md is current.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import re
+import typing
+
+from . import config as config_module
+from .config import Config, _describe
+
+
+def _comments(cls: type) -> dict[str, str]:
+    """Field name → the comment on its line in the class's source."""
+    comments = {}
+    for line in inspect.getsource(cls).splitlines():
+        match = re.match(r"\s+(\w+):[^#]*#\s*(.*)$", line)
+        if match:
+            comments[match.group(1)] = match.group(2).strip()
+    return comments
+
+
+def _default(field: dataclasses.Field) -> str:
+    if field.default is not dataclasses.MISSING:
+        value = field.default
+    elif field.default_factory is not dataclasses.MISSING:
+        value = field.default_factory()
+    else:
+        return "(required)"
+    if value is None:
+        return "unset"
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, tuple):
+        return "[" + ", ".join(f'"{v}"' if isinstance(v, str) else repr(v) for v in value) + "]"
+    return repr(value)
+
+
+def markdown() -> str:
+    """The reference page."""
+    lines = ["# Config reference", "",
+             "Every key of a robot config (`robots/*.toml`), by table. A key left out takes its default;",
+             "\"derived\" means the framework derives it from the robot, the reference or the other keys",
+             "robot, the reference or other keys, the comment says how. A number where a per-joint list is allowed applies to every joint.",
+             "An unknown key or a wrong type is an error naming the file and the key.", "",
+             "Generated from `framework/config.py` by `python -m framework.config_reference`.", ""]
+    hints = typing.get_type_hints(Config)
+    top = [f for f in dataclasses.fields(Config) if not dataclasses.is_dataclass(hints[f.name]) and f.name != "path"]
+    lines += ["## Top level", "", "| key | type | default | meaning |", "|---|---|---|---|"]
+    comments = _comments(Config)
+    for field in top:
+        lines.append(f"| `{field.name}` | {_describe(hints[field.name])} | {_default(field)} | "
+                     f"{comments.get(field.name, '')} |")
+    lines.append("")
+    sections = [(f.name, hints[f.name]) for f in dataclasses.fields(Config) if dataclasses.is_dataclass(hints[f.name])]
+    queue = list(sections)
+    while queue:
+        name, cls = queue.pop(0)
+        lines += [f"## [{name}]", "", (inspect.getdoc(cls) or "").splitlines()[0], "",
+                  "| key | type | default | meaning |", "|---|---|---|---|"]
+        comments, hints_of = _comments(cls), typing.get_type_hints(cls, vars(config_module))
+        nested = []
+        for field in dataclasses.fields(cls):
+            hint = hints_of[field.name]
+            if dataclasses.is_dataclass(hint):
+                nested.append((f"{name}.{field.name}", hint))
+                continue
+            lines.append(f"| `{field.name}` | {_describe(hint)} | {_default(field)} | "
+                         f"{comments.get(field.name, '').replace('|', '/')} |")
+        lines.append("")
+        queue[:0] = nested
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(markdown())

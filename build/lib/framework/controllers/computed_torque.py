@@ -1,0 +1,40 @@
+"""Computed torque control (CTC), eq. (4) of the paper, its K_v term read as K_v (q̇_d − q̇̂).
+
+    τ = M(q) [q̈_d + K_v (q̇_d − q̇̂) + K_e (q_d ⊖ q)] + H(q, q̇̂)
+
+which is one inverse-dynamics call: τ = RNEA(q, q̇̂, a_ref) with the
+reference acceleration a_ref in brackets. q is the measured position and
+q̇̂ the observer's velocity estimate (the paper prints K_v (q̇_d − q), a typo).
+Kernel: ``front`` and ``torque`` in framework/kernels/controllers.py.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..exceptions import ConfigError
+from ..layout import SF, State
+from ..model import RobotModel
+from .controller import Controller
+
+
+class ComputedTorqueController(Controller):
+    """Computed torque control on the controller's (nominal) model.
+
+    Args:
+        model: Nominal robot model.
+        kp: Position gain K_e per joint [1/s²].
+        kd: Velocity gain K_v per joint [1/s].
+    """
+
+    def __init__(self, model: RobotModel, kp: float | Sequence[float], kd: float | Sequence[float]):
+        self.model = model
+        self.kp = np.broadcast_to(np.asarray(kp, dtype=float), (model.nv,)).copy()
+        self.kd = np.broadcast_to(np.asarray(kd, dtype=float), (model.nv,)).copy()
+        if not (np.all(np.isfinite(self.kp)) and np.all(np.isfinite(self.kd))):
+            raise ConfigError(f"CTC gains must be finite, got kp = {self.kp.tolist()}, kd = {self.kd.tolist()}")
+
+    def write(self, state: State, n: int, control_period: float) -> None:
+        state.T[SF.KP, n], state.T[SF.KD, n] = self.kp, self.kd

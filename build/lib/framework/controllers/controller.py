@@ -1,0 +1,46 @@
+"""Base class of the joint-space tracking controllers.
+
+The built-in controllers are parameter classes: each states its law,
+validates its gains and writes them into the packed state (``write``); its
+arithmetic is in framework/kernels/controllers.py, around one RNEA call.
+
+A user's own controller is a subclass that implements the Python protocol
+instead, and runs on the loop's generic Python slot (one scenario at a
+time): ``reset()`` before a run, then once per control tick
+``step(measured_position, estimate, reference, dt)`` returns the torque to
+hold until the next tick. Controllers see the measured configuration and
+the observer's estimate, never the plant's true velocity.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ..layout import State
+from ..observers.observer import Estimate
+
+
+class ReferencePoint(NamedTuple):
+    """The desired motion at one tick."""
+
+    position: np.ndarray  # q_d, a configuration (size nq)
+    velocity: np.ndarray  # q̇_d [rad/s or m/s] (size nv)
+    acceleration: np.ndarray  # q̈_d [rad/s² or m/s²] (size nv)
+
+
+class Controller:
+    """Computes joint torques from measurements, estimates and a reference."""
+
+    def write(self, state: State, n: int, control_period: float) -> None:
+        """Write the controller's parameters into scenario row n of the packed state (built-in controllers)."""
+        raise NotImplementedError(f"{type(self).__name__} has neither a kernel nor a Python step")
+
+    def reset(self) -> None:
+        """Forget anything learned during a previous run."""
+
+    def step(self, measured_position: np.ndarray, estimate: Estimate, reference: ReferencePoint,
+             dt: float) -> np.ndarray:
+        """Torque [N·m or N] to apply over the next ``dt`` [s] (Python controllers)."""
+        raise NotImplementedError(f"{type(self).__name__} runs on its kernel; it has no Python step")

@@ -1,0 +1,31 @@
+"""Baseline: CTC plus the observer's own uncertainty estimate ẑ.
+
+The TOSM observer's ẑ converges to φ, the part of the acceleration the
+nominal model misses (q̈ = f(q, q̇, τ) + φ, eq. 3). CTC makes f = a_ref, so
+commanding a_ref − ẑ instead leaves q̈ ≈ a_ref:
+
+    τ = RNEA(q, q̇̂, a_ref − ẑ) = CTC − M(q) ẑ
+
+This measures what the ONN adds over what the observer already knows.
+"""
+
+from __future__ import annotations
+
+from ..layout import GF, State
+from .computed_torque import ComputedTorqueController
+from .controller import Controller
+
+
+class ObserverCompensatedController(Controller):
+    """Computed torque control with the observer's uncertainty estimate subtracted.
+
+    Args:
+        computed_torque: The CTC part (nominal model and gains).
+    """
+
+    def __init__(self, computed_torque: ComputedTorqueController):
+        self.computed_torque = computed_torque
+
+    def write(self, state: State, n: int, control_period: float) -> None:
+        self.computed_torque.write(state, n, control_period)
+        state.I[GF.SUBTRACT_Z, n] = 1

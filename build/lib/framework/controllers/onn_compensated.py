@@ -1,0 +1,73 @@
+"""The paper's proposed controller: CTC plus an on-line ONN, eq. (15).
+
+    τ = CTC(q, q̇̂) + f_ONN,   f_ONN = Wᵀ Ψ(X),   W_j' = η s_j Ψ,   s = ė + Γ e
+
+The network input X interleaves each joint's error and error rate,
+[e_1, ė_1, e_2, ė_2, …] (eq. 16). Its output is a torque [N·m] added to
+CTC's, as in the paper (``output="torque"``), or an acceleration [rad/s²]
+added to CTC's reference acceleration, τ = RNEA(q, q̇̂, a_ref + f_ONN)
+(``output="acceleration"``), which makes the same η and Γ mean the same
+thing on a 1 kg arm and on a 30 kg one. Kernel: ``front`` and ``torque`` in
+framework/kernels/controllers.py, and framework/kernels/onn.py.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..exceptions import ConfigError
+from ..layout import GF, PER_JOINT, SF, SINGLE, State
+from ..onn import OrthogonalNeuralNetwork, PerJointNetworks
+from .computed_torque import ComputedTorqueController
+from .controller import Controller
+
+OUTPUTS = ("torque", "acceleration")
+
+
+class OnnCompensatedController(Controller):
+    """Computed torque control with an on-line ONN compensation term.
+
+    Args:
+        computed_torque: The CTC part (nominal model and gains).
+        network: The ONN, with 2·nv inputs and nv outputs.
+        sliding_gain: Γ in s = ė + Γ e, per joint [1/s].
+        output: ``torque`` (eq. 15) or ``acceleration``.
+        reference_velocity_input: Also feed each joint's desired velocity q̇_d
+            to the network (an extension; the paper feeds errors only).
+    """
+
+    def __init__(
+        self,
+        computed_torque: ComputedTorqueController,
+        network: OrthogonalNeuralNetwork | PerJointNetworks,
+        sliding_gain: float | Sequence[float],
+        output: str = "torque",
+        reference_velocity_input: bool = False,
+    ):
+        if output not in OUTPUTS:
+            raise ConfigError(f'ONN output "{output}" is not one of {list(OUTPUTS)}')
+        self.output = output
+        self.computed_torque = computed_torque
+        self.network = network
+        nv = computed_torque.model.nv
+        self.sliding_gain = np.broadcast_to(np.asarray(sliding_gain, dtype=float), (nv,)).copy()
+        # Inputs per joint: (e, ė) as in eq. (16), or (e, ė, q̇_d) so the network can
+        # represent forces that depend on the joint's speed (friction) and not only on errors.
+        self.inputs_per_joint = 3 if reference_velocity_input else 2
+
+    def reset(self) -> None:
+        self.network.reset()
+
+    def write(self, state: State, n: int, control_period: float) -> None:
+        self.computed_torque.write(state, n, control_period)
+        network, m, T = self.network, self.inputs_per_joint, state.T
+        lower = np.asarray(network.input_lower, dtype=float).reshape(-1, m)  # (nv, m): interleaved by joint
+        upper = np.asarray(network.input_upper, dtype=float).reshape(-1, m)
+        for c in range(m):
+            T[SF.SUM0 + c, n], T[SF.SPAN0 + c, n] = lower[:, c] + upper[:, c], upper[:, c] - lower[:, c]
+        T[SF.GAMMA, n] = self.sliding_gain
+        state.I[GF.NETWORK, n] = PER_JOINT if isinstance(network, PerJointNetworks) else SINGLE
+        state.I[GF.INPUTS, n], state.I[GF.ACCELERATION_OUTPUT, n] = m, self.output == "acceleration"
+        state.P[SF.LEARNING, n] = control_period * network.learning_rate

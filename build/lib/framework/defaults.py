@@ -1,0 +1,103 @@
+"""Defaults derived from the robot, for robots nobody has tuned for.
+
+Every function here takes the robot (and the reference motion) and returns
+numbers with a stated rule, so that a new URDF runs without tuning:
+
+* ``reference_motion``: a ramped sinusoid per joint inside the URDF's
+  position and velocity limits, different frequencies so the joints interact;
+* ``torque_scale``: the largest inverse-dynamics torque of each joint along
+  that motion, the unit in which the default uncertainty is expressed;
+* ``uncertainty_bound``: L, a bound on the rate of the lumped uncertainty
+  φ̇ [rad/s³] along the reference, from which the observer gains follow.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .model import RobotModel
+from .trajectories import Sinusoid, Trajectory
+
+#: Fallback half-range of a joint with no (or huge) position limits [rad or m].
+FALLBACK_HALF_RANGE = {"revolute": 1.0, "prismatic": 0.1}
+#: Fallback velocity limit where the URDF gives none (0 or inf) [rad/s or m/s].
+FALLBACK_VELOCITY = {"revolute": 2.0, "prismatic": 0.5}
+#: Fraction of the half-range and of the velocity limit the default motion uses.
+RANGE_FRACTION = 0.3
+VELOCITY_FRACTION = 0.4
+#: Start-up ramp of the default motion [s].
+RAMP_TIME = 1.0
+
+
+def joint_ranges(model: RobotModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Centre, usable half-range and velocity limit of each joint coordinate, with fallbacks."""
+    pm = model.model
+    kinds = model.dof_kinds
+    lower, upper = model.position_limits
+    velocity_limit = model.velocity_limits
+    centre, half, speed = np.zeros(model.nv), np.zeros(model.nv), np.zeros(model.nv)
+    for j in range(1, pm.njoints):
+        joint = pm.joints[j]
+        if joint.nv == 0:
+            continue
+        iv, iq = joint.idx_v, joint.idx_q
+        kind = kinds[iv]
+        lo, hi = lower[iq], upper[iq]
+        bounded = joint.nq == joint.nv and np.isfinite(lo) and np.isfinite(hi) and 0 < hi - lo < 1e3
+        if bounded:
+            centre[iv], half[iv] = 0.5 * (lo + hi), min(0.5 * (hi - lo), np.pi)
+        else:
+            centre[iv], half[iv] = 0.0, FALLBACK_HALF_RANGE[kind]
+        vmax = velocity_limit[iv]
+        speed[iv] = vmax if np.isfinite(vmax) and vmax > 0 else FALLBACK_VELOCITY[kind]
+    return centre, half, speed
+
+
+def reference_motion(model: RobotModel) -> Sinusoid:
+    """Default reference: θ_j = c_j + r(t) A_j sin(ω_j t), starting at rest at the centre.
+
+    A_j is 30 % of the joint's half-range; ω_j goes from 0.6 to 1.4 rad/s
+    across the joints (a different period for each) and is lowered where
+    needed so the peak velocity A_j (ω_j + 1.875 / T_ramp) stays within 40 %
+    of the velocity limit.
+    """
+    centre, half, speed = joint_ranges(model)
+    amplitude = RANGE_FRACTION * half
+    omega = np.linspace(0.6, 1.4, model.nv) if model.nv > 1 else np.array([1.0])
+    ramp_rate = 1.875 / RAMP_TIME  # max of the smoothstep's derivative, per unit amplitude
+    peak = amplitude * (omega + ramp_rate)
+    allowed = VELOCITY_FRACTION * speed
+    scale = np.minimum(1.0, allowed / np.maximum(peak, 1e-12))
+    return Sinusoid(amplitude * scale, omega, np.zeros(model.nv), centre, ramp_time=RAMP_TIME)
+
+
+def sample_reference(model: RobotModel, trajectory: Trajectory, duration: float, samples: int = 2000):
+    """Times, configurations, velocities and accelerations along a reference."""
+    t = np.linspace(0.0, duration, samples)
+    ref = trajectory.sample(t)
+    q = model.configurations(ref.position)
+    return t, q, ref.velocity, ref.acceleration
+
+
+def torque_scale(model: RobotModel, trajectory: Trajectory, duration: float) -> np.ndarray:
+    """max_t |RNEA(q_d, q̇_d, q̈_d)| per joint [N·m or N], at least 1e-3."""
+    _, q, v, a = sample_reference(model, trajectory, duration, 1000)
+    torques = np.array([model.inverse_dynamics(*state) for state in zip(q, v, a)])
+    return np.maximum(np.max(np.abs(torques), axis=0), 1e-3)
+
+
+def uncertainty_bound(true_model: RobotModel, nominal_model: RobotModel, uncertainty, trajectory: Trajectory,
+                      duration: float, safety: float = 3.0, floor: float = 1.0) -> np.ndarray:
+    """L per joint: ``safety`` × max |φ̇| along the reference, tracked perfectly [rad/s³].
+
+    With q = q_d and q̇ = q̇_d, the controller's torque is RNEA_nominal(q_d, q̇_d, q̈_d)
+    and φ = ABA_true(q_d, q̇_d, τ − d) − q̈_d; φ̇ by finite differences.
+    """
+    t, q, v, a = sample_reference(true_model, trajectory, duration, 4000)
+    d = uncertainty.torque(t, q, v)
+    phi = np.empty_like(v)
+    for k in range(len(t)):
+        tau = nominal_model.inverse_dynamics(q[k], v[k], a[k])
+        phi[k] = true_model.forward_dynamics(q[k], v[k], tau - d[k]) - a[k]
+    rate = np.abs(np.diff(phi, axis=0)) / np.diff(t)[:, None]
+    return np.maximum(safety * np.max(rate, axis=0), floor)

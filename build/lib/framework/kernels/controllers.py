@@ -1,0 +1,68 @@
+"""The controllers' arithmetic around their one RNEA call (framework/controllers/ states the laws).
+
+Before RNEA (``front``): e = q_d ⊖ y, ė = q̇_d − x̂2, a_ref = q̈_d + K_v ė + K_e e
+(− ẑ for CTC + ẑ), s = ė + Γ e, the network's inputs (e, ė[, q̇_d]) per joint
+scaled by (2x − (a + b)) / (b − a) and clipped to [−1, 1], its output and
+learning, and a_ref + f_ONN for the acceleration output. After RNEA
+(``torque``): τ = RNEA(y, x̂2, a_ref) (+ f_ONN for the torque output), then
+saturated to ±limit, the saturated ticks counted per joint.
+"""
+
+from __future__ import annotations
+
+from ..layout import GF, NO_NETWORK, SF
+from .jit import kernel
+from .lie import difference
+from .onn import nodes, output_and_learning
+
+
+@kernel
+def front(S, G, R, k, indices, table, psi, W):
+    """Every live scenario's controller up to its RNEA call, for tick k of the reference R (k, 3, nq):
+    q_d, and q̇_d, q̈_d in the first nv columns. Also the logged tracking error q_d ⊖ q."""
+    nv = G.shape[2]
+    for n in range(S.shape[1]):
+        if G[GF.ALIVE, n, 0] == 0:
+            continue
+        m, network = G[GF.INPUTS, n, 0], G[GF.NETWORK, n, 0]
+        subtract_z = G[GF.SUBTRACT_Z, n, 0] != 0
+        for j in range(nv):
+            e = difference(G, n, j, S[SF.Y, n], R[k, 0])
+            ed = R[k, 1, j] - S[SF.X2, n, j]
+            a = R[k, 2, j] + S[SF.KD, n, j] * ed + S[SF.KP, n, j] * e
+            if subtract_z:
+                a = a - S[SF.Z, n, j]
+            S[SF.ACMD, n, j] = a
+            S[SF.SLIDE, n, j] = ed + S[SF.GAMMA, n, j] * e
+            S[SF.TRACKING, n, j] = difference(G, n, j, S[SF.Q, n], R[k, 0])
+            for c in range(m):
+                x = e if c == 0 else (ed if c == 1 else R[k, 1, j])
+                u = (2.0 * x - S[SF.SUM0 + c, n, j]) / S[SF.SPAN0 + c, n, j]
+                if u < -1.0:
+                    u = -1.0
+                if u > 1.0:
+                    u = 1.0
+                S[SF.UNIT0 + c, n, j] = u
+        if network != NO_NETWORK:
+            nodes(S, G, n, indices, table, psi)
+            output_and_learning(S, G, n, psi, W)
+            if G[GF.ACCELERATION_OUTPUT, n, 0] != 0:
+                for j in range(nv):
+                    S[SF.ACMD, n, j] = S[SF.ACMD, n, j] + S[SF.OUT, n, j]
+
+
+@kernel
+def torque(S, G, rnea):
+    """τ from the RNEA result (flat, n nv + j), plus f_ONN for the torque output, saturated and counted."""
+    nv = G.shape[2]
+    for n in range(S.shape[1]):
+        if G[GF.ALIVE, n, 0] == 0:
+            continue
+        add_output = G[GF.NETWORK, n, 0] != NO_NETWORK and G[GF.ACCELERATION_OUTPUT, n, 0] == 0
+        for j in range(nv):
+            tau = rnea[n * nv + j] + S[SF.OUT, n, j] if add_output else rnea[n * nv + j]
+            bound = S[SF.LIMIT, n, j]
+            if abs(tau) > bound:
+                G[GF.SATURATED, n, j] += 1
+                tau = bound if tau > bound else -bound
+            S[SF.TAU, n, j] = tau

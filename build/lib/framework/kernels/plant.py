@@ -1,0 +1,89 @@
+"""The plant's classical RK4 step on the configuration manifold, split at its four ABA calls.
+
+With τ held over a step of length h (framework/plants/pinocchio.py states the method):
+
+    a_1 = f(t, q, v),               v_2 = v + h/2 a_1,  q_2 = q ⊕ h/2 v
+    a_2 = f(t + h/2, q_2, v_2),     v_3 = v + h/2 a_2,  q_3 = q ⊕ h/2 v_2
+    a_3 = f(t + h/2, q_3, v_3),     v_4 = v + h a_3,    q_4 = q ⊕ h v_3
+    a_4 = f(t + h, q_4, v_4)
+    q ← q ⊕ h/6 (v + 2 (v_2 + v_3) + v_4),   v ← v + h/6 (a_1 + 2 (a_2 + a_3) + a_4)
+
+with f = ABA(q, v, τ − d(t, q, v)). Each kernel works on every live scenario
+row; ``a`` is the ABA result, scenario n's acceleration at a[n nv : (n+1) nv].
+"""
+
+from __future__ import annotations
+
+from ..exceptions import DIVERGENCE_BOUND
+from ..layout import GF, SF
+from .jit import kernel
+from .lie import integrate
+from .uncertainty import disturbance
+
+BOUND = DIVERGENCE_BOUND
+
+
+@kernel
+def rk4_begin(S, G, t):
+    """Stage 1 at time t: the stage state is the state itself, and its τ − d."""
+    for n in range(S.shape[1]):
+        if G[GF.ALIVE, n, 0] == 0:
+            continue
+        for i in range(S.shape[2]):
+            S[SF.QS, n, i] = S[SF.Q, n, i]
+        for j in range(G.shape[2]):
+            S[SF.VS, n, j] = S[SF.V, n, j]
+        disturbance(S, G, n, t)
+
+
+@kernel
+def rk4_stage(S, G, a, stage, t):
+    """Take stage ``stage``'s (0, 1, 2) acceleration a and form the next stage's state, at time t."""
+    nv = G.shape[2]
+    acceleration, velocity = SF.A1 + stage, SF.V2 + stage
+    previous = SF.V if stage == 0 else SF.V2 + stage - 1
+    for n in range(S.shape[1]):
+        if G[GF.ALIVE, n, 0] == 0:
+            continue
+        dt = S[SF.PLANT_STEP, n, 0]
+        h = dt if stage == 2 else 0.5 * dt
+        for j in range(nv):
+            S[acceleration, n, j] = a[n * nv + j]
+            S[velocity, n, j] = S[SF.V, n, j] + h * a[n * nv + j]
+            integrate(G, n, j, S[SF.Q, n], h * S[previous, n, j], S[SF.QS, n])
+            S[SF.VS, n, j] = S[velocity, n, j]
+        disturbance(S, G, n, t)
+
+
+@kernel
+def rk4_combine(S, G, a):
+    """The fourth stage's acceleration a and the new state. Returns the number of live scenarios whose
+    state left |x| < BOUND (or is NaN); they are the caller's to report (their ALIVE is left set)."""
+    nv = G.shape[2]
+    unbounded = 0
+    for n in range(S.shape[1]):
+        if G[GF.ALIVE, n, 0] == 0:
+            continue
+        sixth = S[SF.PLANT_STEP, n, 0] / 6.0
+        bounded = True
+        for j in range(nv):
+            step = sixth * (S[SF.V, n, j] + 2.0 * (S[SF.V2, n, j] + S[SF.V3, n, j]) + S[SF.V4, n, j])
+            integrate(G, n, j, S[SF.Q, n], step, S[SF.Q, n])
+            v = S[SF.V, n, j] + sixth * (S[SF.A1, n, j] + 2.0 * (S[SF.A2, n, j] + S[SF.A3, n, j]) + a[n * nv + j])
+            S[SF.V, n, j] = v
+            if not -BOUND < v < BOUND:
+                bounded = False
+        for i in range(S.shape[2]):
+            if not -BOUND < S[SF.Q, n, i] < BOUND:
+                bounded = False
+        if not bounded:
+            unbounded += 1
+    return unbounded
+
+
+@kernel
+def rk4_last_stage(S, G, a, t):
+    """The fourth stage of a step that another step follows in the same tick: combine, then begin at t."""
+    unbounded = rk4_combine(S, G, a)
+    rk4_begin(S, G, t)
+    return unbounded

@@ -1,0 +1,105 @@
+"""The few fused entry points one tick calls between its Pinocchio calls, composed from the block kernels.
+
+One tick k (framework/engine.py drives them):
+
+1. ``apply_torque``: τ_k from the RNEA result, the tick's log row, the first RK4 stage's τ − d;
+2. the plant's RK4 stages (``plant.rk4_stage``; ``observe_and_stage`` fuses the sliding-mode observer's
+   step, which reads only y_k, x̂ and τ_k, with the plant's first stage of the tick's last step);
+3. ``end_tick`` (``end_tick_ideal`` when no scenario's sensor shapes its reading): the new state and its
+   bound check, then ``finish_tick``: the sample y_k+1, the finite-difference or true-velocity observer,
+   y ← y_k+1, and the controller's front for tick k+1.
+"""
+
+from __future__ import annotations
+
+from ..layout import GF, LOG_E, LOG_Q, LOG_TAU, LOG_V, LOG_X2, LOG_Y, LOG_Z, SF
+from .controllers import front, torque
+from .jit import kernel
+from .observers import sampled_step, sliding_mode_step
+from .plant import rk4_begin, rk4_combine, rk4_stage
+from .sensor import sample
+
+
+@kernel
+def apply_torque(S, G, rnea, L, k, t):
+    """τ_k (controllers.torque), log row k of every live scenario, and the first RK4 stage at time t."""
+    torque(S, G, rnea)
+    for n in range(S.shape[1]):
+        if G[GF.ALIVE, n, 0] == 0:
+            continue
+        for j in range(G.shape[2]):
+            L[LOG_V, k, n, j] = S[SF.V, n, j]
+            L[LOG_X2, k, n, j] = S[SF.X2, n, j]
+            L[LOG_Z, k, n, j] = S[SF.Z, n, j]
+            L[LOG_TAU, k, n, j] = S[SF.TAU, n, j]
+            L[LOG_E, k, n, j] = S[SF.TRACKING, n, j]
+        for i in range(S.shape[2]):
+            L[LOG_Q, k, n, i] = S[SF.Q, n, i]
+            L[LOG_Y, k, n, i] = S[SF.Y, n, i]
+    rk4_begin(S, G, t)
+
+
+@kernel
+def observe_and_stage(S, G, f, a, t):
+    """The sliding-mode observer's last internal step, then the plant's first RK4 stage (disjoint fields)."""
+    sliding_mode_step(S, G, f)
+    rk4_stage(S, G, a, 0, t)
+
+
+@kernel
+def finish_tick(S, G, readings, noise, i, row, R, k, indices, table, psi, W):
+    """Sample i (the new tick's; i < 0: every scenario's sensor is ideal, the sample is q itself) into
+    S[SAMPLE], the sampled observers, y ← the sample, and the controller's front for tick k (none after the
+    last tick)."""
+    if i >= 0:
+        sample(S, G, readings, noise, i, row)
+    else:
+        for n in range(S.shape[1]):
+            for c in range(S.shape[2]):
+                S[SF.SAMPLE, n, c] = S[SF.Q, n, c]
+    sampled_step(S, G)
+    for n in range(S.shape[1]):
+        if G[GF.ALIVE, n, 0] == 0:
+            continue
+        for c in range(S.shape[2]):
+            S[SF.Y, n, c] = S[SF.SAMPLE, n, c]
+    if k < R.shape[0]:
+        front(S, G, R, k, indices, table, psi, W)
+
+
+@kernel
+def end_tick(S, G, a, readings, noise, i, row, R, k, indices, table, psi, W):
+    """The tick's last RK4 combination; if every live scenario stayed bounded, finish_tick. Returns the
+    number of scenarios that did not (then finish_tick is the caller's, once it has reported them)."""
+    unbounded = rk4_combine(S, G, a)
+    if unbounded == 0:
+        finish_tick(S, G, readings, noise, i, row, R, k, indices, table, psi, W)
+    return unbounded
+
+
+@kernel
+def end_tick_ideal(S, G, a, R, k, indices, table, psi, W):
+    """end_tick where every scenario's sensor is ideal (fewer arguments: this call is on every tick)."""
+    unbounded = rk4_combine(S, G, a)
+    if unbounded == 0:
+        finish_tick(S, G, W, W, -1, 0, R, k, indices, table, psi, W)
+    return unbounded
+
+
+@kernel
+def take_sample(S, G, f, q, R, k, indices, table, psi, W):
+    """The controller side's update for a new measurement q (scenario 0, framework/control_loop.py): the
+    sliding-mode observer's last internal step (f: its ABA), then q as the sample, the sampled observers,
+    y ← q, and the controller's front for row k of R. Returns the index of the first entry of q that is not
+    finite (nothing is changed then), or −1."""
+    for i in range(q.shape[0]):
+        if not (q[i] - q[i] == 0.0):  # NaN and ±inf
+            return i
+    sliding_mode_step(S, G, f)
+    for c in range(S.shape[2]):
+        S[SF.SAMPLE, 0, c] = q[c]
+    sampled_step(S, G)
+    for c in range(S.shape[2]):
+        S[SF.Y, 0, c] = q[c]
+    front(S, G, R, k, indices, table, psi, W)
+    return -1

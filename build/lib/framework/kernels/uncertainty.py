@@ -1,0 +1,43 @@
+"""The plant's unmodelled forces d(t, q, q̇), one line per term (framework/uncertainty.py states them)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..layout import GF, SF
+from .jit import kernel
+
+
+@kernel
+def disturbance(S, G, n, t):
+    """S[TE] ← τ − d(t, q_s, q̇_s) for scenario n at the RK4 stage's state, the terms summed in this order."""
+    quadratic, sine, friction, load = (G[GF.HAS_QUADRATIC, n, 0] != 0, G[GF.HAS_SINE, n, 0] != 0,
+                                       G[GF.HAS_FRICTION, n, 0] != 0, G[GF.HAS_LOAD, n, 0] != 0)
+    for j in range(G.shape[2]):
+        v = S[SF.VS, n, j]
+        total = 0.0
+        if quadratic:  # on vector-space joints (the scenario refuses it elsewhere): q's column IQ is the angle
+            q = S[SF.QS, n, G[GF.IQ, n, j]]
+            total = total + S[SF.QUADRATIC, n, j] * q * q
+        if sine:
+            total = total + S[SF.SINE_AMPLITUDE, n, j] * np.sin(S[SF.SINE_FREQUENCY, n, j] * v)
+        if friction:
+            total = total + (S[SF.VISCOUS, n, j] * v
+                             + S[SF.COULOMB, n, j] * math.tanh(v / S[SF.SMOOTHING, n, 0]))
+        if load:
+            total = total + S[SF.LOAD_AMPLITUDE, n, j] * np.sin(S[SF.LOAD_FREQUENCY, n, 0] * t + S[SF.LOAD_PHASE, n, j])
+        S[SF.TE, n, j] = S[SF.TAU, n, j] - total
+
+
+@kernel
+def disturbance_rows(S, G, times):
+    """d at each row n's stage state and time times[n] (S[TE] with τ = 0 negated): the terms along a
+    sampled motion, one row per sample."""
+    for n in range(S.shape[1]):
+        for j in range(G.shape[2]):
+            S[SF.TAU, n, j] = 0.0
+        disturbance(S, G, n, times[n])
+        for j in range(G.shape[2]):
+            S[SF.TE, n, j] = -S[SF.TE, n, j]

@@ -1,0 +1,43 @@
+"""Scalar summaries of a run, one value per joint."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .log import SimulationLog
+
+
+def _after(log: SimulationLog, start: float) -> np.ndarray:
+    """Rows with t ≥ start; all rows if the run is shorter than ``start`` (quick checks)."""
+    selected = log.time >= start
+    if not selected.any():
+        selected = np.ones_like(log.time, dtype=bool)  # a run shorter than `start`
+    return selected
+
+
+def rms(x: np.ndarray) -> np.ndarray:
+    """Root mean square over time (axis 0)."""
+    return np.sqrt(np.mean(np.square(x), axis=0))
+
+
+def tracking_metrics(log: SimulationLog, start: float) -> dict[str, list[float]]:
+    """RMS and max of |q_d ⊖ q| per joint [rad] over t ≥ ``start`` [s]."""
+    error = log.tracking_error[_after(log, start)]
+    return {"rms": rms(error).tolist(), "max": np.max(np.abs(error), axis=0).tolist()}
+
+
+def chattering(error: np.ndarray) -> np.ndarray:
+    """RMS of the second difference e_{k+1} − 2 e_k + e_{k−1}, per joint (same unit as e)."""
+    if len(error) < 3:
+        return np.zeros(error.shape[1])
+    return rms(error[2:] - 2.0 * error[1:-1] + error[:-2])
+
+
+def velocity_metrics(log: SimulationLog, start: float) -> dict[str, list[float]]:
+    """RMS, max and chattering of the velocity-estimation error q̇ − q̇̂ [rad/s] over t ≥ ``start``."""
+    error = log.velocity_error[_after(log, start)]
+    return {
+        "rms": rms(error).tolist(),
+        "max": np.max(np.abs(error), axis=0).tolist(),
+        "chattering": chattering(error).tolist(),
+    }

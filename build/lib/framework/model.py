@@ -1,0 +1,265 @@
+"""RobotModel: the one place where Pinocchio's model and data live.
+
+Controllers, observers and the plant receive a :class:`RobotModel` and call
+its methods with NumPy arrays; none of them touches ``pin.Data``. Every
+method returns a fresh array, so a caller may keep the result.
+
+Configurations ``q`` have ``nq`` entries and velocities ``v`` have ``nv``;
+they differ for continuous joints (``q`` holds ``(cos θ, sin θ)``), so
+positions are always moved with :meth:`integrate` and compared with
+:meth:`difference`, never with ``+`` and ``-``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import ModelError
+
+
+@dataclass(frozen=True)
+class ModelSource:
+    """Where a model came from, so that viewers can load its visuals."""
+
+    urdf: Path | None = None
+    package_dirs: tuple[Path, ...] = ()
+    name: str = ""
+    locked_joints: tuple[str, ...] = ()
+
+
+class RobotModel:
+    """Rigid-body dynamics of a fixed-base robot, over Pinocchio.
+
+    Args:
+        model: A Pinocchio model.
+        source: Where it came from (URDF path, package directories, name).
+    """
+
+    def __init__(self, model: pin.Model, source: ModelSource | None = None):
+        self.model = model
+        self.data = model.createData()
+        self.source = source or ModelSource(name=model.name)
+        joints = [j for j in range(1, model.njoints) if model.joints[j].nv > 0]
+        self.joint_names: tuple[str, ...] = tuple(model.names[j] for j in joints)
+        # Name of the joint owning each velocity coordinate (for error messages).
+        self.dof_names: tuple[str, ...] = tuple(
+            model.names[j] for j in joints for _ in range(model.joints[j].nv)
+        )
+        # 'prismatic' or 'revolute' (continuous counts as revolute) per velocity coordinate.
+        self.dof_kinds: tuple[str, ...] = tuple(
+            "prismatic" if "Prismatic" in model.joints[j].shortname() else "revolute"
+            for j in joints for _ in range(model.joints[j].nv)
+        )
+        # Name of the joint owning each configuration coordinate.
+        self.configuration_names: tuple[str, ...] = tuple(
+            model.names[j] for j in joints for _ in range(model.joints[j].nq)
+        )
+
+    # -- construction -----------------------------------------------------
+    @classmethod
+    def from_urdf(
+        cls, path: str | Path, package_dirs: tuple[str | Path, ...] = (), locked_joints: tuple[str, ...] = ()
+    ) -> "RobotModel":
+        """Build the model of a URDF file (meshes are not needed for dynamics).
+
+        Args:
+            path: The URDF file.
+            package_dirs: Where ``package://`` mesh paths are resolved (viewer only).
+            locked_joints: Joints held at zero and removed from the model (for
+                example a gripper's fingers, or mimic joints).
+        """
+        from .urdf_checks import check_mass_matrix, check_urdf
+
+        path = Path(path)
+        if not path.is_file():
+            raise ModelError(f"URDF file not found: {path}")
+        check_urdf(path, locked_joints)
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError) as err:
+            raise ModelError(f"{path}: Pinocchio cannot read this URDF: {err}") from None
+        if locked_joints:
+            unknown = [name for name in locked_joints if not model.existJointName(name)]
+            if unknown:
+                raise ModelError(f"{path}: locked joint(s) {unknown} not in the model; joints are "
+                                 f"{list(model.names)[1:]}")
+            ids = [model.getJointId(name) for name in locked_joints]
+            model = pin.buildReducedModel(model, ids, pin.neutral(model))
+        source = ModelSource(path, tuple(Path(p) for p in package_dirs), model.name, tuple(locked_joints))
+        robot = cls(model, source)
+        check_mass_matrix(robot, np.random.default_rng(0))
+        return robot
+
+    # -- sizes and limits -------------------------------------------------
+    @property
+    def nq(self) -> int:
+        """Size of a configuration vector."""
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        """Number of degrees of freedom (size of velocities and torques)."""
+        return self.model.nv
+
+    @property
+    def gravity_vector(self) -> np.ndarray:
+        """Linear gravity acceleration in the world frame [m/s²]."""
+        return self.model.gravity.linear.copy()
+
+    @property
+    def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper configuration limits (size nq) from the URDF."""
+        return self.model.lowerPositionLimit.copy(), self.model.upperPositionLimit.copy()
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        """Joint velocity limits (size nv) from the URDF [rad/s or m/s]."""
+        return self.model.velocityLimit.copy()
+
+    @property
+    def effort_limits(self) -> np.ndarray:
+        """Joint effort limits (size nv) from the URDF [N·m or N]."""
+        return self.model.effortLimit.copy()
+
+    # -- configuration space ----------------------------------------------
+    def neutral(self) -> np.ndarray:
+        """The neutral configuration (all joint angles zero)."""
+        return pin.neutral(self.model)
+
+    def integrate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Configuration reached from ``q`` moving with velocity ``v`` for one unit of time."""
+        return pin.integrate(self.model, q, v)
+
+    def difference(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+        """Tangent vector ``q1 ⊖ q0`` (size nv): the velocity taking q0 to q1 in unit time."""
+        return pin.difference(self.model, q0, q1)
+
+    def configuration(self, joint_coordinates: np.ndarray) -> np.ndarray:
+        """Configuration of given joint coordinates (angles [rad], displacements [m]).
+
+        For revolute and prismatic joints this is the identity; a continuous
+        joint's angle θ becomes ``(cos θ, sin θ)``.
+        """
+        return pin.integrate(self.model, pin.neutral(self.model), joint_coordinates)
+
+    def configurations(self, joint_coordinates: np.ndarray) -> np.ndarray:
+        """:meth:`configuration` of each row of ``joint_coordinates`` (shape (T, nv)); returns (T, nq).
+
+        Where nq = nv every joint's configuration space is a vector space with a zero neutral, and
+        ``integrate(neutral, θ)`` is ``neutral + θ``: one array operation, the same numbers.
+        """
+        rows = np.asarray(joint_coordinates, dtype=float).reshape(-1, self.nv)
+        if self.nq == self.nv:
+            return pin.neutral(self.model) + rows
+        return np.array([self.configuration(theta) for theta in rows]).reshape(-1, self.nq)
+
+    def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
+        """A configuration drawn uniformly within the limits (±π where unbounded)."""
+        lower, upper = self.position_limits
+        theta = np.empty(self.nv)
+        for j in range(1, self.model.njoints):
+            joint = self.model.joints[j]
+            if joint.nv == 0:
+                continue
+            iq, iv = joint.idx_q, joint.idx_v
+            lo, hi = lower[iq], upper[iq]
+            if joint.nq != joint.nv or not (np.isfinite(lo) and np.isfinite(hi)) or hi - lo > 1e3:
+                lo, hi = -np.pi, np.pi
+            theta[iv] = rng.uniform(lo, hi)
+        return self.configuration(theta)
+
+    # -- dynamics ---------------------------------------------------------
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Joint-space inertia matrix M(q) by CRBA, symmetrised [kg·m²]."""
+        upper = np.triu(pin.crba(self.model, self.data, q))
+        return upper + np.triu(upper, 1).T
+
+    def coriolis_matrix(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Coriolis matrix C(q, v), with Ṁ − 2C skew-symmetric."""
+        return pin.computeCoriolisMatrix(self.model, self.data, q, v).copy()
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """Generalised gravity torque G(q) [N·m]."""
+        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+
+    def nonlinear_effects(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """H(q, v) = C(q, v) v + G(q) [N·m]."""
+        return pin.nonLinearEffects(self.model, self.data, q, v).copy()
+
+    def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Torque M(q) a + H(q, v) by RNEA [N·m]."""
+        return pin.rnea(self.model, self.data, q, v, a).copy()
+
+    def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Acceleration M(q)⁻¹ (tau − H(q, v)) by ABA [rad/s²].
+
+        Computed in Pinocchio's WORLD convention, the one ``abaInParallel``
+        uses, so a batched run (framework/batch.py) gives the same numbers as
+        a single one: the two conventions differ by rounding only, but the
+        observers' sign switching turns rounding into a different trajectory.
+        """
+        return pin.aba(self.model, self.data, q, v, tau, pin.Convention.WORLD).copy()
+
+    def mass_matrix_inverse(self, q: np.ndarray) -> np.ndarray:
+        """M(q)⁻¹ by Pinocchio's dedicated algorithm, symmetrised."""
+        upper = np.triu(pin.computeMinverse(self.model, self.data, q))
+        return upper + np.triu(upper, 1).T
+
+    # -- kinematics (for viewers and plots) --------------------------------
+    def frame_position(self, q: np.ndarray, frame: str) -> np.ndarray:
+        """World position [m] of a named frame at configuration q."""
+        if not self.model.existFrame(frame):
+            names = [f.name for f in self.model.frames]
+            raise ModelError(f'"{frame}" is not a frame of the model; frames are {names}')
+        fid = self.model.getFrameId(frame)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[fid].translation.copy()
+
+    def with_scaled_inertias(self, factors: np.ndarray) -> "RobotModel":
+        """A copy whose body b has mass and rotational inertia multiplied by factors[b − 1].
+
+        The centres of mass stay where they are. Used to build a controller's
+        model that is wrong in a known, seeded way.
+        """
+        model = self.model.copy()
+        for body, factor in enumerate(factors, start=1):
+            inertia = model.inertias[body]
+            model.inertias[body] = pin.Inertia(inertia.mass * factor, inertia.lever.copy(),
+                                               inertia.inertia * factor)
+        return RobotModel(model, self.source)
+
+    @property
+    def _last_body(self) -> int:
+        return max(j for j in range(1, self.model.njoints) if self.model.joints[j].nv > 0)
+
+    @property
+    def last_body_com(self) -> np.ndarray:
+        """Centre of mass of the last moving body, in its joint's frame [m]."""
+        return self.model.inertias[self._last_body].lever.copy()
+
+    def with_payload(self, mass: float, offset: np.ndarray) -> "RobotModel":
+        """A copy with a point mass [kg] fixed to the last moving joint's body at ``offset`` [m]."""
+        model = self.model.copy()
+        last = self._last_body
+        model.inertias[last] = model.inertias[last] + pin.Inertia(
+            float(mass), np.asarray(offset, dtype=float), np.zeros((3, 3)))
+        return RobotModel(model, self.source)
+
+    @property
+    def is_serial_chain(self) -> bool:
+        """Whether every moving joint's parent is the one before it (no branches, as in an arm)."""
+        pm = self.model
+        return all(pm.parents[j] == j - 1 for j in range(2, pm.njoints))
+
+    @property
+    def total_mass(self) -> float:
+        """Mass of all moving bodies [kg]."""
+        return float(sum(self.model.inertias[j].mass for j in range(1, self.model.njoints)))
+
+    def copy(self) -> "RobotModel":
+        """An independent copy (its own Pinocchio model and data)."""
+        return RobotModel(self.model.copy(), self.source)

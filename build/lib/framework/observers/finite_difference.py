@@ -1,0 +1,35 @@
+"""Baseline: backward finite difference of the positions, then a first-order low-pass.
+
+    v_raw = (y_k ⊖ y_{k−1}) / dt,   v̂ ← v̂ + α (v_raw − v̂),   α = dt / (T + dt)
+
+with T = 1 / (2π f_c): the backward-Euler discretisation of a first-order
+low-pass of cut-off f_c. Kernel: ``sampled_step`` in framework/kernels/observers.py.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..exceptions import ConfigError
+from ..layout import FINITE_DIFFERENCE, GF, SF, State
+from ..model import RobotModel
+from .observer import Observer
+
+
+class FiniteDifferenceObserver(Observer):
+    """Filtered backward difference of the measured positions.
+
+    Args:
+        model: Robot model (for ⊖ on the configuration manifold).
+        cutoff_frequency: Low-pass cut-off f_c [Hz]; ``math.inf`` disables the filter.
+    """
+
+    def __init__(self, model: RobotModel, cutoff_frequency: float):
+        if not cutoff_frequency > 0:
+            raise ConfigError(f"the cut-off frequency must be > 0 Hz, got {cutoff_frequency}")
+        self.model = model
+        self.time_constant = 0.0 if math.isinf(cutoff_frequency) else 1.0 / (2.0 * math.pi * cutoff_frequency)
+
+    def write(self, state: State, n: int, control_period: float) -> None:
+        state.I[GF.OBSERVER, n] = FINITE_DIFFERENCE
+        state.P[SF.FD_ALPHA, n] = control_period / (self.time_constant + control_period)

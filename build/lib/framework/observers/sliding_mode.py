@@ -1,0 +1,87 @@
+"""What the TOSM, SOSM and Levant observers share: a sliding-mode differentiator.
+
+All have the form, per joint, with e1 = y ⊖ x̂1 the output error,
+
+    x̂1' = x̂2 + u1(e1)
+    x̂2' = f(y, x̂2, τ) + ẑ + u2(e1)
+    ẑ'  = u3(e1)            (not for the SOSM)
+
+where f is the nominal forward dynamics (ABA; zero for the model-free
+Levant differentiator, whose ẑ is then the acceleration estimate) and u1,
+u2, u3 the injection terms each observer defines. Three discretisations
+between samples k → k+1, with the sample y_k and the torque τ_k held:
+
+* ``euler``: x̂ ← x̂ + h · x̂'. Its position update misses the h²/2 · x̂2'
+  term, so x̂2 absorbs it and lags by about h/2 · q̈: a velocity error
+  O(h) even when everything else is exact;
+* ``taylor`` (default): each state also takes the second-order term of
+  the chain of integrators, x̂1 ← x̂1 ⊕ (h x̂1' + h²/2 x̂2'),
+  x̂2 ← x̂2 + h x̂2' + h²/2 ẑ'. With an exact model this recovers the
+  exact differentiator's accuracies, velocity error O(h²) and ẑ error
+  O(h) (tests/test_tosm_orders.py measures both orders);
+* ``semi-implicit``: the Taylor step with the output-error injection taken
+  at the *end* of the step (in the spirit of Acary and Brogliato's implicit
+  discretisation of sliding modes): the new error e⁺ solves
+  e⁺ + h k1 |e⁺|^α sign(e⁺) = e1 − h x̂2 − h²/2 (f + ẑ), which has one
+  root and no overshoot however large h k1 is; u2 and u3 then use e⁺.
+
+``substeps`` > 1 splits each sample interval into that many internal steps
+of h = dt / substeps with the sample and the torque held (one ABA call per
+internal step). Kernel: ``sliding_mode_step`` in framework/kernels/observers.py.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..exceptions import ConfigError
+from ..layout import DISCRETISATION_NAMES, GF, SF, State
+from ..model import RobotModel
+from .observer import Observer
+
+DISCRETISATIONS = ("taylor", "euler", "semi-implicit")
+
+
+def per_dof(value: float | Sequence[float], nv: int) -> np.ndarray:
+    """A scalar or per-joint gain as an array of ``nv`` entries."""
+    return np.broadcast_to(np.asarray(value, dtype=float), (nv,)).copy()
+
+
+class SlidingModeObserver(Observer):
+    """Sliding-mode observer; subclasses give the kind and the gains k1, k2 (and k3).
+
+    Args:
+        model: The model for f(y, x̂2, τ) (the controller's nominal model), or for ⊕/⊖ only (Levant).
+        discretisation: ``taylor``, ``euler`` or ``semi-implicit`` (module docstring).
+        substeps: Internal steps per sample interval (≥ 1).
+    """
+
+    #: The kind in framework/layout.py (TOSM, SOSM, LEVANT).
+    kind: int
+    #: Whether f is the model's forward dynamics (False: f = 0).
+    uses_model = True
+    k1: np.ndarray
+    k2: np.ndarray
+    k3: np.ndarray
+
+    def __init__(self, model: RobotModel, discretisation: str = "taylor", substeps: int = 1):
+        if discretisation not in DISCRETISATIONS:
+            raise ConfigError(f'discretisation "{discretisation}" is not one of {list(DISCRETISATIONS)}')
+        if substeps < 1:
+            raise ConfigError(f"observer substeps must be at least 1, got {substeps}")
+        for name in ("k1", "k2", "k3"):
+            gain = getattr(self, name, None)
+            if gain is not None and not np.all(np.isfinite(gain) & (gain >= 0)):
+                raise ConfigError(f"observer gain {name} must be finite and ≥ 0, got {gain.tolist()}")
+        self.model = model
+        self.discretisation = discretisation
+        self.substeps = int(substeps)
+
+    def write(self, state: State, n: int, control_period: float) -> None:
+        state.I[GF.OBSERVER, n], state.I[GF.OBSERVER_SUBSTEPS, n] = self.kind, self.substeps
+        state.I[GF.DISCRETISATION, n] = DISCRETISATION_NAMES.index(self.discretisation)
+        state.P[SF.OBSERVER_STEP, n] = control_period / self.substeps
+        state.T[SF.K1, n], state.T[SF.K2, n] = self.k1, self.k2
+        state.T[SF.K3, n] = getattr(self, "k3", 0.0)

@@ -1,0 +1,43 @@
+"""Third-order sliding-mode (TOSM) observer, eq. (5) of the paper.
+
+The printed eq. (5) is garbled; it is read as Levant's non-recursive
+second-order differentiator with the nominal model as a feed-forward, per
+joint, with e1 = y ⊖ x̂1 the output error (docs/paper.md):
+
+    x̂1' = x̂2 + k1 |e1|^(2/3) sign(e1)
+    x̂2' = f(y, x̂2, τ) + k2 |e1|^(1/3) sign(e1) + ẑ
+    ẑ'  = k3 sign(e1)
+
+f(y, x̂2, τ) = M⁻¹(y)(τ − H(y, x̂2)) is the nominal forward dynamics. Once
+e1 and its derivative vanish, ẑ equals the lumped uncertainty φ of eq. (3)
+in acceleration units (eq. 8). Discretisation: see ``sliding_mode.py``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from ..layout import TOSM
+from ..model import RobotModel
+from .sliding_mode import SlidingModeObserver, per_dof
+
+
+class TosmObserver(SlidingModeObserver):
+    """Third-order sliding-mode velocity and uncertainty observer.
+
+    Args:
+        model: The controller's (nominal) model, used for f(y, x̂2, τ).
+        k1: Gain on |e1|^(2/3) per joint [rad^(1/3)/s].
+        k2: Gain on |e1|^(1/3) per joint [rad^(2/3)/s²].
+        k3: Gain on sign(e1) per joint [rad/s³].
+        discretisation: ``taylor`` (default), ``euler`` or ``semi-implicit``.
+        substeps: Internal steps per sample interval.
+    """
+
+    estimates_uncertainty = True
+    kind = TOSM
+
+    def __init__(self, model: RobotModel, k1: float | Sequence[float], k2: float | Sequence[float],
+                 k3: float | Sequence[float], discretisation: str = "taylor", substeps: int = 1):
+        self.k1, self.k2, self.k3 = (per_dof(k, model.nv) for k in (k1, k2, k3))
+        super().__init__(model, discretisation, substeps)

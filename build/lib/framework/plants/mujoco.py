@@ -1,0 +1,284 @@
+"""MuJoCo as an independent plant: physics the framework did not write, stepped by MuJoCo's integrator.
+
+Two ways to get a MuJoCo model:
+
+* :meth:`MujocoPlant.from_robot`: the controller's own URDF. Its visual and
+  collision geometry is dropped (dynamics need no meshes, and the plant then
+  has no contacts), locked joints become fixed, and every moving body's
+  mass, centre of mass and inertia are set from the Pinocchio model given
+  (the true model, so a payload is included). MuJoCo refuses a moving body
+  whose rotational inertia about its centre of mass is zero, as the paper
+  arm's point masses have: each principal moment is raised to at least
+  ``INERTIA_FLOOR`` [kg·m²], which changes a 1 kg, 1 m link's inertia about
+  its joint by one part in 10¹⁰.
+* :meth:`MujocoPlant.from_file`: a model of the user's own (MJCF or URDF),
+  with its own inertias, joint damping, armature and friction loss, its own
+  time step and integrator unless given.
+
+Either way, joints are matched to the controller's by name (a joint map
+renames the controller's to the plant's), the controller's torques are
+applied as generalized forces on the matched joints (``qfrc_applied``) and
+the model's own actuators are disabled. Extra forces the framework's
+uncertainty terms describe can be added as generalized forces too.
+"""
+
+from __future__ import annotations
+
+import re
+import xml.etree.ElementTree as ElementTree
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import DIVERGENCE_BOUND, InputError
+from ..kernels.uncertainty import disturbance
+from ..layout import GF, SF, State
+from ..log import check_finite
+from ..model import RobotModel
+from ..sensor import PositionSensor
+from ..uncertainty import Uncertainty
+from .plant import PlantBackend, Sampler
+
+#: The least principal moment of inertia of a moving body given to MuJoCo [kg·m²] (module docstring).
+INERTIA_FLOOR = 1e-10
+
+#: MuJoCo integrators by the names a config uses.
+INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
+
+
+def _mujoco() -> Any:
+    try:
+        import mujoco
+    except ImportError:
+        raise InputError("the MuJoCo plant needs the mujoco package: pip install 'onn-tosm-framework[mujoco]' "
+                         "(or pip install mujoco)") from None
+    return mujoco
+
+
+def parse_joint_map(text: str | Mapping[str, str] | None) -> dict[str, str]:
+    """``"a=b,c=d"`` (or a mapping) → {controller joint: plant joint}; an InputError for a malformed entry."""
+    if text is None:
+        return {}
+    if isinstance(text, Mapping):
+        return {str(k): str(v) for k, v in text.items()}
+    pairs = {}
+    for entry in filter(None, (e.strip() for e in text.split(","))):
+        name, sep, target = entry.partition("=")
+        if not sep or not name.strip() or not target.strip():
+            raise InputError(f'joint map entry "{entry}": expected CONTROLLER_JOINT=PLANT_JOINT')
+        pairs[name.strip()] = target.strip()
+    return pairs
+
+
+class MujocoPlant(PlantBackend):
+    """A MuJoCo model driven by the controller's torques.
+
+    Args:
+        mj_model: The MuJoCo model (its actuators are disabled here).
+        model: The controller's model: its joints, in its order, are the plant's interface.
+        control_period: The length of one :meth:`step` [s].
+        joint_map: Controller joint name → plant joint name, for joints named differently.
+        timestep: MuJoCo's step [s] (default: the model's); must divide ``control_period``.
+        integrator: One of INTEGRATORS (default: the model's).
+        sensor: The position sensor applied to the plant's configuration (ideal if None).
+        uncertainty: Extra generalized forces opposing the actuators (the framework's terms), or None.
+        source: The file the model came from, for messages.
+    """
+
+    def __init__(self, mj_model: Any, model: RobotModel, *, control_period: float,
+                 joint_map: Mapping[str, str] | None = None, timestep: float | None = None,
+                 integrator: str | None = None, sensor: PositionSensor | None = None,
+                 uncertainty: Uncertainty | None = None, source: str = "the MuJoCo model"):
+        mujoco = _mujoco()
+        self.mujoco, self.mj_model, self.model = mujoco, mj_model, model
+        self.joint_names = model.dof_names
+        self.control_period = float(control_period)
+        self.source = source
+        self.notes: list[str] = []
+        self._match_joints(dict(joint_map or {}))
+        if timestep is not None:
+            mj_model.opt.timestep = float(timestep)
+        if integrator is not None:
+            if integrator not in INTEGRATORS:
+                raise InputError(f'MuJoCo integrator "{integrator}" is not one of {list(INTEGRATORS)}')
+            mj_model.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
+        ratio = self.control_period / mj_model.opt.timestep
+        self.substeps = round(ratio)
+        if self.substeps < 1 or abs(ratio - self.substeps) > 1e-9 * ratio:
+            raise InputError(f"{source}: its time step {mj_model.opt.timestep} s does not divide the control "
+                             f"period {self.control_period} s (set [plant] timestep)")
+        if mj_model.nu:
+            self.notes.append(f"{source}: its {mj_model.nu} actuators are not used; the controller's torques "
+                              "act as generalized forces on the joints")
+        mj_model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_ACTUATION
+        self.data = mujoco.MjData(mj_model)
+        self.uncertainty = uncertainty if uncertainty is not None and uncertainty.terms else None
+        if self.uncertainty is not None:
+            self._terms = State(1, model.nq, model.nv)
+            self._terms.J[GF.IQ, 0] = np.arange(model.nv)  # the quadratic friction's angle column
+            self.uncertainty.write(self._terms, 0)
+        self.sampler = Sampler(sensor or PositionSensor(model), model)
+
+    # -- construction ------------------------------------------------------------------
+
+    @classmethod
+    def from_robot(cls, true_model: RobotModel, controller_model: RobotModel, **options: Any) -> MujocoPlant:
+        """The plant of the controller's own URDF, with ``true_model``'s inertias (module docstring)."""
+        mujoco = _mujoco()
+        urdf = true_model.source.urdf if true_model.source else None
+        if urdf is None:
+            raise InputError("the MuJoCo plant of a robot needs its URDF file")
+        xml = dynamics_only_urdf(Path(urdf), true_model.source.locked_joints if true_model.source else ())
+        try:
+            mj_model = mujoco.MjModel.from_xml_string(xml)
+        except ValueError as err:
+            raise InputError(f"{urdf}: MuJoCo cannot load it ({err})") from None
+        set_inertias(mj_model, true_model)
+        options.setdefault("integrator", "RK4")
+        return cls(mj_model, controller_model, source=str(urdf), **options)
+
+    @classmethod
+    def from_file(cls, path: str | Path, controller_model: RobotModel, **options: Any) -> MujocoPlant:
+        """The plant of a MuJoCo model of the user's (MJCF, or a URDF MuJoCo reads), as it is."""
+        mujoco = _mujoco()
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(f"{path}: plant model file not found")
+        try:
+            root = ElementTree.parse(path).getroot().tag
+        except ElementTree.ParseError as err:
+            raise InputError(f"{path}: not an MJCF or URDF file (not valid XML: {err})") from None
+        if root not in ("mujoco", "robot"):
+            raise InputError(f"{path}: not an MJCF or URDF file: the root element is <{root}>, expected "
+                             "<mujoco> or <robot>")
+        try:
+            mj_model = mujoco.MjModel.from_xml_path(str(path))
+        except ValueError as err:
+            raise InputError(f"{path}: MuJoCo cannot load it ({err})") from None
+        return cls(mj_model, controller_model, source=str(path), **options)
+
+    def _match_joints(self, joint_map: dict[str, str]) -> None:
+        mujoco, m = self.mujoco, self.mj_model
+        plant_joints = {}
+        for j in range(m.njnt):
+            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"<joint {j}>"
+            kind = int(m.jnt_type[j])
+            free, ball = int(mujoco.mjtJoint.mjJNT_FREE), int(mujoco.mjtJoint.mjJNT_BALL)
+            if kind in (free, ball):
+                what = "free" if kind == free else "ball"
+                raise InputError(f"{self.source}: joint '{name}' is a {what} joint: the plant must be a "
+                                 "fixed-base arm of hinge and slide joints")
+            plant_joints[name] = j
+        unknown = sorted(set(joint_map) - set(self.model.dof_names))
+        if unknown:
+            raise InputError(f"joint map: {unknown} are not joints of the controller's model "
+                             f"{list(self.model.dof_names)}")
+        wanted = [joint_map.get(name, name) for name in self.model.dof_names]
+        missing = [name for name in wanted if name not in plant_joints]
+        extra = sorted(set(plant_joints) - set(wanted))
+        if missing or extra or len(plant_joints) != len(wanted):
+            raise InputError(f"{self.source}: its joints {sorted(plant_joints)} do not match the controller's "
+                             f"{list(wanted)} (after the joint map): missing {missing}, extra {extra}; "
+                             "rename with --joint-map CONTROLLER=PLANT,...")
+        ids = [plant_joints[name] for name in wanted]
+        self._qpos = np.array([m.jnt_qposadr[j] for j in ids])
+        self._dof = np.array([m.jnt_dofadr[j] for j in ids])
+        pin_model = self.model.model
+        self._continuous = np.array([pin_model.joints[pin_model.getJointId(name)].nq == 2
+                                     for name in self.model.dof_names])
+
+    # -- the backend interface ------------------------------------------------------------
+
+    def reset(self, position: np.ndarray, velocity: np.ndarray) -> None:
+        mujoco, data = self.mujoco, self.data
+        mujoco.mj_resetData(self.mj_model, data)
+        data.qpos[self._qpos] = self.model.difference(self.model.neutral(), np.asarray(position, dtype=float))
+        data.qvel[self._dof] = velocity
+        mujoco.mj_forward(self.mj_model, data)
+        self.sampler.reset()
+
+    def step(self, torque: np.ndarray) -> None:
+        mujoco, m, data = self.mujoco, self.mj_model, self.data
+        applied = data.qfrc_applied
+        for _ in range(self.substeps):
+            if self.uncertainty is None:
+                applied[self._dof] = torque
+            else:  # τ − d(t, q, q̇), d held over the MuJoCo step
+                applied[self._dof] = self._minus_terms(torque)
+            mujoco.mj_step(m, data)
+        q, v = data.qpos[self._qpos], data.qvel[self._dof]
+        if not (np.all(np.abs(q) < DIVERGENCE_BOUND) and np.all(np.abs(v) < DIVERGENCE_BOUND)):
+            check_finite(data.time, q, v, self.model.dof_names, self.model.dof_names)
+
+    def _minus_terms(self, torque: np.ndarray) -> np.ndarray:
+        state = self._terms
+        state.C[SF.QS, 0] = self.position
+        state.T[SF.VS, 0], state.T[SF.TAU, 0] = self.data.qvel[self._dof], torque
+        disturbance(*state.arrays, 0, self.data.time)
+        return state.T[SF.TE, 0]
+
+    def measure(self) -> np.ndarray:
+        return self.sampler.sample(self.position, self.control_period)
+
+    @property
+    def position(self) -> np.ndarray:
+        return self.model.configuration(self.data.qpos[self._qpos])
+
+    @property
+    def velocity(self) -> np.ndarray:
+        return self.data.qvel[self._dof].copy()
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+
+def dynamics_only_urdf(path: str | Path, locked_joints: tuple[str, ...]) -> str:
+    """The URDF's text for MuJoCo: no visual or collision geometry, locked joints fixed, and a placeholder
+    inertial on every link (each moving body's real one is set from Pinocchio after loading)."""
+    try:
+        root = ElementTree.parse(path).getroot()
+    except (OSError, ElementTree.ParseError) as err:
+        raise InputError(f"{path}: cannot read it ({err})") from None
+    for link in root.iter("link"):
+        for child in list(link):
+            if child.tag in ("visual", "collision", "inertial"):
+                link.remove(child)
+        inertial = ElementTree.SubElement(link, "inertial")
+        ElementTree.SubElement(inertial, "mass", value="1")
+        ElementTree.SubElement(inertial, "inertia", ixx="1", iyy="1", izz="1", ixy="0", ixz="0", iyz="0")
+    for joint in root.iter("joint"):
+        if joint.get("name") in locked_joints:
+            joint.set("type", "fixed")
+        for child in list(joint):
+            if child.tag == "mimic":
+                joint.remove(child)
+    mujoco_options = ElementTree.SubElement(root, "mujoco")
+    ElementTree.SubElement(mujoco_options, "compiler", fusestatic="true", discardvisual="true")
+    text = ElementTree.tostring(root, encoding="unicode")
+    return re.sub(r"<\?xml[^>]*\?>", "", text)
+
+
+def set_inertias(mj_model: Any, model: RobotModel) -> None:
+    """Each moving body's mass, centre of mass and inertia from the Pinocchio model's joint of the same name
+    (the body MuJoCo fused from the links rigidly attached to that joint's child, in its frame)."""
+    mujoco = _mujoco()
+    pin_model = model.model
+    for j in range(mj_model.njnt):
+        name = mujoco.mj_id2name(mj_model, mujoco.mjtObj.mjOBJ_JOINT, j)
+        if not pin_model.existJointName(name):
+            continue
+        inertia = pin_model.inertias[pin_model.getJointId(name)]
+        body = mj_model.jnt_bodyid[j]
+        moments, axes = np.linalg.eigh(np.asarray(inertia.inertia))
+        if np.linalg.det(axes) < 0:
+            axes[:, 0] = -axes[:, 0]
+        mj_model.body_mass[body] = inertia.mass
+        mj_model.body_ipos[body] = inertia.lever
+        mj_model.body_inertia[body] = np.maximum(moments, INERTIA_FLOOR)
+        quaternion = np.empty(4)
+        mujoco.mju_mat2Quat(quaternion, np.ascontiguousarray(axes).ravel())
+        mj_model.body_iquat[body] = quaternion
+    mujoco.mj_setConst(mj_model, mujoco.MjData(mj_model))

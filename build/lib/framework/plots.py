@@ -1,0 +1,82 @@
+"""Figures of runs (matplotlib, imported here only, with the Agg back-end)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+import numpy as np
+
+from .log import SimulationLog
+
+Series = Callable[[SimulationLog], np.ndarray]
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def per_joint_figure(logs: Mapping[str, SimulationLog], series: Series, unit: str, path: Path,
+                     title: str, reference: SimulationLog | None = None,
+                     reference_series: Series | None = None) -> None:
+    """One panel per joint with ``series(log)[:, j]`` of every labelled log.
+
+    Args:
+        logs: Label → run.
+        series: Which (T, nv) array of a run to draw.
+        unit: Y-axis unit.
+        path: PNG file to write.
+        title: Figure title.
+        reference: Optional run drawn first in thick black (for example the true velocity).
+        reference_series: Which array of ``reference`` to draw.
+    """
+    plt = _pyplot()
+    first = next(iter(logs.values()))
+    names = first.joint_names
+    fig, axes = plt.subplots(len(names), 1, figsize=(9, 2.3 * len(names) + 0.8), sharex=True,
+                             squeeze=False)
+    fig.suptitle(title)
+    for j, ax in enumerate(axes[:, 0]):
+        if reference is not None:
+            ax.plot(reference.time, reference_series(reference)[:, j], "k-", lw=2.2, label="true")
+        for label, log in logs.items():
+            ax.plot(log.time, series(log)[:, j], lw=1.0, label=label)
+        ax.set_ylabel(f"{names[j]} [{unit}]")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(loc="upper right", ncol=len(logs) + 1, fontsize="small")
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def velocity_figure(true_log: SimulationLog, estimates: Mapping[str, SimulationLog], path: Path) -> None:
+    """Fig. 4: true joint velocity and each observer's estimate."""
+    per_joint_figure(estimates, lambda log: log.velocity_estimate, "rad/s", path,
+                     "Joint velocity: true and estimated", true_log, lambda log: log.velocity)
+
+
+def velocity_error_figure(logs: Mapping[str, SimulationLog], path: Path) -> None:
+    """Velocity-estimation error q̇ − q̇̂ of each observer."""
+    per_joint_figure(logs, lambda log: log.velocity_error, "rad/s", path, "Velocity-estimation error")
+
+
+def tracking_error_figure(logs: Mapping[str, SimulationLog], path: Path) -> None:
+    """Fig. 5: tracking error q_d ⊖ q of each controller."""
+    per_joint_figure(logs, lambda log: log.tracking_error, "rad", path, "Joint position tracking error")
+
+
+def torque_figure(logs: Mapping[str, SimulationLog], path: Path) -> None:
+    """Commanded torque of each controller."""
+    per_joint_figure(logs, lambda log: log.torque, "N·m", path, "Joint torque")
+
+
+def decimate(log: SimulationLog, every: int) -> SimulationLog:
+    """Every ``every``-th row, to keep figures light (metrics use the full log)."""
+    kept = {name: getattr(log, name)[::every] for name in log.array_names()}
+    return SimulationLog(**kept, joint_names=log.joint_names, diverged=log.diverged, meta=log.meta)

@@ -1,0 +1,86 @@
+"""The paper's simulation (section VI): CTC vs the proposed controller, TOSM vs SOSM.
+
+Four runs on ``robots/paper_2dof.toml``: {CTC, proposed} × {TOSM, SOSM}.
+Tracking metrics compare the controllers under the TOSM observer (Fig. 5);
+velocity metrics compare the observers under the proposed controller
+(Fig. 4), the loop the paper proposes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from ..config import Config, load_config
+from ..metrics import tracking_metrics, velocity_metrics
+from ..plots import decimate, tracking_error_figure, velocity_error_figure, velocity_figure
+from ..resources import ROBOTS_DIR
+from .runner import Job, Monitor, diverged_runs, engines_used, run_jobs, write_results
+
+PAPER_CONFIG = ROBOTS_DIR / "paper_2dof.toml"
+
+#: The run a monitor (live viewer) watches: the paper's proposed loop.
+LIVE_RUN = "proposed_tosm"
+
+#: Figures draw every this-many-th tick (10 kHz logs are too dense to draw).
+FIGURE_DECIMATION = 20
+
+
+def settings_of(config: Config) -> dict:
+    """Every value of a config, JSON-ready."""
+    settings = dataclasses.asdict(config)
+    settings["path"] = str(config.path) if config.path else None
+    return settings
+
+
+def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | None = None,
+              workers: int | None = None, show_progress: bool = True,
+              monitor: Monitor | None = None) -> dict:
+    """Run the reproduction, write metrics, figures and time series into ``out``.
+
+    Args:
+        out: Output directory (created).
+        config_path: The paper config.
+        duration: Override of ``simulation.duration`` [s] (for quick checks).
+        workers: Processes (default: all cores).
+        show_progress: Draw a progress bar.
+        monitor: Per-tick hook of the run :data:`LIVE_RUN` (the proposed
+            controller with the TOSM observer), which then runs in this
+            process; the other three run in workers meanwhile.
+
+    Returns:
+        The metrics dictionary written to ``out/metrics.json``.
+    """
+    config = load_config(config_path)
+    overrides = {key: value for key, value in (("duration", duration),) if value is not None}
+    if overrides:
+        config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, **overrides))
+    jobs = [Job(f"{c}_{o}", config, c, o) for c in ("ctc", "proposed") for o in ("tosm", "sosm")]
+    logs = run_jobs(jobs, workers=workers, show_progress=show_progress, description="reproduce",
+                    monitors={LIVE_RUN: monitor} if monitor is not None else None)
+    start = config.simulation.metrics_start
+    metrics = {
+        "tracking": {
+            "ctc": tracking_metrics(logs["ctc_tosm"], start),
+            "proposed": tracking_metrics(logs["proposed_tosm"], start),
+            "ctc_sosm": tracking_metrics(logs["ctc_sosm"], start),
+            "proposed_sosm": tracking_metrics(logs["proposed_sosm"], start),
+        },
+        "velocity": {
+            "tosm": velocity_metrics(logs["proposed_tosm"], start),
+            "sosm": velocity_metrics(logs["proposed_sosm"], start),
+        },
+        "joints": list(logs["ctc_tosm"].joint_names),
+        "diverged": diverged_runs(logs),
+        "engines": engines_used(logs),
+        "settings": settings_of(config),
+    }
+    write_results(out, metrics, logs)
+    light = {label: decimate(log, FIGURE_DECIMATION) for label, log in logs.items()}
+    velocity_figure(light["proposed_tosm"], {"TOSM": light["proposed_tosm"], "SOSM": light["proposed_sosm"]},
+                    out / "velocity.png")
+    velocity_error_figure({"TOSM": light["proposed_tosm"], "SOSM": light["proposed_sosm"]},
+                          out / "velocity_error.png")
+    tracking_error_figure({"CTC": light["ctc_tosm"], "proposed (CTC + ONN)": light["proposed_tosm"]},
+                          out / "tracking_error.png")
+    return metrics

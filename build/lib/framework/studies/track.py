@@ -1,0 +1,154 @@
+"""Track the reference on any robot: controllers × observers, metrics, plots, time series."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+from ..config import Config, RobotSection, from_dict, load_config
+from ..exceptions import InputError
+from ..metrics import tracking_metrics, velocity_metrics
+from ..resources import ROBOTS_DIR
+from ..plots import decimate, torque_figure, tracking_error_figure, velocity_error_figure
+from ..scenario import CONTROLLERS, OBSERVERS, Scenario
+from .reproduce import settings_of
+from .runner import Job, Monitor, diverged_runs, engines_used, run_jobs, write_results
+
+
+def config_for(robot: str | None = None, urdf: str | None = None, config: str | None = None) -> Config:
+    """The config of a run: a config file, a named robot (its robots/NAME.toml if there is one), or a URDF."""
+    given = [x is not None for x in (robot, urdf, config)]
+    if sum(given) != 1:
+        raise InputError("give exactly one of --robot, --urdf and --config")
+    if config is not None:
+        return load_config(config)
+    if robot is not None:
+        own = ROBOTS_DIR / f"{robot}.toml"
+        if own.is_file():
+            return load_config(own)
+        return dataclasses.replace(from_dict({}), robot=RobotSection(example_robot_data=robot), name=robot)
+    path = Path(urdf).resolve()
+    return dataclasses.replace(from_dict({}), robot=RobotSection(urdf=str(path)), name=path.stem)
+
+
+def with_overrides(config: Config, duration: float | None = None, seed: int | None = None,
+                   torque_limits: bool = False, rate_hz: float | None = None,
+                   counts_per_revolution: int | None = None, noise: float | None = None,
+                   delay: int | None = None) -> Config:
+    """The config with the command line's overrides applied.
+
+    ``rate_hz`` sets the sampling and control rate; the plant step becomes the
+    largest step not above the config's that divides the new period.
+    ``counts_per_revolution``, ``noise`` [rad] and ``delay`` [samples] set the encoder.
+    """
+    simulation = {}
+    if duration is not None:
+        simulation["duration"] = duration
+    if seed is not None:
+        simulation["seed"] = seed
+    if rate_hz is not None:
+        if not rate_hz > 0:
+            raise InputError(f"--rate must be positive, got {rate_hz}")
+        period = 1.0 / rate_hz
+        simulation["control_period"] = period
+        simulation["plant_step"] = period / math.ceil(period / config.simulation.plant_step - 1e-9)
+    if simulation:
+        config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, **simulation))
+    if torque_limits:
+        config = dataclasses.replace(config, controller=dataclasses.replace(config.controller, torque_limits=True))
+    sensor = {key: value for key, value in (("counts_per_revolution", counts_per_revolution), ("noise", noise),
+                                             ("delay", delay)) if value is not None}
+    if sensor:
+        if counts_per_revolution is not None and counts_per_revolution < 1:
+            raise InputError(f"--counts-per-rev must be a positive whole number, got {counts_per_revolution}")
+        if noise is not None and noise < 0:
+            raise InputError(f"--noise must be ≥ 0 [rad], got {noise}")
+        config = dataclasses.replace(config, sensor=dataclasses.replace(config.sensor, **sensor))
+    return config
+
+
+def with_plant(config: Config, engine: str | None = None, model: str | None = None,
+               joint_map: str | None = None) -> Config:
+    """The config with the command line's plant: ``--plant``, ``--plant-model`` (a path as given, made
+    absolute: the config's own ``[plant] model`` is relative to the config file) and ``--joint-map``."""
+    from ..scenario import PLANT_ENGINES
+
+    changes: dict = {}
+    if engine is not None:
+        check_names([engine], PLANT_ENGINES, "plant")
+        changes["engine"] = engine
+    if model is not None:
+        changes["model"] = str(Path(model).resolve())
+        changes.setdefault("engine", "mujoco")
+    if joint_map is not None:
+        from ..plants.mujoco import parse_joint_map
+
+        changes["joint_map"] = tuple(f"{a}={b}" for a, b in parse_joint_map(joint_map).items())
+    if (model is not None or joint_map is not None) and changes.get("engine", config.plant.engine) != "mujoco":
+        raise InputError("--plant-model and --joint-map describe a MuJoCo plant: use them with --plant mujoco")
+    return dataclasses.replace(config, plant=dataclasses.replace(config.plant, **changes)) if changes else config
+
+
+def check_names(names: Sequence[str], valid: Sequence[str], what: str) -> None:
+    """An InputError naming the first of ``names`` that is not one of ``valid``, and the valid ones."""
+    for name in names:
+        if name not in valid:
+            raise InputError(f'unknown {what} "{name}"; valid {what}s are {list(valid)}')
+
+
+def live_run(controllers: Sequence[str], observers: Sequence[str]) -> str:
+    """The run a monitor watches: the proposed controller if it runs, else the first, with the first observer."""
+    controller = "proposed" if "proposed" in controllers else controllers[0]
+    return f"{controller}_{observers[0]}"
+
+
+def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "proposed"),
+          observers: Sequence[str] = ("tosm",), workers: int | None = None,
+          show_progress: bool = True, monitor: Monitor | None = None) -> dict:
+    """Run every controller with every observer; write metrics.json, plots and time series.
+
+    metrics.json follows the reproduction's schema: ``tracking`` has one entry
+    per controller (with the first observer) and one per ``controller_observer``
+    pair, ``velocity`` one per observer (with the last controller), each a list
+    per joint, plus ``joints`` and ``settings``.
+
+    ``monitor`` (a live viewer) watches the run :func:`live_run` names, which
+    then runs in this process while the others run in workers.
+    """
+    check_names(controllers, CONTROLLERS, "controller")
+    check_names(observers, OBSERVERS, "observer")
+    scenario = Scenario.from_config(config)  # fails early, in this process, on a bad robot or config
+    scenario.controller(controllers[0])
+    jobs = [Job(f"{c}_{o}", config, c, o) for c in controllers for o in observers]
+    logs = run_jobs(jobs, workers=workers, show_progress=show_progress, description=f"track {config.name}",
+                    monitors={live_run(controllers, observers): monitor} if monitor is not None else None)
+    start = config.simulation.metrics_start
+    tracking = {c: tracking_metrics(logs[f"{c}_{observers[0]}"], start) for c in controllers}
+    tracking.update({label: tracking_metrics(log, start) for label, log in logs.items()})
+    velocity = {o: velocity_metrics(logs[f"{controllers[-1]}_{o}"], start) for o in observers}
+    velocity.update({label: velocity_metrics(log, start) for label, log in logs.items()})
+    metrics = {
+        "robot": config.name,
+        "joints": list(scenario.nominal_model.dof_names),
+        "tracking": tracking,
+        "velocity": velocity,
+        "uncertainty_bound": scenario.uncertainty_bound.tolist(),
+        "diverged": diverged_runs(logs),
+        "engines": engines_used(logs),
+        "plant": config.plant.engine,
+        "notes": sorted({note for log in logs.values() for note in log.meta.get("notes", [])}),
+        "settings": settings_of(config),
+    }
+    if config.controller.torque_limits:
+        metrics["saturation"] = {label: {"ticks": log.meta["saturated_ticks"],
+                                         "fraction": [n / len(log.time) for n in log.meta["saturated_ticks"]]}
+                                 for label, log in logs.items()}
+    write_results(out, metrics, logs)
+    every = max(1, len(next(iter(logs.values())).time) // 4000)
+    light = {label: decimate(log, every) for label, log in logs.items()}
+    tracking_error_figure(light, out / "tracking_error.png")
+    velocity_error_figure(light, out / "velocity_error.png")
+    torque_figure(light, out / "torque.png")
+    return metrics

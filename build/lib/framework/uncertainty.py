@@ -1,0 +1,137 @@
+"""Forces the simulated robot feels and the controller's model does not know.
+
+Each term maps (t, q, q̇) to a generalised force [N·m or N] that acts
+*against* the actuators, as F_f and τ_c in eq. (1) of the paper:
+M(q) q̈ + H(q, q̇) + F_f + τ_c = τ. Only the plant adds them; controllers
+and observers never see them. At most one term of each kind; the plant sums
+them in the order quadratic friction, velocity sine, viscous/Coulomb
+friction, load. Kernel: framework/kernels/uncertainty.py.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .exceptions import InputError
+from .layout import GF, SF, State
+
+
+class UncertaintyTerm:
+    """One generalised force unknown to the controller; ``write`` puts its parameters in a state row."""
+
+    def write(self, state: State, n: int) -> None:
+        """Write this term's parameters into scenario row n (and raise its flag)."""
+        raise InputError(f"uncertainty term {type(self).__name__} has no kernel: give it one in "
+                         f"framework/kernels/uncertainty.py (docs/architecture.md says how)")
+
+
+class PositionQuadraticFriction(UncertaintyTerm):
+    """The paper's friction F_f = c ⊙ q² (section VI: c = [1.2, 3.2]), on joints whose configuration is
+    their angle (revolute or prismatic).
+
+    Args:
+        coefficients: c per joint [N·m/rad²].
+    """
+
+    def __init__(self, coefficients: Sequence[float]):
+        self.coefficients = np.asarray(coefficients, dtype=float)
+
+    def write(self, state: State, n: int) -> None:
+        state.T[SF.QUADRATIC, n], state.I[GF.HAS_QUADRATIC, n] = self.coefficients, 1
+
+
+class VelocitySineDisturbance(UncertaintyTerm):
+    """The paper's load disturbance τ_c = A ⊙ sin(ω ⊙ q̇) (A = [0.25, 3], ω = 2 s/rad).
+
+    Args:
+        amplitude: A per joint [N·m].
+        frequency: ω per joint [s/rad]: the sine's argument is ω q̇.
+    """
+
+    def __init__(self, amplitude: Sequence[float], frequency: Sequence[float]):
+        self.amplitude = np.asarray(amplitude, dtype=float)
+        self.frequency = np.asarray(frequency, dtype=float)
+
+    def write(self, state: State, n: int) -> None:
+        state.T[SF.SINE_AMPLITUDE, n], state.T[SF.SINE_FREQUENCY, n] = self.amplitude, self.frequency
+        state.I[GF.HAS_SINE, n] = 1
+
+
+class ViscousCoulombFriction(UncertaintyTerm):
+    """Joint friction b ⊙ q̇ + F_c ⊙ tanh(q̇ / ε).
+
+    The Coulomb part is smoothed over ε so that the plant's ODE stays
+    Lipschitz and RK4 keeps its order; ε ≪ the reference velocities.
+
+    Args:
+        viscous: b per joint [N·m·s/rad].
+        coulomb: F_c per joint [N·m].
+        smoothing: ε [rad/s].
+    """
+
+    def __init__(self, viscous: Sequence[float], coulomb: Sequence[float], smoothing: float):
+        self.viscous = np.asarray(viscous, dtype=float)
+        self.coulomb = np.asarray(coulomb, dtype=float)
+        self.smoothing = float(smoothing)
+
+    def write(self, state: State, n: int) -> None:
+        state.T[SF.VISCOUS, n], state.T[SF.COULOMB, n] = self.viscous, self.coulomb
+        state.P[SF.SMOOTHING, n], state.I[GF.HAS_FRICTION, n] = self.smoothing, 1
+
+
+class LoadDisturbance(UncertaintyTerm):
+    """A load torque varying in time, A ⊙ sin(ω t + φ), per joint.
+
+    Args:
+        amplitude: A per joint [N·m].
+        angular_frequency: ω [rad/s].
+        phase: φ per joint [rad].
+    """
+
+    def __init__(self, amplitude: Sequence[float], angular_frequency: float, phase: Sequence[float]):
+        self.amplitude = np.asarray(amplitude, dtype=float)
+        self.angular_frequency = float(angular_frequency)
+        self.phase = np.asarray(phase, dtype=float)
+
+    def write(self, state: State, n: int) -> None:
+        state.T[SF.LOAD_AMPLITUDE, n], state.T[SF.LOAD_PHASE, n] = self.amplitude, self.phase
+        state.P[SF.LOAD_FREQUENCY, n], state.I[GF.HAS_LOAD, n] = self.angular_frequency, 1
+
+
+class Uncertainty:
+    """The sum of the terms the plant adds; empty means the exact model.
+
+    Args:
+        terms: The terms to add, at most one of each kind.
+        nv: Number of degrees of freedom.
+    """
+
+    def __init__(self, terms: Sequence[UncertaintyTerm], nv: int):
+        kinds = [type(term) for term in terms]
+        repeated = sorted({k.__name__ for k in kinds if kinds.count(k) > 1})
+        if repeated:
+            raise InputError(f"uncertainty terms {repeated} are given more than once; add their coefficients")
+        self.terms = tuple(terms)
+        self.nv = nv
+
+    def write(self, state: State, n: int) -> None:
+        """Every term's parameters into scenario row n."""
+        for term in self.terms:
+            term.write(state, n)
+
+    def torque(self, times: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """d at each sample of a motion, (samples, nv) [N·m or N], for rows of ``times``, q (samples, nq)
+        and v (samples, nv): the plant's own kernel, one state row per sample."""
+        from .kernels.uncertainty import disturbance_rows
+        from .layout import GF, SF
+
+        times, q, v = np.atleast_1d(times), np.atleast_2d(q), np.atleast_2d(v)
+        state = State(len(times), q.shape[1], self.nv)
+        for n in range(len(times)):
+            self.write(state, n)
+        state.J[GF.IQ] = np.arange(self.nv)  # IQ: the quadratic friction's angle column (vector-space joints)
+        state.C[SF.QS], state.T[SF.VS] = q, v
+        disturbance_rows(*state.arrays, np.ascontiguousarray(times, dtype=float))
+        return state.T[SF.TE].copy()

@@ -1,0 +1,59 @@
+"""A built wheel carries the robot configs and descriptions: the main jobs run from any directory."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from .conftest import ROOT
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """The project built as a wheel and installed (without dependencies: this environment's serve) into a
+    folder of its own, put first on the path of the commands below."""
+    folder = tmp_path_factory.mktemp("wheel")
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", str(ROOT),
+                    "-w", str(folder / "dist")], check=True, timeout=600)
+    (wheel,) = (folder / "dist").glob("*.whl")
+    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--target",
+                    str(folder / "site"), str(wheel)], check=True, timeout=600)
+    return folder
+
+
+def _run(installed, *arguments):
+    env = {**os.environ, "PYTHONPATH": str(installed / "site")}
+    return subprocess.run([sys.executable, *arguments], cwd=installed, env=env, capture_output=True, text=True,
+                          timeout=600)
+
+
+def test_the_installed_package_is_the_wheel_and_carries_the_data(installed):
+    result = _run(installed, "-c", "import framework, framework.resources as r; print(framework.__file__); "
+                                   "print(r.ROBOTS_DIR); print(sorted(p.name for p in r.ROBOTS_DIR.glob('*.toml')))")
+    assert result.returncode == 0, result.stderr
+    package, robots, names = result.stdout.splitlines()
+    assert package.startswith(str(installed / "site")) and robots.startswith(str(installed / "site"))
+    assert "'paper_2dof.toml'" in names and "'ur5.toml'" in names and "'panda.toml'" in names
+
+
+def test_reproduce_runs_from_another_directory(installed):
+    result = _run(installed, "-m", "framework", "reproduce", "--duration", "0.02", "--out", "out")
+    assert result.returncode == 0, result.stderr
+    metrics = json.loads((installed / "out" / "metrics.json").read_text())
+    assert metrics["settings"]["path"].startswith(str(installed / "site"))
+
+
+def test_track_by_name_uses_the_robots_own_config(installed):
+    result = _run(installed, "-m", "framework", "track", "--robot", "ur5", "--duration", "0.01", "--controller",
+                  "ctc", "--out", "ur5")
+    assert result.returncode == 0, result.stderr
+    settings = json.loads((installed / "ur5" / "metrics.json").read_text())["settings"]
+    assert settings["path"].endswith("framework/data/robots/ur5.toml")
+    result = _run(installed, "-m", "framework", "list-robots")
+    assert result.returncode == 0 and "ur5" in result.stdout
