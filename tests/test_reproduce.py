@@ -36,7 +36,10 @@ def test_outputs_and_schema(reproduction):
     assert (settings["observers"]["tosm"]["k1"], settings["observers"]["tosm"]["k2"],
             settings["observers"]["tosm"]["k3"]) == (90.0, 20.0, 50.0)
     series = np.load(out / "ctc_tosm.npz")
-    assert series["time"].shape == (200001,) and series["tracking_error"].shape == (200001, 2)
+    # 20 s at 10 kHz, written at 1 kHz (every 10th tick; the metrics use every tick)
+    assert metrics["series"] == {"written": "decimated", "every_nth_tick": 10}
+    assert series["time"].shape == (20001,) and series["tracking_error"].shape == (20001, 2)
+    np.testing.assert_allclose(np.diff(series["time"]), 1e-3, rtol=1e-9)
 
 
 def test_ctc_matches_independent_sanity_figure(reproduction):
@@ -62,3 +65,23 @@ def test_tosm_chatters_at_most_a_tenth_of_sosm(reproduction):
     tosm = np.array(metrics["velocity"]["tosm"]["chattering"])
     sosm = np.array(metrics["velocity"]["sosm"]["chattering"])
     assert np.all(tosm <= 0.1 * sosm), (tosm, sosm)
+
+
+#: Relative tolerances against tests/golden/reproduce.json (three significant digits, so up to 0.5 % of
+#: rounding): the tracking figures within 1 %, the sliding-mode velocity and chattering figures, which a change
+#: of the arithmetic in its last bit moves in their third digit, within 3 %.
+GOLDEN_TOLERANCE = {"tracking": 0.01, "velocity": 0.03}
+
+
+def test_figures_equal_the_golden_file(reproduction):
+    """Regenerate tests/golden/reproduce.json (3 significant digits) only for a change that is meant to move
+    the reproduction's figures, and say so in the change."""
+    from .conftest import ROOT
+
+    _, metrics = reproduction
+    golden = json.loads((ROOT / "tests" / "golden" / "reproduce.json").read_text())
+    for group, tolerance in GOLDEN_TOLERANCE.items():
+        for run, quantities in golden[group].items():
+            for quantity, expected in quantities.items():
+                np.testing.assert_allclose(metrics[group][run][quantity], expected, rtol=tolerance,
+                                           err_msg=f"{group}.{run}.{quantity}")

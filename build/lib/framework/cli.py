@@ -7,6 +7,7 @@ Exit codes: 0 success, 2 bad input (file, config key, value, name),
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -24,11 +25,37 @@ def _format_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     return "\n".join(lines)
 
 
-def _exit_code(metrics: dict) -> int:
-    """3 (and a message per run) if any run diverged, else 0."""
+def _exit_code(metrics: dict, out: str) -> int:
+    """130 if a Ctrl-C cut the runs short (their finished part is written), 3 (and a message per run) if any
+    run diverged, else 0."""
     for label, message in metrics["diverged"].items():
         print(f"error: run {label}: {message}", file=sys.stderr)
+    if metrics.get("interrupted"):
+        not_started = metrics.get("runs_not_started") or []
+        print(f"interrupted: wrote the finished part of the runs to {out}"
+              + (f" (not started: {', '.join(not_started)})" if not_started else ""), file=sys.stderr)
+        return 130
     return 3 if metrics["diverged"] else 0
+
+
+def _add_series_option(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--every-tick", dest="series", action="store_const", const="every-tick", default="decimated",
+                       help="write every control tick to the .npz series (default: at 1 kHz at most; the metrics "
+                            "use every tick either way)")
+    group.add_argument("--no-series", dest="series", action="store_const", const="none",
+                       help="write no .npz series")
+
+
+def _kernels_ready() -> None:
+    """Say once, on the first run after installing, that the kernels are being compiled (the progress bar
+    would sit at 0 % meanwhile), and compile them."""
+    from .kernels.warm_up import compiled, warm_up
+
+    if not compiled():
+        print("compiling the simulation kernels (once after installing, about 10 s)...", file=sys.stderr,
+              flush=True)
+        warm_up()
 
 
 def _viewer_session(args: argparse.Namespace, config, title: str):
@@ -60,24 +87,28 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     config_path = Path(args.config) if args.config else PAPER_CONFIG
     session = _viewer_session(args, load_config(config_path), f"reproduce: {LIVE_RUN}")
+    _kernels_ready()
     try:
-        metrics = reproduce(Path(args.out), config_path, duration=args.duration,
-                            workers=args.workers, monitor=session.monitor if session else None)
+        metrics = reproduce(Path(args.out), config_path, duration=args.duration, workers=args.workers,
+                            monitor=session.monitor if session else None, series=args.series)
     finally:
         if session:
             session.close()
     joints = metrics["joints"]
     rows = []
     for label, key in (("CTC (TOSM)", "ctc"), ("proposed (TOSM)", "proposed")):
-        rows.append([f"tracking rms [rad] {label}"] + [f"{x:.4g}" for x in metrics["tracking"][key]["rms"]])
+        if key in metrics["tracking"]:
+            rows.append([f"tracking rms [rad] {label}"] + [f"{x:.4g}" for x in metrics["tracking"][key]["rms"]])
     for label, key in (("TOSM", "tosm"), ("SOSM", "sosm")):
+        if key not in metrics["velocity"]:
+            continue
         v = metrics["velocity"][key]
         rows.append([f"velocity rms [rad/s] {label}"] + [f"{x:.4g}" for x in v["rms"]])
         rows.append([f"chattering [rad/s] {label}"] + [f"{x:.4g}" for x in v["chattering"]])
     print(_format_table(["metric (t ≥ %g s)" % metrics["settings"]["simulation"]["metrics_start"]] + joints, rows))
     print(f"wrote {args.out}/metrics.json, velocity.png, velocity_error.png, tracking_error.png "
           "and one .npz per run")
-    return _exit_code(metrics)
+    return _exit_code(metrics, args.out)
 
 
 def _gamma_sweep(args: argparse.Namespace) -> int:
@@ -103,9 +134,10 @@ def _track(args: argparse.Namespace) -> int:
     controllers = args.controller.split(",")
     observers = args.observer.split(",")
     session = _viewer_session(args, config, f"track {config.name}: {live_run(controllers, observers)}")
+    _kernels_ready()
     try:
         metrics = track(config, Path(args.out), controllers, observers, workers=args.workers,
-                        monitor=session.monitor if session else None)
+                        monitor=session.monitor if session else None, series=args.series)
     finally:
         if session:
             session.close()
@@ -114,6 +146,8 @@ def _track(args: argparse.Namespace) -> int:
     for c in controllers:
         for o in observers:
             label = f"{c}_{o}"
+            if label not in metrics["tracking"]:
+                continue
             rows.append([f"{c} + {o}", "tracking rms [rad]"] + [f"{x:.3g}" for x in metrics["tracking"][label]["rms"]])
             rows.append([f"{c} + {o}", "velocity rms [rad/s]"] + [f"{x:.3g}" for x in metrics["velocity"][label]["rms"]])
             if "saturation" in metrics:
@@ -121,7 +155,7 @@ def _track(args: argparse.Namespace) -> int:
                             + [f"{100 * x:.3g}" for x in metrics["saturation"][label]["fraction"]])
     print(_format_table(["run", "metric"] + list(joints), rows))
     print(f"wrote {args.out}/metrics.json, tracking_error.png, velocity_error.png, torque.png and one .npz per run")
-    return _exit_code(metrics)
+    return _exit_code(metrics, args.out)
 
 
 def _check_defaults(args: argparse.Namespace) -> int:
@@ -260,6 +294,7 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--config", help="robot config (default: robots/paper_2dof.toml)")
     reproduce.add_argument("--duration", type=float, help="override the run length [s]")
     reproduce.add_argument("--workers", type=int, help="processes to use (default: all cores)")
+    _add_series_option(reproduce)
     _add_viewer_options(reproduce, "the proposed controller with the TOSM observer (proposed_tosm)")
     reproduce.set_defaults(handler=_reproduce)
 
@@ -291,6 +326,7 @@ def build_parser() -> argparse.ArgumentParser:
     plant.add_argument("--joint-map", metavar="A=B,...",
                        help="MuJoCo: controller joint A is the plant model's joint B")
     _add_output_options(track, "results/track")
+    _add_series_option(track)
     _add_viewer_options(track, "the proposed controller (else the first one given) with the first observer")
     track.set_defaults(handler=_track)
 
@@ -356,6 +392,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader of our output went away (| head): stop quietly, as command-line tools do; point stdout at
+        # /dev/null so that the interpreter's own flush at exit does not fail again.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

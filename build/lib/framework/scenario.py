@@ -380,7 +380,8 @@ class Scenario:
                                       timestep=section.timestep or sim.plant_step, **options)
 
     def _run_on_mujoco(self, controller: str, observer: str, progress: Callable[[int], None] | None,
-                       monitor: Callable[[float, np.ndarray, np.ndarray], None] | None) -> SimulationLog:
+                       monitor: Callable[[float, np.ndarray, np.ndarray], None] | None,
+                       interruptible: bool) -> SimulationLog:
         from .control_loop import ControlLoop
         from .simulation import simulate_on
 
@@ -394,7 +395,8 @@ class Scenario:
                            torque_limit=run.torque_limit)
         log = simulate_on(plant, loop, duration=self.config.simulation.duration,
                           initial_position=run.initial_position, initial_velocity=run.initial_velocity,
-                          observer_velocity=run.observer_velocity, progress=progress, monitor=monitor)
+                          observer_velocity=run.observer_velocity, progress=progress, monitor=monitor,
+                          interruptible=interruptible)
         if plant.notes:
             log.meta["notes"] = plant.notes
         return log
@@ -413,16 +415,17 @@ class Scenario:
                    self.per_joint(init.observer_velocity, "initial_state.observer_velocity"), self.torque_limit())
 
     def run(self, controller: str, observer: str, progress: Callable[[int], None] | None = None,
-            monitor: Callable[[float, np.ndarray, np.ndarray], None] | None = None) -> SimulationLog:
-        """Simulate the named controller fed by the named observer (``monitor``: see ``simulate``), on the
-        config's plant (``[plant] engine``)."""
+            monitor: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
+            interruptible: bool = False) -> SimulationLog:
+        """Simulate the named controller fed by the named observer (``monitor``, ``interruptible``: see
+        ``simulate_batch``), on the config's plant (``[plant] engine``)."""
         sim = self.config.simulation
         if self.plant_engine() == "mujoco":
-            log = self._run_on_mujoco(controller, observer, progress, monitor)
+            log = self._run_on_mujoco(controller, observer, progress, monitor, interruptible)
             log.meta.update(controller=controller, observer=observer, robot=self.config.name)
             return log
         log = simulate_batch([self.build(controller, observer)], self.trajectory, duration=sim.duration,
                              control_period=sim.control_period, plant_step=sim.plant_step, progress=progress,
-                             monitor=monitor)[0]
+                             monitor=monitor, interruptible=interruptible)[0]
         log.meta.update(controller=controller, observer=observer, robot=self.config.name)
         return log

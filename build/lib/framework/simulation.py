@@ -112,12 +112,15 @@ def simulate(plant: Plant, observer: Observer, controller: Controller, trajector
 @np.errstate(over="ignore", invalid="ignore")
 def simulate_batch(runs: Sequence[Run], trajectory: Trajectory, *, duration: float, control_period: float,
                    plant_step: float, progress: Progress | None = None, monitor: Monitor | None = None,
-                   threads: int = 1) -> list[SimulationLog]:
+                   threads: int = 1, interruptible: bool = False) -> list[SimulationLog]:
     """Run N scenarios in lockstep on one reference and return one log per scenario.
 
     A scenario that diverges stops (its log ends at its last finite tick, as a
     single run's does) while the others go on. ``threads``: OpenMP threads of
-    the parallel Pinocchio calls (N > 1). See :func:`simulate` for the rest.
+    the parallel Pinocchio calls (N > 1). ``interruptible``: a Ctrl-C
+    (KeyboardInterrupt) ends the run at the tick it is in, and the logs of the
+    finished ticks come back with ``meta["interrupted"]`` set (otherwise it
+    propagates). See :func:`simulate` for the rest.
     """
     if not runs:
         raise BatchError("a batch needs at least one scenario")
@@ -198,48 +201,57 @@ def simulate_batch(runs: Sequence[Run], trajectory: Trajectory, *, duration: flo
     block = packed.noise_block
     t_plant = 0.0
     q_first = C[SF.Q, 0]
-    for k in range(ticks):
-        apply_torque(S, G, control(), L, k, t_plant)
-        if monitor is not None:
-            monitor(times[k], q_first.copy(), reference_q[k])
-        if early_plant_steps:
-            for _ in range(early_plant_steps):  # RK4 steps with τ_k held: stages at t, t + h/2, t + h/2, t + h
-                t_half = t_plant + half
-                t_plant = t_plant + plant_step
+    interrupted = False
+    k = 0
+    try:
+        for k in range(ticks):
+            apply_torque(S, G, control(), L, k, t_plant)
+            if monitor is not None:
+                monitor(times[k], q_first.copy(), reference_q[k])
+            if early_plant_steps:
+                for _ in range(early_plant_steps):  # RK4 steps with τ_k held: stages at t, t + h/2, t + h/2, t + h
+                    t_half = t_plant + half
+                    t_plant = t_plant + plant_step
+                    stage(S, G, plant_aba(), 0, t_half)
+                    stage(S, G, plant_aba(), 1, t_half)
+                    stage(S, G, plant_aba(), 2, t_plant)
+                    last_of_step(S, G, plant_aba(), t_plant)  # bounds checked after the tick's last step
+            t_half = t_plant + half
+            t_plant = t_plant + plant_step
+            if sliding_mode:  # the observer reads y_k, x̂ and τ_k only: it steps before the plant's last step
+                if early_observer_steps:
+                    for _ in range(early_observer_steps):
+                        observe(S, G, observer_aba())
+                observe_and_stage(S, G, observer_aba(), plant_aba(), t_half)
+            else:
                 stage(S, G, plant_aba(), 0, t_half)
-                stage(S, G, plant_aba(), 1, t_half)
-                stage(S, G, plant_aba(), 2, t_plant)
-                last_of_step(S, G, plant_aba(), t_plant)  # bounds checked after the tick's last step
-        t_half = t_plant + half
-        t_plant = t_plant + plant_step
-        if sliding_mode:  # the observer reads y_k, x̂ and τ_k only: it steps before the plant's last step
-            if early_observer_steps:
-                for _ in range(early_observer_steps):
-                    observe(S, G, observer_aba())
-            observe_and_stage(S, G, observer_aba(), plant_aba(), t_half)
-        else:
-            stage(S, G, plant_aba(), 0, t_half)
-        stage(S, G, plant_aba(), 1, t_half)
-        stage(S, G, plant_aba(), 2, t_plant)
-        if ideal:
-            unbounded = end_tick(S, G, plant_aba(), R_tick, k + 1, indices, table, psi, weights)
-        else:
-            row = (k + 1) % block
-            if row == 0:
-                draw_noise(runs, packed)
-            unbounded = end_sampled(S, G, plant_aba(), readings, noise, k + 1, row, R_tick, k + 1, indices,
-                                    table, psi, weights)
-        if unbounded:
-            if not _report_divergence(state, model, t_plant, k, diverged, last_tick):
-                break
-            sample, row = (-1, 0) if ideal else (k + 1, (k + 1) % block)
-            finish_tick(S, G, readings, noise, sample, row, R_tick, k + 1, indices, table, psi, weights)
-        if python_observer is not None:
-            python_observer(k + 1)
-            if k + 1 < ticks:
-                front(S, G, R, k + 1, indices, table, psi, weights)
-        if progress is not None and (k + 1) % report_every == 0:
-            progress(report_every)
+            stage(S, G, plant_aba(), 1, t_half)
+            stage(S, G, plant_aba(), 2, t_plant)
+            if ideal:
+                unbounded = end_tick(S, G, plant_aba(), R_tick, k + 1, indices, table, psi, weights)
+            else:
+                row = (k + 1) % block
+                if row == 0:
+                    draw_noise(runs, packed)
+                unbounded = end_sampled(S, G, plant_aba(), readings, noise, k + 1, row, R_tick, k + 1, indices,
+                                        table, psi, weights)
+            if unbounded:
+                if not _report_divergence(state, model, t_plant, k, diverged, last_tick):
+                    break
+                sample, row = (-1, 0) if ideal else (k + 1, (k + 1) % block)
+                finish_tick(S, G, readings, noise, sample, row, R_tick, k + 1, indices, table, psi, weights)
+            if python_observer is not None:
+                python_observer(k + 1)
+                if k + 1 < ticks:
+                    front(S, G, R, k + 1, indices, table, psi, weights)
+            if progress is not None and (k + 1) % report_every == 0:
+                progress(report_every)
+
+    except KeyboardInterrupt:
+        if not interruptible:
+            raise
+        interrupted = True
+        np.minimum(last_tick, k - 1, out=last_tick)  # tick k may be half done: keep the ticks before it
 
     engine = "kernels"
     if packed.python_observer or packed.python_controller:
@@ -250,6 +262,8 @@ def simulate_batch(runs: Sequence[Run], trajectory: Trajectory, *, duration: flo
     for n, run in enumerate(runs):
         log = _log(L, n, int(last_tick[n]) + 1, times, reference_q, reference.velocity, model, diverged[n])
         log.meta["engine"] = engine
+        if interrupted:
+            log.meta["interrupted"] = True
         if run.torque_limit is not None:
             log.meta["saturated_ticks"] = J[GF.SATURATED, n].tolist()
         run.sensor.faulty_samples = int(I[GF.FAULTY, n])
@@ -325,7 +339,8 @@ def _python_observer(observer: Observer, state: Any, control_period: float) -> C
 
 def simulate_on(plant: Any, loop: Any, *, duration: float, initial_position: np.ndarray,
                 initial_velocity: np.ndarray, observer_velocity: np.ndarray | None = None,
-                progress: Progress | None = None, monitor: Monitor | None = None) -> SimulationLog:
+                progress: Progress | None = None, monitor: Monitor | None = None,
+                interruptible: bool = False) -> SimulationLog:
     """Run a :class:`~framework.control_loop.ControlLoop` against any plant backend
     (framework/plants/: ``reset``, ``step``, ``measure``) and log it as :func:`simulate` does.
 
@@ -346,25 +361,31 @@ def simulate_on(plant: Any, loop: Any, *, duration: float, initial_position: np.
     measured = plant.measure()
     loop.reset(measured, observer_velocity)
     report_every = max(1, ticks // 200)
-    diverged, rows = None, ticks
-    for k in range(ticks):
-        q = plant.position
-        tau = loop.step(measured)
-        estimate = loop.estimate
-        for name, value in (("position", q), ("velocity", plant.velocity), ("measured_position", measured),
-                            ("velocity_estimate", estimate.velocity), ("uncertainty_estimate", estimate.uncertainty),
-                            ("torque", tau), ("tracking_error", model.difference(q, reference_q[k]))):
-            series[name][k] = value
-        if monitor is not None:
-            monitor(times[k], q, reference_q[k])
-        try:
-            plant.step(tau)
-        except SimulationDiverged as error:
-            diverged, rows = error, k + 1
-            break
-        measured = plant.measure()
-        if progress is not None and (k + 1) % report_every == 0:
-            progress(report_every)
+    diverged, rows, interrupted, k = None, ticks, False, 0
+    try:
+        for k in range(ticks):
+            q = plant.position
+            tau = loop.step(measured)
+            estimate = loop.estimate
+            for name, value in (("position", q), ("velocity", plant.velocity), ("measured_position", measured),
+                                ("velocity_estimate", estimate.velocity), ("uncertainty_estimate", estimate.uncertainty),
+                                ("torque", tau), ("tracking_error", model.difference(q, reference_q[k]))):
+                series[name][k] = value
+            if monitor is not None:
+                monitor(times[k], q, reference_q[k])
+            try:
+                plant.step(tau)
+            except SimulationDiverged as error:
+                diverged, rows = error, k + 1
+                break
+            measured = plant.measure()
+            if progress is not None and (k + 1) % report_every == 0:
+                progress(report_every)
+    except KeyboardInterrupt:
+        if not interruptible:
+            raise
+        interrupted, rows = True, k
+
     log = SimulationLog(times[:rows].copy(), series["position"][:rows], series["velocity"][:rows],
                         reference_q[:rows].copy(), reference.velocity[:rows].copy(),
                         series["measured_position"][:rows], series["velocity_estimate"][:rows],
@@ -373,4 +394,6 @@ def simulate_on(plant: Any, loop: Any, *, duration: float, initial_position: np.
     sampler = getattr(plant, "sampler", None)
     log.meta.update(engine=f"ControlLoop on {type(plant).__name__}", saturated_ticks=loop.saturated_ticks.tolist(),
                     faulty_samples=int(sampler.state.I[GF.FAULTY, 0]) if sampler is not None else 0)
+    if interrupted:
+        log.meta["interrupted"] = True
     return log

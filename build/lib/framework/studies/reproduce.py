@@ -15,7 +15,7 @@ from ..config import Config, load_config
 from ..metrics import tracking_metrics, velocity_metrics
 from ..plots import decimate, tracking_error_figure, velocity_error_figure, velocity_figure
 from ..resources import ROBOTS_DIR
-from .runner import Job, Monitor, diverged_runs, engines_used, run_jobs, write_results
+from .runner import Job, Monitor, diverged_runs, engines_used, mark_interrupted, run_jobs, write_results
 
 PAPER_CONFIG = ROBOTS_DIR / "paper_2dof.toml"
 
@@ -35,7 +35,7 @@ def settings_of(config: Config) -> dict:
 
 def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | None = None,
               workers: int | None = None, show_progress: bool = True,
-              monitor: Monitor | None = None) -> dict:
+              monitor: Monitor | None = None, series: str = "decimated") -> dict:
     """Run the reproduction, write metrics, figures and time series into ``out``.
 
     Args:
@@ -47,6 +47,10 @@ def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | 
         monitor: Per-tick hook of the run :data:`LIVE_RUN` (the proposed
             controller with the TOSM observer), which then runs in this
             process; the other three run in workers meanwhile.
+        series: Which rows of the time series to write (``write_results``).
+
+    A Ctrl-C ends the runs where they are: what they finished is written,
+    ``metrics["interrupted"]`` set.
 
     Returns:
         The metrics dictionary written to ``out/metrics.json``.
@@ -57,30 +61,27 @@ def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | 
         config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, **overrides))
     jobs = [Job(f"{c}_{o}", config, c, o) for c in ("ctc", "proposed") for o in ("tosm", "sosm")]
     logs = run_jobs(jobs, workers=workers, show_progress=show_progress, description="reproduce",
-                    monitors={LIVE_RUN: monitor} if monitor is not None else None)
+                    monitors={LIVE_RUN: monitor} if monitor is not None else None, keep_interrupted=True)
     start = config.simulation.metrics_start
+    runs = {"ctc": "ctc_tosm", "proposed": "proposed_tosm", "ctc_sosm": "ctc_sosm", "proposed_sosm": "proposed_sosm"}
     metrics = {
-        "tracking": {
-            "ctc": tracking_metrics(logs["ctc_tosm"], start),
-            "proposed": tracking_metrics(logs["proposed_tosm"], start),
-            "ctc_sosm": tracking_metrics(logs["ctc_sosm"], start),
-            "proposed_sosm": tracking_metrics(logs["proposed_sosm"], start),
-        },
-        "velocity": {
-            "tosm": velocity_metrics(logs["proposed_tosm"], start),
-            "sosm": velocity_metrics(logs["proposed_sosm"], start),
-        },
-        "joints": list(logs["ctc_tosm"].joint_names),
+        "tracking": {key: tracking_metrics(logs[label], start) for key, label in runs.items() if label in logs},
+        "velocity": {o: velocity_metrics(logs[f"proposed_{o}"], start) for o in ("tosm", "sosm")
+                     if f"proposed_{o}" in logs},
+        "joints": list(next(iter(logs.values())).joint_names),
         "diverged": diverged_runs(logs),
         "engines": engines_used(logs),
         "settings": settings_of(config),
     }
-    write_results(out, metrics, logs)
+    mark_interrupted(metrics, logs, [job.label for job in jobs])
+    write_results(out, metrics, logs, series)
     light = {label: decimate(log, FIGURE_DECIMATION) for label, log in logs.items()}
-    velocity_figure(light["proposed_tosm"], {"TOSM": light["proposed_tosm"], "SOSM": light["proposed_sosm"]},
-                    out / "velocity.png")
-    velocity_error_figure({"TOSM": light["proposed_tosm"], "SOSM": light["proposed_sosm"]},
-                          out / "velocity_error.png")
-    tracking_error_figure({"CTC": light["ctc_tosm"], "proposed (CTC + ONN)": light["proposed_tosm"]},
-                          out / "tracking_error.png")
+    if {"proposed_tosm", "proposed_sosm"} <= set(light):
+        velocity_figure(light["proposed_tosm"], {"TOSM": light["proposed_tosm"], "SOSM": light["proposed_sosm"]},
+                        out / "velocity.png")
+        velocity_error_figure({"TOSM": light["proposed_tosm"], "SOSM": light["proposed_sosm"]},
+                              out / "velocity_error.png")
+    if {"ctc_tosm", "proposed_tosm"} <= set(light):
+        tracking_error_figure({"CTC": light["ctc_tosm"], "proposed (CTC + ONN)": light["proposed_tosm"]},
+                              out / "tracking_error.png")
     return metrics

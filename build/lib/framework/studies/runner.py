@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import queue as queue_module
 from pathlib import Path
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, wait
 from dataclasses import dataclass
 import multiprocessing
 
@@ -43,16 +44,46 @@ def _ticks(config: Config) -> int:
     return int(config.simulation.duration / config.simulation.control_period + 1e-9) + 1
 
 
-def _run_in_worker(job: Job, factory: ScenarioFactory, progress_queue, summarise=None):
-    log = factory(job.config).run(job.controller, job.observer, progress=progress_queue.put)
+#: The worker processes' progress queue (set by _start_worker).
+_progress_queue = None
+
+
+def _start_worker(progress_queue) -> None:
+    """A worker ignores Ctrl-C between runs (it has nothing to stop; dying would break the pool)."""
+    global _progress_queue
+    _progress_queue = progress_queue
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _run_in_worker(job: Job, factory: ScenarioFactory, summarise=None):
+    """One job; a Ctrl-C during its run ends the run there and returns the finished part."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        log = factory(job.config).run(job.controller, job.observer, progress=_progress_queue.put,
+                                      interruptible=True)
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
     return summarise(log) if summarise is not None else log
+
+
+def interrupted_runs(logs: Mapping[str, SimulationLog]) -> list[str]:
+    """The labels of the runs a Ctrl-C cut short."""
+    return [label for label, log in logs.items() if getattr(log, "meta", {}).get("interrupted")]
 
 
 def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_config,
              workers: int | None = None, show_progress: bool = True,
              description: str = "simulating", monitors: Mapping[str, Monitor] | None = None,
-             summarise: Callable[[SimulationLog], object] | None = None) -> dict[str, SimulationLog]:
+             summarise: Callable[[SimulationLog], object] | None = None,
+             keep_interrupted: bool = False) -> dict[str, SimulationLog]:
     """Run every job and return label → log, in the order of ``jobs``.
+
+    A Ctrl-C stops every run at the tick it is in (in this process and in the
+    workers) and drops the jobs not started. With ``keep_interrupted`` the
+    finished part of each started run comes back, its log marked
+    ``meta["interrupted"]`` (the jobs not started are missing from the
+    result); otherwise the KeyboardInterrupt propagates once the workers
+    have stopped.
 
     Args:
         jobs: The runs.
@@ -84,29 +115,37 @@ def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_confi
 
     def run_here(job: Job, progress: Callable[[int], None]) -> None:
         log = factory(job.config).run(job.controller, job.observer, progress=progress,
-                                      monitor=monitors.get(job.label))
+                                      monitor=monitors.get(job.label), interruptible=True)
         results[job.label] = summarise(log) if summarise is not None else log
+
+    def finished() -> dict[str, SimulationLog]:
+        bar.close()
+        complete = len(results) == len(jobs) and not interrupted_runs(results)
+        if not complete and not (keep_interrupted and results):
+            raise KeyboardInterrupt
+        return {job.label: results[job.label] for job in jobs if job.label in results}
 
     if workers == 1 or not pooled:
         for job in here + pooled:
             run_here(job, bar.update)
-        bar.close()
-        return {job.label: results[job.label] for job in jobs}
+            if interrupted_runs(results):  # the others are not started
+                break
+        return finished()
     pool_size = max(1, min(workers - len(here) if here else workers, len(pooled)))
     context = multiprocessing.get_context("fork")
-    with context.Manager() as manager:
-        progress_queue = manager.Queue()
+    progress_queue = context.Queue()
 
-        def drain() -> None:
-            while True:
-                try:
-                    bar.update(progress_queue.get_nowait())
-                except queue_module.Empty:
-                    return
+    def drain() -> None:
+        while True:
+            try:
+                bar.update(progress_queue.get_nowait())
+            except queue_module.Empty:
+                return
 
-        with ProcessPoolExecutor(max_workers=pool_size, mp_context=context) as pool:
-            futures = {job.label: pool.submit(_run_in_worker, job, factory, progress_queue, summarise)
-                       for job in pooled}
+    with ProcessPoolExecutor(max_workers=pool_size, mp_context=context, initializer=_start_worker,
+                             initargs=(progress_queue,)) as pool:
+        futures = {job.label: pool.submit(_run_in_worker, job, factory, summarise) for job in pooled}
+        try:
             for job in here:
                 run_here(job, lambda ticks: (bar.update(ticks), drain()))
             while not all(f.done() for f in futures.values()):
@@ -114,9 +153,14 @@ def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_confi
                     bar.update(progress_queue.get(timeout=0.2))
                 except queue_module.Empty:
                     pass
-            results.update({label: future.result() for label, future in futures.items()})
-    bar.close()
-    return {job.label: results[job.label] for job in jobs}
+        except KeyboardInterrupt:
+            for future in futures.values():  # jobs not started yet are dropped
+                future.cancel()
+            wait(list(futures.values()), timeout=10)  # the running ones got the Ctrl-C too: they end at once
+        for label, future in futures.items():
+            if future.done() and not future.cancelled() and future.exception() is None:
+                results[label] = future.result()
+    return finished()
 
 
 def diverged_runs(logs: dict[str, SimulationLog]) -> dict[str, str]:
@@ -130,9 +174,39 @@ def engines_used(logs: dict[str, SimulationLog]) -> dict[str, str]:
             for label, log in logs.items()}
 
 
-def write_results(out: Path, metrics: dict, logs: dict[str, SimulationLog]) -> None:
-    """Write ``metrics.json`` and one ``LABEL.npz`` time series per run into ``out``."""
+#: The time series are written at this rate at most by default [Hz]: a 60 s run of a 7-DOF arm is then
+#: about 30 MB; the metrics always use every tick.
+SERIES_RATE = 1000.0
+SERIES = ("decimated", "every-tick", "none")
+
+
+def mark_interrupted(metrics: dict, logs: Mapping[str, SimulationLog], labels: Sequence[str]) -> None:
+    """``metrics["interrupted"]`` and the runs cut short or not started, where a Ctrl-C stopped them."""
+    cut, missing = interrupted_runs(logs), [label for label in labels if label not in logs]
+    if cut or missing:
+        metrics.update(interrupted=True, interrupted_runs=cut, runs_not_started=missing)
+
+
+def write_results(out: Path, metrics: dict, logs: Mapping[str, SimulationLog], series: str = "decimated") -> None:
+    """Write ``metrics.json`` and one ``LABEL.npz`` time series per run into ``out``.
+
+    ``series``: ``decimated`` (default) keeps every n-th row so that the
+    series are sampled at ``SERIES_RATE`` at most, ``every-tick`` keeps every
+    row, ``none`` writes no series. ``metrics["series"]`` says which.
+    """
+    from ..plots import decimate
+
+    if series not in SERIES:
+        raise InputError(f'series "{series}" is not one of {list(SERIES)}')
     out.mkdir(parents=True, exist_ok=True)
+    every = 1
+    if series == "decimated" and logs:
+        log = next(iter(logs.values()))
+        period = float(log.time[1] - log.time[0]) if len(log.time) > 1 else 1.0
+        every = max(1, int(round(1.0 / (SERIES_RATE * period))))
+    metrics["series"] = {"written": series, "every_nth_tick": every}
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    if series == "none":
+        return
     for label, log in logs.items():
-        log.save_npz(out / f"{label}.npz")
+        (decimate(log, every) if every > 1 else log).save_npz(out / f"{label}.npz")

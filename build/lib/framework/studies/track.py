@@ -14,7 +14,7 @@ from ..resources import ROBOTS_DIR
 from ..plots import decimate, torque_figure, tracking_error_figure, velocity_error_figure
 from ..scenario import CONTROLLERS, OBSERVERS, Scenario
 from .reproduce import settings_of
-from .runner import Job, Monitor, diverged_runs, engines_used, run_jobs, write_results
+from .runner import Job, Monitor, diverged_runs, engines_used, mark_interrupted, run_jobs, write_results
 
 
 def config_for(robot: str | None = None, urdf: str | None = None, config: str | None = None) -> Config:
@@ -106,7 +106,7 @@ def live_run(controllers: Sequence[str], observers: Sequence[str]) -> str:
 
 def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "proposed"),
           observers: Sequence[str] = ("tosm",), workers: int | None = None,
-          show_progress: bool = True, monitor: Monitor | None = None) -> dict:
+          show_progress: bool = True, monitor: Monitor | None = None, series: str = "decimated") -> dict:
     """Run every controller with every observer; write metrics.json, plots and time series.
 
     metrics.json follows the reproduction's schema: ``tracking`` has one entry
@@ -115,7 +115,10 @@ def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "propo
     per joint, plus ``joints`` and ``settings``.
 
     ``monitor`` (a live viewer) watches the run :func:`live_run` names, which
-    then runs in this process while the others run in workers.
+    then runs in this process while the others run in workers. ``series``:
+    which rows of the time series to write (``write_results``). A Ctrl-C ends
+    the runs where they are: what they finished is written,
+    ``metrics["interrupted"]`` set.
     """
     check_names(controllers, CONTROLLERS, "controller")
     check_names(observers, OBSERVERS, "observer")
@@ -123,11 +126,14 @@ def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "propo
     scenario.controller(controllers[0])
     jobs = [Job(f"{c}_{o}", config, c, o) for c in controllers for o in observers]
     logs = run_jobs(jobs, workers=workers, show_progress=show_progress, description=f"track {config.name}",
-                    monitors={live_run(controllers, observers): monitor} if monitor is not None else None)
+                    monitors={live_run(controllers, observers): monitor} if monitor is not None else None,
+                    keep_interrupted=True)
     start = config.simulation.metrics_start
-    tracking = {c: tracking_metrics(logs[f"{c}_{observers[0]}"], start) for c in controllers}
+    tracking = {c: tracking_metrics(logs[f"{c}_{observers[0]}"], start) for c in controllers
+                if f"{c}_{observers[0]}" in logs}
     tracking.update({label: tracking_metrics(log, start) for label, log in logs.items()})
-    velocity = {o: velocity_metrics(logs[f"{controllers[-1]}_{o}"], start) for o in observers}
+    velocity = {o: velocity_metrics(logs[f"{controllers[-1]}_{o}"], start) for o in observers
+                if f"{controllers[-1]}_{o}" in logs}
     velocity.update({label: velocity_metrics(log, start) for label, log in logs.items()})
     metrics = {
         "robot": config.name,
@@ -145,8 +151,9 @@ def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "propo
         metrics["saturation"] = {label: {"ticks": log.meta["saturated_ticks"],
                                          "fraction": [n / len(log.time) for n in log.meta["saturated_ticks"]]}
                                  for label, log in logs.items()}
-    write_results(out, metrics, logs)
-    every = max(1, len(next(iter(logs.values())).time) // 4000)
+    mark_interrupted(metrics, logs, [job.label for job in jobs])
+    write_results(out, metrics, logs, series)
+    every = max(1, max(len(log.time) for log in logs.values()) // 4000)
     light = {label: decimate(log, every) for label, log in logs.items()}
     tracking_error_figure(light, out / "tracking_error.png")
     velocity_error_figure(light, out / "velocity_error.png")

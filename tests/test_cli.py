@@ -1,0 +1,174 @@
+"""The command line as a person uses it: exit codes on the real command, Ctrl-C, pipes, and every bad input."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from .conftest import PAPER_CONFIG, ROOT
+
+
+def framework(*arguments, cwd=None, timeout=300):
+    """The real command in a subprocess: (exit code, stdout, stderr)."""
+    result = subprocess.run([sys.executable, "-m", "framework", *map(str, arguments)], capture_output=True,
+                            text=True, timeout=timeout, cwd=cwd)
+    return result.returncode, result.stdout, result.stderr
+
+
+def write(tmp_path, name, text):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+UR5 = '[robot]\nexample_robot_data = "ur5"\n'
+
+
+# -- exit codes on the real command ----------------------------------------------------------
+
+def test_a_run_exits_0(tmp_path):
+    code, out, err = framework("track", "--robot", "ur5", "--duration", "0.01", "--controller", "ctc",
+                               "--out", tmp_path)
+    assert code == 0 and "tracking rms" in out and "Traceback" not in err
+
+
+def test_bad_input_exits_2_with_the_name_and_no_traceback(tmp_path):
+    code, _, err = framework("track", "--robot", "nosuch", "--out", tmp_path)
+    assert code == 2 and 'unknown robot "nosuch"' in err and "Traceback" not in err
+
+
+def test_a_diverging_run_exits_3_naming_time_and_joint(tmp_path):
+    config = write(tmp_path, "unstable.toml", f'[robot]\nurdf = "{ROOT / "urdf" / "paper_2dof.urdf"}"\n'
+                   '[controller]\nkp = 1e6\nkd = 1e5\n[simulation]\nduration = 0.3\n')
+    code, _, err = framework("track", "--config", config, "--controller", "ctc", "--out", tmp_path / "out")
+    assert code == 3 and "simulation diverged at t = " in err and "on joint 'joint" in err
+    assert "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_at_once_writes_the_finished_part_and_exits_130(tmp_path):
+    process = subprocess.Popen([sys.executable, "-m", "framework", "track", "--robot", "panda", "--duration", "60",
+                                "--out", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, start_new_session=True)
+    time.sleep(8)  # into the runs
+    start = time.monotonic()
+    os.killpg(process.pid, signal.SIGINT)  # what Ctrl-C does: the whole foreground group
+    _, err = process.communicate(timeout=60)
+    elapsed = time.monotonic() - start
+    assert process.returncode == 130, err
+    assert "interrupted: wrote the finished part" in err and "Traceback" not in err
+    assert elapsed < 10  # measured 2.7 s, writing 20 MB of series and three figures included
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["interrupted"] is True and sorted(metrics["interrupted_runs"]) == ["ctc_tosm", "proposed_tosm"]
+    series = np.load(tmp_path / "ctc_tosm.npz")
+    assert 0 < series["time"][-1] < 59 and np.all(np.isfinite(series["position"]))
+    assert (tmp_path / "tracking_error.png").stat().st_size > 0
+
+
+def test_a_closed_pipe_ends_quietly():
+    process = subprocess.Popen(f'"{sys.executable}" -m framework list-robots | head -2', shell=True,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    out, err = process.communicate(timeout=120)
+    assert len(out.splitlines()) == 2 and err == "", err
+
+
+def test_a_long_run_writes_its_series_at_1_khz_unless_asked(tmp_path):
+    for option, rows in ((None, 501), ("--every-tick", 5001), ("--no-series", None)):
+        out = tmp_path / str(option)
+        code, _, err = framework("track", "--robot", "ur5", "--duration", "0.5", "--controller", "ctc",
+                                 "--out", out, *([option] if option else []))
+        assert code == 0, err
+        files = list(out.glob("*.npz"))
+        if rows is None:
+            assert not files
+        else:
+            assert len(np.load(files[0])["time"]) == rows  # 10 kHz control
+    metrics = json.loads((tmp_path / "None" / "metrics.json").read_text())
+    assert metrics["series"] == {"written": "decimated", "every_nth_tick": 10}
+
+
+# -- bad input, each named -------------------------------------------------------------------
+
+CASES = [
+    (["track", "--robot", "ur5", "--urdf", "x.urdf"], "not allowed with argument --robot"),
+    (["track", "--robot", "ur5", "--controller", "ctc,foo"], 'unknown controller "foo"; valid controllers are'),
+    (["track", "--robot", "ur5", "--observer", "tosm,bar"], 'unknown observer "bar"; valid observers are'),
+    (["track", "--robot", "ur5", "--counts-per-rev", "0"], "--counts-per-rev must be a positive whole number, got 0"),
+    (["track", "--robot", "ur5", "--noise", "-1"], "--noise must be ≥ 0 [rad], got -1.0"),
+    (["track", "--robot", "ur5", "--delay", "-2"], "key 'sensor.delay': must be a whole number of samples ≥ 0"),
+    (["track", "--config", "nosuch.toml"], "nosuch.toml: config file not found"),
+    (["track", "--config", ("c.toml", UR5 + "[uncertainty]\nmass_mismatch = 1.5\n")],
+     "key 'uncertainty.mass_mismatch': must be in [0, 1), got 1.5"),
+    (["track", "--config", ("c.toml", UR5 + 'urdf = "x.urdf"\n')],
+     "key 'robot': give exactly one of 'urdf' and 'example_robot_data'"),
+    (["track", "--config", ("c.toml", UR5 + 'locked_joints = ["nosuch_joint"]\n')],
+     "locked joint(s) ['nosuch_joint'] not in the model"),
+    (["track", "--config", ("c.toml", UR5 + '[trajectory]\nkind = "quintic"\n')],
+     "key 'trajectory.via_points': missing (needed by kind = \"quintic\")"),
+    (["track", "--config", ("c.toml", UR5 + '[trajectory]\nkind = "csv"\nfile = "none.csv"\n')],
+     "none.csv: reference CSV not found"),
+    (["track", "--config", ("c.toml", UR5 + '[trajectory]\nkind = "csv"\nfile = "bad.csv"\n')],
+     "line 1: expected the header time,shoulder_pan_joint"),
+    (["track", "--urdf", ("bad.urdf", '<robot name="r"><link name="a"/><link name="b"/><joint name="j" '
+                          'type="revolute"><parent link="a"/><child link="b"/><limit lower="1" upper="-1" '
+                          'effort="1" velocity="1"/></joint></robot>')],
+     "joint 'j' has lower limit 1.0 above its upper limit -1.0"),
+]
+
+
+@pytest.mark.parametrize("arguments,message", CASES)
+def test_bad_input_is_refused_by_name_on_the_real_command(tmp_path, arguments, message):
+    (tmp_path / "bad.csv").write_text("time,shoulder_pan_joint\n0,0\n")
+    resolved = []
+    for argument in arguments:
+        if isinstance(argument, tuple):
+            argument = write(tmp_path, *argument)
+        resolved.append(argument)
+    code, _, err = framework(*resolved, "--duration", "0.01", "--out", tmp_path / "out", cwd=tmp_path)
+    assert code == 2 and message in err and "Traceback" not in err, err
+
+
+# -- the paths a user takes -------------------------------------------------------------------
+
+def test_quintic_and_csv_references_run(tmp_path):
+    quintic = write(tmp_path, "q.toml", UR5 + '[trajectory]\nkind = "quintic"\n'
+                    "via_points = [[0, 0, 0, 0, 0, 0], [0.1, 0.1, 0.1, 0.1, 0.1, 0.1]]\nsegment_time = 0.5\n")
+    times = np.linspace(0, 1, 11)
+    rows = "\n".join(",".join([f"{t:g}"] + [f"{0.1 * np.sin(t):.6f}"] * 6) for t in times)
+    write(tmp_path, "ref.csv", "time,shoulder_pan_joint,shoulder_lift_joint,elbow_joint,wrist_1_joint,"
+                               "wrist_2_joint,wrist_3_joint\n" + rows + "\n")
+    csv = write(tmp_path, "c.toml", UR5 + '[trajectory]\nkind = "csv"\nfile = "ref.csv"\n')
+    for config in (quintic, csv):
+        code, out, err = framework("track", "--config", config, "--duration", "0.5", "--controller",
+                                   "ctc,proposed", "--observer", "tosm,fd", "--out", tmp_path / config.stem)
+        assert code == 0, err
+        metrics = json.loads((tmp_path / config.stem / "metrics.json").read_text())
+        assert set(metrics["tracking"]) >= {"ctc_tosm", "ctc_fd", "proposed_tosm", "proposed_fd"}
+
+
+@pytest.mark.slow
+def test_gamma_sweep_writes_one_row_per_value(tmp_path):
+    code, out, err = framework("gamma-sweep", "--values", "20,100", "--out", tmp_path)
+    assert code == 0, err
+    rows = json.loads((tmp_path / "gamma_sweep.json").read_text())
+    gammas = [row["gamma"] for row in rows if row["controller"] == "proposed"]
+    assert gammas == [20.0, 100.0]
+
+
+@pytest.mark.slow
+def test_a_first_run_after_installing_says_it_compiles(tmp_path):
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    result = subprocess.run([sys.executable, "-m", "framework", "track", "--config", PAPER_CONFIG, "--duration",
+                             "0.001", "--controller", "ctc", "--out", tmp_path / "out"], capture_output=True,
+                            text=True, env=env, timeout=600)
+    assert result.returncode == 0, result.stderr
+    assert result.stderr.count("compiling the simulation kernels") == 1
+    again = subprocess.run(result.args, capture_output=True, text=True, env=env, timeout=600)
+    assert "compiling" not in again.stderr
