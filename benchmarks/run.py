@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import importlib.metadata
 import json
 import os
@@ -191,6 +192,32 @@ def kernel_compilation() -> float:
 
 # -- 3. batches -----------------------------------------------------------------------
 
+def _build_runs(scenarios: list, observer: str) -> list:
+    return [scenario.build("proposed", observer) for scenario in scenarios]
+
+
+def _time_batch_run(runs, trajectory, sim, threads: int, count: int) -> float:
+    """Seconds per scenario and tick of one simulate_batch of ``runs()``."""
+    batch_runs = runs()
+    start = time.perf_counter()
+    simulate_batch(batch_runs, trajectory, duration=sim.duration, control_period=sim.control_period,
+                   plant_step=sim.plant_step, threads=threads)
+    return (time.perf_counter() - start) / count
+
+
+def _time_parallel_calls(threads: int, pools: tuple, states: tuple, size: int, reps: int = 20) -> tuple[float, float]:
+    """Seconds per scenario of one abaInParallel (true model) and one rneaInParallel (nominal model)."""
+    (true_pool, nominal_pool), (q, v, tau, out) = pools, states
+    start = time.perf_counter()
+    for _ in range(reps):
+        pin.abaInParallel(threads, true_pool, q.T, v.T, tau.T, out.T)
+    middle = time.perf_counter()
+    for _ in range(reps):
+        pin.rneaInParallel(threads, nominal_pool, q.T, v.T, tau.T, out.T)
+    end = time.perf_counter()
+    return (middle - start) / (reps * size), (end - middle) / (reps * size)
+
+
 def batch(name: str, size: int, quick: bool) -> dict:
     duration = 0.02 if quick else 0.05  # [s] of batched run per timing
     results = {}
@@ -208,31 +235,13 @@ def batch(name: str, size: int, quick: bool) -> dict:
         substeps = substeps_per_tick(sim.control_period, sim.plant_step)
         observer_calls = getattr(config.observers, observer).substeps
         for threads in sorted({1, os.cpu_count() or 1}):
-            true_pool, nominal_pool = pin.ModelPool(model.model, threads), pin.ModelPool(base.nominal_model.model,
-                                                                                          threads)
-
-            def run() -> float:
-                runs = [s.build("proposed", observer) for s in scenarios]
-                start = time.perf_counter()
-                simulate_batch(runs, base.trajectory, duration=sim.duration, control_period=sim.control_period,
-                               plant_step=sim.plant_step, threads=threads)
-                return (time.perf_counter() - start) / (ticks * size)
-
-            def parallel_calls(reps: int = 20) -> tuple[float, float]:
-                start = time.perf_counter()
-                for _ in range(reps):
-                    pin.abaInParallel(threads, true_pool, q.T, v.T, tau.T, out.T)
-                middle = time.perf_counter()
-                for _ in range(reps):
-                    pin.rneaInParallel(threads, nominal_pool, q.T, v.T, tau.T, out.T)
-                end = time.perf_counter()
-                return (middle - start) / (reps * size), (end - middle) / (reps * size)
-
-            run()  # warm up
+            pools = (pin.ModelPool(model.model, threads), pin.ModelPool(base.nominal_model.model, threads))
+            runs = functools.partial(_build_runs, scenarios, observer)
+            _time_batch_run(runs, base.trajectory, sim, threads, ticks * size)  # warm up
             steps, abas, rneas = [], [], []
             for _ in range(3 if quick else 5):  # interleaved rounds, as in single_step
-                steps.append(run())
-                aba, rnea = parallel_calls()
+                steps.append(_time_batch_run(runs, base.trajectory, sim, threads, ticks * size))
+                aba, rnea = _time_parallel_calls(threads, pools, (q, v, tau, out), size)
                 abas.append(aba)
                 rneas.append(rnea)
             (step, step_median), (aba, aba_median), (rnea, _) = (

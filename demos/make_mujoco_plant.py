@@ -11,8 +11,9 @@ as a real arm differs from its URDF:
 * its own time step (0.1 ms) and integrator (``implicitfast``).
 
     python demos/make_mujoco_plant.py
-    python -m framework track --robot ur5 --plant-model urdf/ur5_mujoco_plant.xml \\
-        --joint-map shoulder_pan_joint=joint1,shoulder_lift_joint=joint2,elbow_joint=joint3,wrist_1_joint=joint4,wrist_2_joint=joint5,wrist_3_joint=joint6
+    MAP=shoulder_pan_joint=joint1,shoulder_lift_joint=joint2,elbow_joint=joint3
+    MAP=$MAP,wrist_1_joint=joint4,wrist_2_joint=joint5,wrist_3_joint=joint6
+    python -m framework track --robot ur5 --plant-model urdf/ur5_mujoco_plant.xml --joint-map $MAP
 """
 
 from __future__ import annotations

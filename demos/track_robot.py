@@ -29,7 +29,7 @@ try:  # a bad name or robot description is a FrameworkError that says what is wr
     scenario = Scenario.from_config(config)
 except FrameworkError as error:
     print(f"error: {error}", file=sys.stderr)
-    raise SystemExit(error.exit_code)
+    raise SystemExit(error.exit_code) from None
 print(f"{config.name}: {scenario.true_model.nv} joints {list(scenario.true_model.dof_names)}")
 
 rms = {}

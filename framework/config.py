@@ -12,19 +12,20 @@ exists (see ``defaults.py``).
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Union
 
+import tomllib
+
 from .exceptions import ConfigError
 
-PerJoint = Union[float, tuple[float, ...]]
+PerJoint = float | tuple[float, ...]
 
 
-def _positive(**meta):
+def _positive(**meta: Any) -> dict[str, Any]:
     return {"positive": True, **meta}
 
 
@@ -137,7 +138,7 @@ class FiniteDifferenceSection:
 class ObserversSection:
     """Gains of every observer."""
 
-    uncertainty_bound: float | None = field(default=None, metadata=_positive())  # L [rad/s³]; unset: 3 × max |φ̇| along the reference
+    uncertainty_bound: float | None = field(default=None, metadata=_positive())  # L [rad/s³]; unset: 3 max |φ̇|
     tosm: TosmSection = TosmSection()
     sosm: SosmSection = SosmSection()
     finite_difference: FiniteDifferenceSection = FiniteDifferenceSection()
@@ -230,7 +231,8 @@ def from_dict(table: dict[str, Any], *, file: object = "<dict>") -> Config:
     return _build(Config, table, file, prefix="", exclude=("path",))
 
 
-def _build(cls, table: Any, file, prefix: str, exclude: tuple[str, ...] = ()):
+def _build(cls: Any, table: Any, file: object, prefix: str, exclude: tuple[str, ...] = ()) -> Any:
+    # cls: a dataclass type; Any, as dataclasses.is_dataclass narrows a hint to a type or an instance
     if not isinstance(table, dict):
         raise ConfigError(f"expected a table, got {type(table).__name__}", file=file, key=prefix.rstrip("."))
     hints = typing.get_type_hints(cls)
@@ -258,7 +260,7 @@ def _build(cls, table: Any, file, prefix: str, exclude: tuple[str, ...] = ()):
     return cls(**values)
 
 
-def _coerce(value: Any, hint: Any, key: str, file):
+def _coerce(value: Any, hint: Any, key: str, file: object) -> Any:
     """Check ``value`` against a type hint; return it converted (lists → tuples, ints → floats)."""
     options = typing.get_args(hint) if typing.get_origin(hint) in (Union, types.UnionType) else (hint,)
     for option in options:

@@ -38,7 +38,7 @@ from .kernels import controllers as controller_kernels
 from .kernels import observers as observer_kernels
 from .kernels import tick as tick_kernels
 from .kernels.jit import entry_point
-from .layout import LEVANT, SF, TOSM, GF, State
+from .layout import GF, LEVANT, SF, TOSM, State
 from .model import RobotModel
 from .observers import Estimate, Observer, TrueVelocity
 from .trajectories import Trajectory

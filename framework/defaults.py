@@ -17,6 +17,7 @@ import numpy as np
 
 from .model import RobotModel
 from .trajectories import Sinusoid, Trajectory
+from .uncertainty import Uncertainty
 
 #: Fallback half-range of a joint with no (or huge) position limits [rad or m].
 FALLBACK_HALF_RANGE = {"revolute": 1.0, "prismatic": 0.1}
@@ -71,7 +72,8 @@ def reference_motion(model: RobotModel) -> Sinusoid:
     return Sinusoid(amplitude * scale, omega, np.zeros(model.nv), centre, ramp_time=RAMP_TIME)
 
 
-def sample_reference(model: RobotModel, trajectory: Trajectory, duration: float, samples: int = 2000):
+def sample_reference(model: RobotModel, trajectory: Trajectory, duration: float,
+                     samples: int = 2000) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Times, configurations, velocities and accelerations along a reference."""
     t = np.linspace(0.0, duration, samples)
     ref = trajectory.sample(t)
@@ -86,8 +88,8 @@ def torque_scale(model: RobotModel, trajectory: Trajectory, duration: float) -> 
     return np.maximum(np.max(np.abs(torques), axis=0), 1e-3)
 
 
-def uncertainty_bound(true_model: RobotModel, nominal_model: RobotModel, uncertainty, trajectory: Trajectory,
-                      duration: float, safety: float = 3.0, floor: float = 1.0) -> np.ndarray:
+def uncertainty_bound(true_model: RobotModel, nominal_model: RobotModel, uncertainty: Uncertainty,
+                      trajectory: Trajectory, duration: float, safety: float = 3.0, floor: float = 1.0) -> np.ndarray:
     """L per joint: ``safety`` × max |φ̇| along the reference, tracked perfectly [rad/s³].
 
     With q = q_d and q̇ = q̇_d, the controller's torque is RNEA_nominal(q_d, q̇_d, q̈_d)

@@ -161,10 +161,10 @@ def draw_noise(runs: Sequence[Run], packed: Packed) -> None:
 def _check_shared_structure(runs: Sequence[Run], layout: list) -> None:
     first = runs[0]
     for i, run in enumerate(runs):
-        models = (("plant", run.plant.model), ("sensor", run.sensor.model),
-                  ("controller", controller_model(run.controller)))
+        models: list[tuple[str, Any]] = [("plant", run.plant.model), ("sensor", run.sensor.model),
+                                         ("controller", controller_model(run.controller))]
         if not isinstance(run.observer, TrueVelocity) and hasattr(run.observer, "model"):
-            models += (("observer", run.observer.model),)
+            models.append(("observer", run.observer.model))
         for what, m in models:
             if m is not None and joint_layout(m) != layout:
                 raise BatchError(f"scenario {i}: the {what} model lays its joints out differently from scenario "

@@ -63,7 +63,7 @@ class RobotModel:
     @classmethod
     def from_urdf(
         cls, path: str | Path, package_dirs: tuple[str | Path, ...] = (), locked_joints: tuple[str, ...] = ()
-    ) -> "RobotModel":
+    ) -> RobotModel:
         """Build the model of a URDF file (meshes are not needed for dynamics).
 
         Args:
@@ -219,7 +219,7 @@ class RobotModel:
         pin.framesForwardKinematics(self.model, self.data, q)
         return self.data.oMf[fid].translation.copy()
 
-    def with_scaled_inertias(self, factors: np.ndarray) -> "RobotModel":
+    def with_scaled_inertias(self, factors: np.ndarray) -> RobotModel:
         """A copy whose body b has mass and rotational inertia multiplied by factors[b − 1].
 
         The centres of mass stay where they are. Used to build a controller's
@@ -241,7 +241,7 @@ class RobotModel:
         """Centre of mass of the last moving body, in its joint's frame [m]."""
         return self.model.inertias[self._last_body].lever.copy()
 
-    def with_payload(self, mass: float, offset: np.ndarray) -> "RobotModel":
+    def with_payload(self, mass: float, offset: np.ndarray) -> RobotModel:
         """A copy with a point mass [kg] fixed to the last moving joint's body at ``offset`` [m]."""
         model = self.model.copy()
         last = self._last_body
@@ -260,6 +260,6 @@ class RobotModel:
         """Mass of all moving bodies [kg]."""
         return float(sum(self.model.inertias[j].mass for j in range(1, self.model.njoints)))
 
-    def copy(self) -> "RobotModel":
+    def copy(self) -> RobotModel:
         """An independent copy (its own Pinocchio model and data)."""
         return RobotModel(self.model.copy(), self.source)

@@ -24,9 +24,9 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .exceptions import ConfigError
 
@@ -97,8 +97,8 @@ class OrthogonalNeuralNetwork:
     def __init__(
         self,
         basis: ChebyshevBasis,
-        input_lower: Sequence[float],
-        input_upper: Sequence[float],
+        input_lower: ArrayLike,
+        input_upper: ArrayLike,
         n_outputs: int,
         learning_rate: float,
     ):
@@ -130,7 +130,7 @@ class PerJointNetworks:
         learning_rate: η.
     """
 
-    def __init__(self, basis: ChebyshevBasis, input_lower: Sequence[float], input_upper: Sequence[float],
+    def __init__(self, basis: ChebyshevBasis, input_lower: ArrayLike, input_upper: ArrayLike,
                  n_joints: int, learning_rate: float):
         self.basis = basis
         self.inputs_per_joint = basis.indices.shape[1]

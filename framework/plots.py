@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 
@@ -12,7 +13,7 @@ from .log import SimulationLog
 Series = Callable[[SimulationLog], np.ndarray]
 
 
-def _pyplot():
+def _pyplot() -> ModuleType:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -43,6 +44,7 @@ def per_joint_figure(logs: Mapping[str, SimulationLog], series: Series, unit: st
     fig.suptitle(title)
     for j, ax in enumerate(axes[:, 0]):
         if reference is not None:
+            assert reference_series is not None  # given with reference
             ax.plot(reference.time, reference_series(reference)[:, j], "k-", lw=2.2, label="true")
         for label, log in logs.items():
             ax.plot(log.time, series(log)[:, j], lw=1.0, label=label)

@@ -8,10 +8,14 @@ element is at fault; these checks run first and raise :class:`ModelError`.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .exceptions import ModelError
+
+if TYPE_CHECKING:  # model.py imports this module
+    from .model import RobotModel
 
 SUPPORTED_JOINTS = ("revolute", "continuous", "prismatic", "fixed")
 
@@ -71,7 +75,7 @@ def check_urdf(path: Path, locked_joints: tuple[str, ...] = ()) -> None:
         _check_inertial(path, link)
 
 
-def _check_inertial(path: Path, link) -> None:
+def _check_inertial(path: Path, link: Any) -> None:  # link: a yourdfpy Link
     inertial = link.inertial
     if inertial is None:
         return
@@ -89,7 +93,7 @@ def _check_inertial(path: Path, link) -> None:
                          f"moments ({a:.6g} + {b:.6g} < {c:.6g})")
 
 
-def check_mass_matrix(model, rng: np.random.Generator, samples: int = 5) -> None:
+def check_mass_matrix(model: RobotModel, rng: np.random.Generator, samples: int = 5) -> None:
     """Raise ModelError naming the joint if M(q) is singular at some sampled configuration.
 
     A singular M means a moving joint carries no mass or inertia about its

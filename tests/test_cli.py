@@ -79,6 +79,7 @@ def test_a_closed_pipe_ends_quietly():
     assert len(out.splitlines()) == 2 and err == "", err
 
 
+@pytest.mark.slow
 def test_a_long_run_writes_its_series_at_1_khz_unless_asked(tmp_path):
     for option, rows in ((None, 501), ("--every-tick", 5001), ("--no-series", None)):
         out = tmp_path / str(option)
@@ -123,6 +124,7 @@ CASES = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("arguments,message", CASES)
 def test_bad_input_is_refused_by_name_on_the_real_command(tmp_path, arguments, message):
     (tmp_path / "bad.csv").write_text("time,shoulder_pan_joint\n0,0\n")
@@ -137,6 +139,7 @@ def test_bad_input_is_refused_by_name_on_the_real_command(tmp_path, arguments, m
 
 # -- the paths a user takes -------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_quintic_and_csv_references_run(tmp_path):
     quintic = write(tmp_path, "q.toml", UR5 + '[trajectory]\nkind = "quintic"\n'
                     "via_points = [[0, 0, 0, 0, 0, 0], [0.1, 0.1, 0.1, 0.1, 0.1, 0.1]]\nsegment_time = 0.5\n")

@@ -1,11 +1,9 @@
-"""The comparison study of issue 7: its rows, and the targets at 1 kHz on the paper arm."""
+"""The comparison study: its rows, and the observers' accuracy at 1 kHz on the paper arm."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-
-pytestmark = pytest.mark.slow  # every observer × controller at two rates and two sensors
 
 from framework.config import load_config
 from framework.metrics import tracking_metrics, velocity_metrics
@@ -13,6 +11,8 @@ from framework.scenario import Scenario
 from framework.studies.compare import compare, variant
 
 from .conftest import PAPER_CONFIG
+
+pytestmark = pytest.mark.slow  # every observer × controller at two rates and two sensors
 
 
 def test_compare_writes_one_row_per_combination(tmp_path):

@@ -50,7 +50,8 @@ def test_invalid_toml_names_the_file(tmp_path):
 
 def test_per_joint_list_of_wrong_length_names_key(tmp_path):
     text = PAPER_CONFIG.read_text().replace("kp = 20.0", "kp = [20.0, 20.0, 20.0]")
-    path = _write(tmp_path, text.replace('urdf = "../urdf/paper_2dof.urdf"', f'urdf = "{PAPER_CONFIG.parent.parent}/urdf/paper_2dof.urdf"'))
+    absolute = f'urdf = "{PAPER_CONFIG.parent.parent}/urdf/paper_2dof.urdf"'
+    path = _write(tmp_path, text.replace('urdf = "../urdf/paper_2dof.urdf"', absolute))
     scenario = Scenario.from_config(load_config(path))
     with pytest.raises(ConfigError, match="controller.kp.*expected 2 entries"):
         scenario.controller("ctc")

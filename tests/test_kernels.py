@@ -19,7 +19,6 @@ from framework.uncertainty import (
 
 from .utils import state_for
 
-
 # -- lie: ⊕ and ⊖ ------------------------------------------------------------------
 
 def test_so2_integrate_and_difference_equal_pinocchio_bit_for_bit():
@@ -55,7 +54,7 @@ def test_each_uncertainty_term_equals_its_formula(paper_model):
 def _rk4_kernel(model, q, v, tau, h, steps):
     """``steps`` RK4 steps of the plant's kernels, with pin.aba between them, as the loop calls them."""
     state = state_for(model)
-    C, T, J, P, I = state.C, state.T, state.J, state.P, state.I
+    C, T, P = state.C, state.T, state.P
     C[SF.Q, 0], T[SF.V, 0], T[SF.TAU, 0], P[SF.PLANT_STEP, 0] = q, v, tau, h
     data = model.model.createData()
 
@@ -109,7 +108,7 @@ def test_implicit_error_solves_its_equation(square_root):
 
 def _one_observer_step(model, kind, scheme, y, x1, x2, z, f, k, h):
     state = state_for(model)
-    C, T, J, P, I = state.C, state.T, state.J, state.P, state.I
+    C, T, P, I = state.C, state.T, state.P, state.I
     C[SF.Y, 0], C[SF.X1, 0], T[SF.X2, 0], T[SF.Z, 0] = y, x1, x2, z
     T[SF.K1, 0], T[SF.K2, 0], T[SF.K3, 0] = k
     I[GF.OBSERVER, 0], I[GF.DISCRETISATION, 0], P[SF.OBSERVER_STEP, 0] = kind, scheme, h
@@ -141,7 +140,7 @@ def test_levant_differentiator_is_exact_on_a_cubic_after_convergence(paper_model
     L, h = 20.0, 1e-4
     k = (np.full(2, 2 * L ** (1 / 3)), np.full(2, 2.12 * L ** (2 / 3)), np.full(2, 1.1 * L))
     state = state_for(paper_model)
-    C, T, J, P, I = state.C, state.T, state.J, state.P, state.I
+    C, T, P, I = state.C, state.T, state.P, state.I
     T[SF.K1, 0], T[SF.K2, 0], T[SF.K3, 0] = k
     I[GF.OBSERVER, 0], I[GF.DISCRETISATION, 0], P[SF.OBSERVER_STEP, 0] = 2, 1, h  # LEVANT, taylor
     zero = np.zeros(2)
@@ -157,7 +156,7 @@ def test_levant_differentiator_is_exact_on_a_cubic_after_convergence(paper_model
 
 def test_finite_difference_step_equals_its_equations(paper_model):
     state = state_for(paper_model)
-    C, T, J, P, I = state.C, state.T, state.J, state.P, state.I
+    C, T, P, I = state.C, state.T, state.P, state.I
     I[GF.OBSERVER, 0], P[SF.CONTROL_PERIOD, 0], P[SF.FD_ALPHA, 0] = 3, 1e-3, 0.25  # FINITE_DIFFERENCE
     C[SF.X1, 0], C[SF.SAMPLE, 0], T[SF.X2, 0] = [0.1, 0.2], [0.1005, 0.1990], [0.3, -0.1]
     observers.sampled_step(*state.arrays)
@@ -211,7 +210,7 @@ def state_for_size(nv: int):
 def test_controller_front_and_torque_equal_the_ctc_law_with_saturation(paper_model):
     rng = np.random.default_rng(6)
     state = state_for(paper_model)
-    C, T, J, P, I = state.C, state.T, state.J, state.P, state.I
+    C, T, J = state.C, state.T, state.J
     y, x2, qd, vd, ad = rng.normal(size=(5, 2))
     C[SF.Y, 0], C[SF.Q, 0], T[SF.X2, 0] = y, y, x2
     T[SF.KP, 0], T[SF.KD, 0], T[SF.GAMMA, 0], T[SF.LIMIT, 0] = [20.0, 30.0], [100.0, 90.0], [5.0, 5.0], [1.0, 1e9]
@@ -229,7 +228,7 @@ def test_controller_front_and_torque_equal_the_ctc_law_with_saturation(paper_mod
 
 def test_network_inputs_far_outside_their_range_are_clipped(paper_model):
     state = state_for(paper_model)
-    C, T, J, P, I = state.C, state.T, state.J, state.P, state.I
+    T, I = state.T, state.I
     T[SF.SUM0, 0], T[SF.SUM1, 0], T[SF.SPAN0, 0], T[SF.SPAN1, 0] = 0.0, 0.0, 2.0, 2.0  # [-1, 1]
     I[GF.INPUTS, 0] = 2
     R = np.array([[[1e6, -1e6], [1e6, -1e6], [0.0, 0.0]]])

@@ -56,7 +56,7 @@ def test_aba_inverts_rnea(paper_model):
 
 
 def test_mass_matrix_inverse_matches_aba_columns(paper_model):
-    for q, v, _ in _states(paper_model, 50, 2):
+    for q, _, _ in _states(paper_model, 50, 2):
         # ABA with zero velocity and gravity removed gives M⁻¹ τ column by column.
         g = paper_model.gravity(q)
         columns = np.column_stack([paper_model.forward_dynamics(q, np.zeros(2), g + e) for e in np.eye(2)])

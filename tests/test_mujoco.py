@@ -69,7 +69,8 @@ def _track(*arguments, tmp_path, capsys):
     return code, capsys.readouterr().err
 
 
-FREE_BODY = """<mujoco><worldbody><body name="b"><freejoint name="float"/><geom size="0.1"/></body></worldbody></mujoco>"""
+FREE_BODY = """<mujoco><worldbody><body name="b"><freejoint name="float"/><geom size="0.1"/></body></worldbody>
+</mujoco>"""
 PAPER_MJCF = """<mujoco><worldbody><body name="l1"><joint name="joint1" axis="0 1 0"/><geom size="0.1" mass="1"/>
 <body name="l2" pos="1 0 0"><joint name="joint2" axis="0 1 0"/><geom size="0.1" mass="1"/></body></body>
 </worldbody></mujoco>"""

@@ -10,9 +10,9 @@ import pytest
 from framework.config import load_config
 from framework.controllers import ComputedTorqueController, Controller, ObserverCompensatedController
 from framework.observers import Estimate, FiniteDifferenceObserver, Observer, TosmObserver
-from framework.sensor import PositionSensor
 from framework.plant import Plant
 from framework.scenario import tosm_gains_from_bound
+from framework.sensor import PositionSensor
 from framework.simulation import simulate
 from framework.trajectories import Sinusoid
 from framework.uncertainty import LoadDisturbance, Uncertainty

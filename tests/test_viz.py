@@ -33,8 +33,7 @@ from framework.model import RobotModel
 from framework.robots import load_example_robot
 from framework.scenario import Scenario, load_robot
 from framework.studies.runner import Job, run_jobs
-from framework.viz import (LiveView, MeshcatConnection, Recording, RobotScene, load_viewer_models,
-                           write_replay)
+from framework.viz import LiveView, MeshcatConnection, Recording, RobotScene, load_viewer_models, write_replay
 from framework.viz import connection as connection_module
 from framework.viz.scene import CHUNK_POINTS
 
@@ -380,8 +379,11 @@ def test_display_rate_and_pacing_follow_the_realtime_factor(paper):
         shown = []
 
         class Scene:
+            def __init__(self, shown=shown):
+                self.shown = shown
+
             def show(self, q, qd):
-                shown.append(q)
+                self.shown.append(q)
 
         view = LiveView(Scene(), realtime_factor=factor, clock=clock, sleep=clock.sleep)
         for t, q, qd in _ticks(paper, 1.0):

@@ -10,9 +10,8 @@ Kernel: ``front`` and ``torque`` in framework/kernels/controllers.py.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..exceptions import ConfigError
 from ..layout import SF, State
@@ -29,7 +28,7 @@ class ComputedTorqueController(Controller):
         kd: Velocity gain K_v per joint [1/s].
     """
 
-    def __init__(self, model: RobotModel, kp: float | Sequence[float], kd: float | Sequence[float]):
+    def __init__(self, model: RobotModel, kp: ArrayLike, kd: ArrayLike):
         self.model = model
         self.kp = np.broadcast_to(np.asarray(kp, dtype=float), (model.nv,)).copy()
         self.kd = np.broadcast_to(np.asarray(kd, dtype=float), (model.nv,)).copy()

@@ -13,9 +13,8 @@ framework/kernels/controllers.py, and framework/kernels/onn.py.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..exceptions import ConfigError
 from ..layout import GF, PER_JOINT, SF, SINGLE, State
@@ -42,7 +41,7 @@ class OnnCompensatedController(Controller):
         self,
         computed_torque: ComputedTorqueController,
         network: OrthogonalNeuralNetwork | PerJointNetworks,
-        sliding_gain: float | Sequence[float],
+        sliding_gain: ArrayLike,
         output: str = "torque",
         reference_velocity_input: bool = False,
     ):

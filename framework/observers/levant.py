@@ -17,7 +17,7 @@ Discretised like the TOSM observer (``sliding_mode.py``), with f = 0.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from numpy.typing import ArrayLike
 
 from ..layout import LEVANT
 from ..model import RobotModel
@@ -39,7 +39,7 @@ class LevantDifferentiator(SlidingModeObserver):
     kind = LEVANT
     uses_model = False
 
-    def __init__(self, model: RobotModel, k1: float | Sequence[float], k2: float | Sequence[float],
-                 k3: float | Sequence[float], discretisation: str = "taylor", substeps: int = 1):
+    def __init__(self, model: RobotModel, k1: ArrayLike, k2: ArrayLike,
+                 k3: ArrayLike, discretisation: str = "taylor", substeps: int = 1):
         self.k1, self.k2, self.k3 = (per_dof(k, model.nv) for k in (k1, k2, k3))
         super().__init__(model, discretisation, substeps)

@@ -32,9 +32,8 @@ internal step). Kernel: ``sliding_mode_step`` in framework/kernels/observers.py.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..exceptions import ConfigError
 from ..layout import DISCRETISATION_NAMES, GF, SF, State
@@ -44,7 +43,7 @@ from .observer import Observer
 DISCRETISATIONS = ("taylor", "euler", "semi-implicit")
 
 
-def per_dof(value: float | Sequence[float], nv: int) -> np.ndarray:
+def per_dof(value: ArrayLike, nv: int) -> np.ndarray:
     """A scalar or per-joint gain as an array of ``nv`` entries."""
     return np.broadcast_to(np.asarray(value, dtype=float), (nv,)).copy()
 

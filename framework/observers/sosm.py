@@ -13,7 +13,7 @@ uncertainty estimate: ``Estimate.uncertainty`` stays zero.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from numpy.typing import ArrayLike
 
 from ..layout import SOSM
 from ..model import RobotModel
@@ -33,7 +33,7 @@ class SosmObserver(SlidingModeObserver):
 
     kind = SOSM
 
-    def __init__(self, model: RobotModel, k1: float | Sequence[float], k2: float | Sequence[float],
+    def __init__(self, model: RobotModel, k1: ArrayLike, k2: ArrayLike,
                  discretisation: str = "taylor", substeps: int = 1):
         self.k1, self.k2 = (per_dof(k, model.nv) for k in (k1, k2))
         super().__init__(model, discretisation, substeps)

@@ -4,7 +4,9 @@ Two ways to get a MuJoCo model:
 
 * :meth:`MujocoPlant.from_robot`: the controller's own URDF. Its visual and
   collision geometry is dropped (dynamics need no meshes, and the plant then
-  has no contacts), locked joints become fixed, and every moving body's
+  has no contacts), locked joints become fixed, its ``<dynamics>`` damping
+  and friction act through the framework's friction term (as in the
+  framework's plant, not twice), and every moving body's
   mass, centre of mass and inertia are set from the Pinocchio model given
   (the true model, so a payload is included). MuJoCo refuses a moving body
   whose rotational inertia about its centre of mass is zero, as the paper
@@ -253,7 +255,7 @@ def dynamics_only_urdf(path: str | Path, locked_joints: tuple[str, ...]) -> str:
         if joint.get("name") in locked_joints:
             joint.set("type", "fixed")
         for child in list(joint):
-            if child.tag == "mimic":
+            if child.tag in ("mimic", "dynamics"):  # <dynamics> reaches the plant as the framework's friction terms
                 joint.remove(child)
     mujoco_options = ElementTree.SubElement(root, "mujoco")
     ElementTree.SubElement(mujoco_options, "compiler", fusestatic="true", discardvisual="true")

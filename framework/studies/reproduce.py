@@ -56,9 +56,8 @@ def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | 
         The metrics dictionary written to ``out/metrics.json``.
     """
     config = load_config(config_path)
-    overrides = {key: value for key, value in (("duration", duration),) if value is not None}
-    if overrides:
-        config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, **overrides))
+    if duration is not None:
+        config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, duration=duration))
     jobs = [Job(f"{c}_{o}", config, c, o) for c in ("ctc", "proposed") for o in ("tosm", "sosm")]
     logs = run_jobs(jobs, workers=workers, show_progress=show_progress, description="reproduce",
                     monitors={LIVE_RUN: monitor} if monitor is not None else None, keep_interrupted=True)

@@ -35,17 +35,19 @@ import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ..config import Config
 from ..exceptions import InputError
+from ..log import SimulationLog
+from ..metrics import tracking_metrics, velocity_metrics
 from ..observers import SosmObserver, TosmObserver
 from ..plant import Plant
 from ..scenario import Scenario
 from ..simulation import simulate_batch, tick_count
 from ..uncertainty import LoadDisturbance, PositionQuadraticFriction, VelocitySineDisturbance, ViscousCoulombFriction
-from ..metrics import tracking_metrics, velocity_metrics
 from .reproduce import settings_of
 
 CONTROLLERS = ("ctc", "proposed")
@@ -88,7 +90,7 @@ def _coefficients(base: Scenario) -> dict[str, np.ndarray]:
     terms = {type(term): term for term in base.uncertainty.terms}
     zero = np.zeros(nv)
 
-    def get(kind, attribute):
+    def get(kind: type, attribute: str) -> np.ndarray:
         return np.asarray(getattr(terms[kind], attribute), dtype=float) if kind in terms else zero
 
     return {
@@ -118,9 +120,9 @@ def scenarios_for(base: Scenario, draws: list[Draw]) -> list[Scenario]:
     start_error = base.per_joint(config.initial_state.position_error, "initial_state.position_error")
     scenarios = []
     for d in draws:
-        friction = {key: _as_tuple(d.friction_scale * coefficients[key])
+        friction: dict[str, Any] = {key: _as_tuple(d.friction_scale * coefficients[key])
                     for key in ("position_friction", "viscous_friction", "coulomb_friction")}
-        load = {key: _as_tuple(d.load_scale * coefficients[key])
+        load: dict[str, Any] = {key: _as_tuple(d.load_scale * coefficients[key])
                 for key in ("velocity_sine_amplitude", "load_disturbance")}
         varied = dataclasses.replace(
             config,
@@ -133,7 +135,7 @@ def scenarios_for(base: Scenario, draws: list[Draw]) -> list[Scenario]:
     return scenarios
 
 
-def _finite_or_none(values):
+def _finite_or_none(values: Sequence[float]) -> list[float | None]:
     return [None if not math.isfinite(x) else x for x in values]
 
 
@@ -210,7 +212,7 @@ def sweep(config: Config, n: int, out: Path, seed: int = 0, *, duration: float |
     return result
 
 
-def _summary_of_run(log, start: float) -> tuple[dict, str | None]:
+def _summary_of_run(log: SimulationLog, start: float) -> tuple[dict, str | None]:
     """A single run's metrics in the batch's format (framework.metrics), and its divergence message."""
     return ({"tracking": tracking_metrics(log, start), "velocity": velocity_metrics(log, start)},
             str(log.diverged) if log.diverged else None)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import base64
 import html
 from pathlib import Path
+from typing import Any
 
 import meshcat
 import umsgpack
@@ -52,11 +53,11 @@ var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 class OfflineWindow:
     """Collects meshcat commands into a scene tree, as the meshcat server does."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.tree = SceneTree()
         self.web_url = ""
 
-    def send(self, command) -> None:
+    def send(self, command: Any) -> None:  # a meshcat.commands object
         """Apply one command (what meshcat's client sends to a server)."""
         data = command.lower()
         kind = data["type"]
@@ -91,4 +92,5 @@ class OfflineWindow:
     def get_scene(self, title: str = "meshcat") -> str:
         """The scene as one HTML page that needs no server and no network."""
         commands = ",\n".join(f'"{base64.b64encode(c).decode("ascii")}"' for c in self.commands())
-        return PAGE.format(title=html.escape(title), script=VIEWER_SCRIPT.read_text(encoding="utf-8"), commands=commands)
+        script = VIEWER_SCRIPT.read_text(encoding="utf-8")
+        return PAGE.format(title=html.escape(title), script=script, commands=commands)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import meshcat
 import numpy as np
@@ -48,10 +49,10 @@ class Recording:
 class _FrameTarget:
     """An animation frame that also keeps mesh scales (meshcat's frames keep position and rotation only)."""
 
-    def __init__(self, frame, path: str = ""):
+    def __init__(self, frame: Any, path: str = ""):  # frame: a meshcat.animation frame
         self.frame, self.path = frame, path
 
-    def __getitem__(self, path: str) -> "_FrameTarget":
+    def __getitem__(self, path: str) -> _FrameTarget:
         return _FrameTarget(self.frame, f"{self.path}/{path}" if self.path else path)
 
     def set_transform(self, matrix: np.ndarray) -> None:
@@ -66,7 +67,7 @@ class _FrameTarget:
         node.set_property("scale", "vector3", [float(x) for x in scale])
 
 
-def _add_paths(visualizer, animation: Animation, name: str, points: np.ndarray, frames: np.ndarray,
+def _add_paths(visualizer: Any, animation: Animation, name: str, points: np.ndarray, frames: np.ndarray,
                color: int) -> None:
     """A path as chunks, each hidden until the animation reaches its first point."""
     per_chunk = max(1, math.ceil((len(points) - 1) / MAX_CHUNKS))

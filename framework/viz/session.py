@@ -84,8 +84,8 @@ class ViewerSession:
                 self.connection.close()
                 self.connection = None
 
-    def __enter__(self) -> "ViewerSession":
+    def __enter__(self) -> ViewerSession:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()

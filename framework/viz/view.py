@@ -6,7 +6,8 @@ import signal
 import sys
 import time
 from pathlib import Path
-from typing import TextIO
+from types import FrameType
+from typing import NoReturn, TextIO
 
 import meshcat
 
@@ -20,7 +21,7 @@ from .scene import RobotScene
 
 def _serve_until_interrupted() -> None:
     """Sleep until Ctrl-C or SIGTERM (both end the command normally, stopping the server)."""
-    def stop(signum, frame):
+    def stop(signum: int, frame: FrameType | None) -> NoReturn:
         raise KeyboardInterrupt
 
     try:

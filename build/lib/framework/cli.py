@@ -11,6 +11,7 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from .exceptions import FrameworkError, InputError
 
@@ -58,7 +59,7 @@ def _kernels_ready() -> None:
         warm_up()
 
 
-def _viewer_session(args: argparse.Namespace, config, title: str):
+def _viewer_session(args: argparse.Namespace, config: Any, title: str) -> Any:
     """The live view and/or replay the viewer options ask for (None if none); started before any run."""
     live = args.viz or args.zmq_url is not None
     if args.realtime_factor is not None and not live:
@@ -105,7 +106,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         v = metrics["velocity"][key]
         rows.append([f"velocity rms [rad/s] {label}"] + [f"{x:.4g}" for x in v["rms"]])
         rows.append([f"chattering [rad/s] {label}"] + [f"{x:.4g}" for x in v["chattering"]])
-    print(_format_table(["metric (t ≥ %g s)" % metrics["settings"]["simulation"]["metrics_start"]] + joints, rows))
+    print(_format_table([f"metric (t ≥ {metrics['settings']['simulation']['metrics_start']:g} s)"] + joints, rows))
     print(f"wrote {args.out}/metrics.json, velocity.png, velocity_error.png, tracking_error.png "
           "and one .npz per run")
     return _exit_code(metrics, args.out)
@@ -149,7 +150,8 @@ def _track(args: argparse.Namespace) -> int:
             if label not in metrics["tracking"]:
                 continue
             rows.append([f"{c} + {o}", "tracking rms [rad]"] + [f"{x:.3g}" for x in metrics["tracking"][label]["rms"]])
-            rows.append([f"{c} + {o}", "velocity rms [rad/s]"] + [f"{x:.3g}" for x in metrics["velocity"][label]["rms"]])
+            rows.append([f"{c} + {o}", "velocity rms [rad/s]"]
+                        + [f"{x:.3g}" for x in metrics["velocity"][label]["rms"]])
             if "saturation" in metrics:
                 rows.append([f"{c} + {o}", "saturated [% ticks]"]
                             + [f"{100 * x:.3g}" for x in metrics["saturation"][label]["fraction"]])
@@ -172,12 +174,10 @@ def _check_defaults(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from .studies.sweep import sweep
-    from .studies.track import config_for
-
     from .exceptions import InputError
     from .scenario import CONTROLLERS, OBSERVERS
-    from .studies.track import check_names, with_overrides
+    from .studies.sweep import sweep
+    from .studies.track import check_names, config_for, with_overrides
 
     config = with_overrides(config_for(args.robot, args.urdf, args.config), None, None, False, args.rate,
                             args.counts_per_rev, args.noise, args.delay)
@@ -314,7 +314,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="ctc, proposed, ctc-z (CTC minus M ẑ), or several comma-separated (default: %(default)s)")
     track.add_argument("--torque-limits", action="store_true",
                        help="saturate the torque at the URDF's effort limits and report how often")
-    track.add_argument("--observer", default="tosm", help="tosm, sosm, levant, fd, true, or several comma-separated (default: %(default)s)")
+    track.add_argument("--observer", default="tosm",
+                       help="tosm, sosm, levant, fd, true, or several comma-separated (default: %(default)s)")
     track.add_argument("--duration", type=float, help="run length [s] (default: the config's, 10 s)")
     track.add_argument("--seed", type=int, help="seed of the uncertainty draw (default: the config's, 0)")
     _add_sensing_options(track)

@@ -49,8 +49,9 @@ def markdown() -> str:
     """The reference page."""
     lines = ["# Config reference", "",
              "Every key of a robot config (`robots/*.toml`), by table. A key left out takes its default;",
-             "\"derived\" means the framework derives it from the robot, the reference or the other keys",
-             "robot, the reference or other keys, the comment says how. A number where a per-joint list is allowed applies to every joint.",
+             "\"unset\" means the key has no value unless given, and where the framework then derives one",
+             "(from the robot, the reference or other keys) the comment says how. A number where a per-joint",
+             "list is allowed applies to every joint.",
              "An unknown key or a wrong type is an error naming the file and the key.", "",
              "Generated from `framework/config.py` by `python -m framework.config_reference`.", ""]
     hints = typing.get_type_hints(Config)
@@ -75,7 +76,7 @@ def markdown() -> str:
                 nested.append((f"{name}.{field.name}", hint))
                 continue
             lines.append(f"| `{field.name}` | {_describe(hint)} | {_default(field)} | "
-                         f"{comments.get(field.name, '').replace('|', '/')} |")
+                         f"{comments.get(field.name, '').replace('|', chr(92) + '|')} |")
         lines.append("")
         queue[:0] = nested
     return "\n".join(lines)

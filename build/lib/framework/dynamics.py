@@ -49,7 +49,8 @@ class Dynamics:
         """A call returning RNEA(q_n, v_n, a_n) [N·m or N] for rows (N, ·) of q, v, a."""
         return self._bind(pin.rnea, pin.rneaInParallel, q, v, a, ())
 
-    def _bind(self, single, parallel, x: np.ndarray, y: np.ndarray, z: np.ndarray, extra: tuple) -> Call:
+    def _bind(self, single: Callable[..., np.ndarray], parallel: Callable[..., None], x: np.ndarray, y: np.ndarray,
+              z: np.ndarray, extra: tuple) -> Call:
         n = x.shape[0]
         if n == 1:  # C-implemented partial: no Python frame per call
             return functools.partial(single, self.models[0], self.datas[0], x[0], y[0], z[0], *extra)

@@ -8,14 +8,16 @@ the uncertainty; the observer and controller get only the nominal model.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from . import defaults
 from .config import Config, per_joint
 from .controllers import (
     ComputedTorqueController,
@@ -23,6 +25,8 @@ from .controllers import (
     ObserverCompensatedController,
     OnnCompensatedController,
 )
+from .controllers.onn_compensated import OUTPUTS
+from .engine import Run
 from .exceptions import ConfigError
 from .model import RobotModel
 from .observers import (
@@ -33,20 +37,18 @@ from .observers import (
     TosmObserver,
     TrueVelocity,
 )
-from . import defaults
-from .controllers.onn_compensated import OUTPUTS
 from .onn import BASES, ChebyshevBasis, OrthogonalNeuralNetwork, PerJointNetworks
-from .robots import load_example_robot
 from .plant import Plant
 from .plants.mujoco import MujocoPlant
+from .robots import load_example_robot
 from .sensor import PositionSensor
-from .engine import Run
 from .simulation import SimulationLog, simulate_batch
 from .trajectories import QuinticViaPoints, Sinusoid, Trajectory, read_csv_trajectory
 from .uncertainty import (
     LoadDisturbance,
     PositionQuadraticFriction,
     Uncertainty,
+    UncertaintyTerm,
     VelocitySineDisturbance,
     ViscousCoulombFriction,
 )
@@ -61,12 +63,12 @@ PLANT_ENGINES = ("pinocchio", "mujoco")
 LEVANT_SAFETY = 3.0
 
 
-def tosm_gains_from_bound(bound: float) -> tuple[float, float, float]:
+def tosm_gains_from_bound(bound: Any) -> tuple[Any, Any, Any]:
     """Levant's balanced non-recursive gains for a bound L [rad/s³] (docs/paper.md)."""
     return 2.0 * bound ** (1 / 3), 2.12 * bound ** (2 / 3), 1.1 * bound
 
 
-def sosm_gains_from_bound(bound: float) -> tuple[float, float]:
+def sosm_gains_from_bound(bound: Any) -> tuple[Any, Any]:
     """Davila-Fridman-Levant super-twisting gains k1 = 1.5 √L, k2 = 1.1 L (docs/paper.md)."""
     return 1.5 * np.sqrt(bound), 1.1 * bound
 
@@ -80,6 +82,7 @@ def load_robot(config: Config) -> RobotModel:
     if section.urdf is not None:
         dirs = tuple(base / d for d in section.package_dirs)
         return RobotModel.from_urdf(base / section.urdf, dirs, section.locked_joints)
+    assert section.example_robot_data is not None  # exactly one of the two, checked above
     return load_example_robot(section.example_robot_data, section.locked_joints)
 
 
@@ -105,7 +108,7 @@ class Scenario:
     nominal_model: RobotModel
 
     @classmethod
-    def from_config(cls, config: Config) -> "Scenario":
+    def from_config(cls, config: Config) -> Scenario:
         """Load the robot and build the true (plant) and nominal (controller) models.
 
         The plant's model is the URDF's plus the payload; the controller's is
@@ -117,9 +120,9 @@ class Scenario:
         if config.plant.model is not None:
             # A plant model of its own: the synthetic uncertainty describes the framework's plant, so only
             # what the config states explicitly is kept (its None defaults become zero).
-            section = dataclasses.replace(section, **{f.name: 0.0 for f in dataclasses.fields(section)
-                                                      if getattr(section, f.name) is None
-                                                      and f.name != "payload_offset"})
+            zeros: dict[str, Any] = {f.name: 0.0 for f in dataclasses.fields(section)
+                                     if getattr(section, f.name) is None and f.name != "payload_offset"}
+            section = dataclasses.replace(section, **zeros)
             config = dataclasses.replace(config, uncertainty=section)
         payload = section.payload_mass
         if payload is None:
@@ -137,7 +140,7 @@ class Scenario:
         return cls(config, true_model, nominal)
 
     # -- per-joint values -----------------------------------------------------
-    def per_joint(self, value, key: str) -> np.ndarray:
+    def per_joint(self, value: Any, key: str) -> np.ndarray:
         """A scalar or per-joint config value (or a derived array) as an array of nv entries."""
         if isinstance(value, np.ndarray):
             return np.broadcast_to(value, (self.true_model.nv,)).astype(float)
@@ -148,7 +151,7 @@ class Scenario:
     def uncertainty(self) -> Uncertainty:
         """The forces only the plant knows (terms left as None get the robot-scaled defaults)."""
         section, model = self.config.uncertainty, self.true_model
-        terms = []
+        terms: list[UncertaintyTerm] = []
         friction = self.per_joint(section.position_friction, "uncertainty.position_friction")
         if np.any(friction != 0):
             if model.nq != model.nv:
@@ -163,6 +166,10 @@ class Scenario:
                                          lambda: DEFAULT_FRICTION_FRACTION * self._torque_scale / self._peak_velocity)
         coulomb = self._given_or_default(section.coulomb_friction, "uncertainty.coulomb_friction",
                                          lambda: DEFAULT_FRICTION_FRACTION * self._torque_scale)
+        # What the URDF's <dynamics damping friction> states acts in the plant too (Pinocchio parses it; its
+        # RNEA and ABA leave it out, so the controller's model does not know it).
+        viscous = viscous + np.asarray(model.model.damping, dtype=float)
+        coulomb = coulomb + np.asarray(model.model.friction, dtype=float)
         if np.any(viscous != 0) or np.any(coulomb != 0):
             terms.append(ViscousCoulombFriction(viscous, coulomb, section.coulomb_smoothing))
         load = self._given_or_default(section.load_disturbance, "uncertainty.load_disturbance",
@@ -172,7 +179,7 @@ class Scenario:
             terms.append(LoadDisturbance(load, section.load_disturbance_frequency, phase))
         return Uncertainty(terms, model.nv)
 
-    def _given_or_default(self, value, key: str, default: Callable[[], np.ndarray]) -> np.ndarray:
+    def _given_or_default(self, value: Any, key: str, default: Callable[[], np.ndarray]) -> np.ndarray:
         return self.per_joint(value, key) if value is not None else default()
 
     @cached_property
@@ -218,7 +225,7 @@ class Scenario:
             base = path.parent if path else Path.cwd()
             return read_csv_trajectory(base / section.file, self.true_model.dof_names)
         if section.kind == "sinusoid":
-            values = {}
+            values: dict[str, Any] = {}
             for name in ("amplitude", "angular_frequency", "phase", "offset"):
                 value = getattr(section, name)
                 if value is None:
@@ -238,23 +245,22 @@ class Scenario:
         section, model = self.config.observers, self.nominal_model
         if name == "tosm":
             k = self._gains((section.tosm.k1, section.tosm.k2, section.tosm.k3), tosm_gains_from_bound, "tosm")
-            return TosmObserver(model, *k, discretisation=section.tosm.discretisation,
+            return TosmObserver(model, k[0], k[1], k[2], discretisation=section.tosm.discretisation,
                                 substeps=section.tosm.substeps)
         if name == "sosm":
             k = self._gains((section.sosm.k1, section.sosm.k2), sosm_gains_from_bound, "sosm")
-            return SosmObserver(model, *k, discretisation=section.sosm.discretisation,
+            return SosmObserver(model, k[0], k[1], discretisation=section.sosm.discretisation,
                                 substeps=section.sosm.substeps)
         if name == "levant":
-            k = tosm_gains_from_bound(self.motion_bound)
-            return LevantDifferentiator(model, *(self.per_joint(g, "observers.levant") for g in k),
-                                        discretisation=section.tosm.discretisation)
+            k1, k2, k3 = tosm_gains_from_bound(self.motion_bound)
+            return LevantDifferentiator(model, k1, k2, k3, discretisation=section.tosm.discretisation)
         if name == "fd":
             return FiniteDifferenceObserver(model, section.finite_difference.cutoff_frequency)
         if name == "true":
             return TrueVelocity(plant)
         raise ConfigError(f'unknown observer "{name}"; valid observers are {list(OBSERVERS)}')
 
-    def _gains(self, given, rule, observer: str) -> list[np.ndarray]:
+    def _gains(self, given: tuple, rule: Callable[..., tuple], observer: str) -> list[np.ndarray]:
         """Each gain as given in the config, or from ``rule(L)`` where the config leaves it out."""
         derived = rule(self.uncertainty_bound) if None in given else given
         return [self.per_joint(g if g is not None else d, f"observers.{observer}.k{i + 1}")

@@ -368,8 +368,9 @@ def simulate_on(plant: Any, loop: Any, *, duration: float, initial_position: np.
             tau = loop.step(measured)
             estimate = loop.estimate
             for name, value in (("position", q), ("velocity", plant.velocity), ("measured_position", measured),
-                                ("velocity_estimate", estimate.velocity), ("uncertainty_estimate", estimate.uncertainty),
-                                ("torque", tau), ("tracking_error", model.difference(q, reference_q[k]))):
+                                ("velocity_estimate", estimate.velocity),
+                                ("uncertainty_estimate", estimate.uncertainty), ("torque", tau),
+                                ("tracking_error", model.difference(q, reference_q[k]))):
                 series[name][k] = value
             if monitor is not None:
                 monitor(times[k], q, reference_q[k])

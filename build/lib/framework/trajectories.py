@@ -8,6 +8,7 @@ configuration q_d, so continuous joints need nothing special here.
 
 from __future__ import annotations
 
+import os
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from typing import NamedTuple
@@ -59,10 +60,10 @@ class Sinusoid(Trajectory):
 
     def __init__(
         self,
-        amplitude: Sequence[float],
-        angular_frequency: Sequence[float],
-        phase: Sequence[float],
-        offset: Sequence[float],
+        amplitude: Sequence[float] | np.ndarray,
+        angular_frequency: Sequence[float] | np.ndarray,
+        phase: Sequence[float] | np.ndarray,
+        offset: Sequence[float] | np.ndarray,
         ramp_time: float = 0.0,
     ):
         self.amplitude = np.asarray(amplitude, dtype=float)
@@ -155,7 +156,7 @@ class SampledTrajectory(Trajectory):
         return Reference(position, np.where(outside, 0.0, velocity), np.where(outside, 0.0, acceleration))
 
 
-def read_csv_trajectory(path, joint_names: Sequence[str]) -> SampledTrajectory:
+def read_csv_trajectory(path: str | os.PathLike[str], joint_names: Sequence[str]) -> SampledTrajectory:
     """Read a CSV reference: a header ``time,<joint>,…`` then one row per sample.
 
     The joint columns may come in any order but must name every joint once

@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .exceptions import InputError
 from .layout import GF, SF, State
@@ -35,7 +36,7 @@ class PositionQuadraticFriction(UncertaintyTerm):
         coefficients: c per joint [N·m/rad²].
     """
 
-    def __init__(self, coefficients: Sequence[float]):
+    def __init__(self, coefficients: ArrayLike):
         self.coefficients = np.asarray(coefficients, dtype=float)
 
     def write(self, state: State, n: int) -> None:
@@ -50,7 +51,7 @@ class VelocitySineDisturbance(UncertaintyTerm):
         frequency: ω per joint [s/rad]: the sine's argument is ω q̇.
     """
 
-    def __init__(self, amplitude: Sequence[float], frequency: Sequence[float]):
+    def __init__(self, amplitude: ArrayLike, frequency: ArrayLike):
         self.amplitude = np.asarray(amplitude, dtype=float)
         self.frequency = np.asarray(frequency, dtype=float)
 
@@ -71,7 +72,7 @@ class ViscousCoulombFriction(UncertaintyTerm):
         smoothing: ε [rad/s].
     """
 
-    def __init__(self, viscous: Sequence[float], coulomb: Sequence[float], smoothing: float):
+    def __init__(self, viscous: ArrayLike, coulomb: ArrayLike, smoothing: float):
         self.viscous = np.asarray(viscous, dtype=float)
         self.coulomb = np.asarray(coulomb, dtype=float)
         self.smoothing = float(smoothing)
@@ -90,7 +91,7 @@ class LoadDisturbance(UncertaintyTerm):
         phase: φ per joint [rad].
     """
 
-    def __init__(self, amplitude: Sequence[float], angular_frequency: float, phase: Sequence[float]):
+    def __init__(self, amplitude: ArrayLike, angular_frequency: float, phase: ArrayLike):
         self.amplitude = np.asarray(amplitude, dtype=float)
         self.angular_frequency = float(angular_frequency)
         self.phase = np.asarray(phase, dtype=float)

@@ -15,7 +15,7 @@ in acceleration units (eq. 8). Discretisation: see ``sliding_mode.py``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from numpy.typing import ArrayLike
 
 from ..layout import TOSM
 from ..model import RobotModel
@@ -37,7 +37,7 @@ class TosmObserver(SlidingModeObserver):
     estimates_uncertainty = True
     kind = TOSM
 
-    def __init__(self, model: RobotModel, k1: float | Sequence[float], k2: float | Sequence[float],
-                 k3: float | Sequence[float], discretisation: str = "taylor", substeps: int = 1):
+    def __init__(self, model: RobotModel, k1: ArrayLike, k2: ArrayLike,
+                 k3: ArrayLike, discretisation: str = "taylor", substeps: int = 1):
         self.k1, self.k2, self.k3 = (per_dof(k, model.nv) for k in (k1, k2, k3))
         super().__init__(model, discretisation, substeps)

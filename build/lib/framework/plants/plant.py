@@ -51,7 +51,7 @@ class PlantBackend(ABC):
     def time(self) -> float:
         """Time since reset [s]."""
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 - an optional hook: most backends hold nothing
         """Release what the backend holds (a viewer, a file)."""
 
 

@@ -25,12 +25,16 @@ import dataclasses
 import json
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..config import Config
 from ..metrics import tracking_metrics, velocity_metrics
 from .runner import Job, run_jobs
+
+if TYPE_CHECKING:  # matplotlib is imported only to draw
+    from matplotlib.axes import Axes
 
 RATES_HZ = (1000, 10000)
 SENSINGS = ("ideal", "quantised")
@@ -98,7 +102,8 @@ def compare(configs: Sequence[Config], out: Path, duration: float | None = None,
     return rows
 
 
-def _bars(ax, rows: list[dict], cases, series: list[str], field: str, metric: str, fixed: dict) -> None:
+def _bars(ax: Axes, rows: list[dict], cases: list[tuple[int, str]], series: list[str], field: str, metric: str,
+          fixed: dict[str, str]) -> None:
     width = 0.8 / len(series)
     for i, name in enumerate(series):
         values = []

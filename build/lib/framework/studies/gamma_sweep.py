@@ -10,6 +10,7 @@ import dataclasses
 import json
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from ..config import load_config
 from ..metrics import tracking_metrics
@@ -28,7 +29,7 @@ def gamma_sweep(out: Path, gammas: Sequence[float], config_path: Path = PAPER_CO
     logs = run_jobs(jobs, workers=workers, description="gamma sweep")
     start = config.simulation.metrics_start
     ctc = tracking_metrics(logs["ctc"], start)["rms"]
-    rows = [{"gamma": None, "controller": "ctc", "rms": ctc, "ratio_to_ctc": [1.0] * len(ctc),
+    rows: list[dict[str, Any]] = [{"gamma": None, "controller": "ctc", "rms": ctc, "ratio_to_ctc": [1.0] * len(ctc),
              "diverged": logs["ctc"].diverged is not None}]
     for gamma in gammas:
         log = logs[f"gamma={gamma:g}"]

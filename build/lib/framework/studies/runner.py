@@ -7,22 +7,24 @@ meanwhile.
 
 from __future__ import annotations
 
+import functools
 import json
+import multiprocessing
 import os
-import signal
 import queue as queue_module
-from pathlib import Path
+import signal
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, wait
 from dataclasses import dataclass
-import multiprocessing
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ..config import Config
 from ..exceptions import InputError
-from ..scenario import Scenario
 from ..log import SimulationLog
+from ..scenario import Scenario
 
 
 @dataclass(frozen=True)
@@ -45,17 +47,18 @@ def _ticks(config: Config) -> int:
 
 
 #: The worker processes' progress queue (set by _start_worker).
-_progress_queue = None
+_progress_queue: Any = None
 
 
-def _start_worker(progress_queue) -> None:
+def _start_worker(progress_queue: Any) -> None:
     """A worker ignores Ctrl-C between runs (it has nothing to stop; dying would break the pool)."""
     global _progress_queue
     _progress_queue = progress_queue
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _run_in_worker(job: Job, factory: ScenarioFactory, summarise=None):
+def _run_in_worker(job: Job, factory: ScenarioFactory, summarise: Callable[[SimulationLog], object] | None = None
+                   ) -> object:
     """One job; a Ctrl-C during its run ends the run there and returns the finished part."""
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
@@ -71,11 +74,16 @@ def interrupted_runs(logs: Mapping[str, SimulationLog]) -> list[str]:
     return [label for label, log in logs.items() if getattr(log, "meta", {}).get("interrupted")]
 
 
+def _update_and_drain(bar: Any, drain: Callable[[], None], ticks: int) -> None:
+    bar.update(ticks)
+    drain()
+
+
 def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_config,
              workers: int | None = None, show_progress: bool = True,
              description: str = "simulating", monitors: Mapping[str, Monitor] | None = None,
              summarise: Callable[[SimulationLog], object] | None = None,
-             keep_interrupted: bool = False) -> dict[str, SimulationLog]:
+             keep_interrupted: bool = False) -> dict[str, Any]:
     """Run every job and return label → log, in the order of ``jobs``.
 
     A Ctrl-C stops every run at the tick it is in (in this process and in the
@@ -111,7 +119,7 @@ def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_confi
                leave=False, mininterval=0.5)
     here = [job for job in jobs if job.label in monitors]
     pooled = [job for job in jobs if job.label not in monitors]
-    results: dict[str, SimulationLog] = {}
+    results: dict[str, Any] = {}
 
     def run_here(job: Job, progress: Callable[[int], None]) -> None:
         log = factory(job.config).run(job.controller, job.observer, progress=progress,
@@ -145,21 +153,28 @@ def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_confi
     with ProcessPoolExecutor(max_workers=pool_size, mp_context=context, initializer=_start_worker,
                              initargs=(progress_queue,)) as pool:
         futures = {job.label: pool.submit(_run_in_worker, job, factory, summarise) for job in pooled}
+        stopped = False
         try:
             for job in here:
-                run_here(job, lambda ticks: (bar.update(ticks), drain()))
+                run_here(job, functools.partial(_update_and_drain, bar, drain))
             while not all(f.done() for f in futures.values()):
                 try:
                     bar.update(progress_queue.get(timeout=0.2))
                 except queue_module.Empty:
                     pass
         except KeyboardInterrupt:
+            stopped = True
             for future in futures.values():  # jobs not started yet are dropped
                 future.cancel()
             wait(list(futures.values()), timeout=10)  # the running ones got the Ctrl-C too: they end at once
         for label, future in futures.items():
-            if future.done() and not future.cancelled() and future.exception() is None:
+            if not future.done() or future.cancelled():
+                continue
+            error = future.exception()
+            if error is None:
                 results[label] = future.result()
+            elif not (stopped and isinstance(error, KeyboardInterrupt)):
+                raise error  # a run's own error (bad input, a bug): as if it had run here
     return finished()
 
 

@@ -6,12 +6,13 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from ..config import Config, RobotSection, from_dict, load_config
 from ..exceptions import InputError
 from ..metrics import tracking_metrics, velocity_metrics
-from ..resources import ROBOTS_DIR
 from ..plots import decimate, torque_figure, tracking_error_figure, velocity_error_figure
+from ..resources import ROBOTS_DIR
 from ..scenario import CONTROLLERS, OBSERVERS, Scenario
 from .reproduce import settings_of
 from .runner import Job, Monitor, diverged_runs, engines_used, mark_interrupted, run_jobs, write_results
@@ -29,6 +30,7 @@ def config_for(robot: str | None = None, urdf: str | None = None, config: str | 
         if own.is_file():
             return load_config(own)
         return dataclasses.replace(from_dict({}), robot=RobotSection(example_robot_data=robot), name=robot)
+    assert urdf is not None  # exactly one of the three, checked above
     path = Path(urdf).resolve()
     return dataclasses.replace(from_dict({}), robot=RobotSection(urdf=str(path)), name=path.stem)
 
@@ -43,7 +45,7 @@ def with_overrides(config: Config, duration: float | None = None, seed: int | No
     largest step not above the config's that divides the new period.
     ``counts_per_revolution``, ``noise`` [rad] and ``delay`` [samples] set the encoder.
     """
-    simulation = {}
+    simulation: dict[str, Any] = {}
     if duration is not None:
         simulation["duration"] = duration
     if seed is not None:
@@ -58,8 +60,8 @@ def with_overrides(config: Config, duration: float | None = None, seed: int | No
         config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, **simulation))
     if torque_limits:
         config = dataclasses.replace(config, controller=dataclasses.replace(config.controller, torque_limits=True))
-    sensor = {key: value for key, value in (("counts_per_revolution", counts_per_revolution), ("noise", noise),
-                                             ("delay", delay)) if value is not None}
+    given = (("counts_per_revolution", counts_per_revolution), ("noise", noise), ("delay", delay))
+    sensor: dict[str, Any] = {key: value for key, value in given if value is not None}
     if sensor:
         if counts_per_revolution is not None and counts_per_revolution < 1:
             raise InputError(f"--counts-per-rev must be a positive whole number, got {counts_per_revolution}")
@@ -123,7 +125,7 @@ def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "propo
     check_names(controllers, CONTROLLERS, "controller")
     check_names(observers, OBSERVERS, "observer")
     scenario = Scenario.from_config(config)  # fails early, in this process, on a bad robot or config
-    scenario.controller(controllers[0])
+    scenario.build(controllers[0], observers[0])  # the trajectory, the sensor, the blocks
     jobs = [Job(f"{c}_{o}", config, c, o) for c in controllers for o in observers]
     logs = run_jobs(jobs, workers=workers, show_progress=show_progress, description=f"track {config.name}",
                     monitors={live_run(controllers, observers): monitor} if monitor is not None else None,

@@ -17,6 +17,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from typing import Any
 
 import meshcat
 import umsgpack
@@ -42,7 +43,7 @@ class _Window(ViewerWindow):
 
     def __init__(self, zmq_url: str, timeout: float):
         # ViewerWindow.__init__ would start or query a server without a deadline: not called.
-        self.server_proc = None
+        self.server_proc: subprocess.Popen[bytes] | None = None
         self.zmq_url = zmq_url
         self.web_url = ""
         self.timeout = timeout
@@ -72,7 +73,7 @@ class _Window(ViewerWindow):
     def request_web_url(self) -> str:
         return self._request([b"url"]).decode("utf-8")
 
-    def send(self, command) -> None:
+    def send(self, command: Any) -> None:  # a meshcat.commands object
         data = command.lower()
         self._request([data["type"].encode("utf-8"), data["path"].encode("utf-8"), umsgpack.packb(data)])
 
@@ -102,6 +103,7 @@ def _start_server(timeout: float) -> tuple[subprocess.Popen, str, str]:
                                    preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)
     except OSError as err:
         raise ViewerError(f"cannot start the meshcat server ({sys.executable} -m {SERVER_MODULE}): {err}") from None
+    assert process.stdout is not None  # stdout=PIPE
     found: dict[str, str] = {}
     selector = selectors.DefaultSelector()
     selector.register(process.stdout, selectors.EVENT_READ)
@@ -116,8 +118,8 @@ def _start_server(timeout: float) -> tuple[subprocess.Popen, str, str]:
         if not chunk:  # the server exited
             process.wait()
             errors.seek(0)
-            lines = [x for x in errors.read().decode("utf-8", "replace").splitlines() if x.strip()]
-            last = lines[-1] if lines else "no message"
+            messages = [x for x in errors.read().decode("utf-8", "replace").splitlines() if x.strip()]
+            last = messages[-1] if messages else "no message"
             raise ViewerError(f"the meshcat server exited at startup (code {process.returncode}): {last}")
         buffer += chunk
         *lines, buffer = buffer.split(b"\n")

@@ -69,13 +69,16 @@ class LiveView:
         self.send_time = 0.0  # wall-clock time spent sending [s]
         self.slept = 0.0  # wall-clock time spent pacing [s]
         self._next = -np.inf  # simulated time of the next thing to do [s]
-        self._t0 = self._wall0 = None
+        self._t0: float | None = None  # simulated time of the first tick [s]
+        self._wall0: float | None = None  # wall-clock time of the first tick [s]
         self._next_frame = self._next_sample = 0.0
         self._slot = 0  # index of the last frame slot used (realtime_factor > 0)
         self._next_wall = 0.0
-        self._first_frame_wall = self._last_frame_wall = None
-        self._last: tuple | None = None
-        self._last_sent = self._last_sampled = None
+        self._first_frame_wall: float | None = None
+        self._last_frame_wall: float | None = None
+        self._last: tuple[float, np.ndarray, np.ndarray] | None = None
+        self._last_sent: float | None = None
+        self._last_sampled: float | None = None
 
     def __call__(self, t: float, q: np.ndarray, q_desired: np.ndarray) -> None:
         """The per-tick hook: a comparison, unless a frame or a sample is due."""
@@ -118,12 +121,14 @@ class LiveView:
         self._next = upcoming
 
     def _pace(self, t: float) -> None:
+        assert self._t0 is not None and self._wall0 is not None  # set by the first tick, before any frame
         delay = self._wall0 + (t - self._t0) / self.realtime_factor - self.clock()
         if delay > 0:
             self.sleep(delay)
             self.slept += delay
 
     def _send(self, t: float, q: np.ndarray, q_desired: np.ndarray, timed: bool = True) -> None:
+        assert self.scene is not None  # frames are sent only while live
         start = self.clock()
         try:
             self.scene.show(q, q_desired)
@@ -159,6 +164,7 @@ class LiveView:
         """Measured frames per wall-clock second, between the first and the last frame [Hz]."""
         if self.frames < 2 or self._last_frame_wall == self._first_frame_wall:
             return 0.0
+        assert self._first_frame_wall is not None and self._last_frame_wall is not None  # frames >= 2
         return (self.frames - 1) / (self._last_frame_wall - self._first_frame_wall)
 
     def summary(self) -> str:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import sys
 import warnings
+from typing import Any
 
 import meshcat.geometry as mg
 import numpy as np
@@ -40,7 +41,7 @@ def line_object(points: np.ndarray, color: int) -> mg.Line:
 class _GrowingLine:
     """A path that grows by one point at a time, sent in chunks of CHUNK_POINTS."""
 
-    def __init__(self, node, color: int):
+    def __init__(self, node: Any, color: int):  # node: a meshcat Visualizer node
         self.node, self.color = node, color
         self.points: list[np.ndarray] = []
         self.chunk = 0
@@ -64,7 +65,7 @@ class RobotScene:
         ghost: Draw the translucent ghost (the desired configuration).
     """
 
-    def __init__(self, models: ViewerModels, visualizer, *, ghost: bool = True):
+    def __init__(self, models: ViewerModels, visualizer: Any, *, ghost: bool = True):
         self.models = models
         self.visualizer = visualizer
         for name in (ROBOT, GHOST, PATHS):  # a fresh scene on a server that showed something before
@@ -84,7 +85,8 @@ class RobotScene:
         q0 = pin.neutral(models.model)
         self.place(q0, q0)
 
-    def _load(self, geometry: pin.GeometryModel, root: str, color) -> MeshcatVisualizer:
+    def _load(self, geometry: pin.GeometryModel, root: str,
+              color: tuple[float, float, float, float] | None) -> MeshcatVisualizer:
         viz = MeshcatVisualizer(self.models.model, None, geometry)
         viz.initViewer(viewer=self.visualizer)
         viz.loadViewerModel(rootNodeName=root)
@@ -93,7 +95,7 @@ class RobotScene:
                 self.visualizer[viz.getViewerNodeName(obj, pin.GeometryType.VISUAL)].set_property("color", list(color))
         return viz
 
-    def _place_one(self, viz: MeshcatVisualizer, q: np.ndarray, target) -> np.ndarray:
+    def _place_one(self, viz: MeshcatVisualizer, q: np.ndarray, target: Any) -> np.ndarray:
         if target is not None:  # an animation frame: the same commands, recorded instead of sent
             viz.viewer, live = target, viz.viewer
         try:
@@ -104,7 +106,7 @@ class RobotScene:
         pin.updateFramePlacement(viz.model, viz.data, self.models.end_effector)
         return viz.data.oMf[self.models.end_effector].translation.copy()
 
-    def place(self, q: np.ndarray, q_desired: np.ndarray, target=None) -> tuple[np.ndarray, np.ndarray]:
+    def place(self, q: np.ndarray, q_desired: np.ndarray, target: Any = None) -> tuple[np.ndarray, np.ndarray]:
         """Put the robot at q and the ghost at q_desired.
 
         Args:
