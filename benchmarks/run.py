@@ -26,7 +26,10 @@ Measures, in this one process, with time.perf_counter:
    ideal sensor, and with the SOSM observer and a quantised, noisy encoder.
 
 4. ``ControlLoop.step`` (the controller side alone: the proposed controller with the TOSM observer)
-   against its own Pinocchio calls, one ABA (the observer's) and one RNEA, in interleaved rounds.
+   against its own Pinocchio calls, one ABA (the observer's) and one RNEA, in interleaved rounds;
+5. a 64-scenario ur5 study (the proposed controller, 1 s each, batches of 16) on a Dask ``local:2``
+   cluster against the same study in this process on one core, and on ``local:1`` against in process
+   (the Dask path's overhead per scenario); the clusters are started before the timing.
 
 Every figure is the minimum over repeats (the least disturbed by other
 processes, which is what the code costs); medians are in the JSON too.
@@ -297,6 +300,53 @@ def control_loop(name: str, quick: bool) -> dict:
             "calls_timed": calls}
 
 
+# -- 5. studies on a cluster ---------------------------------------------------------------
+
+STUDY = """
+[sweep]
+base = "{base}"
+controllers = ["proposed"]
+observers = ["tosm"]
+n = 64
+seed = 0
+batch_size = 16
+
+[sweep.draw]
+"uncertainty.payload_mass" = {{uniform = [0, 2]}}
+"""
+
+
+def studies(quick: bool) -> dict:
+    from framework.studies.parameter_sweep import DaskBackend, run_study
+
+    duration = 0.2 if quick else 1.0
+    with tempfile.TemporaryDirectory() as folder:
+        folder_path = Path(folder)
+        base = (ROBOTS / "ur5.toml").read_text().replace("duration = 10.0", f"duration = {duration}")
+        (folder_path / "ur5.toml").write_text(base)
+        path = folder_path / "study.toml"
+        path.write_text(STUDY.format(base="ur5.toml"))
+
+        def timed(out: str, backend=None) -> float:
+            start = time.perf_counter()
+            run_study(path, folder_path / out, show_progress=False, backend=backend)
+            return time.perf_counter() - start
+
+        timed("warm")
+        alone = timed("alone")
+        results = {"scenarios": 64, "run_length_s": duration, "in_process_s": alone}
+        for workers in (1, 2):
+            backend = DaskBackend(f"local:{workers}")
+            try:
+                timed("warm", backend)
+                results[f"local_{workers}_s"] = timed(f"local{workers}", backend)
+            finally:
+                backend.close()
+    results["local_2_speedup_ratio"] = alone / results["local_2_s"]
+    results["local_1_to_in_process_ratio"] = results["local_1_s"] / alone
+    return results
+
+
 # -- report ---------------------------------------------------------------------------
 
 def table(report: dict) -> str:
@@ -328,6 +378,11 @@ def table(report: dict) -> str:
               f"{'robot':<12}{'bare':>8}{'step':>8}{'step/bare':>11}"]
     for name, row in report["control_loop"].items():
         lines.append(f"{name:<12}{row['bare_us']:>8.2f}{row['step_us']:>8.2f}{row['step_to_bare_ratio']:>11.2f}")
+    st = report["studies"]
+    lines += ["", f"5. a {st['scenarios']}-scenario ur5 study ({st['run_length_s']:g} s runs): in process "
+                  f"{st['in_process_s']:.1f} s, Dask local:1 {st['local_1_s']:.1f} s, local:2 {st['local_2_s']:.1f} s",
+              f"   local:2 speed-up over in process {st['local_2_speedup_ratio']:.2f} (target ≥ 1.7); "
+              f"local:1 / in process {st['local_1_to_in_process_ratio']:.2f} (target ≤ 1.1)"]
     return "\n".join(lines)
 
 
@@ -345,6 +400,7 @@ def main(argv: list[str] | None = None) -> int:
         report["batch"][name] = batch(name, size, args.quick)
     for name in ROBOT_NAMES:
         report["control_loop"][name] = control_loop(name, args.quick)
+    report["studies"] = studies(args.quick)
     report["reproduction"] = reproduction(args.quick)
     print(table(report))
     if args.json:

@@ -12,13 +12,12 @@ exists (see ``defaults.py``).
 from __future__ import annotations
 
 import dataclasses
+import tomllib
 import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Union
-
-import tomllib
 
 from .exceptions import ConfigError
 

@@ -12,7 +12,7 @@ import dataclasses
 from pathlib import Path
 
 from ..config import Config, load_config
-from ..metrics import tracking_metrics, velocity_metrics
+from ..metrics import tracking_metrics, velocity_metrics, window_start
 from ..plots import decimate, tracking_error_figure, velocity_error_figure, velocity_figure
 from ..resources import ROBOTS_DIR
 from .runner import Job, Monitor, diverged_runs, engines_used, mark_interrupted, run_jobs, write_results
@@ -68,6 +68,7 @@ def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | 
         "velocity": {o: velocity_metrics(logs[f"proposed_{o}"], start) for o in ("tosm", "sosm")
                      if f"proposed_{o}" in logs},
         "joints": list(next(iter(logs.values())).joint_names),
+        "metrics_from_s": window_start(start, config.simulation.duration),
         "diverged": diverged_runs(logs),
         "engines": engines_used(logs),
         "settings": settings_of(config),

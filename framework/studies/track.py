@@ -10,7 +10,7 @@ from typing import Any
 
 from ..config import Config, RobotSection, from_dict, load_config
 from ..exceptions import InputError
-from ..metrics import tracking_metrics, velocity_metrics
+from ..metrics import tracking_metrics, velocity_metrics, window_start
 from ..plots import decimate, torque_figure, tracking_error_figure, velocity_error_figure
 from ..resources import ROBOTS_DIR
 from ..scenario import CONTROLLERS, OBSERVERS, Scenario
@@ -140,6 +140,7 @@ def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "propo
     metrics = {
         "robot": config.name,
         "joints": list(scenario.nominal_model.dof_names),
+        "metrics_from_s": window_start(start, config.simulation.duration),
         "tracking": tracking,
         "velocity": velocity,
         "uncertainty_bound": scenario.uncertainty_bound.tolist(),

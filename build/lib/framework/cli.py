@@ -106,7 +106,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         v = metrics["velocity"][key]
         rows.append([f"velocity rms [rad/s] {label}"] + [f"{x:.4g}" for x in v["rms"]])
         rows.append([f"chattering [rad/s] {label}"] + [f"{x:.4g}" for x in v["chattering"]])
-    print(_format_table([f"metric (t ≥ {metrics['settings']['simulation']['metrics_start']:g} s)"] + joints, rows))
+    print(_format_table([f"metric (t ≥ {metrics['metrics_from_s']:g} s)"] + joints, rows))
     print(f"wrote {args.out}/metrics.json, velocity.png, velocity_error.png, tracking_error.png "
           "and one .npz per run")
     return _exit_code(metrics, args.out)
@@ -155,7 +155,7 @@ def _track(args: argparse.Namespace) -> int:
             if "saturation" in metrics:
                 rows.append([f"{c} + {o}", "saturated [% ticks]"]
                             + [f"{100 * x:.3g}" for x in metrics["saturation"][label]["fraction"]])
-    print(_format_table(["run", "metric"] + list(joints), rows))
+    print(_format_table(["run", f"metric (t ≥ {metrics['metrics_from_s']:g} s)"] + list(joints), rows))
     print(f"wrote {args.out}/metrics.json, tracking_error.png, velocity_error.png, torque.png and one .npz per run")
     return _exit_code(metrics, args.out)
 
@@ -173,12 +173,48 @@ def _check_defaults(args: argparse.Namespace) -> int:
     return 3 if any(r["diverged"] for r in rows) else 0
 
 
+def _is_study(path: str | None) -> bool:
+    """Whether a --config file is a study (it has a [sweep] table) rather than a robot config."""
+    import tomllib
+
+    if path is None or not Path(path).is_file():
+        return False
+    try:
+        return "sweep" in tomllib.loads(Path(path).read_text())
+    except tomllib.TOMLDecodeError:
+        return False
+
+
+def _study(args: argparse.Namespace) -> int:
+    from .studies.parameter_sweep import run_study
+
+    _kernels_ready()
+    meta = run_study(Path(args.config) if args.config else None, Path(args.resume or args.out),
+                     scheduler=args.scheduler, resume=args.resume is not None)
+    rows = [[", ".join(f"{k}={v:g}" for k, v in row["grid"].items()) or "all", row["ratio"], row["scenarios"]]
+            + [f"{m:.3g} [{lo:.3g}, {hi:.3g}]" for m, lo, hi in zip(row["median"], row["p10"], row["p90"],
+                                                                   strict=True)]
+            + [f"{100 * row['better_on_every_joint']:.0f} %"] for row in meta["summary"]]
+    if rows:
+        print(_format_table(["grid point", "ratio", "n"] + [f"{j} median [p10, p90]" for j in meta["joints"]]
+                            + ["better on every joint"], rows))
+    print(f"wrote {args.resume or args.out}/sweep.csv, sweep.json and sweep.png ({meta['runs']} runs, "
+          f"{meta['backend']})")
+    return 0
+
+
 def _sweep(args: argparse.Namespace) -> int:
     from .exceptions import InputError
     from .scenario import CONTROLLERS, OBSERVERS
     from .studies.sweep import sweep
     from .studies.track import check_names, config_for, with_overrides
 
+    if args.resume is not None or _is_study(args.config):
+        return _study(args)
+    if args.scheduler is not None:
+        raise InputError("--scheduler runs a study file: give --config STUDY.toml (a file with a [sweep] table)")
+    if args.n is None:
+        raise InputError("--n is needed for a draw over the config's uncertainty (or give a study file)")
     config = with_overrides(config_for(args.robot, args.urdf, args.config), None, None, False, args.rate,
                             args.counts_per_rev, args.noise, args.delay)
     controllers = [c.strip() for c in args.controller.split(",")]
@@ -351,12 +387,22 @@ def build_parser() -> argparse.ArgumentParser:
     check.set_defaults(handler=_check_defaults)
 
     sweep = commands.add_parser(
-        "sweep", help="Monte-Carlo study over the config's uncertainty, batched", epilog=EPILOG,
-        description="Draw N scenarios (friction and load scaled in [0.5, 1.5], initial errors within "
-                    "±0.05 rad), run the controllers on all of them in lockstep, in batches "
-                    "(pin.abaInParallel / rneaInParallel), and write per-scenario metrics and their distribution.")
-    _add_robot_source(sweep)
-    sweep.add_argument("--n", type=int, required=True, help="number of scenarios")
+        "sweep", help="parameter studies: a study file's grid and draws, or a Monte-Carlo draw of the uncertainty",
+        epilog=EPILOG,
+        description="With --config STUDY.toml (a file with a [sweep] table, docs/studies.md): every scenario "
+                    "of its grid and draws, in batches, in this process or on a Dask cluster (--scheduler), "
+                    "streaming rows to sweep.csv (--resume DIR finishes an interrupted one). With --robot, "
+                    "--urdf or a robot config and --n N: N scenarios with friction and load scaled in "
+                    "[0.5, 1.5] and initial errors within ±0.05 rad. Both write sweep.csv, sweep.json, sweep.png.")
+    source = sweep.add_mutually_exclusive_group()
+    source.add_argument("--robot", help="example-robot-data name (see list-robots); uses robots/NAME.toml if present")
+    source.add_argument("--urdf", help="a URDF file")
+    source.add_argument("--config", help="a robot config, or a study file (with a [sweep] table)")
+    source.add_argument("--resume", metavar="DIR", help="finish the interrupted study sweep in DIR")
+    sweep.add_argument("--scheduler", metavar="local:N|tcp://HOST:PORT",
+                       help="study files: run on a Dask LocalCluster of N worker processes, or on the scheduler "
+                            "at that address (default: in this process)")
+    sweep.add_argument("--n", type=int, help="number of scenarios of a Monte-Carlo draw")
     sweep.add_argument("--seed", type=int, default=0, help="seed of the draws (default: %(default)s)")
     sweep.add_argument("--duration", type=float, help="run length [s] (default: the config's)")
     sweep.add_argument("--threads", type=int, help="OpenMP threads of the batched calls (default: 1)")

@@ -7,12 +7,17 @@ import numpy as np
 from .log import SimulationLog
 
 
+def window_start(start: float, length: float) -> float:
+    """Where the metrics window of a run of ``length`` [s] begins: ``start`` [s] (the config's
+    ``simulation.metrics_start``, which leaves the start-up transient out), or the run's second half if the
+    run is shorter than twice that (a quick check then still gets a window, not a sample or the transient)."""
+    return start if length >= 2.0 * start else 0.5 * length
+
+
 def _after(log: SimulationLog, start: float) -> np.ndarray:
-    """Rows with t ≥ start; all rows if the run is shorter than ``start`` (quick checks)."""
-    selected = log.time >= start
-    if not selected.any():
-        selected = np.ones_like(log.time, dtype=bool)  # a run shorter than `start`
-    return selected
+    """The rows of the metrics window (:func:`window_start`)."""
+    length = float(log.time[-1]) if len(log.time) else 0.0
+    return log.time >= window_start(start, length) - 1e-12
 
 
 def rms(x: np.ndarray) -> np.ndarray:

@@ -1,0 +1,329 @@
+"""Run a study (framework/studies/study.py) in batches, in this process or on a Dask cluster, streaming its rows.
+
+    framework sweep --config STUDY.toml [--scheduler local:N | tcp://HOST:PORT] --out DIR
+    framework sweep --resume DIR [--scheduler ...]
+
+One task is a batch of scenarios for one controller and observer
+(``Study.batch_size`` scenarios, run in lockstep by ``simulate_batch``, so
+the batch engine's speed is kept on every worker). Backends:
+
+* in process (the default): the tasks one after the other;
+* ``local:N``: a ``dask.distributed.LocalCluster`` of N single-threaded worker processes;
+* ``tcp://HOST:PORT``: an existing Dask scheduler (``dask scheduler``, then ``dask worker`` on each machine).
+
+Nothing is lost: each task's rows are appended to ``DIR/sweep.csv`` as the task
+ends; a killed sweep leaves the rows of the tasks that ended, and ``--resume
+DIR`` runs only the rest. A worker that dies costs its task, which Dask runs
+again elsewhere. When every task is in, ``sweep.csv`` is rewritten in scenario
+order, so the file is the same whatever the backend, the order of completion
+or the interruptions; ``sweep.json`` (the study, the backend, the summary) and
+``sweep.png`` (proposed / CTC per joint and grid point) are written beside it.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import hashlib
+import json
+import math
+import os
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import InputError
+from ..metrics import tracking_metrics, velocity_metrics
+from ..scenario import Scenario
+from ..simulation import simulate_batch
+from .study import Study, load_study
+
+#: A task: (scenario indices, controller, observer).
+Task = tuple[tuple[int, ...], str, str]
+QUANTITIES = ("tracking_rms", "tracking_max", "velocity_rms")
+
+
+# -- one task, wherever it runs -------------------------------------------------------------
+
+def run_task(study: Study, task: Task) -> list[dict[str, Any]]:
+    """The rows of one task: each scenario's parameters and metrics, in index order."""
+    indices, controller, observer = task
+    configs = [study.config(i) for i in indices]
+    scenarios = [Scenario.from_config(config) for config in configs]
+    first = configs[0]
+    shared = all(c.simulation == first.simulation and c.trajectory == first.trajectory and c.robot == first.robot
+                 for c in configs)
+    if shared:  # one reference and one time grid: a batch
+        sim = first.simulation
+        logs = simulate_batch([s.build(controller, observer) for s in scenarios], scenarios[0].trajectory,
+                              duration=sim.duration, control_period=sim.control_period, plant_step=sim.plant_step)
+    else:
+        logs = [s.run(controller, observer) for s in scenarios]
+    rows = []
+    for index, config, log in zip(indices, configs, logs, strict=True):
+        start = config.simulation.metrics_start
+        tracking, velocity = tracking_metrics(log, start), velocity_metrics(log, start)
+        rows.append({"scenario": index, "controller": controller, "observer": observer,
+                     **study.parameters(index), "tracking_rms": tracking["rms"], "tracking_max": tracking["max"],
+                     "velocity_rms": velocity["rms"], "diverged": str(log.diverged) if log.diverged else ""})
+    return rows
+
+
+def tasks_of(study: Study) -> list[Task]:
+    """Every task of a study: batches of consecutive scenarios, per controller and observer."""
+    batches = [tuple(range(i, min(i + study.batch_size, study.size))) for i in range(0, study.size, study.batch_size)]
+    return [(batch, c, o) for c in study.controllers for o in study.observers for batch in batches]
+
+
+# -- backends ---------------------------------------------------------------------------------
+
+class Backend:
+    """Where tasks run; ``run`` yields each task's rows as it ends (in any order)."""
+
+    name = "in process"
+    dashboard: str | None = None
+
+    def run(self, study: Study, tasks: Sequence[Task]) -> Iterator[list[dict[str, Any]]]:
+        for task in tasks:
+            yield run_task(study, task)
+
+    def close(self) -> None:
+        """Stop what the backend started."""
+
+
+class DaskBackend(Backend):
+    """A Dask cluster: a LocalCluster of ``workers`` processes, or the scheduler at ``address``."""
+
+    def __init__(self, scheduler: str):
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError:
+            raise InputError("--scheduler needs dask.distributed: pip install 'dask[distributed]'") from None
+        import dask
+
+        # Dask's statistical profiler samples each worker's stack every 10 ms; on these tight numba loops it
+        # cost a third of a worker's time (measured), so the workers this backend starts run without it.
+        dask.config.set({"distributed.worker.profile.enabled": False})
+        self.cluster = None
+        if scheduler.startswith("local:"):
+            try:
+                workers = int(scheduler.split(":", 1)[1])
+            except ValueError:
+                workers = 0
+            if workers < 1:
+                raise InputError(f'--scheduler "{scheduler}": expected local:N with N ≥ 1 worker processes')
+            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                        dashboard_address=":0", silence_logs=40)
+            self.client = Client(self.cluster)
+        elif scheduler.startswith("tcp://"):
+            try:
+                self.client = Client(scheduler, timeout=10)
+            except (OSError, TimeoutError) as err:
+                raise InputError(f'--scheduler "{scheduler}": no Dask scheduler answers there ({err}); start one '
+                                 "with `dask scheduler` and workers with `dask worker ADDRESS`") from None
+        else:
+            raise InputError(f'--scheduler "{scheduler}": expected local:N or tcp://HOST:PORT')
+        self.name = scheduler
+        self.dashboard = self.client.dashboard_link
+
+    def run(self, study: Study, tasks: Sequence[Task]) -> Iterator[list[dict[str, Any]]]:
+        from dask.distributed import as_completed
+
+        futures = [self.client.submit(run_task, study, task, pure=False) for task in tasks]
+        for future in as_completed(futures):
+            yield future.result()
+
+    def close(self) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def backend_for(scheduler: str | None) -> Backend:
+    """The backend ``--scheduler`` names (None: in process)."""
+    return Backend() if scheduler is None else DaskBackend(scheduler)
+
+
+# -- the sweep --------------------------------------------------------------------------------
+
+def run_study(study_path: Path | None, out: Path, *, scheduler: str | None = None, resume: bool = False,
+              show_progress: bool = True, on_rows: Callable[[int], None] | None = None,
+              backend: Backend | None = None) -> dict[str, Any]:
+    """Run (or, with ``resume``, finish) a study into ``out``; returns what ``sweep.json`` holds.
+
+    ``on_rows(done)`` is called after each task's rows are written (``done``: scenario runs so far).
+    ``backend``: one already started (then left running), instead of the one ``scheduler`` names.
+    """
+    from tqdm import tqdm
+
+    out = Path(out)
+    meta_path, csv_path = out / "sweep.json", out / "sweep.csv"
+    if resume:
+        if not meta_path.is_file():
+            raise InputError(f"{out}: nothing to resume (no sweep.json)")
+        meta = json.loads(meta_path.read_text())
+        study = load_study(meta["study_file"])
+        if _fingerprint(study) != meta["fingerprint"]:
+            raise InputError(f"{meta['study_file']} changed since the sweep in {out} started; start a new sweep")
+    else:
+        if study_path is None:
+            raise InputError("give a study file (--config) or --resume DIR")
+        study = load_study(study_path)
+        out.mkdir(parents=True, exist_ok=True)
+        csv_path.unlink(missing_ok=True)
+        meta = {"study_file": str(Path(study_path).resolve()), "fingerprint": _fingerprint(study), "complete": False}
+        meta_path.write_text(json.dumps(meta, indent=2) + "\n")
+    joints = list(Scenario.from_config(study.config(0)).nominal_model.dof_names)
+    header = _header(study, joints)
+    done = _read_rows(csv_path, header)
+    keys = {(r["scenario"], r["controller"], r["observer"]) for r in done}
+    tasks = [t for t in tasks_of(study) if not all((i, t[1], t[2]) in keys for i in t[0])]
+    total = study.size * len(study.controllers) * len(study.observers)
+    own_backend = backend is None
+    backend = backend_for(scheduler) if backend is None else backend
+    if backend.dashboard:
+        print(f"Dask dashboard: {backend.dashboard}", flush=True)
+    bar = tqdm(total=total, initial=len(keys), desc=f"sweep {study.path.stem if study.path else ''}",
+               unit="run", disable=not show_progress, leave=False)
+    try:
+        with csv_path.open("a", newline="") as stream:
+            writer = csv.writer(stream)
+            if stream.tell() == 0:
+                writer.writerow(header)
+            for rows in backend.run(study, tasks):
+                new = [r for r in rows if (r["scenario"], r["controller"], r["observer"]) not in keys]
+                writer.writerows(_flat(r, study, joints) for r in new)
+                stream.flush()
+                os.fsync(stream.fileno())
+                keys.update((r["scenario"], r["controller"], r["observer"]) for r in new)
+                done.extend(new)
+                bar.update(len(new))
+                if on_rows is not None:
+                    on_rows(len(keys))
+    finally:
+        bar.close()
+        if own_backend:
+            backend.close()
+    rows = sorted(done, key=lambda r: (r["scenario"], study.controllers.index(r["controller"]),
+                                       study.observers.index(r["observer"])))
+    _write_sorted(csv_path, header, rows, study, joints)
+    meta.update(complete=True, backend=backend.name, dashboard=backend.dashboard, scenarios=study.size,
+                runs=len(rows), joints=joints, controllers=list(study.controllers), observers=list(study.observers),
+                grid={k: list(v) for k, v in study.grid.items()},
+                draw={k: list(v) for k, v in study.draw.items()}, n=study.n, seed=study.seed,
+                summary=summary(rows, study, joints))
+    meta_path.write_text(json.dumps(meta, indent=2) + "\n")
+    _figure(rows, study, joints, out / "sweep.png")
+    return meta
+
+
+def _fingerprint(study: Study) -> str:
+    return hashlib.sha256(repr(dataclasses.replace(study, path=None)).encode()).hexdigest()[:16]
+
+
+def _header(study: Study, joints: list[str]) -> list[str]:
+    parameters = list(study.grid) + list(study.draw)
+    return (["scenario", "controller", "observer"] + parameters
+            + [f"{q}_{j}" for q in QUANTITIES for j in joints] + ["diverged"])
+
+
+def _flat(row: dict[str, Any], study: Study, joints: list[str]) -> list[Any]:
+    values = [row["scenario"], row["controller"], row["observer"]]
+    values += [repr(float(row[k])) for k in list(study.grid) + list(study.draw)]
+    values += [repr(float(x)) for q in QUANTITIES for x in row[q]]
+    return values + [row["diverged"]]
+
+
+def _read_rows(path: Path, header: list[str]) -> list[dict[str, Any]]:
+    """The complete rows of an existing sweep.csv (a last line cut short by a kill is left out)."""
+    if not path.is_file():
+        return []
+    text = path.read_text()
+    lines = text.splitlines(keepends=True)
+    if lines and not lines[-1].endswith("\n"):
+        lines = lines[:-1]
+    reader = csv.reader(lines)
+    if next(reader, None) != header:
+        raise InputError(f"{path}: its header is not this study's; start a new sweep")
+    rows = []
+    for values in reader:
+        if len(values) != len(header):
+            continue
+        record = dict(zip(header, values, strict=True))
+        row: dict[str, Any] = {"scenario": int(record["scenario"]), "controller": record["controller"],
+                               "observer": record["observer"], "diverged": record["diverged"]}
+        for name in header[3:-1]:
+            quantity = next((q for q in QUANTITIES if name.startswith(q + "_")), None)
+            if quantity is None:
+                row[name] = float(record[name])
+            else:
+                row.setdefault(quantity, []).append(float(record[name]))
+        rows.append(row)
+    return rows
+
+
+def _write_sorted(path: Path, header: list[str], rows: list[dict[str, Any]], study: Study, joints: list[str]) -> None:
+    temporary = path.with_suffix(".csv.tmp")
+    with temporary.open("w", newline="") as stream:
+        writer = csv.writer(stream)
+        writer.writerow(header)
+        writer.writerows(_flat(r, study, joints) for r in rows)
+    temporary.replace(path)
+
+
+def summary(rows: list[dict[str, Any]], study: Study, joints: list[str]) -> list[dict[str, Any]]:
+    """Per grid point: the last controller's tracking RMS over the first's (with the first observer), per
+    joint: median, 10th and 90th percentile, and the share of scenarios where it is below 1 on every joint."""
+    if len(study.controllers) < 2:
+        return []
+    first, last, observer = study.controllers[0], study.controllers[-1], study.observers[0]
+    by = {(r["scenario"], r["controller"]): np.array(r["tracking_rms"]) for r in rows if r["observer"] == observer}
+    result = []
+    for g, point in enumerate(study.grid_points):
+        indices = range(g * study.n, (g + 1) * study.n)
+        ratios = np.array([by[(i, last)] / by[(i, first)] for i in indices if (i, last) in by and (i, first) in by])
+        if not len(ratios):
+            continue
+        finite = np.where(np.isfinite(ratios), ratios, np.nan)
+        result.append({"grid": point, "ratio": f"{last}/{first}", "scenarios": len(ratios),
+                       "median": _clean(np.nanmedian(finite, axis=0)), "p10": _clean(np.nanpercentile(finite, 10, 0)),
+                       "p90": _clean(np.nanpercentile(finite, 90, axis=0)),
+                       "better_on_every_joint": float(np.mean(np.all(ratios < 1, axis=1)))})
+    return result
+
+
+def _clean(values: np.ndarray) -> list[float | None]:
+    return [None if not math.isfinite(x) else float(x) for x in values]
+
+
+def _figure(rows: list[dict[str, Any]], study: Study, joints: list[str], path: Path) -> None:
+    """Box plots of the last / first controller's tracking RMS per joint, one box per grid point."""
+    from ..plots import _pyplot
+
+    table = summary(rows, study, joints)
+    if not table:
+        return
+    plt = _pyplot()
+    first, last, observer = study.controllers[0], study.controllers[-1], study.observers[0]
+    by = {(r["scenario"], r["controller"]): np.array(r["tracking_rms"]) for r in rows if r["observer"] == observer}
+    fig, axes = plt.subplots(1, len(joints), figsize=(2.4 * len(joints) + 1.5, 4.2), squeeze=False)
+    fig.suptitle(f"{last} / {first} tracking RMS ({observer} observer), {study.n} scenarios per grid point")
+    labels = [", ".join(f"{k.split('.')[-1]}={v:g}" for k, v in point.items()) or "all"
+              for point in study.grid_points]
+    for j, ax in enumerate(axes[0]):
+        data = []
+        for g in range(len(study.grid_points)):
+            values = [by[(i, last)][j] / by[(i, first)][j] for i in range(g * study.n, (g + 1) * study.n)
+                      if (i, last) in by and (i, first) in by]
+            data.append([v for v in values if math.isfinite(v)])
+        ax.boxplot(data, widths=0.5, showfliers=True)
+        ax.axhline(1.0, color="k", lw=0.8, ls="--")
+        ax.set_xticks(range(1, len(labels) + 1), labels, rotation=45, ha="right", fontsize="x-small")
+        ax.set_title(joints[j], fontsize="small")
+        ax.set_yscale("log")
+    axes[0, 0].set_ylabel(f"{last} / {first}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
