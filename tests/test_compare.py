@@ -37,7 +37,7 @@ def one_khz_quantised():
 def test_tosm_at_1khz_quantised_is_accurate_and_beats_sosm_and_fd(one_khz_quantised):
     velocity = {o: np.array(velocity_metrics(one_khz_quantised[("proposed", o)], 1.0)["rms"])
                 for o in ("tosm", "sosm", "fd")}
-    assert np.all(velocity["tosm"] <= 0.01), velocity  # issue 7 target [rad/s]; measured ≈ 0.002
+    assert np.all(velocity["tosm"] <= 0.01), velocity  # [rad/s]: 2^16 counts at 1 kHz; measured ≈ 0.002
     assert np.all(velocity["tosm"] < velocity["sosm"]) and np.all(velocity["tosm"] < velocity["fd"]), velocity
 
 

@@ -43,7 +43,7 @@ def test_outputs_and_schema(reproduction):
 
 
 def test_ctc_matches_independent_sanity_figure(reproduction):
-    # Issue 2: an independent closed-form simulation at these settings gave RMS ≈ [0.064, 0.148] rad.
+    # An independent closed-form simulation at these settings gives RMS ≈ [0.064, 0.148] rad.
     _, metrics = reproduction
     np.testing.assert_allclose(metrics["tracking"]["ctc"]["rms"], [0.064, 0.148], rtol=0.03)
 

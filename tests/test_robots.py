@@ -164,7 +164,7 @@ def test_list_robots_includes_arms_and_excludes_floating_bases(capsys):
 
 @pytest.mark.parametrize("robot", ["ur5", "panda", "kinova"])
 def test_default_proposed_controller_no_worse_than_ctc_on_every_joint(robot):
-    """Issue 3's bar for the n-DOF defaults, on a 5 s run under the default uncertainty.
+    """The n-DOF defaults' bar, on a 5 s run under the default uncertainty.
 
     Measured (proposed / CTC RMS per joint): ur5 [0.40 0.22 0.36 0.14 0.69 0.15],
     panda [0.32 0.15 0.29 0.16 0.23 0.21 0.21], kinova [0.37 0.14 0.16 0.36 0.21 0.47].

@@ -1,4 +1,4 @@
-"""Sensing and observers at realistic rates (issue 7): one table over every combination.
+"""Sensing and observers at realistic rates: one table over every combination.
 
 For each robot config, at 1 kHz and 10 kHz, with ideal and quantised
 sensing, every observer {TOSM, SOSM, finite difference, true velocity} feeds

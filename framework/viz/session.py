@@ -1,6 +1,6 @@
 """What ``--viz``, ``--zmq-url``, ``--realtime-factor`` and ``--html`` ask for, around one run.
 
-A session starts (or connects to) the viewer and loads the scene *before*
+A viewer session starts (or connects to) the viewer and loads the scene *before*
 anything is simulated, so a viewer that cannot start fails the command
 with a :class:`ViewerError` (exit code 2) and no run is lost. Its
 :attr:`monitor` goes to the one run that is shown; :meth:`close` shows the
