@@ -102,7 +102,7 @@ class Packed:
 
     state: State
     weights: np.ndarray  # (N, a, b): the networks' W (framework/kernels/onn.py)
-    psi: np.ndarray  # (N, nodes, groups)
+    psi: np.ndarray  # (N, groups, nodes)
     table: np.ndarray  # (N, orders, groups, inputs)
     indices: np.ndarray  # (nodes, inputs) int64, shared
     readings: np.ndarray  # (N, ring, nq): the sensors' delay lines
@@ -210,7 +210,7 @@ def network_arrays(controllers: Sequence[Controller], nv: int) -> tuple[np.ndarr
     m = controller.inputs_per_joint
     groups, inputs = (1, m * nv) if single else (nv, m)
     weights = np.stack([c.network.weights for c in controllers])  # type: ignore[attr-defined]
-    psi = np.zeros((len(controllers), network.basis.size, groups))
+    psi = np.zeros((len(controllers), groups, network.basis.size))
     table = np.zeros((len(controllers), network.basis.order + 1, groups, inputs))
     indices = np.ascontiguousarray(network.basis.indices, dtype=np.int64)
     return weights, psi, table, indices

@@ -181,7 +181,7 @@ def test_network_nodes_output_and_learning_equal_their_closed_forms(basis, struc
     T[SF.SLIDE, 0] = s = rng.normal(size=nv)
     groups, inputs = (1, m * nv) if single else (nv, m)
     table = np.zeros((1, order + 1, groups, inputs))
-    psi = np.zeros((1, b.size, groups))
+    psi = np.zeros((1, groups, b.size))
     W0 = rng.normal(size=(b.size, nv) if single else (nv, b.size))
     W = W0[None].copy()
     indices = np.ascontiguousarray(b.indices, dtype=np.int64)
@@ -190,7 +190,7 @@ def test_network_nodes_output_and_learning_equal_their_closed_forms(basis, struc
     closed = np.cos(np.arange(order + 1)[:, None, None] * np.arccos(x.reshape(groups, inputs))[None])  # T_i(x)
     expected_psi = np.array([[np.prod([closed[a[c], g, c] for c in range(inputs)]) for g in range(groups)]
                              for a in b.indices])
-    np.testing.assert_allclose(psi[0], expected_psi, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(psi[0], expected_psi.T, rtol=0, atol=1e-12)
     if single:
         np.testing.assert_allclose(T[SF.OUT, 0], expected_psi[:, 0] @ W0, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(W[0], W0 + 5e-4 * np.outer(expected_psi[:, 0], s), rtol=0, atol=1e-14)

@@ -20,9 +20,9 @@ def _nodes(basis: ChebyshevBasis, x: np.ndarray) -> np.ndarray:
     m = len(x)
     state = State(1, m, m)  # one input per "joint": input j of the single network is T[UNIT0, 0, j]
     state.T[SF.UNIT0, 0], state.I[GF.INPUTS, 0] = x, 1
-    table, psi = np.zeros((1, basis.order + 1, 1, m)), np.zeros((1, basis.size, 1))
+    table, psi = np.zeros((1, basis.order + 1, 1, m)), np.zeros((1, 1, basis.size))
     onn.nodes(state.S, state.G, 0, np.ascontiguousarray(basis.indices, dtype=np.int64), table, psi)
-    return psi[0, :, 0]
+    return psi[0, 0]
 
 
 def test_paper_polynomials_eq_19():
