@@ -287,7 +287,7 @@ def _known_robots() -> list[str]:
     from .robots import fixed_base_robots
     from .studies.track import ROBOTS_DIR
 
-    configured = {p.stem for p in ROBOTS_DIR.glob("*.toml") if p.stem != "paper_2dof"}
+    configured = {p.stem for p in ROBOTS_DIR.glob("*.toml") if p.stem != "paper_2dof" and not _is_study(str(p))}
     return sorted(set(fixed_base_robots()) | configured)
 
 

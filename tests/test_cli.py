@@ -175,3 +175,9 @@ def test_a_first_run_after_installing_says_it_compiles(tmp_path):
     assert result.stderr.count("compiling the simulation kernels") == 1
     again = subprocess.run(result.args, capture_output=True, text=True, env=env, timeout=600)
     assert "compiling" not in again.stderr
+
+
+def test_list_robots_names_robots_not_study_files():
+    code, out, err = framework("list-robots")
+    names = [line.split()[0] for line in out.splitlines() if line.strip()]
+    assert code == 0 and "ur5" in names and "panda" in names and "gamma-sweep" not in names, err
