@@ -84,7 +84,7 @@ class ControlLoop:
         dynamics = Dynamics([model])
         self._sliding_mode = TOSM <= state.I[GF.OBSERVER, 0] <= LEVANT
         zero = np.zeros(model.nv)
-        self._observer_aba = (dynamics.forward(state.C[SF.Y], state.T[SF.X2], state.T[SF.TAU])
+        self._observer_aba = (dynamics.forward(state.C[SF.Y], state.T[SF.X2], state.T[SF.TAU_NET])
                               if self._sliding_mode and getattr(observer, "uses_model", False) else lambda: zero)
         self._rnea = dynamics.inverse(state.C[SF.Y], state.T[SF.X2], state.T[SF.ACMD])
         self._row = np.zeros((1, 3, model.nq))

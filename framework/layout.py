@@ -45,13 +45,14 @@ SF = fields("Float", " ".join((
     "X2 Z X3",                      # observer: velocity estimate, uncertainty estimate ẑ, Levant's q̈ estimate
     "V VS TE A1 A2 A3 V2 V3 V4",    # plant: q̇, stage q̇, stage τ − d, RK4 stage accelerations and velocities
     "TAU ACMD OUT SLIDE TRACKING",  # controller: τ, a_ref (+ f), f_ONN, s = ė + Γ e, logged q_d ⊖ q
+    "DAMPING FRICTION TAU_NET",     # the model's joint damping b and friction F; τ − b x̂2 − F tanh(x̂2 / ε)
     "UNIT0 UNIT1 UNIT2",            # ONN inputs of each joint, scaled onto [-1, 1]
     "SUM0 SUM1 SUM2 SPAN0 SPAN1 SPAN2",  # ONN input ranges: a + b and b - a per input
     "KP KD GAMMA K1 K2 K3 LIMIT",   # gains and the torque limit
     "RESOLUTION NOISE SPIKE",       # sensor
     "QUADRATIC SINE_AMPLITUDE SINE_FREQUENCY VISCOUS COULOMB LOAD_AMPLITUDE LOAD_PHASE",  # uncertainty
     # scalars
-    "PLANT_STEP CONTROL_PERIOD OBSERVER_STEP LEARNING FD_ALPHA SMOOTHING LOAD_FREQUENCY",
+    "PLANT_STEP CONTROL_PERIOD OBSERVER_STEP LEARNING FD_ALPHA SMOOTHING LOAD_FREQUENCY MODEL_SMOOTHING",
     "STUCK_START STUCK_END SPIKE_TIME",
 )))
 
@@ -60,6 +61,7 @@ GF = fields("Integer", " ".join((
     "IQ CIRCLE SATURATED",  # each degree of freedom's first configuration column, continuous or not, saturated ticks
     "ALIVE",                                   # 0 once the scenario diverged: the kernels leave it alone
     "NETWORK INPUTS ACCELERATION_OUTPUT SUBTRACT_Z",  # controller: network kind, inputs per joint, flags
+    "JOINT_FRICTION",                          # the model states joint damping or friction (DAMPING, FRICTION)
     "OBSERVER OBSERVER_SUBSTEPS DISCRETISATION",      # observer kind, internal steps, euler/taylor/semi-implicit
     "HAS_QUADRATIC HAS_SINE HAS_FRICTION HAS_LOAD",   # uncertainty terms present
     "SHAPED HAS_NOISE DELAY HAS_STUCK HAS_SPIKE FROZEN_VALID SPIKE_DONE FAULTY",  # sensor settings and state

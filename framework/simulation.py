@@ -150,7 +150,7 @@ def simulate_batch(runs: Sequence[Run], trajectory: Trajectory, *, duration: flo
     sliding_mode = not packed.python_observer and 0 <= I[GF.OBSERVER, 0] <= LEVANT
     if sliding_mode and getattr(observer, "uses_model", False):
         observer_aba = Dynamics([run.observer.model for run in runs], threads).forward(  # type: ignore[attr-defined]
-            C[SF.Y], T[SF.X2], T[SF.TAU])
+            C[SF.Y], T[SF.X2], T[SF.TAU_NET])
     else:
         zero = np.zeros(size * model.nv)
 

@@ -287,3 +287,20 @@ def test_stuck_and_spike_faults(paper_model):
         out.append(state.C[SF.SAMPLE, 0].tolist())
     assert [o[0] for o in out] == [0.0, 1.0, 2.0, 2.0, 4.0, 5.0, 6.1, 7.0]  # frozen over [2, 4) s, spiked at 6 s
     assert out[6][1] == -0.2 and I[GF.FAULTY, 0] == 3
+
+
+def test_the_models_own_joint_friction_is_added_to_the_torque_and_taken_from_what_aba_sees(paper_model):
+    """τ = RNEA + b x̂2 + F tanh(x̂2 / ε) where the URDF states damping b and friction F; TAU_NET = τ − that."""
+    state = state_for(paper_model)
+    T, P, I, J = state.T, state.P, state.I, state.J
+    T[SF.X2, 0], T[SF.DAMPING, 0], T[SF.FRICTION, 0], T[SF.LIMIT, 0] = [0.3, -0.02], [2.0, 0.5], [1.0, 0.8], 1e9
+    P[SF.MODEL_SMOOTHING, 0], I[GF.JOINT_FRICTION, 0] = 0.01, 1
+    rnea = np.array([1.5, -0.7])
+    controllers.torque(*state.arrays, rnea)
+    friction = np.array([2.0, 0.5]) * [0.3, -0.02] + np.array([1.0, 0.8]) * np.tanh(np.array([0.3, -0.02]) / 0.01)
+    np.testing.assert_allclose(T[SF.TAU, 0], rnea + friction, rtol=1e-14)
+    np.testing.assert_allclose(T[SF.TAU_NET, 0], rnea, rtol=1e-14)
+    assert np.array_equal(J[GF.SATURATED, 0], [0, 0])
+    I[GF.JOINT_FRICTION, 0] = 0  # a URDF that states none: RNEA's torque, unchanged
+    controllers.torque(*state.arrays, rnea)
+    assert np.array_equal(T[SF.TAU, 0], rnea) and np.array_equal(T[SF.TAU_NET, 0], rnea)

@@ -3,7 +3,10 @@
     τ = M(q) [q̈_d + K_v (q̇_d − q̇̂) + K_e (q_d ⊖ q)] + H(q, q̇̂)
 
 which is one inverse-dynamics call: τ = RNEA(q, q̇̂, a_ref) with the
-reference acceleration a_ref in brackets. q is the measured position and
+reference acceleration a_ref in brackets. Where the URDF states joint
+damping b and friction F (``<dynamics>``), which RNEA leaves out, the
+controller adds them as the model states them: τ = RNEA + b q̇̂ + F tanh(q̇̂ / ε),
+ε = JOINT_FRICTION_SMOOTHING. q is the measured position and
 q̇̂ the observer's velocity estimate (the paper prints K_v (q̇_d − q), a typo).
 Kernel: ``front`` and ``torque`` in framework/kernels/controllers.py.
 """
@@ -14,9 +17,21 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..exceptions import ConfigError
-from ..layout import SF, State
+from ..layout import GF, SF, State
 from ..model import RobotModel
 from .controller import Controller
+
+#: ε of the model's joint friction F tanh(q̇ / ε) [rad/s] (the plant's default smoothing).
+JOINT_FRICTION_SMOOTHING = 0.01
+
+
+def write_joint_friction(state: State, n: int, model: RobotModel) -> None:
+    """The joint damping and friction the model's URDF states (``<dynamics>``), which its RNEA and ABA leave
+    out, into scenario row n: the controller adds them to its torque, the observers take them from theirs."""
+    damping, friction = np.asarray(model.model.damping, float), np.asarray(model.model.friction, float)
+    state.T[SF.DAMPING, n], state.T[SF.FRICTION, n] = damping, friction
+    state.P[SF.MODEL_SMOOTHING, n] = JOINT_FRICTION_SMOOTHING
+    state.I[GF.JOINT_FRICTION, n] = bool(np.any(damping != 0) or np.any(friction != 0))
 
 
 class ComputedTorqueController(Controller):
@@ -37,3 +52,4 @@ class ComputedTorqueController(Controller):
 
     def write(self, state: State, n: int, control_period: float) -> None:
         state.T[SF.KP, n], state.T[SF.KD, n] = self.kp, self.kd
+        write_joint_friction(state, n, self.model)

@@ -10,6 +10,8 @@ saturated to ±limit, the saturated ticks counted per joint.
 
 from __future__ import annotations
 
+import math
+
 from ..layout import GF, NO_NETWORK, SF
 from .jit import kernel
 from .lie import difference
@@ -52,17 +54,32 @@ def front(S, G, R, k, indices, table, psi, W):
 
 
 @kernel
+def joint_friction(S, n, j):
+    """The model's own joint damping and friction at the velocity estimate: b x̂2 + F tanh(x̂2 / ε)."""
+    v = S[SF.X2, n, j]
+    return S[SF.DAMPING, n, j] * v + S[SF.FRICTION, n, j] * math.tanh(v / S[SF.MODEL_SMOOTHING, n, 0])
+
+
+@kernel
 def torque(S, G, rnea):
-    """τ from the RNEA result (flat, n nv + j), plus f_ONN for the torque output, saturated and counted."""
+    """τ from the RNEA result (flat, n nv + j), plus the model's joint damping and friction, plus f_ONN for
+    the torque output, saturated and counted; and τ − the joint friction, the torque ABA sees (TAU_NET)."""
     nv = G.shape[2]
     for n in range(S.shape[1]):
         if G[GF.ALIVE, n, 0] == 0:
             continue
         add_output = G[GF.NETWORK, n, 0] != NO_NETWORK and G[GF.ACCELERATION_OUTPUT, n, 0] == 0
+        known = G[GF.JOINT_FRICTION, n, 0] != 0
         for j in range(nv):
-            tau = rnea[n * nv + j] + S[SF.OUT, n, j] if add_output else rnea[n * nv + j]
+            tau = rnea[n * nv + j]
+            friction = joint_friction(S, n, j) if known else 0.0
+            if known:
+                tau = tau + friction
+            if add_output:
+                tau = tau + S[SF.OUT, n, j]
             bound = S[SF.LIMIT, n, j]
             if abs(tau) > bound:
                 G[GF.SATURATED, n, j] += 1
                 tau = bound if tau > bound else -bound
             S[SF.TAU, n, j] = tau
+            S[SF.TAU_NET, n, j] = tau - friction if known else tau

@@ -3,7 +3,9 @@
 Sliding-mode observers (TOSM, SOSM, Levant), per joint, with e1 = y ⊖ x̂1
 and one internal step of length h with the sample y_k and the torque τ_k
 held; ``f`` is the nominal forward dynamics ABA(y, x̂2, τ) (zero for the
-model-free Levant differentiator, whose third state x̂3 takes ẑ's place):
+model-free Levant differentiator, whose third state x̂3 takes ẑ's place), fed
+with τ − b x̂2 − F tanh(x̂2 / ε) where the model states joint damping b and
+friction F:
 
     u1 = k1 |e1|^α sign e1,  u2 = k2 |e1|^β sign e1,  u3 = k3 sign e1
     (TOSM and Levant: α = 2/3, β = 1/3; SOSM: α = 1/2, β = 0, no u3)
@@ -20,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..layout import EULER, GF, LEVANT, SEMI_IMPLICIT, SF, SOSM, TAYLOR, TOSM, TRUE_VELOCITY
+from .controllers import joint_friction
 from .jit import kernel
 from .lie import difference, integrate, sign_of
 
@@ -59,6 +62,7 @@ def sliding_mode_step(S, G, f):
         scheme = G[GF.DISCRETISATION, n, 0]
         second_order = kind == SOSM
         third = SF.X3 if kind == LEVANT else SF.Z
+        known = G[GF.JOINT_FRICTION, n, 0] != 0
         for j in range(nv):
             e1 = difference(G, n, j, S[SF.X1, n], S[SF.Y, n])
             nominal = f[n * nv + j] + (0.0 if second_order else S[third, n, j])
@@ -90,6 +94,8 @@ def sliding_mode_step(S, G, f):
             S[SF.X2, n, j] = S[SF.X2, n, j] + velocity_step
             if not second_order:
                 S[third, n, j] = S[third, n, j] + h * u3
+            if known:  # the next internal step's ABA sees τ minus the joint friction at the new x̂2
+                S[SF.TAU_NET, n, j] = S[SF.TAU, n, j] - joint_friction(S, n, j)
 
 
 @kernel
