@@ -164,12 +164,17 @@ def _check_defaults(args: argparse.Namespace) -> int:
     from .studies.check_defaults import check_defaults
 
     robots = args.robots.split(",") if args.robots else _known_robots()
-    rows = check_defaults(robots, Path(args.out), duration=args.duration, workers=args.workers)
+    rows = check_defaults(robots, Path(args.out), duration=args.duration, workers=args.workers,
+                          mismatch=args.mismatch)
     table = [[r["robot"], len(r["joints"]), f"{max(r['ctc_rms']):.3g}", f"{r['worst_ratio']:.3f}",
+              f"{r['median_ratio']:.3f}", f"{r['worst_velocity_rms']['ctc']:.3g}",
+              f"{r['worst_velocity_rms']['proposed']:.3g}", "yes" if r["diverged"] else "no",
               "yes" if r["worst_ratio"] <= 1 and not r["diverged"] else "NO"] for r in rows]
     print(_format_table(["robot", "joints", "CTC rms, worst joint [rad]", "proposed/CTC, worst joint",
+                         "median joint", "velocity rms, worst [rad/s] CTC", "proposed", "diverged",
                          "proposed ≤ CTC on every joint"], table))
-    print(f"wrote {args.out}/check_defaults.json")
+    name = "check_defaults.json" if args.mismatch == "none" else f"check_defaults_{args.mismatch}.json"
+    print(f"wrote {args.out}/{name}")
     return 3 if any(r["diverged"] for r in rows) else 0
 
 
@@ -383,6 +388,9 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=EPILOG)
     check.add_argument("--robots", help="comma-separated names (default: every robot list-robots shows)")
     check.add_argument("--duration", type=float, default=5.0, help="run length [s] (default: %(default)s)")
+    check.add_argument("--mismatch", choices=("none", "realistic"), default="none",
+                       help="realistic: armature 0.1, damping 1 and dry friction 1 on every joint, 1 kHz, a 2^16-count "
+                            "encoder with quarter-count noise (default: %(default)s)")
     _add_output_options(check, "results/check_defaults")
     check.set_defaults(handler=_check_defaults)
 

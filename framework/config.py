@@ -163,6 +163,10 @@ class UncertaintySection:
     payload_mass: float | None = None  # point mass on the last link [kg]; unset: 5 % of the robot's mass
     payload_offset: tuple[float, ...] | None = None  # in the last joint's frame [m]; None: that body's CoM
     mass_mismatch: float | None = None  # δ: controller's masses/inertias × U(1 − δ, 1 + δ), seeded; unset: 0.1
+    armature: PerJoint = 0.0  # rotor inertia reflected at each joint, the plant's only [kg·m² or kg]
+    damping: PerJoint = 0.0  # joint damping the URDF does not state [N·m·s/rad or N·s/m]
+    dry_friction: PerJoint = 0.0  # Coulomb friction with stiction (Karnopp) the URDF does not state [N·m or N]
+    stiction_band: float = field(default=1e-3, metadata=_positive())  # |q̇| below which a joint sticks [rad/s]
 
 
 @dataclass(frozen=True)

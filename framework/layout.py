@@ -50,9 +50,10 @@ SF = fields("Float", " ".join((
     "SUM0 SUM1 SUM2 SPAN0 SPAN1 SPAN2",  # ONN input ranges: a + b and b - a per input
     "KP KD GAMMA K1 K2 K3 LIMIT",   # gains and the torque limit
     "RESOLUTION NOISE SPIKE",       # sensor
-    "QUADRATIC SINE_AMPLITUDE SINE_FREQUENCY VISCOUS COULOMB LOAD_AMPLITUDE LOAD_PHASE",  # uncertainty
+    "QUADRATIC SINE_AMPLITUDE SINE_FREQUENCY VISCOUS COULOMB LOAD_AMPLITUDE LOAD_PHASE DRY",  # uncertainty
     # scalars
     "PLANT_STEP CONTROL_PERIOD OBSERVER_STEP LEARNING FD_ALPHA SMOOTHING LOAD_FREQUENCY MODEL_SMOOTHING",
+    "STICTION_BAND",
     "STUCK_START STUCK_END SPIKE_TIME",
 )))
 
@@ -63,7 +64,7 @@ GF = fields("Integer", " ".join((
     "NETWORK INPUTS ACCELERATION_OUTPUT SUBTRACT_Z",  # controller: network kind, inputs per joint, flags
     "JOINT_FRICTION",                          # the model states joint damping or friction (DAMPING, FRICTION)
     "OBSERVER OBSERVER_SUBSTEPS DISCRETISATION",      # observer kind, internal steps, euler/taylor/semi-implicit
-    "HAS_QUADRATIC HAS_SINE HAS_FRICTION HAS_LOAD",   # uncertainty terms present
+    "HAS_QUADRATIC HAS_SINE HAS_FRICTION HAS_LOAD HAS_DRY",   # uncertainty terms present
     "SHAPED HAS_NOISE DELAY HAS_STUCK HAS_SPIKE FROZEN_VALID SPIKE_DONE FAULTY",  # sensor settings and state
 )))
 

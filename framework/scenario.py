@@ -45,6 +45,7 @@ from .sensor import PositionSensor
 from .simulation import SimulationLog, simulate_batch
 from .trajectories import QuinticViaPoints, Sinusoid, Trajectory, read_csv_trajectory
 from .uncertainty import (
+    DryFriction,
     LoadDisturbance,
     PositionQuadraticFriction,
     Uncertainty,
@@ -137,6 +138,10 @@ class Scenario:
         rng = np.random.default_rng(config.simulation.seed)
         factors = rng.uniform(1 - delta, 1 + delta, model.model.njoints - 1)
         nominal = model.with_scaled_inertias(factors) if delta > 0 else model.copy()
+        armature = np.array(per_joint(section.armature, model.nv, "uncertainty.armature", config.path))
+        if np.any(armature < 0):
+            raise ConfigError("must be ≥ 0", file=config.path, key="uncertainty.armature")
+        true_model.model.armature[:] = true_model.model.armature + armature  # the plant's rotors, not the model's
         return cls(config, true_model, nominal)
 
     # -- per-joint values -----------------------------------------------------
@@ -166,9 +171,10 @@ class Scenario:
                                          lambda: DEFAULT_FRICTION_FRACTION * self._torque_scale / self._peak_velocity)
         coulomb = self._given_or_default(section.coulomb_friction, "uncertainty.coulomb_friction",
                                          lambda: DEFAULT_FRICTION_FRACTION * self._torque_scale)
-        # What the URDF's <dynamics damping friction> states acts in the plant too (Pinocchio parses it; its
-        # RNEA and ABA leave it out, so the controller's model does not know it).
+        # What the URDF's <dynamics damping friction> states acts in the plant (the controller knows it too:
+        # ComputedTorqueController adds it to RNEA); the config's damping is what the URDF does not state.
         viscous = viscous + np.asarray(model.model.damping, dtype=float)
+        viscous = viscous + self.per_joint(section.damping, "uncertainty.damping")
         coulomb = coulomb + np.asarray(model.model.friction, dtype=float)
         if np.any(viscous != 0) or np.any(coulomb != 0):
             terms.append(ViscousCoulombFriction(viscous, coulomb, section.coulomb_smoothing))
@@ -177,6 +183,11 @@ class Scenario:
         if np.any(load != 0):
             phase = np.linspace(0, np.pi, model.nv, endpoint=False)
             terms.append(LoadDisturbance(load, section.load_disturbance_frequency, phase))
+        dry = self.per_joint(section.dry_friction, "uncertainty.dry_friction")
+        if np.any(dry < 0) or np.any(viscous < 0):
+            raise ConfigError("friction coefficients must be ≥ 0", file=self.config.path, key="uncertainty")
+        if np.any(dry != 0):
+            terms.append(DryFriction(dry, section.stiction_band))
         return Uncertainty(terms, model.nv)
 
     def _given_or_default(self, value: Any, key: str, default: Callable[[], np.ndarray]) -> np.ndarray:

@@ -5,7 +5,7 @@ Each term maps (t, q, q̇) to a generalised force [N·m or N] that acts
 M(q) q̈ + H(q, q̇) + F_f + τ_c = τ. Only the plant adds them; controllers
 and observers never see them. At most one term of each kind; the plant sums
 them in the order quadratic friction, velocity sine, viscous/Coulomb
-friction, load. Kernel: framework/kernels/uncertainty.py.
+friction, load, dry friction. Kernel: framework/kernels/uncertainty.py.
 """
 
 from __future__ import annotations
@@ -99,6 +99,28 @@ class LoadDisturbance(UncertaintyTerm):
     def write(self, state: State, n: int) -> None:
         state.T[SF.LOAD_AMPLITUDE, n], state.T[SF.LOAD_PHASE, n] = self.amplitude, self.phase
         state.P[SF.LOAD_FREQUENCY, n], state.I[GF.HAS_LOAD, n] = self.angular_frequency, 1
+
+
+class DryFriction(UncertaintyTerm):
+    """Coulomb friction with stiction (the Karnopp model), a non-smooth term.
+
+    Sliding (|q̇| > the stiction band): F sign(q̇). In the band, the friction
+    takes as much of the joint's net torque (the actuator's minus the other
+    terms) as it can, up to F, so a joint pushed below its breakaway torque F
+    stays still. The band's generalized forces are the joint's own: gravity
+    and the other joints' coupling still act on it.
+
+    Args:
+        limit: F per joint [N·m or N].
+        band: The stiction band [rad/s or m/s].
+    """
+
+    def __init__(self, limit: ArrayLike, band: float):
+        self.limit = np.asarray(limit, dtype=float)
+        self.band = float(band)
+
+    def write(self, state: State, n: int) -> None:
+        state.T[SF.DRY, n], state.P[SF.STICTION_BAND, n], state.I[GF.HAS_DRY, n] = self.limit, self.band, 1
 
 
 class Uncertainty:

@@ -15,6 +15,7 @@ def disturbance(S, G, n, t):
     """S[TE] ← τ − d(t, q_s, q̇_s) for scenario n at the RK4 stage's state, the terms summed in this order."""
     quadratic, sine, friction, load = (G[GF.HAS_QUADRATIC, n, 0] != 0, G[GF.HAS_SINE, n, 0] != 0,
                                        G[GF.HAS_FRICTION, n, 0] != 0, G[GF.HAS_LOAD, n, 0] != 0)
+    dry, band = G[GF.HAS_DRY, n, 0] != 0, S[SF.STICTION_BAND, n, 0]
     for j in range(G.shape[2]):
         v = S[SF.VS, n, j]
         total = 0.0
@@ -28,6 +29,13 @@ def disturbance(S, G, n, t):
                              + S[SF.COULOMB, n, j] * math.tanh(v / S[SF.SMOOTHING, n, 0]))
         if load:
             total = total + S[SF.LOAD_AMPLITUDE, n, j] * np.sin(S[SF.LOAD_FREQUENCY, n, 0] * t + S[SF.LOAD_PHASE, n, j])
+        if dry:  # Karnopp: F sign(q̇) when sliding; in the stick band, as much as the joint's net torque, up to F
+            limit = S[SF.DRY, n, j]
+            if abs(v) > band:
+                total = total + (limit if v > 0.0 else -limit)
+            else:
+                pushing = S[SF.TAU, n, j] - total
+                total = total + min(max(pushing, -limit), limit)
         S[SF.TE, n, j] = S[SF.TAU, n, j] - total
 
 

@@ -138,6 +138,13 @@ class MujocoPlant(PlantBackend):
         except ValueError as err:
             raise InputError(f"{urdf}: MuJoCo cannot load it ({err})") from None
         set_inertias(mj_model, true_model)
+        pin_model = true_model.model
+        for j in range(mj_model.njnt):  # the plant's rotor inertia (armature), as the framework's plant has it
+            name = mujoco.mj_id2name(mj_model, mujoco.mjtObj.mjOBJ_JOINT, j)
+            if pin_model.existJointName(name):
+                joint = pin_model.joints[pin_model.getJointId(name)]
+                mj_model.dof_armature[mj_model.jnt_dofadr[j]] = pin_model.armature[joint.idx_v]
+        mujoco.mj_setConst(mj_model, mujoco.MjData(mj_model))  # MuJoCo derives the mass matrix's armature part here
         options.setdefault("integrator", "RK4")
         return cls(mj_model, controller_model, source=str(urdf), **options)
 
