@@ -44,6 +44,7 @@ def test_bad_input_exits_2_with_the_name_and_no_traceback(tmp_path):
     assert code == 2 and 'unknown robot "nosuch"' in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_a_diverging_run_exits_3_naming_time_and_joint(tmp_path):
     config = write(tmp_path, "unstable.toml", f'[robot]\nurdf = "{ROOT / "urdf" / "paper_2dof.urdf"}"\n'
                    '[controller]\nkp = 1e6\nkd = 1e5\n[simulation]\nduration = 0.3\n')
@@ -72,6 +73,7 @@ def test_ctrl_c_stops_at_once_writes_the_finished_part_and_exits_130(tmp_path):
     assert (tmp_path / "tracking_error.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_a_closed_pipe_ends_quietly():
     process = subprocess.Popen(f'"{sys.executable}" -m framework list-robots | head -2', shell=True,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -177,6 +179,7 @@ def test_a_first_run_after_installing_says_it_compiles(tmp_path):
     assert "compiling" not in again.stderr
 
 
+@pytest.mark.slow
 def test_list_robots_names_robots_not_study_files():
     code, out, err = framework("list-robots")
     names = [line.split()[0] for line in out.splitlines() if line.strip()]

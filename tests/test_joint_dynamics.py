@@ -96,6 +96,7 @@ def test_the_config_keys_reach_the_plant_only(tmp_path):
         Scenario.from_config(bad)
 
 
+@pytest.mark.slow
 def test_check_defaults_realistic_runs_the_arms_against_armature_damping_and_dry_friction(tmp_path):
     """The table's rows and JSON; the targets it measures are in docs/robots.md (not all met)."""
     import json

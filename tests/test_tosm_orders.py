@@ -14,6 +14,7 @@ torque from a controller written here in Python (the loop's generic slot).
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from framework.controllers import Controller
 from framework.observers import TosmObserver
@@ -68,6 +69,7 @@ def test_velocity_error_order_two_and_uncertainty_error_order_one(paper_model):
     assert 0.5 <= uncertainty_order <= 1.5, (coarse, fine, uncertainty_order)
 
 
+@pytest.mark.slow
 def test_explicit_euler_velocity_lags_at_first_order(paper_model):
     """Why ``taylor`` is the default: plain Euler's velocity error is worse and of lower order."""
     coarse = _max_errors(paper_model, 1e-3, "euler")

@@ -319,6 +319,7 @@ def test_a_viewer_that_cannot_start_fails_before_simulating(case, tmp_path, caps
     assert not out.exists()  # nothing was simulated
 
 
+@pytest.mark.slow
 def test_a_lost_viewer_is_reported_once_and_the_run_goes_on(paper, capsys):
     import dataclasses
 
