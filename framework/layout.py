@@ -61,7 +61,7 @@ SF = fields("Float", " ".join((
 GF = fields("Integer", " ".join((
     "IQ CIRCLE SATURATED",  # each degree of freedom's first configuration column, continuous or not, saturated ticks
     "ALIVE",                                   # 0 once the scenario diverged: the kernels leave it alone
-    "NETWORK INPUTS ACCELERATION_OUTPUT SUBTRACT_Z",  # controller: network kind, inputs per joint, flags
+    "NETWORK INPUTS ACCELERATION_OUTPUT SUBTRACT_Z TENSOR",  # controller: network kind, inputs per joint, flags
     "JOINT_FRICTION",                          # the model states joint damping or friction (DAMPING, FRICTION)
     "OBSERVER OBSERVER_SUBSTEPS DISCRETISATION",      # observer kind, internal steps, euler/taylor/semi-implicit
     "HAS_QUADRATIC HAS_SINE HAS_FRICTION HAS_LOAD HAS_DRY",   # uncertainty terms present

@@ -304,3 +304,21 @@ def test_the_models_own_joint_friction_is_added_to_the_torque_and_taken_from_wha
     I[GF.JOINT_FRICTION, 0] = 0  # a URDF that states none: RNEA's torque, unchanged
     controllers.torque(*state.arrays, rnea)
     assert np.array_equal(T[SF.TAU, 0], rnea) and np.array_equal(T[SF.TAU_NET, 0], rnea)
+
+
+@pytest.mark.parametrize("inputs,order", [(2, 3), (3, 3), (3, 1), (1, 4)])
+def test_the_tensor_basis_fast_path_equals_the_gather_bit_for_bit(inputs, order):
+    """Successive outer products in input order give each node's product exactly as the index gather does."""
+    nv = 3
+    b = ChebyshevBasis("tensor", inputs, order)
+    results = []
+    for tensor in (0, 1):
+        state = state_for_size(nv)
+        state.I[GF.INPUTS, 0], state.I[GF.NETWORK, 0], state.I[GF.TENSOR, 0] = inputs, PER_JOINT, tensor
+        x = np.random.default_rng(11).uniform(-1, 1, (nv, inputs))
+        for c in range(inputs):
+            state.T[SF.UNIT0 + c, 0] = x[:, c]
+        table, psi = np.zeros((1, order + 1, nv, inputs)), np.zeros((1, nv, b.size))
+        onn.nodes(state.S, state.G, 0, np.ascontiguousarray(b.indices, dtype=np.int64), table, psi)
+        results.append(psi.copy())
+    assert np.array_equal(results[0], results[1]) and np.all(results[0][0, :, 0] == 1.0)  # T_0 ⋯ T_0 = 1

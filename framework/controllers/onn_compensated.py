@@ -69,4 +69,5 @@ class OnnCompensatedController(Controller):
         T[SF.GAMMA, n] = self.sliding_gain
         state.I[GF.NETWORK, n] = PER_JOINT if isinstance(network, PerJointNetworks) else SINGLE
         state.I[GF.INPUTS, n], state.I[GF.ACCELERATION_OUTPUT, n] = m, self.output == "acceleration"
+        state.I[GF.TENSOR, n] = network.basis.name == "tensor"  # the kernel's gather-free path
         state.P[SF.LEARNING, n] = control_period * network.learning_rate

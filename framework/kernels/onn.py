@@ -27,6 +27,19 @@ def nodes(S, G, n, indices, table, psi):
                 tab[1, g, c] = x
             for o in range(1, orders - 1):
                 tab[o + 1, g, c] = 2.0 * x * tab[o, g, c] - tab[o - 1, g, c]
+    if G[GF.TENSOR, n, 0] != 0:  # every order combination: successive outer products, no index gathers
+        for g in range(groups):
+            row = ps[g]
+            for k in range(orders):
+                row[k] = tab[k, g, 0]
+            size = orders
+            for c in range(1, inputs):  # node (..., a, b) at index (... a) orders + b: itertools.product's order
+                for i in range(size - 1, -1, -1):  # from the back, so that row[i] is read before it is written
+                    p = row[i]
+                    for k in range(orders - 1, -1, -1):
+                        row[i * orders + k] = p * tab[k, g, c]
+                size *= orders
+        return
     for g in range(groups):
         row = ps[g]
         for i in range(indices.shape[0]):
