@@ -332,14 +332,15 @@ def studies(quick: bool) -> dict:
             run_study(path, folder_path / out, show_progress=False, backend=backend)
             return time.perf_counter() - start
 
+        repeats = 1 if quick else 2  # the minimum over repeats, as everywhere in this file
         timed("warm")
-        alone = timed("alone")
+        alone = min(timed("alone") for _ in range(repeats))
         results = {"scenarios": 64, "run_length_s": duration, "in_process_s": alone}
         for workers in (1, 2):
             backend = DaskBackend(f"local:{workers}")
             try:
                 timed("warm", backend)
-                results[f"local_{workers}_s"] = timed(f"local{workers}", backend)
+                results[f"local_{workers}_s"] = min(timed(f"local{workers}", backend) for _ in range(repeats))
             finally:
                 backend.close()
     results["local_2_speedup_ratio"] = alone / results["local_2_s"]
