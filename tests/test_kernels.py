@@ -322,3 +322,29 @@ def test_the_tensor_basis_fast_path_equals_the_gather_bit_for_bit(inputs, order)
         onn.nodes(state.S, state.G, 0, np.ascontiguousarray(b.indices, dtype=np.int64), table, psi)
         results.append(psi.copy())
     assert np.array_equal(results[0], results[1]) and np.all(results[0][0, :, 0] == 1.0)  # T_0 ⋯ T_0 = 1
+
+
+@pytest.mark.parametrize("structure,basis", [(SINGLE, "diagonal"), (PER_JOINT, "tensor")])
+def test_weights_stay_bounded_with_inputs_a_million_times_their_range(structure, basis):
+    """Clipped inputs give |Ψ_i| ≤ 1, so each update moves a weight by at most dt η |s|."""
+    rng = np.random.default_rng(9)
+    nv, m, order = 2, 2, 3
+    b = ChebyshevBasis(basis, m * nv if structure == SINGLE else m, order)
+    state = state_for_size(nv)
+    T, P, I = state.T, state.P, state.I
+    I[GF.INPUTS, 0], I[GF.NETWORK, 0], I[GF.TENSOR, 0] = m, structure, basis == "tensor"
+    T[SF.SPAN0, 0], T[SF.SPAN1, 0], P[SF.LEARNING, 0] = 2.0, 2.0, 1e-3 * 0.5  # inputs from [-1, 1]
+    groups, inputs = (1, m * nv) if structure == SINGLE else (nv, m)
+    table, psi = np.zeros((1, order + 1, groups, inputs)), np.zeros((1, groups, b.size))
+    W = np.zeros((1, b.size, nv) if structure == SINGLE else (1, nv, b.size))
+    indices = np.ascontiguousarray(b.indices, dtype=np.int64)
+    bound = 0.0
+    for _ in range(2000):
+        x = rng.normal(scale=1e6, size=(nv, m))
+        T[SF.UNIT0, 0], T[SF.UNIT1, 0] = np.clip(x[:, 0], -1, 1), np.clip(x[:, 1], -1, 1)
+        T[SF.SLIDE, 0] = [1.0, -1.0]
+        onn.nodes(state.S, state.G, 0, indices, table, psi)
+        onn.output_and_learning(state.S, state.G, 0, psi, W)
+        bound += 5e-4 * 1.0
+        assert np.all(np.isfinite(T[SF.OUT, 0]))
+    assert np.all(np.abs(psi) <= 1.0 + 1e-12) and np.max(np.abs(W)) <= bound
