@@ -11,6 +11,7 @@ them, for one scenario or a batch, :mod:`~framework.simulation`.
 
 from .config import Config, load_config
 from .control_loop import ControlLoop
+from .controllers import ReferencePoint
 from .engine import Run
 from .exceptions import ConfigError, FrameworkError, InputError, ModelError, SimulationDiverged
 from .model import RobotModel
@@ -26,6 +27,7 @@ __all__ = [
     "FrameworkError",
     "InputError",
     "ModelError",
+    "ReferencePoint",
     "RobotModel",
     "Run",
     "Scenario",

@@ -199,7 +199,10 @@ def _study(args: argparse.Namespace) -> int:
     rows = [[", ".join(f"{k}={v:g}" for k, v in row["grid"].items()) or "all", row["ratio"], row["scenarios"]]
             + [f"{m:.3g} [{lo:.3g}, {hi:.3g}]" for m, lo, hi in zip(row["median"], row["p10"], row["p90"],
                                                                    strict=True)]
-            + [f"{100 * row['better_on_every_joint']:.0f} %"] for row in meta["summary"]]
+            + [f"{100 * row['better_on_every_joint']:.0f} %"] for row in meta["summary"] if row["scenarios"]]
+    if meta["diverged"]:
+        print(f"{meta['diverged']} runs diverged (sweep.csv names them; the ratios leave their scenarios out)",
+              file=sys.stderr)
     if rows:
         print(_format_table(["grid point", "ratio", "n"] + [f"{j} median [p10, p90]" for j in meta["joints"]]
                             + ["better on every joint"], rows))

@@ -184,3 +184,11 @@ def test_list_robots_names_robots_not_study_files():
     code, out, err = framework("list-robots")
     names = [line.split()[0] for line in out.splitlines() if line.strip()]
     assert code == 0 and "ur5" in names and "panda" in names and "gamma-sweep" not in names, err
+
+
+def test_a_duration_that_is_not_positive_is_refused_by_name(tmp_path, capsys):
+    from framework.cli import main
+
+    for value in ("-1", "0"):
+        assert main(["track", "--robot", "ur5", "--duration", value, "--out", str(tmp_path)]) == 2
+        assert f"--duration must be positive [s], got {float(value)}" in capsys.readouterr().err

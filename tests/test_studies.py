@@ -158,3 +158,13 @@ def test_a_killed_sweep_resumes_to_the_undisturbed_result(tmp_path):
     assert resumed["complete"] and resumed["summary"] == expected["summary"]
     metrics = np.array([[float(x) for x in line.split(",")[6:8]] for line in csv.read_text().splitlines()[1:]])
     assert np.all(np.isfinite(metrics))
+
+
+def test_diverged_runs_are_counted_and_left_out_of_the_ratios(tmp_path):
+    path = _study(tmp_path)
+    text = path.read_text().replace('"onn.sliding_gain" = [20, 100]', '"controller.kp" = [20, 1e12]')
+    path.write_text(text)
+    meta = run_study(path, tmp_path / "out", show_progress=False)
+    stable, unstable = meta["summary"]
+    assert meta["diverged"] == 6 and unstable["diverged"] == {"ctc": 3, "proposed": 3}
+    assert unstable["scenarios"] == 0 and stable["scenarios"] == 3 and stable["diverged"] == {"ctc": 0, "proposed": 0}

@@ -209,7 +209,9 @@ def run_study(study_path: Path | None, out: Path, *, scheduler: str | None = Non
     rows = sorted(done, key=lambda r: (r["scenario"], study.controllers.index(r["controller"]),
                                        study.observers.index(r["observer"])))
     _write_sorted(csv_path, header, rows, study, joints)
-    meta.update(complete=True, backend=backend.name, dashboard=backend.dashboard, scenarios=study.size,
+    if tasks or "backend" not in meta:  # a resume with nothing left to run keeps the backend that ran it
+        meta.update(backend=backend.name, dashboard=backend.dashboard)
+    meta.update(complete=True, scenarios=study.size, diverged=sum(1 for r in rows if r["diverged"]),
                 runs=len(rows), joints=joints, controllers=list(study.controllers), observers=list(study.observers),
                 grid={k: list(v) for k, v in study.grid.items()},
                 draw={k: list(v) for k, v in study.draw.items()}, n=study.n, seed=study.seed,
@@ -275,19 +277,25 @@ def _write_sorted(path: Path, header: list[str], rows: list[dict[str, Any]], stu
 
 def summary(rows: list[dict[str, Any]], study: Study, joints: list[str]) -> list[dict[str, Any]]:
     """Per grid point: the last controller's tracking RMS over the first's (with the first observer), per
-    joint: median, 10th and 90th percentile, and the share of scenarios where it is below 1 on every joint."""
+    joint: median, 10th and 90th percentile, and the share of scenarios where it is below 1 on every joint,
+    over the scenarios where neither diverged; and the diverged runs per controller."""
     if len(study.controllers) < 2:
         return []
     first, last, observer = study.controllers[0], study.controllers[-1], study.observers[0]
-    by = {(r["scenario"], r["controller"]): np.array(r["tracking_rms"]) for r in rows if r["observer"] == observer}
+    by = {(r["scenario"], r["controller"]): np.array(r["tracking_rms"]) for r in rows
+          if r["observer"] == observer and not r["diverged"]}
     result = []
     for g, point in enumerate(study.grid_points):
         indices = range(g * study.n, (g + 1) * study.n)
+        diverged = {c: sum(1 for r in rows if r["controller"] == c and r["diverged"] and r["scenario"] in indices)
+                    for c in study.controllers}
         ratios = np.array([by[(i, last)] / by[(i, first)] for i in indices if (i, last) in by and (i, first) in by])
         if not len(ratios):
+            result.append({"grid": point, "ratio": f"{last}/{first}", "scenarios": 0, "diverged": diverged,
+                           "median": [], "p10": [], "p90": [], "better_on_every_joint": 0.0})
             continue
         finite = np.where(np.isfinite(ratios), ratios, np.nan)
-        result.append({"grid": point, "ratio": f"{last}/{first}", "scenarios": len(ratios),
+        result.append({"grid": point, "ratio": f"{last}/{first}", "scenarios": len(ratios), "diverged": diverged,
                        "median": _clean(np.nanmedian(finite, axis=0)), "p10": _clean(np.nanpercentile(finite, 10, 0)),
                        "p90": _clean(np.nanpercentile(finite, 90, axis=0)),
                        "better_on_every_joint": float(np.mean(np.all(ratios < 1, axis=1)))})

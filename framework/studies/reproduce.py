@@ -12,6 +12,7 @@ import dataclasses
 from pathlib import Path
 
 from ..config import Config, load_config
+from ..exceptions import InputError
 from ..metrics import tracking_metrics, velocity_metrics, window_start
 from ..plots import decimate, tracking_error_figure, velocity_error_figure, velocity_figure
 from ..resources import ROBOTS_DIR
@@ -57,6 +58,8 @@ def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | 
     """
     config = load_config(config_path)
     if duration is not None:
+        if not duration > 0:
+            raise InputError(f"--duration must be positive [s], got {duration}")
         config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, duration=duration))
     jobs = [Job(f"{c}_{o}", config, c, o) for c in ("ctc", "proposed") for o in ("tosm", "sosm")]
     logs = run_jobs(jobs, workers=workers, show_progress=show_progress, description="reproduce",

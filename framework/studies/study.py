@@ -168,8 +168,11 @@ def load_study(path: str | Path) -> Study:
                               file=path, key=f"sweep.draw.{key}")
         draw[key] = (distribution, float(bounds[0]), float(bounds[1]))
     n = sweep.get("n", 1)
-    if not isinstance(n, int) or n < 1 or (not draw and n != 1):
-        raise ConfigError(f"expected a whole number ≥ 1 (1 without draws), got {n!r}", file=path, key="sweep.n")
+    if not isinstance(n, int) or n < 1:
+        raise ConfigError(f"expected a whole number ≥ 1, got {n!r}", file=path, key="sweep.n")
+    if not draw and n != 1:
+        raise ConfigError(f"must be 1 when the study has no [sweep.draw] (n draws per grid point), got {n}",
+                          file=path, key="sweep.n")
     study = Study(base, controllers, observers, grid, draw, n, int(sweep.get("seed", 0)),
                   int(sweep.get("batch_size", 16)), path)
     for key in list(grid) + list(draw):  # every key names a numeric config key

@@ -163,6 +163,8 @@ def sweep(config: Config, n: int, out: Path, seed: int = 0, *, duration: float |
 
     if n < 1:
         raise InputError(f"the sweep needs at least one scenario, got n = {n}")
+    if duration is not None and not duration > 0:
+        raise InputError(f"--duration must be positive [s], got {duration}")
     if duration is not None:
         config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, duration=duration))
     base = Scenario.from_config(config)

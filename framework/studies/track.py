@@ -47,6 +47,8 @@ def with_overrides(config: Config, duration: float | None = None, seed: int | No
     """
     simulation: dict[str, Any] = {}
     if duration is not None:
+        if not duration > 0:
+            raise InputError(f"--duration must be positive [s], got {duration}")
         simulation["duration"] = duration
     if seed is not None:
         simulation["seed"] = seed
