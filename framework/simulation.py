@@ -162,7 +162,7 @@ def simulate_batch(runs: Sequence[Run], trajectory: Trajectory, *, duration: flo
         control = Dynamics([controller_model(run.controller) for run in runs], threads).inverse(
             C[SF.Y], T[SF.X2], T[SF.ACMD])
 
-    # The first sample (t = 0), the observer's initial x̂1, and the controller's front for tick 0.
+    # The sensor noise of the first block of ticks.
     if not packed.ideal_sensors and any(run.sensor.has_noise for run in runs):
         draw_noise(runs, packed)
     indices, table, psi, weights = packed.indices, packed.table, packed.psi, packed.weights
@@ -208,20 +208,18 @@ def simulate_batch(runs: Sequence[Run], trajectory: Trajectory, *, duration: flo
             apply_torque(S, G, control(), L, k, t_plant)
             if monitor is not None:
                 monitor(times[k], q_first.copy(), reference_q[k])
-            if early_plant_steps:
-                for _ in range(early_plant_steps):  # RK4 steps with τ_k held: stages at t, t + h/2, t + h/2, t + h
-                    t_half = t_plant + half
-                    t_plant = t_plant + plant_step
-                    stage(S, G, plant_aba(), 0, t_half)
-                    stage(S, G, plant_aba(), 1, t_half)
-                    stage(S, G, plant_aba(), 2, t_plant)
-                    last_of_step(S, G, plant_aba(), t_plant)  # bounds checked after the tick's last step
+            for _ in range(early_plant_steps):  # RK4 steps with τ_k held: stages at t, t + h/2, t + h/2, t + h
+                t_half = t_plant + half
+                t_plant = t_plant + plant_step
+                stage(S, G, plant_aba(), 0, t_half)
+                stage(S, G, plant_aba(), 1, t_half)
+                stage(S, G, plant_aba(), 2, t_plant)
+                last_of_step(S, G, plant_aba(), t_plant)  # bounds checked after the tick's last step
             t_half = t_plant + half
             t_plant = t_plant + plant_step
             if sliding_mode:  # the observer reads y_k, x̂ and τ_k only: it steps before the plant's last step
-                if early_observer_steps:
-                    for _ in range(early_observer_steps):
-                        observe(S, G, observer_aba())
+                for _ in range(early_observer_steps):
+                    observe(S, G, observer_aba())
                 observe_and_stage(S, G, observer_aba(), plant_aba(), t_half)
             else:
                 stage(S, G, plant_aba(), 0, t_half)

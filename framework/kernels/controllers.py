@@ -71,10 +71,8 @@ def torque(S, G, rnea):
         add_output = G[GF.NETWORK, n, 0] != NO_NETWORK and G[GF.ACCELERATION_OUTPUT, n, 0] == 0
         known = G[GF.JOINT_FRICTION, n, 0] != 0
         for j in range(nv):
-            tau = rnea[n * nv + j]
             friction = joint_friction(S, n, j) if known else 0.0
-            if known:
-                tau = tau + friction
+            tau = rnea[n * nv + j] + friction
             if add_output:
                 tau = tau + S[SF.OUT, n, j]
             bound = S[SF.LIMIT, n, j]
@@ -82,4 +80,4 @@ def torque(S, G, rnea):
                 G[GF.SATURATED, n, j] += 1
                 tau = bound if tau > bound else -bound
             S[SF.TAU, n, j] = tau
-            S[SF.TAU_NET, n, j] = tau - friction if known else tau
+            S[SF.TAU_NET, n, j] = tau - friction
