@@ -138,6 +138,8 @@ class ObserversSection:
     """Gains of every observer."""
 
     uncertainty_bound: float | None = field(default=None, metadata=_positive())  # L [rad/s³]; unset: 3 max |φ̇|
+    adaptive_gains: bool = True  # gains from a derived L follow L on line (docs/sensing.md); stated ones stay
+    model_free_twin: bool = True  # with adaptive_gains, TOSM runs beside a model-free twin (docs/sensing.md)
     tosm: TosmSection = TosmSection()
     sosm: SosmSection = SosmSection()
     finite_difference: FiniteDifferenceSection = FiniteDifferenceSection()

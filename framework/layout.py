@@ -41,29 +41,36 @@ SF = fields("Float", " ".join((
     # configurations: the sample y_k the observer and controller read, the observer's x̂1, the plant's q,
     # the RK4 stage's q, the next sample y_k+1, a stuck sensor's frozen reading, the neutral configuration
     "Y X1 Q QS SAMPLE FROZEN NEUTRAL",
+    "XM1 XF1",  # the TOSM observer's own x̂1 and its model-free twin's, when the twin runs
     # tangent vectors
     "X2 Z X3",                      # observer: velocity estimate, uncertainty estimate ẑ, Levant's q̈ estimate
+    "XM2 ZM XF2 XF3",               # the TOSM observer's own x̂2, ẑ and its model-free twin's x̂2, q̈ estimate
     "V VS TE A1 A2 A3 V2 V3 V4",    # plant: q̇, stage q̇, stage τ − d, RK4 stage accelerations and velocities
     "TAU ACMD OUT SLIDE TRACKING",  # controller: τ, a_ref (+ f), f_ONN, s = ė + Γ e, logged q_d ⊖ q
     "DAMPING FRICTION TAU_NET",     # the model's joint damping b and friction F; τ − b x̂2 − F tanh(x̂2 / ε)
     "UNIT0 UNIT1 UNIT2",            # ONN inputs of each joint, scaled onto [-1, 1]
     "SUM0 SUM1 SUM2 SPAN0 SPAN1 SPAN2",  # ONN input ranges: a + b and b - a per input
-    "KP KD GAMMA K1 K2 K3 LIMIT",   # gains and the torque limit
+    "KP KD GAMMA LIMIT",            # controller gains and the torque limit
+    "K1 K2 K3 KF1 KF2 KF3",         # observer gains, in a row: its own and the model-free twin's
+    # gain adaptation, in rows: ρ (L = ρ L₀) and its bounds, for the observer and for its twin; sensor accuracy
+    "GAIN_SCALE SCALE_MIN SCALE_MAX GAIN_SCALE_F SCALE_MIN_F SCALE_MAX_F ACCURACY",
     "RESOLUTION NOISE SPIKE",       # sensor
     "QUADRATIC SINE_AMPLITUDE SINE_FREQUENCY VISCOUS COULOMB LOAD_AMPLITUDE LOAD_PHASE DRY",  # uncertainty
     # scalars
     "PLANT_STEP CONTROL_PERIOD OBSERVER_STEP LEARNING FD_ALPHA SMOOTHING LOAD_FREQUENCY MODEL_SMOOTHING",
-    "STICTION_BAND",
+    "STICTION_BAND ADAPT_UP ADAPT_DOWN",
     "STUCK_START STUCK_END SPIKE_TIME",
 )))
 
 #: The integer fields: per degree of freedom (nv wide), then per scenario (1 wide).
 GF = fields("Integer", " ".join((
     "IQ CIRCLE SATURATED",  # each degree of freedom's first configuration column, continuous or not, saturated ticks
+    "MODEL_FREE",           # the joint's estimate is the model-free twin's
     "ALIVE",                                   # 0 once the scenario diverged: the kernels leave it alone
     "NETWORK INPUTS ACCELERATION_OUTPUT SUBTRACT_Z TENSOR",  # controller: network kind, inputs per joint, flags
     "JOINT_FRICTION",                          # the model states joint damping or friction (DAMPING, FRICTION)
-    "OBSERVER OBSERVER_SUBSTEPS DISCRETISATION",      # observer kind, internal steps, euler/taylor/semi-implicit
+    "OBSERVER OBSERVER_SUBSTEPS DISCRETISATION",  # observer kind, internal steps, euler/taylor/semi-implicit
+    "ADAPTIVE TWIN TWIN_READY",     # observer: adapted gains, a model-free twin, the twin started
     "HAS_QUADRATIC HAS_SINE HAS_FRICTION HAS_LOAD HAS_DRY",   # uncertainty terms present
     "SHAPED HAS_NOISE DELAY HAS_STUCK HAS_SPIKE FROZEN_VALID SPIKE_DONE FAULTY",  # sensor settings and state
 )))

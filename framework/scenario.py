@@ -37,6 +37,8 @@ from .observers import (
     TosmObserver,
     TrueVelocity,
 )
+from .observers.adaptation import GainAdaptation, balanced_gains
+from .observers.sliding_mode import SlidingModeObserver
 from .onn import BASES, ChebyshevBasis, OrthogonalNeuralNetwork, PerJointNetworks
 from .plant import Plant
 from .plants.mujoco import MujocoPlant
@@ -66,7 +68,7 @@ LEVANT_SAFETY = 3.0
 
 def tosm_gains_from_bound(bound: Any) -> tuple[Any, Any, Any]:
     """Levant's balanced non-recursive gains for a bound L [rad/s³] (docs/paper.md)."""
-    return 2.0 * bound ** (1 / 3), 2.12 * bound ** (2 / 3), 1.1 * bound
+    return balanced_gains(bound)
 
 
 def sosm_gains_from_bound(bound: Any) -> tuple[Any, Any]:
@@ -254,22 +256,33 @@ class Scenario:
     def observer(self, name: str, plant: Plant) -> Observer:
         """The observer called ``name`` (one of OBSERVERS), on the nominal model."""
         section, model = self.config.observers, self.nominal_model
+        observer: SlidingModeObserver
+        given: tuple[Any, ...]
         if name == "tosm":
-            k = self._gains((section.tosm.k1, section.tosm.k2, section.tosm.k3), tosm_gains_from_bound, "tosm")
-            return TosmObserver(model, k[0], k[1], k[2], discretisation=section.tosm.discretisation,
-                                substeps=section.tosm.substeps)
-        if name == "sosm":
-            k = self._gains((section.sosm.k1, section.sosm.k2), sosm_gains_from_bound, "sosm")
-            return SosmObserver(model, k[0], k[1], discretisation=section.sosm.discretisation,
-                                substeps=section.sosm.substeps)
-        if name == "levant":
+            given = (section.tosm.k1, section.tosm.k2, section.tosm.k3)
+            k = self._gains(given, tosm_gains_from_bound, "tosm")
+            observer = TosmObserver(model, k[0], k[1], k[2], discretisation=section.tosm.discretisation,
+                                    substeps=section.tosm.substeps)
+        elif name == "sosm":
+            given = (section.sosm.k1, section.sosm.k2)
+            k = self._gains(given, sosm_gains_from_bound, "sosm")
+            observer = SosmObserver(model, k[0], k[1], discretisation=section.sosm.discretisation,
+                                    substeps=section.sosm.substeps)
+        elif name == "levant":
+            given = (None,)
             k1, k2, k3 = tosm_gains_from_bound(self.motion_bound)
-            return LevantDifferentiator(model, k1, k2, k3, discretisation=section.tosm.discretisation)
-        if name == "fd":
+            observer = LevantDifferentiator(model, k1, k2, k3, discretisation=section.tosm.discretisation)
+        elif name == "fd":
             return FiniteDifferenceObserver(model, section.finite_difference.cutoff_frequency)
-        if name == "true":
+        elif name == "true":
             return TrueVelocity(plant)
-        raise ConfigError(f'unknown observer "{name}"; valid observers are {list(OBSERVERS)}')
+        else:
+            raise ConfigError(f'unknown observer "{name}"; valid observers are {list(OBSERVERS)}')
+        if section.adaptive_gains and None in given and section.uncertainty_bound is None:
+            bound = self.motion_bound if name == "levant" else self.uncertainty_bound
+            twin = self.motion_bound if name == "tosm" and section.model_free_twin else None
+            observer.adaptation = GainAdaptation(bound, self.sensor().accuracy, twin)
+        return observer
 
     def _gains(self, given: tuple, rule: Callable[..., tuple], observer: str) -> list[np.ndarray]:
         """Each gain as given in the config, or from ``rule(L)`` where the config leaves it out."""

@@ -63,6 +63,13 @@ class PositionSensor:
         self.reset()
 
     @property
+    def accuracy(self) -> np.ndarray:
+        """Per joint, how far a reading can be from the position but for the noise's tails, with a margin of
+        two: 2 (half a count + 3σ) = resolution + 6σ [rad or m]. What a sliding-mode observer's output error
+        is left with when it slides (framework/observers/sliding_mode.py: the gain adaptation)."""
+        return self.resolution + 6.0 * self.noise
+
+    @property
     def shapes_reading(self) -> bool:
         """Whether a reading is quantised or noisy (else it is the configuration itself)."""
         return self._shapes_reading

@@ -15,6 +15,11 @@ friction F:
     semi-implicit: e⁺ solves e⁺ + h k1 |e⁺|^α sign e⁺ = e1 − h x̂2 − h²/2 (f + ẑ); u2, u3 from e⁺;
             x̂1 ← x̂1 ⊕ (e1 − e⁺),  x̂2 ← x̂2 + h (f + ẑ + u2) + h²/2 u3
     ẑ ← ẑ + h u3
+
+With adapted gains (framework/observers/adaptation.py) each step first
+scales the gains by ρ and updates ρ (``adapted_gains``); with the model-free
+twin, the TOSM observer and the twin each take that step on their own
+states and the one chosen per joint is copied into x̂1, x̂2, ẑ (``twin_step``).
 """
 
 from __future__ import annotations
@@ -25,6 +30,11 @@ from ..layout import EULER, GF, LEVANT, SEMI_IMPLICIT, SF, SOSM, TAYLOR, TOSM, T
 from .controllers import joint_friction
 from .jit import kernel
 from .lie import difference, integrate, sign_of
+
+#: The discrete sliding accuracy's constant c in |e1| ≤ c L h³ (TOSM, Levant) and c L h² (SOSM).
+DISCRETE_ACCURACY = 10.0
+#: The twin gives the estimate once its bound L is below this fraction of the other's.
+TWIN_SWITCH = 0.5
 
 
 @kernel
@@ -50,6 +60,110 @@ def implicit_error(predicted, c, square_root):
 
 
 @kernel
+def adapted_gains(S, n, j, e1, h, second_order, gains, scale):
+    """The gains of fields ``gains`` (K1, K2, K3 in a row) at the scale ρ = S[scale] (L = ρ L₀: k1 ρ^(1/3),
+    k2 ρ^(2/3), k3 ρ; SOSM k1 ρ^(1/2), k2 ρ), then ρ's update: up at ADAPT_UP [1/s] while |e1| exceeds
+    what sliding leaves (the sensor's ACCURACY plus the discrete accuracy c L h³, c L h² for the SOSM), down
+    at ADAPT_DOWN otherwise, within [S[scale + 1], S[scale + 2]] (the bounds' fields follow ρ's)."""
+    rho = S[scale, n, j]
+    if second_order:
+        root = np.sqrt(rho)
+        k1, k2, k3 = S[gains, n, j] * root, S[gains + 1, n, j] * rho, 0.0
+        discrete = DISCRETE_ACCURACY * k2 * h * h
+    else:
+        root = np.cbrt(rho)
+        k1, k2, k3 = S[gains, n, j] * root, S[gains + 1, n, j] * root * root, S[gains + 2, n, j] * rho
+        discrete = DISCRETE_ACCURACY * k3 * h * h * h
+    if abs(e1) > S[SF.ACCURACY, n, j] + discrete:
+        rho = rho * (1.0 + h * S[SF.ADAPT_UP, n, 0])
+    else:
+        rho = rho * (1.0 - h * S[SF.ADAPT_DOWN, n, 0])
+    S[scale, n, j] = min(max(rho, S[scale + 1, n, j]), S[scale + 2, n, j])
+    return k1, k2, k3
+
+
+@kernel
+def bank_step(S, G, n, j, x1, x2, x3, gains, scale, f, second_order, adaptive):
+    """One internal step of one sliding-mode observer on joint j (module docstring): its states in fields
+    x1 (configuration), x2, x3 (ẑ, or Levant's q̈ estimate), its gains from field ``gains`` on, f the model's
+    prediction (0 for a model-free observer)."""
+    h = S[SF.OBSERVER_STEP, n, 0]
+    hh = 0.5 * h * h
+    scheme = G[GF.DISCRETISATION, n, 0]
+    e1 = difference(G, n, j, S[x1, n], S[SF.Y, n])
+    nominal = f + (0.0 if second_order else S[x3, n, j])
+    if adaptive:
+        k1, k2, k3 = adapted_gains(S, n, j, e1, h, second_order, gains, scale)
+    else:
+        k1, k2, k3 = S[gains, n, j], S[gains + 1, n, j], S[gains + 2, n, j]
+    if scheme == SEMI_IMPLICIT:
+        error = implicit_error(e1 - h * S[x2, n, j] - hh * nominal, h * k1, second_order)
+    else:
+        error = e1
+    sign = sign_of(error)
+    if second_order:
+        u1 = k1 * np.sqrt(abs(error)) * sign
+        u2 = k2 * sign
+        u3 = 0.0
+    else:
+        root = np.cbrt(abs(error))
+        u1 = k1 * root * root * sign
+        u2 = k2 * root * sign
+        u3 = k3 * sign
+    velocity_rate = nominal + u2
+    if scheme == EULER:
+        position_step = h * (S[x2, n, j] + u1)
+        velocity_step = h * velocity_rate
+    elif scheme == TAYLOR:
+        position_step = h * (S[x2, n, j] + u1) + hh * velocity_rate
+        velocity_step = h * velocity_rate + hh * u3
+    else:
+        position_step = e1 - error
+        velocity_step = h * velocity_rate + hh * u3
+    integrate(G, n, j, S[x1, n], position_step, S[x1, n])
+    S[x2, n, j] = S[x2, n, j] + velocity_step
+    if not second_order:
+        S[x3, n, j] = S[x3, n, j] + h * u3
+
+
+@kernel
+def copy_joint(G, n, j, source, target):
+    """target ← source on joint j's configuration columns."""
+    i = G[GF.IQ, n, j]
+    target[i] = source[i]
+    if G[GF.CIRCLE, n, j] != 0:
+        target[i + 1] = source[i + 1]
+
+
+@kernel
+def twin_step(S, G, n, j, f):
+    """The TOSM observer and its model-free twin (Levant's differentiator) on joint j, each with its own
+    adapted gains; the one whose bound L is the smaller gives the estimate (X1, X2 and ẑ, which for the
+    twin is its q̈ estimate minus f), switching when the other's L is below half its own."""
+    if G[GF.TWIN_READY, n, 0] == 0:  # first step after a reset: both start from the estimate as set
+        for i in range(G.shape[2]):
+            copy_joint(G, n, i, S[SF.X1, n], S[SF.XM1, n])
+            copy_joint(G, n, i, S[SF.X1, n], S[SF.XF1, n])
+            S[SF.XM2, n, i] = S[SF.XF2, n, i] = S[SF.X2, n, i]
+            S[SF.ZM, n, i], S[SF.XF3, n, i] = S[SF.Z, n, i], S[SF.Z, n, i]
+        G[GF.TWIN_READY, n, 0] = 1
+    bank_step(S, G, n, j, SF.XM1, SF.XM2, SF.ZM, SF.K1, SF.GAIN_SCALE, f, False, True)
+    bank_step(S, G, n, j, SF.XF1, SF.XF2, SF.XF3, SF.KF1, SF.GAIN_SCALE_F, 0.0, False, True)
+    bound_model = S[SF.K3, n, j] * S[SF.GAIN_SCALE, n, j]
+    bound_free = S[SF.KF3, n, j] * S[SF.GAIN_SCALE_F, n, j]
+    if G[GF.MODEL_FREE, n, j] == 0 and bound_free < TWIN_SWITCH * bound_model:
+        G[GF.MODEL_FREE, n, j] = 1
+    elif G[GF.MODEL_FREE, n, j] != 0 and bound_model < TWIN_SWITCH * bound_free:
+        G[GF.MODEL_FREE, n, j] = 0
+    if G[GF.MODEL_FREE, n, j] != 0:
+        copy_joint(G, n, j, S[SF.XF1, n], S[SF.X1, n])
+        S[SF.X2, n, j], S[SF.Z, n, j] = S[SF.XF2, n, j], S[SF.XF3, n, j] - f
+    else:
+        copy_joint(G, n, j, S[SF.XM1, n], S[SF.X1, n])
+        S[SF.X2, n, j], S[SF.Z, n, j] = S[SF.XM2, n, j], S[SF.ZM, n, j]
+
+
+@kernel
 def sliding_mode_step(S, G, f):
     """One internal step of every live sliding-mode scenario (module docstring); f flat, n nv + j."""
     nv = G.shape[2]
@@ -57,43 +171,17 @@ def sliding_mode_step(S, G, f):
         kind = G[GF.OBSERVER, n, 0]
         if G[GF.ALIVE, n, 0] == 0 or kind < TOSM or kind > LEVANT:  # < TOSM: an observer in Python
             continue
-        h = S[SF.OBSERVER_STEP, n, 0]
-        hh = 0.5 * h * h
-        scheme = G[GF.DISCRETISATION, n, 0]
         second_order = kind == SOSM
         third = SF.X3 if kind == LEVANT else SF.Z
         known = G[GF.JOINT_FRICTION, n, 0] != 0
+        adaptive = G[GF.ADAPTIVE, n, 0] != 0
+        twin = G[GF.TWIN, n, 0] != 0
         for j in range(nv):
-            e1 = difference(G, n, j, S[SF.X1, n], S[SF.Y, n])
-            nominal = f[n * nv + j] + (0.0 if second_order else S[third, n, j])
-            if scheme == SEMI_IMPLICIT:
-                error = implicit_error(e1 - h * S[SF.X2, n, j] - hh * nominal, h * S[SF.K1, n, j], second_order)
+            if twin:
+                twin_step(S, G, n, j, f[n * nv + j])
             else:
-                error = e1
-            sign = sign_of(error)
-            if second_order:
-                u1 = S[SF.K1, n, j] * np.sqrt(abs(error)) * sign
-                u2 = S[SF.K2, n, j] * sign
-                u3 = 0.0
-            else:
-                root = np.cbrt(abs(error))
-                u1 = S[SF.K1, n, j] * root * root * sign
-                u2 = S[SF.K2, n, j] * root * sign
-                u3 = S[SF.K3, n, j] * sign
-            velocity_rate = nominal + u2
-            if scheme == EULER:
-                position_step = h * (S[SF.X2, n, j] + u1)
-                velocity_step = h * velocity_rate
-            elif scheme == TAYLOR:
-                position_step = h * (S[SF.X2, n, j] + u1) + hh * velocity_rate
-                velocity_step = h * velocity_rate + hh * u3
-            else:
-                position_step = e1 - error
-                velocity_step = h * velocity_rate + hh * u3
-            integrate(G, n, j, S[SF.X1, n], position_step, S[SF.X1, n])
-            S[SF.X2, n, j] = S[SF.X2, n, j] + velocity_step
-            if not second_order:
-                S[third, n, j] = S[third, n, j] + h * u3
+                bank_step(S, G, n, j, SF.X1, SF.X2, third, SF.K1, SF.GAIN_SCALE, f[n * nv + j], second_order,
+                          adaptive)
             if known:  # the next internal step's ABA sees τ minus the joint friction at the new x̂2
                 S[SF.TAU_NET, n, j] = S[SF.TAU, n, j] - joint_friction(S, n, j)
 

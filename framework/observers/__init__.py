@@ -1,5 +1,6 @@
 """Joint velocity observers: TOSM (the paper's), SOSM, Levant's differentiator, finite difference, true velocity."""
 
+from .adaptation import GainAdaptation
 from .finite_difference import FiniteDifferenceObserver
 from .levant import LevantDifferentiator
 from .observer import Estimate, Observer
@@ -12,6 +13,7 @@ __all__ = [
     "DISCRETISATIONS",
     "Estimate",
     "FiniteDifferenceObserver",
+    "GainAdaptation",
     "LevantDifferentiator",
     "Observer",
     "SlidingModeObserver",

@@ -28,6 +28,10 @@ between samples k → k+1, with the sample y_k and the torque τ_k held:
 ``substeps`` > 1 splits each sample interval into that many internal steps
 of h = dt / substeps with the sample and the torque held (one ABA call per
 internal step). Kernel: ``sliding_mode_step`` in framework/kernels/observers.py.
+
+With an ``adaptation`` (framework/observers/adaptation.py) the gains follow
+a bound L adapted on line, and the TOSM observer can run beside a
+model-free twin that takes over the joints where the model is too far off.
 """
 
 from __future__ import annotations
@@ -36,8 +40,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..exceptions import ConfigError
-from ..layout import DISCRETISATION_NAMES, GF, SF, State
+from ..layout import DISCRETISATION_NAMES, GF, SF, TOSM, State
 from ..model import RobotModel
+from .adaptation import GainAdaptation, balanced_gains
 from .observer import Observer
 
 DISCRETISATIONS = ("taylor", "euler", "semi-implicit")
@@ -65,6 +70,9 @@ class SlidingModeObserver(Observer):
     k2: np.ndarray
     k3: np.ndarray
 
+    #: Gain adaptation (None: fixed gains).
+    adaptation: GainAdaptation | None = None
+
     def __init__(self, model: RobotModel, discretisation: str = "taylor", substeps: int = 1):
         if discretisation not in DISCRETISATIONS:
             raise ConfigError(f'discretisation "{discretisation}" is not one of {list(DISCRETISATIONS)}')
@@ -84,3 +92,24 @@ class SlidingModeObserver(Observer):
         state.P[SF.OBSERVER_STEP, n] = control_period / self.substeps
         state.T[SF.K1, n], state.T[SF.K2, n] = self.k1, self.k2
         state.T[SF.K3, n] = getattr(self, "k3", 0.0)
+        state.T[SF.GAIN_SCALE, n] = 1.0
+        adaptation = self.adaptation
+        state.I[GF.ADAPTIVE, n] = adaptation is not None
+        if adaptation is None:
+            return
+        nv = self.model.nv
+        bound = np.broadcast_to(np.asarray(adaptation.bound, dtype=float), (nv,))
+        state.T[SF.ACCURACY, n] = adaptation.accuracy
+        state.P[SF.ADAPT_UP, n], state.P[SF.ADAPT_DOWN, n] = adaptation.rate_up, adaptation.rate_down
+        rows = [(SF.GAIN_SCALE, bound)]
+        twin = adaptation.twin_bound is not None and self.kind == TOSM
+        state.I[GF.TWIN, n] = twin
+        if twin:
+            assert adaptation.twin_bound is not None
+            twin_bound = np.broadcast_to(np.asarray(adaptation.twin_bound, dtype=float), (nv,))
+            state.T[SF.KF1, n], state.T[SF.KF2, n], state.T[SF.KF3, n] = balanced_gains(twin_bound)
+            rows.append((SF.GAIN_SCALE_F, twin_bound))
+        for row, size in rows:  # ρ, then its bounds, in the fields that follow it
+            low, high = adaptation.bound_min / size, adaptation.bound_max / size
+            state.T[row, n] = np.clip(adaptation.initial_fraction, low, high)
+            state.T[row + 1, n], state.T[row + 2, n] = low, high

@@ -1,0 +1,163 @@
+"""The observers' on-line adaptation: its kernels against their laws, and what it does on plants it was not told.
+
+The gain adaptation (L = ρ L₀, ρ driven by the output error against the
+sensor's accuracy) and the TOSM observer's model-free twin are stated in
+framework/observers/sliding_mode.py and docs/sensing.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from framework.config import from_dict
+from framework.control_loop import ControlLoop
+from framework.kernels import observers
+from framework.layout import GF, SF
+from framework.metrics import velocity_metrics
+from framework.plants import PinocchioPlant
+from framework.scenario import Scenario
+from framework.studies.check_defaults import realistic
+from framework.studies.track import config_for, with_overrides
+
+from .utils import state_for
+
+# -- kernels -------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("second_order", [False, True])
+def test_adapted_gains_follow_the_scale_and_the_scale_follows_its_law(paper_model, second_order):
+    state = state_for(paper_model)
+    T, P = state.T, state.P
+    h, up, down = 1e-3, 1000.0, 1.0
+    T[SF.K1, 0], T[SF.K2, 0], T[SF.K3, 0] = [2.0, 3.0], [20.0, 30.0], [50.0, 60.0]
+    T[SF.ACCURACY, 0] = 1e-4
+    T[SF.SCALE_MIN, 0], T[SF.SCALE_MAX, 0] = 1e-3, 1.5
+    P[SF.ADAPT_UP, 0], P[SF.ADAPT_DOWN, 0] = up, down
+    for rho, e1 in [(0.25, 1e-3), (0.25, 1e-6), (1.2, 1e-2), (1.1e-3, 0.0)]:
+        T[SF.GAIN_SCALE, 0] = rho
+        k1, k2, k3 = observers.adapted_gains(state.S, 0, 1, e1, h, second_order, SF.K1, SF.GAIN_SCALE)
+        if second_order:
+            expected = (3.0 * np.sqrt(rho), 30.0 * rho, 0.0)
+            discrete = observers.DISCRETE_ACCURACY * expected[1] * h * h
+        else:
+            expected = (3.0 * rho ** (1 / 3), 30.0 * rho ** (2 / 3), 60.0 * rho)
+            discrete = observers.DISCRETE_ACCURACY * expected[2] * h ** 3
+        np.testing.assert_allclose((k1, k2, k3), expected, rtol=1e-14)
+        grown = rho * (1 + h * up) if abs(e1) > 1e-4 + discrete else rho * (1 - h * down)
+        assert T[SF.GAIN_SCALE, 0, 1] == pytest.approx(min(max(grown, 1e-3), 1.5), rel=1e-14)
+
+
+def _twin_state(paper_model, scale_model, scale_free):
+    state = state_for(paper_model)
+    C, T, P, I, J = state.C, state.T, state.P, state.I, state.J
+    I[GF.OBSERVER, 0], I[GF.DISCRETISATION, 0], I[GF.ADAPTIVE, 0], I[GF.TWIN, 0] = 0, 1, 1, 1  # TOSM, taylor
+    P[SF.OBSERVER_STEP, 0] = 1e-3
+    C[SF.Y, 0], C[SF.X1, 0], T[SF.X2, 0], T[SF.Z, 0] = [0.1, 0.2], [0.1, 0.2], [0.5, -0.5], [1.0, 2.0]
+    for gains in (SF.K1, SF.KF1):
+        T[gains, 0], T[gains + 1, 0], T[gains + 2, 0] = 2.0, 2.12, 1.1
+    for scale, value in ((SF.GAIN_SCALE, scale_model), (SF.GAIN_SCALE_F, scale_free)):
+        T[scale, 0], T[scale + 1, 0], T[scale + 2, 0] = value, 0.0, 1e9
+    J[GF.MODEL_FREE, 0] = 0
+    return state
+
+
+def test_the_twin_gives_the_estimate_where_its_bound_is_below_half_the_models(paper_model):
+    f = np.array([3.0, -4.0])
+    state = _twin_state(paper_model, scale_model=100.0, scale_free=[10.0, 80.0])  # joint 0: 10 < 50; joint 1: no
+    observers.sliding_mode_step(*state.arrays, f)
+    C, T, J = state.C, state.T, state.J
+    assert list(J[GF.MODEL_FREE, 0]) == [1, 0]
+    assert T[SF.X2, 0, 0] == T[SF.XF2, 0, 0] and C[SF.X1, 0, 0] == C[SF.XF1, 0, 0]
+    assert T[SF.Z, 0, 0] == T[SF.XF3, 0, 0] - f[0]  # the twin's q̈ estimate minus the model's prediction
+    assert T[SF.X2, 0, 1] == T[SF.XM2, 0, 1] and T[SF.Z, 0, 1] == T[SF.ZM, 0, 1]
+    # Both banks started from the estimate as set (x̂2 = 0.5, ẑ = 1 on joint 0) and took one step each:
+    # the model's bank with f, the twin without (its q̈ estimate started at ẑ, so it misses f).
+    assert T[SF.XM2, 0, 0] == pytest.approx(0.5 + 1e-3 * (f[0] + 1.0), abs=1e-12)
+    assert T[SF.XF2, 0, 0] == pytest.approx(0.5 + 1e-3 * 1.0, abs=1e-12)
+    # Back to the model once its bound is below half the twin's.
+    T[SF.GAIN_SCALE, 0, 0], T[SF.GAIN_SCALE_F, 0, 0] = 1.0, 10.0
+    observers.sliding_mode_step(*state.arrays, f)
+    assert J[GF.MODEL_FREE, 0, 0] == 0 and T[SF.X2, 0, 0] == T[SF.XM2, 0, 0]
+
+
+# -- on a plant the controller's model does not describe --------------------------------------
+
+SPINNER = """<?xml version="1.0"?>
+<robot name="spinner">
+  <link name="base"/>
+  <joint name="spin" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="100" velocity="4"/></joint>
+  <link name="arm"><inertial><origin xyz="0 0 0"/><mass value="1"/>
+    <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.2"/></inertial></link>
+</robot>
+"""
+
+
+def _spinner_run(tmp_path, armature: float) -> tuple[ControlLoop, float]:
+    """CTC + TOSM (derived, adaptive gains) on the spinner, the plant with ``armature`` [kg·m²] the model
+    lacks, a 2¹⁶-count encoder with quarter-count noise at 1 kHz, 3 s: the loop and the velocity
+    estimate's RMS error over t ≥ 1 s."""
+    path = tmp_path / "spinner.urdf"
+    path.write_text(SPINNER)
+    zero = dict(viscous_friction=0.0, coulomb_friction=0.0, load_disturbance=0.0, payload_mass=0.0,
+                mass_mismatch=0.0, armature=armature)
+    config = from_dict({"robot": {"urdf": str(path)}, "uncertainty": zero,
+                        "simulation": {"duration": 3.0, "control_period": 1e-3, "plant_step": 1e-4},
+                        "sensor": {"counts_per_revolution": 2 ** 16, "noise": 2.4e-5}})
+    scenario = Scenario.from_config(config)
+    run = scenario.build("ctc", "tosm")
+    loop = ControlLoop(scenario.nominal_model, run.observer, run.controller, control_period=1e-3,
+                       trajectory=scenario.trajectory)
+    plant = PinocchioPlant(run.plant, control_period=1e-3, plant_step=1e-4, sensor=run.sensor)
+    plant.reset(run.initial_position, run.initial_velocity)
+    loop.reset(plant.measure())
+    measured = loop.state.C[SF.Y, 0].copy()
+    errors = []
+    for k in range(3000):
+        loop.step(measured)
+        if k >= 1000:
+            errors.append(loop.estimate.velocity[0] - plant.velocity[0])
+        plant.step(loop.torque)
+        measured = plant.measure()
+    return loop, float(np.sqrt(np.mean(np.square(errors))))
+
+
+def test_the_twin_takes_over_where_the_plants_rotor_inertia_dwarfs_the_models_link(tmp_path):
+    """Armature 20 × the link's inertia: the model predicts 21 × the acceleration a torque change gives,
+    and the model-free twin, which needs a bound on q⃛ only, gives the estimate. On the model's own plant
+    the TOSM observer keeps it. Either way the velocity estimate stays within 0.01 rad/s RMS."""
+    heavy, heavy_rms = _spinner_run(tmp_path, armature=4.0)
+    exact, exact_rms = _spinner_run(tmp_path, armature=0.0)
+    assert heavy.state.J[GF.MODEL_FREE, 0, 0] == 1
+    assert exact.state.J[GF.MODEL_FREE, 0, 0] == 0
+    assert heavy_rms < 0.01 and exact_rms < 0.01, (heavy_rms, exact_rms)
+
+
+# -- the targets on arms with what URDFs leave out (check-defaults --mismatch realistic) -------
+
+#: One serial 6-DOF arm, one 7-DOF arm, one with a continuous joint.
+ARMS = ("ur5", "panda", "double_pendulum_continuous")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot", ARMS)
+def test_velocity_targets_under_armature_damping_and_dry_friction(robot):
+    """Armature 0.1, damping 1, dry friction 1 on every joint, 1 kHz, 2¹⁶ counts with noise, 5 s: no run
+    diverges; the TOSM estimate's RMS error is ≤ 0.02 rad/s on every joint with both controllers and below
+    the finite difference's on the median joint; and the fixed gains (adaptive_gains off) do at least 2 ×
+    worse on the worst joint, so the adaptation is what meets the target."""
+    config = realistic(with_overrides(config_for(robot=robot), 5.0))
+    scenario = Scenario.from_config(config)
+    fixed = Scenario.from_config(dataclasses.replace(
+        config, observers=dataclasses.replace(config.observers, adaptive_gains=False)))
+    for controller in ("ctc", "proposed"):
+        logs = {o: scenario.run(controller, o) for o in ("tosm", "fd")}
+        assert not any(log.diverged for log in logs.values())
+        tosm, fd = (np.array(velocity_metrics(logs[o], 1.0)["rms"]) for o in ("tosm", "fd"))
+        assert np.all(tosm <= 0.02), (controller, tosm)
+        assert np.median(tosm) < np.median(fd), (controller, tosm, fd)
+        before = np.array(velocity_metrics(fixed.run(controller, "tosm"), 1.0)["rms"])
+        assert np.max(before) >= 2 * np.max(tosm), (controller, before, tosm)
