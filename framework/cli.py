@@ -166,13 +166,22 @@ def _check_defaults(args: argparse.Namespace) -> int:
     robots = args.robots.split(",") if args.robots else _known_robots()
     rows = check_defaults(robots, Path(args.out), duration=args.duration, workers=args.workers,
                           mismatch=args.mismatch)
-    table = [[r["robot"], len(r["joints"]), f"{max(r['ctc_rms']):.3g}", f"{r['worst_ratio']:.3f}",
-              f"{r['median_ratio']:.3f}", f"{r['worst_velocity_rms']['ctc']:.3g}",
-              f"{r['worst_velocity_rms']['proposed']:.3g}", "yes" if r["diverged"] else "no",
-              "yes" if r["worst_ratio"] <= 1 and not r["diverged"] else "NO"] for r in rows]
-    print(_format_table(["robot", "joints", "CTC rms, worst joint [rad]", "proposed/CTC, worst joint",
-                         "median joint", "velocity rms, worst [rad/s] CTC", "proposed", "diverged",
-                         "proposed ≤ CTC on every joint"], table))
+    realistic = args.mismatch == "realistic"
+    table = []
+    for r in rows:
+        row = [r["robot"], len(r["joints"]), f"{max(r['ctc_rms']):.3g}", f"{r['worst_ratio']:.3f}",
+               f"{r['median_ratio']:.3f}", f"{r['worst_velocity_rms']['ctc']:.3g}",
+               f"{r['worst_velocity_rms']['proposed']:.3g}"]
+        if realistic:  # the median joint's velocity error, TOSM / finite difference, per controller
+            row += [f"{r['median_velocity_rms'][c]:.3g} / {r['fd_median_velocity_rms'][c]:.3g}"
+                    for c in ("ctc", "proposed")]
+        table.append(row + ["yes" if r["diverged"] else "no",
+                            "yes" if r["worst_ratio"] <= 1 and not r["diverged"] else "NO"])
+    head = ["robot", "joints", "CTC rms, worst joint [rad]", "proposed/CTC, worst joint", "median joint",
+            "velocity rms, worst [rad/s] CTC", "proposed"]
+    if realistic:
+        head += ["median joint, TOSM / fd: CTC", "proposed"]
+    print(_format_table(head + ["diverged", "proposed ≤ CTC on every joint"], table))
     name = "check_defaults.json" if args.mismatch == "none" else f"check_defaults_{args.mismatch}.json"
     print(f"wrote {args.out}/{name}")
     return 3 if any(r["diverged"] for r in rows) else 0

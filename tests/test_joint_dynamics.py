@@ -113,3 +113,7 @@ def test_check_defaults_realistic_runs_the_arms_against_armature_damping_and_dry
     row = rows[0]
     assert len(row["ratio"]) == 6 and set(row["worst_velocity_rms"]) == {"ctc", "proposed"}
     assert all(np.isfinite(row["ctc_rms"])) and not row["diverged"]
+    for c in ("ctc", "proposed"):  # the finite-difference baseline beside the TOSM estimate, per joint
+        assert len(row["fd_velocity_rms"][c]) == 6
+        assert row["fd_median_velocity_rms"][c] == pytest.approx(np.median(row["fd_velocity_rms"][c]), rel=1e-12)
+        assert row["median_velocity_rms"][c] == pytest.approx(np.median(row["velocity_rms"][c]), rel=1e-12)

@@ -9,7 +9,8 @@ helps) goes to ``check_defaults.json``.
 real arm has (``REALISTIC``): armature 0.1 kg·m² (0.1 kg on prismatic joints),
 damping 1 N·m·s/rad and dry friction 1 N·m on every joint, at 1 kHz with a
 2¹⁶ count-per-turn encoder and quarter-count noise; each row then also has
-the worst joint's velocity-estimation error for both controllers.
+the worst joint's velocity-estimation error for both controllers, and the
+median joint's beside the finite-difference observer's (run as well).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from .runner import Job, run_jobs
 from .track import config_for, with_overrides
 
 MISMATCHES = ("none", "realistic")
+CONTROLLERS = ("ctc", "proposed")
 #: The realistic mismatch's plant terms and sensing (module docstring).
 REALISTIC = {"armature": 0.1, "damping": 1.0, "dry_friction": 1.0, "rate_hz": 1000.0, "counts": 2 ** 16}
 
@@ -49,7 +51,9 @@ def check_defaults(robots: Sequence[str], out: Path, duration: float = 5.0, work
     configs = {robot: with_overrides(config_for(robot=robot), duration) for robot in robots}
     if mismatch == "realistic":
         configs = {robot: realistic(config) for robot, config in configs.items()}
-    jobs = [Job(f"{robot}|{c}", config, c, "tosm") for robot, config in configs.items() for c in ("ctc", "proposed")]
+    jobs = [Job(f"{robot}|{c}", config, c, "tosm") for robot, config in configs.items() for c in CONTROLLERS]
+    if mismatch == "realistic":  # the finite difference, the baseline of the velocity estimate's target
+        jobs += [Job(f"{robot}|{c}|fd", config, c, "fd") for robot, config in configs.items() for c in CONTROLLERS]
     logs = run_jobs(jobs, workers=workers, show_progress=show_progress, description="check defaults")
     rows = []
     for robot, config in configs.items():
@@ -57,13 +61,18 @@ def check_defaults(robots: Sequence[str], out: Path, duration: float = 5.0, work
         ctc = np.array(tracking_metrics(logs[f"{robot}|ctc"], start)["rms"])
         proposed = np.array(tracking_metrics(logs[f"{robot}|proposed"], start)["rms"])
         ratio = proposed / ctc
-        velocity = {c: velocity_metrics(logs[f"{robot}|{c}"], start)["rms"] for c in ("ctc", "proposed")}
+        velocity = {c: velocity_metrics(logs[f"{robot}|{c}"], start)["rms"] for c in CONTROLLERS}
         rows.append({"robot": robot, "joints": list(logs[f"{robot}|ctc"].joint_names), "ctc_rms": ctc.tolist(),
                      "proposed_rms": proposed.tolist(), "ratio": ratio.tolist(),
                      "worst_ratio": float(np.nanmax(ratio)) if np.all(np.isfinite(ratio)) else math.inf,
                      "median_ratio": float(np.median(ratio)),
                      "velocity_rms": velocity, "worst_velocity_rms": {c: float(np.max(v)) for c, v in velocity.items()},
-                     "diverged": [label for label in (f"{robot}|ctc", f"{robot}|proposed") if logs[label].diverged]})
+                     "diverged": [label for label in logs if label.startswith(f"{robot}|") and logs[label].diverged]})
+        if mismatch == "realistic":
+            fd = {c: velocity_metrics(logs[f"{robot}|{c}|fd"], start)["rms"] for c in CONTROLLERS}
+            rows[-1]["fd_velocity_rms"] = fd
+            rows[-1]["median_velocity_rms"] = {c: float(np.median(v)) for c, v in velocity.items()}
+            rows[-1]["fd_median_velocity_rms"] = {c: float(np.median(v)) for c, v in fd.items()}
     out.mkdir(parents=True, exist_ok=True)
     name = "check_defaults.json" if mismatch == "none" else f"check_defaults_{mismatch}.json"
     (out / name).write_text(json.dumps({"mismatch": mismatch, "rows": rows} if mismatch != "none" else rows,
