@@ -52,13 +52,14 @@ SF = fields("Float", " ".join((
     "SUM0 SUM1 SUM2 SPAN0 SPAN1 SPAN2",  # ONN input ranges: a + b and b - a per input
     "KP KD GAMMA LIMIT",            # controller gains and the torque limit
     "K1 K2 K3 KF1 KF2 KF3",         # observer gains, in a row: its own and the model-free twin's
-    # gain adaptation, in rows: ρ (L = ρ L₀) and its bounds, for the observer and for its twin; sensor accuracy
-    "GAIN_SCALE SCALE_MIN SCALE_MAX GAIN_SCALE_F SCALE_MIN_F SCALE_MAX_F ACCURACY",
+    # gain adaptation, in rows: ρ (L = ρ L₀), its bounds and ρ when |e1| last rose past the accuracy, for the
+    # observer and for its twin; the sensor's accuracy
+    "GAIN_SCALE SCALE_MIN SCALE_MAX SCALE_BASE GAIN_SCALE_F SCALE_MIN_F SCALE_MAX_F SCALE_BASE_F ACCURACY",
     "RESOLUTION NOISE SPIKE",       # sensor
     "QUADRATIC SINE_AMPLITUDE SINE_FREQUENCY VISCOUS COULOMB LOAD_AMPLITUDE LOAD_PHASE DRY",  # uncertainty
     # scalars
     "PLANT_STEP CONTROL_PERIOD OBSERVER_STEP LEARNING FD_ALPHA SMOOTHING LOAD_FREQUENCY MODEL_SMOOTHING",
-    "STICTION_BAND ADAPT_UP ADAPT_DOWN",
+    "STICTION_BAND ADAPT_UP ADAPT_DOWN ADAPT_EPISODE",
     "STUCK_START STUCK_END SPIKE_TIME",
 )))
 

@@ -16,7 +16,7 @@ from framework.config import from_dict
 from framework.control_loop import ControlLoop
 from framework.kernels import observers
 from framework.layout import GF, SF
-from framework.metrics import velocity_metrics
+from framework.metrics import tracking_metrics, velocity_metrics
 from framework.plants import PinocchioPlant
 from framework.scenario import Scenario
 from framework.studies.check_defaults import realistic
@@ -35,9 +35,9 @@ def test_adapted_gains_follow_the_scale_and_the_scale_follows_its_law(paper_mode
     T[SF.K1, 0], T[SF.K2, 0], T[SF.K3, 0] = [2.0, 3.0], [20.0, 30.0], [50.0, 60.0]
     T[SF.ACCURACY, 0] = 1e-4
     T[SF.SCALE_MIN, 0], T[SF.SCALE_MAX, 0] = 1e-3, 1.5
-    P[SF.ADAPT_UP, 0], P[SF.ADAPT_DOWN, 0] = up, down
+    P[SF.ADAPT_UP, 0], P[SF.ADAPT_DOWN, 0], P[SF.ADAPT_EPISODE, 0] = up, down, 1e9
     for rho, e1 in [(0.25, 1e-3), (0.25, 1e-6), (1.2, 1e-2), (1.1e-3, 0.0)]:
-        T[SF.GAIN_SCALE, 0] = rho
+        T[SF.GAIN_SCALE, 0], T[SF.SCALE_BASE, 0] = rho, 0.0
         k1, k2, k3 = observers.adapted_gains(state.S, 0, 1, e1, h, second_order, SF.K1, SF.GAIN_SCALE)
         if second_order:
             expected = (3.0 * np.sqrt(rho), 30.0 * rho, 0.0)
@@ -50,6 +50,27 @@ def test_adapted_gains_follow_the_scale_and_the_scale_follows_its_law(paper_mode
         assert T[SF.GAIN_SCALE, 0, 1] == pytest.approx(min(max(grown, 1e-3), 1.5), rel=1e-14)
 
 
+def test_the_scale_grows_by_the_episode_factor_at_most_while_the_error_stays_high(paper_model):
+    """A frozen reading looks like a plant the observer cannot follow: within one excursion of |e1| above
+    the accuracy, ρ stops at ADAPT_EPISODE times where it started, or at 1 (L = L₀) if that is more; once
+    |e1| is back below, it decays and a new excursion may grow again."""
+    state = state_for(paper_model)
+    T, P = state.T, state.P
+    h = 1e-3
+    T[SF.K1, 0], T[SF.K2, 0], T[SF.K3, 0], T[SF.ACCURACY, 0] = 2.0, 2.12, 1.1, 1e-4
+    T[SF.SCALE_MIN, 0], T[SF.SCALE_MAX, 0] = 1e-6, 1e6
+    P[SF.ADAPT_UP, 0], P[SF.ADAPT_DOWN, 0], P[SF.ADAPT_EPISODE, 0] = 1000.0, 1.0, 30.0
+    for start, cap in ((0.1, 3.0), (0.01, 1.0)):  # 30 × the start, or L₀
+        T[SF.GAIN_SCALE, 0], T[SF.SCALE_BASE, 0] = start, 0.0
+        for _ in range(50):  # 50 ms above: without the cap ρ would grow 2⁵⁰-fold
+            observers.adapted_gains(state.S, 0, 0, 1.0, h, False, SF.K1, SF.GAIN_SCALE)
+        assert T[SF.GAIN_SCALE, 0, 0] == pytest.approx(cap, rel=1e-12) and T[SF.SCALE_BASE, 0, 0] == start
+    observers.adapted_gains(state.S, 0, 0, 0.0, h, False, SF.K1, SF.GAIN_SCALE)  # back below: the excursion ends
+    assert T[SF.SCALE_BASE, 0, 0] == 0.0 and T[SF.GAIN_SCALE, 0, 0] == pytest.approx(1 - h, rel=1e-12)
+    observers.adapted_gains(state.S, 0, 0, 1.0, h, False, SF.K1, SF.GAIN_SCALE)
+    assert T[SF.GAIN_SCALE, 0, 0] == pytest.approx((1 - h) * 2, rel=1e-12)
+
+
 def _twin_state(paper_model, scale_model, scale_free):
     state = state_for(paper_model)
     C, T, P, I, J = state.C, state.T, state.P, state.I, state.J
@@ -58,6 +79,7 @@ def _twin_state(paper_model, scale_model, scale_free):
     C[SF.Y, 0], C[SF.X1, 0], T[SF.X2, 0], T[SF.Z, 0] = [0.1, 0.2], [0.1, 0.2], [0.5, -0.5], [1.0, 2.0]
     for gains in (SF.K1, SF.KF1):
         T[gains, 0], T[gains + 1, 0], T[gains + 2, 0] = 2.0, 2.12, 1.1
+    P[SF.ADAPT_EPISODE, 0] = 1e9
     for scale, value in ((SF.GAIN_SCALE, scale_model), (SF.GAIN_SCALE_F, scale_free)):
         T[scale, 0], T[scale + 1, 0], T[scale + 2, 0] = value, 0.0, 1e9
     J[GF.MODEL_FREE, 0] = 0
@@ -161,3 +183,21 @@ def test_velocity_targets_under_armature_damping_and_dry_friction(robot):
         assert np.median(tosm) < np.median(fd), (controller, tosm, fd)
         before = np.array(velocity_metrics(fixed.run(controller, "tosm"), 1.0)["rms"])
         assert np.max(before) >= 2 * np.max(tosm), (controller, before, tosm)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("realistic_plant", [False, True])
+def test_a_frozen_reading_on_an_arm_with_adapted_gains(realistic_plant):
+    """A 50 ms freeze of the encoder at t = 2 s on ur5 (proposed controller, TOSM observer with adapted gains):
+    the gains rise while it lasts (it looks like a plant the observer cannot follow), but the run does not
+    diverge and the worst joint's tracking RMS stays within 1.5 × the fault-free run's (measured 1.22 × with
+    ideal sensing at 10 kHz, 1.30 × with the realistic plant at 1 kHz; docs/errors.md)."""
+    config = with_overrides(config_for(robot="ur5"), 5.0)
+    if realistic_plant:
+        config = realistic(config)
+    frozen = dataclasses.replace(config, sensor=dataclasses.replace(config.sensor, stuck_start=2.0,
+                                                                    stuck_duration=0.05))
+    clean = tracking_metrics(Scenario.from_config(config).run("proposed", "tosm"), 1.0)["rms"]
+    log = Scenario.from_config(frozen).run("proposed", "tosm")
+    assert not log.diverged
+    assert max(tracking_metrics(log, 1.0)["rms"]) <= 1.5 * max(clean)

@@ -63,8 +63,10 @@ def implicit_error(predicted, c, square_root):
 def adapted_gains(S, n, j, e1, h, second_order, gains, scale):
     """The gains of fields ``gains`` (K1, K2, K3 in a row) at the scale ρ = S[scale] (L = ρ L₀: k1 ρ^(1/3),
     k2 ρ^(2/3), k3 ρ; SOSM k1 ρ^(1/2), k2 ρ), then ρ's update: up at ADAPT_UP [1/s] while |e1| exceeds
-    what sliding leaves (the sensor's ACCURACY plus the discrete accuracy c L h³, c L h² for the SOSM), down
-    at ADAPT_DOWN otherwise, within [S[scale + 1], S[scale + 2]] (the bounds' fields follow ρ's)."""
+    what sliding leaves (the sensor's ACCURACY plus the discrete accuracy c L h³, c L h² for the SOSM), up to
+    ADAPT_EPISODE times the ρ at which it rose past that level (kept in S[scale + 3], 0 below it) or to 1
+    (L₀) if that is more, down at
+    ADAPT_DOWN otherwise, within [S[scale + 1], S[scale + 2]] (the bounds' fields follow ρ's)."""
     rho = S[scale, n, j]
     if second_order:
         root = np.sqrt(rho)
@@ -75,8 +77,11 @@ def adapted_gains(S, n, j, e1, h, second_order, gains, scale):
         k1, k2, k3 = S[gains, n, j] * root, S[gains + 1, n, j] * root * root, S[gains + 2, n, j] * rho
         discrete = DISCRETE_ACCURACY * k3 * h * h * h
     if abs(e1) > S[SF.ACCURACY, n, j] + discrete:
-        rho = rho * (1.0 + h * S[SF.ADAPT_UP, n, 0])
+        if S[scale + 3, n, j] == 0.0:  # the error has just risen past what sliding leaves
+            S[scale + 3, n, j] = rho
+        rho = min(rho * (1.0 + h * S[SF.ADAPT_UP, n, 0]), max(S[scale + 3, n, j] * S[SF.ADAPT_EPISODE, n, 0], 1.0))
     else:
+        S[scale + 3, n, j] = 0.0
         rho = rho * (1.0 - h * S[SF.ADAPT_DOWN, n, 0])
     S[scale, n, j] = min(max(rho, S[scale + 1, n, j]), S[scale + 2, n, j])
     return k1, k2, k3
@@ -175,7 +180,9 @@ def sliding_mode_step(S, G, f):
         third = SF.X3 if kind == LEVANT else SF.Z
         known = G[GF.JOINT_FRICTION, n, 0] != 0
         adaptive = G[GF.ADAPTIVE, n, 0] != 0
-        twin = G[GF.TWIN, n, 0] != 0
+        # A controller that feeds ẑ back (CTC + ẑ) would close a loop through the twin's ẑ = q̈̂ − f, f being
+        # the prediction for a torque formed from that ẑ: the twin is for observers whose ẑ is not fed back.
+        twin = G[GF.TWIN, n, 0] != 0 and G[GF.SUBTRACT_Z, n, 0] == 0
         for j in range(nv):
             if twin:
                 twin_step(S, G, n, j, f[n * nv + j])

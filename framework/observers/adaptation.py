@@ -11,7 +11,12 @@ So the gains follow L = ρ L₀, per joint:
     ρ ← ρ (1 − h r_down)  otherwise,                 L within [L_min, L_max]
 
 with a the sensor's accuracy (resolution + 6σ) and c L h³ the discrete
-accuracy (c L h² for the SOSM). At equilibrium the output error exceeds
+accuracy (c L h² for the SOSM). Within one excursion of |e1| above that
+level, ρ grows thirtyfold at most, or up to 1 (L = L₀) if that is more: a
+reading that freezes (a stuck encoder) looks like a plant the observer
+cannot follow, and without the cap L would climb to L_max and take seconds
+to come down; below L₀ the cap would leave the observer too slow to find
+the plant again when the reading resumes. At equilibrium the output error exceeds
 a + c L h³ on a fraction r_down / (r_up + r_down) of the steps (0.1 %), so L
 settles at the least that keeps the observer sliding, and the noise it
 passes on grows only as L^(1/3).
@@ -23,7 +28,9 @@ needs an L far above what a model-free differentiator needs, whose bound is
 on q⃛ alone. The TOSM observer then runs beside its model-free twin
 (Levant's differentiator, adapted the same way) and, per joint, the one
 whose L is the smaller by a factor two gives the estimate (x̂1, x̂2 and ẑ,
-the twin's being its q̈ estimate minus the model's prediction).
+the twin's being its q̈ estimate minus the model's prediction). A controller
+that feeds ẑ back (CTC + ẑ) would close a loop through that ẑ, so with it
+the TOSM observer runs alone.
 Kernels: ``adapted_gains``, ``twin_step`` in framework/kernels/observers.py.
 """
 
@@ -60,6 +67,7 @@ class GainAdaptation:
         rate_down: Decay rate of ρ [1/s].
         bound_min, bound_max: The range of L [rad/s³].
         initial_fraction: ρ at the start.
+        episode_growth: The factor ρ can grow by while |e1| stays above what sliding leaves (at least to 1).
     """
 
     bound: ArrayLike
@@ -70,3 +78,4 @@ class GainAdaptation:
     bound_min: float = 1.0
     bound_max: float = 1e7
     initial_fraction: float = 0.01
+    episode_growth: float = 30.0

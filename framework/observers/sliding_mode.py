@@ -101,6 +101,7 @@ class SlidingModeObserver(Observer):
         bound = np.broadcast_to(np.asarray(adaptation.bound, dtype=float), (nv,))
         state.T[SF.ACCURACY, n] = adaptation.accuracy
         state.P[SF.ADAPT_UP, n], state.P[SF.ADAPT_DOWN, n] = adaptation.rate_up, adaptation.rate_down
+        state.P[SF.ADAPT_EPISODE, n] = adaptation.episode_growth
         rows = [(SF.GAIN_SCALE, bound)]
         twin = adaptation.twin_bound is not None and self.kind == TOSM
         state.I[GF.TWIN, n] = twin
