@@ -28,6 +28,10 @@ def _positive(**meta: Any) -> dict[str, Any]:
     return {"positive": True, **meta}
 
 
+def _non_negative(**meta: Any) -> dict[str, Any]:
+    return {"non_negative": True, **meta}
+
+
 @dataclass(frozen=True)
 class RobotSection:
     """Which robot: a URDF file (relative to the config file) or an example-robot-data name."""
@@ -99,6 +103,7 @@ class OnnSection:
     basis: str = "tensor"  # diagonal (the paper's, eq. 13) | tensor | total-degree
     order: int = field(default=3, metadata=_positive())  # highest Chebyshev order n (paper: 10)
     learning_rate: float = field(default=4.0, metadata=_positive())  # η (paper: 0.5 with torque output)
+    leakage: float = field(default=5.0, metadata=_non_negative())  # σ in W' = η s Ψ − σ W [1/s] (paper: 0)
     sliding_gain: PerJoint = field(default=100.0, metadata=_positive())  # Γ [1/s] (docs/robots.md: the n-DOF defaults)
     error_range: float = field(default=1.0, metadata=_positive())  # e scaled from [−r, r] [rad]
     error_rate_range: float = field(default=1.0, metadata=_positive())  # ė from [−r, r] [rad/s]
@@ -261,6 +266,10 @@ def _build(cls: Any, table: Any, file: object, prefix: str, exclude: tuple[str, 
             numbers = converted if isinstance(converted, tuple) else (converted,)
             if not all(x > 0 for x in numbers):
                 raise ConfigError(f"must be positive, got {value!r}", file=file, key=key)
+        if fields[name].metadata.get("non_negative") and converted is not None:
+            numbers = converted if isinstance(converted, tuple) else (converted,)
+            if not all(x >= 0 for x in numbers):
+                raise ConfigError(f"must be ≥ 0, got {value!r}", file=file, key=key)
         values[name] = converted
     return cls(**values)
 

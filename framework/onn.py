@@ -13,8 +13,12 @@ the first kind, Ψ_i(X) = Π_k T_{α_ik}(x_k) (eq. 13), where the multi-index
 * ``total-degree``: every α with Σ α_k ≤ n — C(n + m, m) nodes.
 
 Each output column j is trained on its own (eq. 22–23):
-W_j' = η s_j Ψ with s = ė + Γ e, integrated with explicit Euler over the
-control period, the output taken with the weights before the update.
+W_j' = η s_j Ψ − σ W_j with s = ė + Γ e, integrated with explicit Euler
+over the control period, the output taken with the weights before the
+update. σ ≥ 0 is the leakage of Ioannou's σ-modification, an n-DOF
+extension (the paper has σ = 0): the weights forget with time constant
+1/σ, which keeps the learning from winding up while dry friction holds a
+joint still (docs/robots.md).
 T_i comes from the recursion T_{i+1} = 2x T_i − T_{i−1} (eq. 19).
 These classes hold the structure and the weights; the arithmetic is the
 kernel's (framework/kernels/onn.py).
@@ -92,6 +96,7 @@ class OrthogonalNeuralNetwork:
         input_upper: b per input.
         n_outputs: Number of outputs (joints).
         learning_rate: η [output units per (s · learning-error unit)].
+        leakage: σ [1/s].
     """
 
     def __init__(
@@ -101,12 +106,14 @@ class OrthogonalNeuralNetwork:
         input_upper: ArrayLike,
         n_outputs: int,
         learning_rate: float,
+        leakage: float = 0.0,
     ):
         self.basis = basis
         self.input_lower = np.asarray(input_lower, dtype=float)
         self.input_upper = np.asarray(input_upper, dtype=float)
         self.n_outputs = n_outputs
         self.learning_rate = float(learning_rate)
+        self.leakage = float(leakage)
         self.reset()
 
     def reset(self) -> None:
@@ -128,16 +135,18 @@ class PerJointNetworks:
         input_upper: b per input.
         n_joints: Number of joints (outputs).
         learning_rate: η.
+        leakage: σ [1/s].
     """
 
     def __init__(self, basis: ChebyshevBasis, input_lower: ArrayLike, input_upper: ArrayLike,
-                 n_joints: int, learning_rate: float):
+                 n_joints: int, learning_rate: float, leakage: float = 0.0):
         self.basis = basis
         self.inputs_per_joint = basis.indices.shape[1]
         self.input_lower = np.asarray(input_lower, dtype=float).reshape(n_joints, self.inputs_per_joint)
         self.input_upper = np.asarray(input_upper, dtype=float).reshape(n_joints, self.inputs_per_joint)
         self.n_outputs = n_joints
         self.learning_rate = float(learning_rate)
+        self.leakage = float(leakage)
         self.reset()
 
     def reset(self) -> None:

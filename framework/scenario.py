@@ -352,10 +352,10 @@ class Scenario:
         half_ranges = np.column_stack(columns).ravel()  # interleaved by joint, as the controller builds x
         if onn.structure == "single":
             basis = ChebyshevBasis(onn.basis, per_joint * nv, onn.order)
-            return OrthogonalNeuralNetwork(basis, -half_ranges, half_ranges, nv, onn.learning_rate)
+            return OrthogonalNeuralNetwork(basis, -half_ranges, half_ranges, nv, onn.learning_rate, onn.leakage)
         if onn.structure == "per-joint":
             return PerJointNetworks(ChebyshevBasis(onn.basis, per_joint, onn.order), -half_ranges, half_ranges,
-                                    nv, onn.learning_rate)
+                                    nv, onn.learning_rate, onn.leakage)
         raise ConfigError(f'structure "{onn.structure}" is not one of {list(STRUCTURES)}', file=path,
                           key="onn.structure")
 

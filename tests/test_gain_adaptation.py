@@ -190,8 +190,8 @@ def test_velocity_targets_under_armature_damping_and_dry_friction(robot):
 def test_a_frozen_reading_on_an_arm_with_adapted_gains(realistic_plant):
     """A 50 ms freeze of the encoder at t = 2 s on ur5 (proposed controller, TOSM observer with adapted gains):
     the gains rise while it lasts (it looks like a plant the observer cannot follow), but the run does not
-    diverge and the worst joint's tracking RMS stays within 1.5 × the fault-free run's (measured 1.22 × with
-    ideal sensing at 10 kHz, 1.30 × with the realistic plant at 1 kHz; docs/errors.md)."""
+    diverge and the worst joint's tracking RMS stays within 1.5 × the fault-free run's (measured 1.21 × with
+    ideal sensing at 10 kHz, 1.13 × with the realistic plant at 1 kHz; docs/errors.md)."""
     config = with_overrides(config_for(robot="ur5"), 5.0)
     if realistic_plant:
         config = realistic(config)

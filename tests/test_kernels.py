@@ -167,8 +167,10 @@ def test_finite_difference_step_equals_its_equations(paper_model):
 
 # -- ONN -----------------------------------------------------------------------------
 
+@pytest.mark.parametrize("leakage", [0.0, 5.0])
 @pytest.mark.parametrize("basis,structure", [("diagonal", SINGLE), ("total-degree", SINGLE), ("tensor", PER_JOINT)])
-def test_network_nodes_output_and_learning_equal_their_closed_forms(basis, structure):
+def test_network_nodes_output_and_learning_equal_their_closed_forms(basis, structure, leakage):
+    """Ψ, f = WᵀΨ and one Euler step of W' = η s Ψ − σ W (dt = 1 ms, η = 0.5, σ = 0 or 5 /s)."""
     rng = np.random.default_rng(5)
     nv, m, order = 2, 2, 4
     single = structure == SINGLE
@@ -176,6 +178,8 @@ def test_network_nodes_output_and_learning_equal_their_closed_forms(basis, struc
     state = state_for_size(nv)
     T, P, I = state.T, state.P, state.I
     I[GF.INPUTS, 0], I[GF.NETWORK, 0], P[SF.LEARNING, 0] = m, structure, 1e-3 * 0.5
+    P[SF.LEAK, 0] = 1e-3 * leakage
+    keep = 1.0 - 1e-3 * leakage
     x = rng.uniform(-1, 1, (nv, m))
     T[SF.UNIT0, 0], T[SF.UNIT1, 0] = x[:, 0], x[:, 1]
     T[SF.SLIDE, 0] = s = rng.normal(size=nv)
@@ -193,10 +197,10 @@ def test_network_nodes_output_and_learning_equal_their_closed_forms(basis, struc
     np.testing.assert_allclose(psi[0], expected_psi.T, rtol=0, atol=1e-12)
     if single:
         np.testing.assert_allclose(T[SF.OUT, 0], expected_psi[:, 0] @ W0, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(W[0], W0 + 5e-4 * np.outer(expected_psi[:, 0], s), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(W[0], keep * W0 + 5e-4 * np.outer(expected_psi[:, 0], s), rtol=0, atol=1e-14)
     else:
         np.testing.assert_allclose(T[SF.OUT, 0], np.sum(W0 * expected_psi.T, axis=1), rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(W[0], W0 + 5e-4 * s[:, None] * expected_psi.T, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(W[0], keep * W0 + 5e-4 * s[:, None] * expected_psi.T, rtol=0, atol=1e-14)
 
 
 def state_for_size(nv: int):

@@ -71,3 +71,4 @@ class OnnCompensatedController(Controller):
         state.I[GF.INPUTS, n], state.I[GF.ACCELERATION_OUTPUT, n] = m, self.output == "acceleration"
         state.I[GF.TENSOR, n] = network.basis.name == "tensor"  # the kernel's gather-free path
         state.P[SF.LEARNING, n] = control_period * network.learning_rate
+        state.P[SF.LEAK, n] = control_period * network.leakage

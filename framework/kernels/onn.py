@@ -51,7 +51,8 @@ def nodes(S, G, n, indices, table, psi):
 
 @kernel
 def output_and_learning(S, G, n, psi, W):
-    """f_ONN (S[OUT]) from the weights before the update, then W += dt η Ψ sᵀ (eq. 22-23).
+    """f_ONN (S[OUT]) from the weights before the update, then W ← (1 − dt σ) W + dt η Ψ sᵀ (eq. 22-23;
+    σ = S[LEAK] / dt, the leakage, 0 in the paper).
 
     Single network: W[n] is (nodes, nv), f_j = Σ_i Ψ_i W[i, j]. Per-joint networks: W[n] is (nv, nodes),
     f_j = Σ_i W[j, i] Ψ[j, i]. Sums run in node order.
@@ -66,8 +67,9 @@ def output_and_learning(S, G, n, psi, W):
                 total = total + weights[i] * nodes_j[i]
             S[SF.OUT, n, j] = total
             s = S[SF.SLIDE, n, j]
+            keep = 1.0 - S[SF.LEAK, n, 0]
             for i in range(weights.shape[0]):
-                weights[i] = weights[i] + rate * (s * nodes_j[i])
+                weights[i] = keep * weights[i] + rate * (s * nodes_j[i])
     else:
         single = ps[0]
         for j in range(nv):
@@ -75,8 +77,9 @@ def output_and_learning(S, G, n, psi, W):
             for i in range(1, w.shape[0]):
                 total = total + single[i] * w[i, j]
             S[SF.OUT, n, j] = total
+        keep = 1.0 - S[SF.LEAK, n, 0]
         for i in range(w.shape[0]):
             p = single[i]
             row = w[i]
             for j in range(nv):
-                row[j] = row[j] + rate * (p * S[SF.SLIDE, n, j])
+                row[j] = keep * row[j] + rate * (p * S[SF.SLIDE, n, j])
