@@ -186,6 +186,24 @@ def test_velocity_targets_under_armature_damping_and_dry_friction(robot):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("robot", ARMS)
+def test_the_proposed_controller_is_below_ctc_on_every_joint_that_moves(robot):
+    """The same plants: on every joint that moves under CTC (its velocity RMS over the metrics window above a
+    tenth of the reference's; a joint below is one that dry friction holds still under either controller,
+    docs/robots.md), the proposed controller's tracking RMS is at most CTC's."""
+    config = realistic(with_overrides(config_for(robot=robot), 5.0))
+    scenario = Scenario.from_config(config)
+    logs = {c: scenario.run(c, "tosm") for c in ("ctc", "proposed")}
+    ctc, proposed = (np.array(tracking_metrics(logs[c], 1.0)["rms"]) for c in ("ctc", "proposed"))
+    window = logs["ctc"].time >= 1.0
+    speed = np.sqrt(np.mean(logs["ctc"].velocity[window] ** 2, axis=0))
+    reference = scenario.trajectory.sample(logs["ctc"].time[window]).velocity
+    moving = speed > 0.1 * np.sqrt(np.mean(reference ** 2, axis=0))
+    assert np.any(moving)
+    assert np.all(proposed[moving] <= ctc[moving]), (ctc, proposed, speed)
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("realistic_plant", [False, True])
 def test_a_frozen_reading_on_an_arm_with_adapted_gains(realistic_plant):
     """A 50 ms freeze of the encoder at t = 2 s on ur5 (proposed controller, TOSM observer with adapted gains):
