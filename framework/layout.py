@@ -59,7 +59,9 @@ SF = fields("Float", " ".join((
     "QUADRATIC SINE_AMPLITUDE SINE_FREQUENCY VISCOUS COULOMB LOAD_AMPLITUDE LOAD_PHASE DRY",  # uncertainty
     # scalars
     "PLANT_STEP CONTROL_PERIOD OBSERVER_STEP LEARNING FD_ALPHA SMOOTHING LOAD_FREQUENCY MODEL_SMOOTHING",
-    "STICTION_BAND ADAPT_UP ADAPT_DOWN ADAPT_EPISODE LEAK",
+    "STICTION_BAND",
+    "ADAPT_UP ADAPT_DOWN ADAPT_EPISODE",  # observer gain adaptation: growth and decay rates, growth per excursion
+    "LEAK",                               # ONN: dt σ, the weights' leakage per tick
     "STUCK_START STUCK_END SPIKE_TIME",
 )))
 

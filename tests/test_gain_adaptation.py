@@ -22,7 +22,7 @@ from framework.scenario import Scenario
 from framework.studies.check_defaults import realistic
 from framework.studies.track import config_for, with_overrides
 
-from .utils import state_for
+from .utils import SPINNER, state_for
 
 # -- kernels -------------------------------------------------------------------------
 
@@ -106,17 +106,6 @@ def test_the_twin_gives_the_estimate_where_its_bound_is_below_half_the_models(pa
 
 
 # -- on a plant the controller's model does not describe --------------------------------------
-
-SPINNER = """<?xml version="1.0"?>
-<robot name="spinner">
-  <link name="base"/>
-  <joint name="spin" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
-    <limit lower="-3" upper="3" effort="100" velocity="4"/></joint>
-  <link name="arm"><inertial><origin xyz="0 0 0"/><mass value="1"/>
-    <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.2"/></inertial></link>
-</robot>
-"""
-
 
 def _spinner_run(tmp_path, armature: float) -> tuple[ControlLoop, float]:
     """CTC + TOSM (derived, adaptive gains) on the spinner, the plant with ``armature`` [kg·m²] the model

@@ -15,16 +15,8 @@ from framework.plants.mujoco import MujocoPlant
 from framework.scenario import Scenario
 from framework.uncertainty import DryFriction, Uncertainty, ViscousCoulombFriction
 
-#: One link spinning about the vertical axis: no gravity torque; inertia about the axis 0.2 kg·m².
-SPINNER = """<?xml version="1.0"?>
-<robot name="spinner">
-  <link name="base"/>
-  <joint name="spin" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
-    <limit lower="-100" upper="100" effort="10" velocity="100"/></joint>
-  <link name="arm"><inertial><origin xyz="0 0 0"/><mass value="1"/>
-    <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.2"/></inertial></link>
-</robot>
-"""
+from .utils import SPINNER
+
 INERTIA, ARMATURE, DAMPING, TORQUE = 0.2, 0.3, 0.4, 0.5
 
 

@@ -19,3 +19,15 @@ def state_for(model: RobotModel, size: int = 1) -> State:
 
 def max_abs(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(np.asarray(a) - np.asarray(b))))
+
+
+#: One link spinning about the vertical axis: no gravity torque; inertia about the axis 0.2 kg·m².
+SPINNER = """<?xml version="1.0"?>
+<robot name="spinner">
+  <link name="base"/>
+  <joint name="spin" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit lower="-100" upper="100" effort="10" velocity="100"/></joint>
+  <link name="arm"><inertial><origin xyz="0 0 0"/><mass value="1"/>
+    <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.2"/></inertial></link>
+</robot>
+"""
