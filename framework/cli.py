@@ -1,7 +1,7 @@
 """Command line: ``python -m framework <command>`` (also installed as ``framework``).
 
 Exit codes: 0 success, 2 bad input (file, config key, value, name),
-3 a run diverged, 1 any other framework error.
+3 a run diverged, 1 any other framework error, 130 interrupted (Ctrl-C).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from typing import Any
 
 from .exceptions import FrameworkError, InputError
 
-EPILOG = "exit codes: 0 success, 1 other framework error, 2 bad input, 3 a run diverged"
+EPILOG = "exit codes: 0 success, 1 other framework error, 2 bad input, 3 a run diverged, 130 interrupted (Ctrl-C)"
 
 
 def _format_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
