@@ -122,8 +122,12 @@ def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_confi
     results: dict[str, Any] = {}
 
     def run_here(job: Job, progress: Callable[[int], None]) -> None:
-        log = factory(job.config).run(job.controller, job.observer, progress=progress,
-                                      monitor=monitors.get(job.label), interruptible=True)
+        try:
+            log = factory(job.config).run(job.controller, job.observer, progress=progress,
+                                          monitor=monitors.get(job.label), interruptible=True)
+        except BaseException:
+            bar.close()  # an error message then starts on a line of its own, not on the bar's
+            raise
         results[job.label] = summarise(log) if summarise is not None else log
 
     def finished() -> dict[str, SimulationLog]:
@@ -174,6 +178,7 @@ def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_confi
             if error is None:
                 results[label] = future.result()
             elif not (stopped and isinstance(error, KeyboardInterrupt)):
+                bar.close()
                 raise error  # a run's own error (bad input, a bug): as if it had run here
     return finished()
 
