@@ -122,7 +122,7 @@ def _gamma_sweep(args: argparse.Namespace) -> int:
              for r in rows]
     print(_format_table(["Γ [1/s]", "controller", "rms joint1 [rad]", "rms joint2 [rad]", "ratio to CTC"],
                         table))
-    print(f"wrote {args.out}/gamma_sweep.json")
+    print(f"wrote {args.out}/gamma_sweep.json, and the study's own sweep.csv, sweep.json and sweep.png")
     return 0
 
 
@@ -437,7 +437,8 @@ def build_parser() -> argparse.ArgumentParser:
         "compare", help="observers × controllers at 1 and 10 kHz, ideal and quantised sensing", epilog=EPILOG,
         description="For each config: TOSM, SOSM, finite difference and true velocity feeding CTC, CTC + ẑ "
                     "and the proposed controller, at 1 kHz and 10 kHz, with ideal and quantised sensing; "
-                    "writes compare.json and one figure per robot.")
+                    "a config that gives its own TOSM gains is also run with them, as observer "
+                    "tosm-config-gains; writes compare.json and one figure per robot.")
     compare.add_argument("--config", action="append", required=True, help="robot config (repeat for several)")
     compare.add_argument("--duration", type=float, help="run length [s] (default: each config's)")
     _add_output_options(compare, "results/compare")
