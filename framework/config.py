@@ -262,12 +262,11 @@ def _build(cls: Any, table: Any, file: object, prefix: str, exclude: tuple[str, 
             values[name] = _build(hint, value, file, key + ".")
             continue
         converted = _coerce(value, hint, key, file)
-        if fields[name].metadata.get("positive") and converted is not None:
+        meta = fields[name].metadata
+        if (meta.get("positive") or meta.get("non_negative")) and converted is not None:
             numbers = converted if isinstance(converted, tuple) else (converted,)
-            if not all(x > 0 for x in numbers):
+            if meta.get("positive") and not all(x > 0 for x in numbers):
                 raise ConfigError(f"must be positive, got {value!r}", file=file, key=key)
-        if fields[name].metadata.get("non_negative") and converted is not None:
-            numbers = converted if isinstance(converted, tuple) else (converted,)
             if not all(x >= 0 for x in numbers):
                 raise ConfigError(f"must be ≥ 0, got {value!r}", file=file, key=key)
         values[name] = converted

@@ -66,9 +66,8 @@ PLANT_ENGINES = ("pinocchio", "mujoco")
 LEVANT_SAFETY = 3.0
 
 
-def tosm_gains_from_bound(bound: Any) -> tuple[Any, Any, Any]:
-    """Levant's balanced non-recursive gains for a bound L [rad/s³] (docs/paper.md)."""
-    return balanced_gains(bound)
+#: Levant's balanced non-recursive gains for a bound L [rad/s³] (docs/paper.md), for the TOSM observer.
+tosm_gains_from_bound = balanced_gains
 
 
 def sosm_gains_from_bound(bound: Any) -> tuple[Any, Any]:
@@ -257,19 +256,20 @@ class Scenario:
         """The observer called ``name`` (one of OBSERVERS), on the nominal model."""
         section, model = self.config.observers, self.nominal_model
         observer: SlidingModeObserver
-        given: tuple[Any, ...]
         if name == "tosm":
-            given = (section.tosm.k1, section.tosm.k2, section.tosm.k3)
+            given: tuple[Any, ...] = (section.tosm.k1, section.tosm.k2, section.tosm.k3)
+            derived = None in given
             k = self._gains(given, tosm_gains_from_bound, "tosm")
             observer = TosmObserver(model, k[0], k[1], k[2], discretisation=section.tosm.discretisation,
                                     substeps=section.tosm.substeps)
         elif name == "sosm":
             given = (section.sosm.k1, section.sosm.k2)
+            derived = None in given
             k = self._gains(given, sosm_gains_from_bound, "sosm")
             observer = SosmObserver(model, k[0], k[1], discretisation=section.sosm.discretisation,
                                     substeps=section.sosm.substeps)
         elif name == "levant":
-            given = (None,)
+            derived = True  # its gains always come from the motion bound
             k1, k2, k3 = tosm_gains_from_bound(self.motion_bound)
             observer = LevantDifferentiator(model, k1, k2, k3, discretisation=section.tosm.discretisation)
         elif name == "fd":
@@ -278,7 +278,7 @@ class Scenario:
             return TrueVelocity(plant)
         else:
             raise ConfigError(f'unknown observer "{name}"; valid observers are {list(OBSERVERS)}')
-        if section.adaptive_gains and None in given and section.uncertainty_bound is None:
+        if section.adaptive_gains and derived and section.uncertainty_bound is None:
             bound = self.motion_bound if name == "levant" else self.uncertainty_bound
             twin = self.motion_bound if name == "tosm" and section.model_free_twin else None
             observer.adaptation = GainAdaptation(bound, self.sensor().accuracy, twin)

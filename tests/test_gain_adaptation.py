@@ -155,15 +155,19 @@ ARMS = ("ur5", "panda", "double_pendulum_continuous")
 
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", ARMS)
-def test_velocity_targets_under_armature_damping_and_dry_friction(robot):
+def test_targets_under_armature_damping_and_dry_friction(robot):
     """Armature 0.1, damping 1, dry friction 1 on every joint, 1 kHz, 2¹⁶ counts with noise, 5 s: no run
     diverges; the TOSM estimate's RMS error is ≤ 0.02 rad/s on every joint with both controllers and below
-    the finite difference's on the median joint; and the fixed gains (adaptive_gains off) do at least 2 ×
-    worse on the worst joint, so the adaptation is what meets the target."""
+    the finite difference's on the median joint; the fixed gains (adaptive_gains off) do at least 2 × worse
+    on the worst joint, so the adaptation is what meets the target; and on every joint that moves under CTC
+    (its velocity RMS over the metrics window above a tenth of the reference's; a joint below is one that
+    dry friction holds still under either controller, docs/robots.md), the proposed controller's tracking
+    RMS is at most CTC's."""
     config = realistic(with_overrides(config_for(robot=robot), 5.0))
     scenario = Scenario.from_config(config)
     fixed = Scenario.from_config(dataclasses.replace(
         config, observers=dataclasses.replace(config.observers, adaptive_gains=False)))
+    tracked = {}
     for controller in ("ctc", "proposed"):
         logs = {o: scenario.run(controller, o) for o in ("tosm", "fd")}
         assert not any(log.diverged for log in logs.values())
@@ -172,21 +176,11 @@ def test_velocity_targets_under_armature_damping_and_dry_friction(robot):
         assert np.median(tosm) < np.median(fd), (controller, tosm, fd)
         before = np.array(velocity_metrics(fixed.run(controller, "tosm"), 1.0)["rms"])
         assert np.max(before) >= 2 * np.max(tosm), (controller, before, tosm)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("robot", ARMS)
-def test_the_proposed_controller_is_below_ctc_on_every_joint_that_moves(robot):
-    """The same plants: on every joint that moves under CTC (its velocity RMS over the metrics window above a
-    tenth of the reference's; a joint below is one that dry friction holds still under either controller,
-    docs/robots.md), the proposed controller's tracking RMS is at most CTC's."""
-    config = realistic(with_overrides(config_for(robot=robot), 5.0))
-    scenario = Scenario.from_config(config)
-    logs = {c: scenario.run(c, "tosm") for c in ("ctc", "proposed")}
-    ctc, proposed = (np.array(tracking_metrics(logs[c], 1.0)["rms"]) for c in ("ctc", "proposed"))
-    window = logs["ctc"].time >= 1.0
-    speed = np.sqrt(np.mean(logs["ctc"].velocity[window] ** 2, axis=0))
-    reference = scenario.trajectory.sample(logs["ctc"].time[window]).velocity
+        tracked[controller] = logs["tosm"]
+    ctc, proposed = (np.array(tracking_metrics(tracked[c], 1.0)["rms"]) for c in ("ctc", "proposed"))
+    window = tracked["ctc"].time >= 1.0
+    speed = np.sqrt(np.mean(tracked["ctc"].velocity[window] ** 2, axis=0))
+    reference = scenario.trajectory.sample(tracked["ctc"].time[window]).velocity
     moving = speed > 0.1 * np.sqrt(np.mean(reference ** 2, axis=0))
     assert np.any(moving)
     assert np.all(proposed[moving] <= ctc[moving]), (ctc, proposed, speed)

@@ -145,13 +145,6 @@ def twin_step(S, G, n, j, f):
     """The TOSM observer and its model-free twin (Levant's differentiator) on joint j, each with its own
     adapted gains; the one whose bound L is the smaller gives the estimate (X1, X2 and ẑ, which for the
     twin is its q̈ estimate minus f), switching when the other's L is below half its own."""
-    if G[GF.TWIN_READY, n, 0] == 0:  # first step after a reset: both start from the estimate as set
-        for i in range(G.shape[2]):
-            copy_joint(G, n, i, S[SF.X1, n], S[SF.XM1, n])
-            copy_joint(G, n, i, S[SF.X1, n], S[SF.XF1, n])
-            S[SF.XM2, n, i] = S[SF.XF2, n, i] = S[SF.X2, n, i]
-            S[SF.ZM, n, i], S[SF.XF3, n, i] = S[SF.Z, n, i], S[SF.Z, n, i]
-        G[GF.TWIN_READY, n, 0] = 1
     bank_step(S, G, n, j, SF.XM1, SF.XM2, SF.ZM, SF.K1, SF.GAIN_SCALE, f, False, True)
     bank_step(S, G, n, j, SF.XF1, SF.XF2, SF.XF3, SF.KF1, SF.GAIN_SCALE_F, 0.0, False, True)
     bound_model = S[SF.K3, n, j] * S[SF.GAIN_SCALE, n, j]
@@ -183,6 +176,13 @@ def sliding_mode_step(S, G, f):
         # A controller that feeds ẑ back (CTC + ẑ) would close a loop through the twin's ẑ = q̈̂ − f, f being
         # the prediction for a torque formed from that ẑ: the twin is for observers whose ẑ is not fed back.
         twin = G[GF.TWIN, n, 0] != 0 and G[GF.SUBTRACT_Z, n, 0] == 0
+        if twin and G[GF.TWIN_READY, n, 0] == 0:  # first step after a reset: both start from the estimate as set
+            for j in range(nv):
+                copy_joint(G, n, j, S[SF.X1, n], S[SF.XM1, n])
+                copy_joint(G, n, j, S[SF.X1, n], S[SF.XF1, n])
+                S[SF.XM2, n, j] = S[SF.XF2, n, j] = S[SF.X2, n, j]
+                S[SF.ZM, n, j] = S[SF.XF3, n, j] = S[SF.Z, n, j]
+            G[GF.TWIN_READY, n, 0] = 1
         for j in range(nv):
             if twin:
                 twin_step(S, G, n, j, f[n * nv + j])

@@ -59,6 +59,7 @@ def output_and_learning(S, G, n, psi, W):
     """
     nv, rate = G.shape[2], S[SF.LEARNING, n, 0]
     ps, w = psi[n], W[n]
+    keep = 1.0 - S[SF.LEAK, n, 0]
     if G[GF.NETWORK, n, 0] == PER_JOINT:
         for j in range(nv):
             weights, nodes_j = w[j], ps[j]
@@ -67,7 +68,6 @@ def output_and_learning(S, G, n, psi, W):
                 total = total + weights[i] * nodes_j[i]
             S[SF.OUT, n, j] = total
             s = S[SF.SLIDE, n, j]
-            keep = 1.0 - S[SF.LEAK, n, 0]
             for i in range(weights.shape[0]):
                 weights[i] = keep * weights[i] + rate * (s * nodes_j[i])
     else:
@@ -77,7 +77,6 @@ def output_and_learning(S, G, n, psi, W):
             for i in range(1, w.shape[0]):
                 total = total + single[i] * w[i, j]
             S[SF.OUT, n, j] = total
-        keep = 1.0 - S[SF.LEAK, n, 0]
         for i in range(w.shape[0]):
             p = single[i]
             row = w[i]

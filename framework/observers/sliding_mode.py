@@ -92,22 +92,19 @@ class SlidingModeObserver(Observer):
         state.P[SF.OBSERVER_STEP, n] = control_period / self.substeps
         state.T[SF.K1, n], state.T[SF.K2, n] = self.k1, self.k2
         state.T[SF.K3, n] = getattr(self, "k3", 0.0)
-        state.T[SF.GAIN_SCALE, n] = 1.0
         adaptation = self.adaptation
         state.I[GF.ADAPTIVE, n] = adaptation is not None
         if adaptation is None:
             return
         nv = self.model.nv
-        bound = np.broadcast_to(np.asarray(adaptation.bound, dtype=float), (nv,))
         state.T[SF.ACCURACY, n] = adaptation.accuracy
         state.P[SF.ADAPT_UP, n], state.P[SF.ADAPT_DOWN, n] = adaptation.rate_up, adaptation.rate_down
         state.P[SF.ADAPT_EPISODE, n] = adaptation.episode_growth
-        rows = [(SF.GAIN_SCALE, bound)]
-        twin = adaptation.twin_bound is not None and self.kind == TOSM
-        state.I[GF.TWIN, n] = twin
-        if twin:
-            assert adaptation.twin_bound is not None
-            twin_bound = np.broadcast_to(np.asarray(adaptation.twin_bound, dtype=float), (nv,))
+        rows = [(SF.GAIN_SCALE, np.broadcast_to(np.asarray(adaptation.bound, dtype=float), (nv,)))]
+        twin_bound = adaptation.twin_bound if self.kind == TOSM else None  # the twin is the TOSM observer's
+        state.I[GF.TWIN, n] = twin_bound is not None
+        if twin_bound is not None:
+            twin_bound = np.broadcast_to(np.asarray(twin_bound, dtype=float), (nv,))
             state.T[SF.KF1, n], state.T[SF.KF2, n], state.T[SF.KF3, n] = balanced_gains(twin_bound)
             rows.append((SF.GAIN_SCALE_F, twin_bound))
         for row, size in rows:  # ρ, then its bounds, in the fields that follow it
