@@ -15,11 +15,14 @@ Measures, in this one process, with time.perf_counter:
      Pinocchio calls. Both are timed in interleaved rounds (each round
      times each once), so that a slow spell of a shared machine falls on
      both alike;
+   * *unfused*: the same run with the tick unfused (``Simulation.run(fused=False)``: the loop as
+     framework/simulation.py writes it, the reference the fused tick equals bit for bit), to show what the
+     fused kernels save;
 2. the wall time of ``framework.studies.reproduce.reproduce`` (the four
    20 s runs; 2 s runs with --quick), with the kernels already compiled,
    and the one-off compilation of the kernels with an empty numba cache
    (in a subprocess, which a first run after installing pays once);
-3. batches of the proposed controller (``simulate_batch``: one
+3. batches of the proposed controller (``framework.simulation.simulate``: one
    ``pin.abaInParallel`` / ``rneaInParallel`` per call of the tick) against
    those parallel calls alone on the same batch of states, per scenario and
    tick, with 1 thread and with every CPU: with the TOSM observer and the
@@ -29,7 +32,9 @@ Measures, in this one process, with time.perf_counter:
    against its own Pinocchio calls, one ABA (the observer's) and one RNEA, in interleaved rounds;
 5. a 64-scenario ur5 study (the proposed controller, 1 s each, batches of 16) on a Dask ``local:2``
    cluster against the same study in this process on one core, and on ``local:1`` against in process
-   (the Dask path's overhead per scenario); the clusters are started before the timing.
+   (the Dask path's overhead per scenario); the clusters are started before the timing;
+6. a ur5 study on the MuJoCo plant, per run, against the same scenarios run one at a time as ``track``
+   runs them (``Scenario.run``), in interleaved rounds.
 
 Every figure is the minimum over repeats (the least disturbed by other
 processes, which is what the code costs); medians are in the JSON too.
@@ -57,9 +62,9 @@ import pinocchio as pin
 
 from framework.config import load_config
 from framework.scenario import Scenario
-from framework.simulation import simulate_batch, substeps_per_tick, tick_count
+from framework.simulation import run_scenario, simulate, substeps_per_tick, tick_count
 from framework.studies.reproduce import reproduce
-from framework.studies.sweep import draw, scenarios_for
+from framework.studies.sweep import monte_carlo_study
 
 ROBOTS = Path(__file__).resolve().parents[1] / "robots"
 ROBOT_NAMES = ("paper_2dof", "ur5", "panda")
@@ -131,7 +136,7 @@ def bare_tick(scenario: Scenario, states: dict, rounds: int) -> float:
 
 def representative_states(scenario: Scenario, count: int = 64) -> dict:
     """States of a short proposed/TOSM run, every few ticks (q, q̇, τ, samples, estimates, q_d, a)."""
-    log = scenario.run("proposed", "tosm")
+    log = run_scenario(scenario, "proposed", "tosm")
     rows = np.linspace(0, len(log.time) - 1, count).astype(int)
     a = np.gradient(log.velocity, log.time, axis=0)
     return {"q": log.position[rows], "v": log.velocity[rows], "tau": log.torque[rows],
@@ -139,28 +144,44 @@ def representative_states(scenario: Scenario, count: int = 64) -> dict:
 
 
 def single_step(name: str, quick: bool) -> dict:
-    """Bare calls and the full tick, measured in interleaved rounds; each figure the minimum (and median)."""
+    """Bare calls, the full tick and the same tick unfused, measured in interleaved rounds; each figure the
+    minimum (and median)."""
+    from framework.simulation import Simulation
+
     duration = 1.0  # [s] of the timed full runs (10001 ticks at 10 kHz: the run's setup is about 1 % of it)
     scenario = Scenario.from_config(config_of(name, duration))
     states = representative_states(Scenario(config_of(name, 0.05), scenario.true_model, scenario.nominal_model))
     bare_rounds, rounds = (20, 4) if quick else (60, 12)
-    ticks = tick_count(duration, scenario.config.simulation.control_period)
-    scenario.run("proposed", "tosm")  # warm up (and compile)
+    sim = scenario.config.simulation
+    ticks = tick_count(duration, sim.control_period)
+    run_scenario(scenario, "proposed", "tosm")  # warm up (and compile)
 
     def full() -> float:
         start = time.perf_counter()
-        scenario.run("proposed", "tosm")
+        run_scenario(scenario, "proposed", "tosm")
         return (time.perf_counter() - start) / ticks
 
-    measured: dict[str, list[float]] = {"bare": [], "full": []}
+    def unfused() -> float:
+        simulation = Simulation([scenario.build("proposed", "tosm")], scenario.trajectory, duration=duration,
+                                control_period=sim.control_period, plant_step=sim.plant_step)
+        start = time.perf_counter()
+        simulation.run(fused=False)
+        return (time.perf_counter() - start) / ticks
+
+    unfused()  # warm up its kernels
+    measured: dict[str, list[float]] = {"bare": [], "full": [], "unfused": []}
     for _ in range(rounds):
         measured["bare"].append(bare_tick(scenario, states, bare_rounds))
         measured["full"].append(full())
-    (bare, bare_median), (tick, tick_median) = ((min(v), statistics.median(v)) for v in measured.values())
+        measured["unfused"].append(unfused())
+    (bare, bare_median), (tick, tick_median), (loose, loose_median) = (
+        (min(v), statistics.median(v)) for v in measured.values())
     onn = scenario.config.onn
     return {"bare_us": 1e6 * bare, "bare_us_median": 1e6 * bare_median,
             "full_us": 1e6 * tick, "full_us_median": 1e6 * tick_median,
+            "unfused_us": 1e6 * loose, "unfused_us_median": 1e6 * loose_median,
             "full_to_bare_ratio": tick / bare, "full_to_bare_ratio_median": tick_median / bare_median,
+            "unfused_to_bare_ratio": loose / bare,
             "ticks_timed": ticks, "rounds": rounds, "onn": f"{onn.structure}/{onn.output}/{onn.basis}{onn.order}"}
 
 
@@ -200,11 +221,11 @@ def _build_runs(scenarios: list, observer: str) -> list:
 
 
 def _time_batch_run(runs, trajectory, sim, threads: int, count: int) -> float:
-    """Seconds per scenario and tick of one simulate_batch of ``runs()``."""
+    """Seconds per scenario and tick of one batch of ``runs()``."""
     batch_runs = runs()
     start = time.perf_counter()
-    simulate_batch(batch_runs, trajectory, duration=sim.duration, control_period=sim.control_period,
-                   plant_step=sim.plant_step, threads=threads)
+    simulate(batch_runs, trajectory, duration=sim.duration, control_period=sim.control_period,
+             plant_step=sim.plant_step, threads=threads)
     return (time.perf_counter() - start) / count
 
 
@@ -227,7 +248,8 @@ def batch(name: str, size: int, quick: bool) -> dict:
     for variant, (observer, sections) in BATCH_VARIANTS.items():
         config = config_of(name, duration, sections)
         base = Scenario.from_config(config)
-        scenarios = scenarios_for(base, draw(size, 0, base.true_model.dof_kinds))
+        study = monte_carlo_study(config, size, 0)  # the Monte-Carlo sweep's draws, on the base's models
+        scenarios = [Scenario(study.config(i), base.true_model, base.nominal_model) for i in range(size)]
         sim = config.simulation
         ticks = tick_count(duration, sim.control_period)
         model = base.true_model
@@ -348,6 +370,53 @@ def studies(quick: bool) -> dict:
     return results
 
 
+MUJOCO_STUDY = """
+[sweep]
+base = "{base}"
+controllers = ["proposed"]
+observers = ["tosm"]
+n = {n}
+seed = 0
+batch_size = {n}
+
+[sweep.draw]
+"uncertainty.payload_mass" = {{uniform = [0, 2]}}
+"""
+
+
+def mujoco_study(quick: bool) -> dict:
+    """A study on the MuJoCo plant (in process, one batch) against the same scenarios run one by one on MuJoCo
+    as ``track`` runs them, per run: a study must cost no more per run than the command that runs one."""
+    from framework.studies.parameter_sweep import run_study
+    from framework.studies.study import load_study
+
+    n, duration = (4, 0.2) if quick else (8, 0.5)
+    with tempfile.TemporaryDirectory() as folder:
+        folder_path = Path(folder)
+        base = (ROBOTS / "ur5.toml").read_text().replace("duration = 10.0", f"duration = {duration}")
+        (folder_path / "ur5.toml").write_text(base + '\n[plant]\nengine = "mujoco"\n')
+        path = folder_path / "study.toml"
+        path.write_text(MUJOCO_STUDY.format(base="ur5.toml", n=n))
+        study = load_study(path)
+
+        def in_study(out: str) -> float:
+            start = time.perf_counter()
+            run_study(path, folder_path / out, show_progress=False)
+            return (time.perf_counter() - start) / n
+
+        def one_by_one() -> float:
+            start = time.perf_counter()
+            for i in range(n):
+                run_scenario(Scenario.from_config(study.config(i)), "proposed", "tosm")
+            return (time.perf_counter() - start) / n
+
+        in_study("warm")
+        rounds = [(in_study(f"r{r}"), one_by_one()) for r in range(1 if quick else 2)]
+    per_run, alone = min(r[0] for r in rounds), min(r[1] for r in rounds)
+    return {"scenarios": n, "run_length_s": duration, "study_s_per_run": per_run, "track_s_per_run": alone,
+            "study_to_track_per_run_ratio": per_run / alone}
+
+
 # -- report ---------------------------------------------------------------------------
 
 def table(report: dict) -> str:
@@ -357,10 +426,12 @@ def table(report: dict) -> str:
              "all figures: minimum over repeats",
              "",
              "1. one closed-loop tick (proposed controller, TOSM observer) [µs]",
-             f"{'robot':<12}{'bare':>8}{'full':>8}{'full/bare':>11}"]
+             f"{'robot':<12}{'bare':>8}{'full':>8}{'full/bare':>11}{'unfused':>9}{'unfused/bare':>14}"]
     for name, row in report["single_step"].items():
-        lines.append(f"{name:<12}{row['bare_us']:>8.2f}{row['full_us']:>8.2f}{row['full_to_bare_ratio']:>11.2f}")
-    lines.append(f"   (target ≤ {TARGET_STEP_RATIO:g}; bare = the tick's ABA and RNEA calls alone)")
+        lines.append(f"{name:<12}{row['bare_us']:>8.2f}{row['full_us']:>8.2f}{row['full_to_bare_ratio']:>11.2f}"
+                     f"{row['unfused_us']:>9.2f}{row['unfused_to_bare_ratio']:>14.2f}")
+    lines.append(f"   (target ≤ {TARGET_STEP_RATIO:g}; bare = the tick's ABA and RNEA calls alone; unfused = the same "
+                 "tick, the loop as simulation.py writes it)")
     rep = report["reproduction"]
     lines += ["", f"2. paper reproduction (4 runs of {rep['run_length_s']:g} s"
                   f"{', SHORTENED by --quick' if rep['shortened'] else ''}, {rep['workers']} workers): "
@@ -384,6 +455,10 @@ def table(report: dict) -> str:
                   f"{st['in_process_s']:.1f} s, Dask local:1 {st['local_1_s']:.1f} s, local:2 {st['local_2_s']:.1f} s",
               f"   local:2 speed-up over in process {st['local_2_speedup_ratio']:.2f} (target ≥ 1.7); "
               f"local:1 / in process {st['local_1_to_in_process_ratio']:.2f} (target ≤ 1.1)"]
+    mj = report["mujoco_study"]
+    lines += ["", f"6. a {mj['scenarios']}-scenario ur5 study on the MuJoCo plant ({mj['run_length_s']:g} s runs), "
+                  f"per run: in the study {mj['study_s_per_run']:.2f} s, alone as track runs it "
+                  f"{mj['track_s_per_run']:.2f} s, ratio {mj['study_to_track_per_run_ratio']:.2f} (target ≤ 1)"]
     return "\n".join(lines)
 
 
@@ -402,6 +477,7 @@ def main(argv: list[str] | None = None) -> int:
     for name in ROBOT_NAMES:
         report["control_loop"][name] = control_loop(name, args.quick)
     report["studies"] = studies(args.quick)
+    report["mujoco_study"] = mujoco_study(args.quick)
     report["reproduction"] = reproduction(args.quick)
     print(table(report))
     if args.json:

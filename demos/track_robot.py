@@ -16,6 +16,7 @@ import numpy as np
 from framework.exceptions import FrameworkError
 from framework.metrics import tracking_metrics
 from framework.scenario import Scenario
+from framework.simulation import run_scenario
 from framework.studies.track import config_for
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -34,7 +35,7 @@ print(f"{config.name}: {scenario.true_model.nv} joints {list(scenario.true_model
 
 rms = {}
 for controller in ("ctc", "proposed"):
-    log = scenario.run(controller, "tosm")  # the observer sees positions only
+    log = run_scenario(scenario, controller, "tosm")  # the observer sees positions only
     if log.diverged:
         raise SystemExit(f"{controller}: {log.diverged}")
     rms[controller] = np.array(tracking_metrics(log, config.simulation.metrics_start)["rms"])

@@ -14,6 +14,7 @@ import sys
 from framework.config import load_config
 from framework.metrics import tracking_metrics
 from framework.scenario import Scenario
+from framework.simulation import run_scenario
 from framework.studies.reproduce import PAPER_CONFIG
 from framework.studies.track import config_for
 from framework.viz import ViewerSession
@@ -34,6 +35,6 @@ with ViewerSession(scenario.true_model, realtime_factor=args.realtime_factor, ht
                    title=f"{config.name}: proposed + TOSM") as session:
     if sys.stdin.isatty():
         input("open the URL above, then press Enter to start ")
-    log = scenario.run("proposed", "tosm", monitor=session.monitor)
+    log = run_scenario(scenario, "proposed", "tosm", monitor=session.monitor)
 
 print("tracking RMS [rad]:", tracking_metrics(log, min(1.0, args.duration / 2))["rms"])

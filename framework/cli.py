@@ -13,7 +13,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from .controllers import CONTROLLERS
 from .exceptions import FrameworkError, InputError
+from .observers import OBSERVERS
+from .plants import PLANTS
 
 EPILOG = "exit codes: 0 success, 1 other framework error, 2 bad input, 3 a run diverged, 130 interrupted (Ctrl-C)"
 
@@ -39,6 +42,11 @@ def _exit_code(metrics: dict, out: str) -> int:
     return 3 if metrics["diverged"] else 0
 
 
+def _choices(registry: dict) -> str:
+    """A registry's names with what each is, for a help text."""
+    return "; ".join(f"{name} ({cls.summary})" for name, cls in registry.items())
+
+
 def _add_series_option(parser: argparse.ArgumentParser) -> None:
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--every-tick", dest="series", action="store_const", const="every-tick", default="decimated",
@@ -51,7 +59,7 @@ def _add_series_option(parser: argparse.ArgumentParser) -> None:
 def _kernels_ready() -> None:
     """Say once, on the first run after installing, that the kernels are being compiled (the progress bar
     would sit at 0 % meanwhile), and compile them."""
-    from .kernels.warm_up import compiled, warm_up
+    from .warm_up import compiled, warm_up
 
     if not compiled():
         print("compiling the simulation kernels (once after installing, about 10 s)...", file=sys.stderr,
@@ -165,7 +173,7 @@ def _check_defaults(args: argparse.Namespace) -> int:
 
     robots = args.robots.split(",") if args.robots else _known_robots()
     rows = check_defaults(robots, Path(args.out), duration=args.duration, workers=args.workers,
-                          mismatch=args.mismatch)
+                          mismatch=args.mismatch, plant=(args.plant, args.plant_model, args.joint_map))
     realistic = args.mismatch == "realistic"
     table = []
     for r in rows:
@@ -199,12 +207,7 @@ def _is_study(path: str | None) -> bool:
         return False
 
 
-def _study(args: argparse.Namespace) -> int:
-    from .studies.parameter_sweep import run_study
-
-    _kernels_ready()
-    meta = run_study(Path(args.config) if args.config else None, Path(args.resume or args.out),
-                     scheduler=args.scheduler, resume=args.resume is not None)
+def _print_study(meta: dict, out: str) -> int:
     rows = [[", ".join(f"{k}={v:g}" for k, v in row["grid"].items()) or "all", row["ratio"], row["scenarios"]]
             + [f"{m:.3g} [{lo:.3g}, {hi:.3g}]" for m, lo, hi in zip(row["median"], row["p10"], row["p90"],
                                                                    strict=True)]
@@ -215,50 +218,44 @@ def _study(args: argparse.Namespace) -> int:
     if rows:
         print(_format_table(["grid point", "ratio", "n"] + [f"{j} median [p10, p90]" for j in meta["joints"]]
                             + ["better on every joint"], rows))
-    print(f"wrote {args.resume or args.out}/sweep.csv, sweep.json and sweep.png ({meta['runs']} runs, "
-          f"{meta['backend']})")
+    print(f"wrote {out}/sweep.csv, sweep.json and sweep.png ({meta['runs']} runs, {meta['backend']})")
     return 0
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from .exceptions import InputError
-    from .scenario import CONTROLLERS, OBSERVERS
-    from .studies.sweep import sweep
-    from .studies.track import check_names, config_for, with_overrides
+    from .studies.parameter_sweep import run_study
+    from .studies.sweep import monte_carlo_sweep
+    from .studies.track import check_names, config_for, with_overrides, with_plant
 
+    threads = 1 if args.threads is None else args.threads
     if args.resume is not None or _is_study(args.config):
-        return _study(args)
-    if args.scheduler is not None:
-        raise InputError("--scheduler runs a study file: give --config STUDY.toml (a file with a [sweep] table)")
+        _kernels_ready()
+        out = args.resume or args.out
+        meta = run_study(Path(args.config) if args.config else None, Path(out), scheduler=args.scheduler,
+                         resume=args.resume is not None, threads=threads)
+        return _print_study(meta, out)
     if args.n is None:
         raise InputError("--n is needed for a draw over the config's uncertainty (or give a study file)")
-    config = with_overrides(config_for(args.robot, args.urdf, args.config), None, None, False, args.rate,
+    config = with_overrides(config_for(args.robot, args.urdf, args.config), args.duration, None, False, args.rate,
                             args.counts_per_rev, args.noise, args.delay)
+    config = with_plant(config, args.plant, args.plant_model, args.joint_map)
     controllers = [c.strip() for c in args.controller.split(",")]
     check_names(controllers, CONTROLLERS, "controller")
     check_names([args.observer], OBSERVERS, "observer")
     if len(controllers) < 2:
         raise InputError(f"--controller needs at least two controllers to compare, got {controllers}")
-    result = sweep(config, args.n, Path(args.out), seed=args.seed, duration=args.duration, threads=args.threads,
-                   controllers=controllers, observer=args.observer)
-    summary, joints = result["summary"], result["joints"]
-    rows = [[f"median tracking rms [rad] {c}"] + [f"{x:.3g}" for x in summary[c]["tracking_rms_median"]]
-            for c in controllers]
-    first, last = controllers[0], controllers[-1]
-    rows.append([f"median {last} / {first}"] + [f"{x:.3f}" for x in summary["tracking_rms_ratio_median"]])
-    print(_format_table([f"{args.n} scenarios"] + list(joints), rows))
-    print(f"{last} better than {first} on every joint in "
-          f"{100 * summary['proposed_better_on_every_joint_fraction']:.0f} % of the scenarios (engine: "
-          f"{result['engine']})")
-    print(f"wrote {args.out}/sweep.csv, sweep.json and sweep.png")
-    return 0
+    _kernels_ready()
+    meta = monte_carlo_sweep(config, args.n, Path(args.out), seed=args.seed, controllers=controllers,
+                             observer=args.observer, scheduler=args.scheduler, threads=threads)
+    return _print_study(meta, args.out)
 
 
 def _compare(args: argparse.Namespace) -> int:
     from .config import load_config
     from .studies.compare import compare
+    from .studies.track import with_plant
 
-    configs = [load_config(path) for path in args.config]
+    configs = [with_plant(load_config(path), args.plant, args.plant_model, args.joint_map) for path in args.config]
     rows = compare(configs, Path(args.out), duration=args.duration, workers=args.workers)
     table = [[r["robot"], f"{r['rate_hz'] // 1000} kHz", r["sensing"], r["observer"], r["controller"],
               f"{max(r['velocity_rms']):.3g}", f"{max(r['tracking_rms']):.3g}"] for r in rows]
@@ -317,6 +314,16 @@ def _list_robots(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_plant_options(parser: argparse.ArgumentParser) -> None:
+    plant = parser.add_argument_group("plant (override the config's [plant])")
+    plant.add_argument("--plant", choices=tuple(PLANTS),
+                       help=f"the simulated robot: {_choices(PLANTS)} (default: the config's, pinocchio)")
+    plant.add_argument("--plant-model", metavar="FILE",
+                       help="MuJoCo: an MJCF or URDF of the plant, used as it is (default: the robot's URDF)")
+    plant.add_argument("--joint-map", metavar="A=B,...",
+                       help="MuJoCo: controller joint A is the plant model's joint B")
+
+
 def _add_output_options(parser: argparse.ArgumentParser, default_out: str) -> None:
     parser.add_argument("--out", default=default_out, help="output directory (default: %(default)s)")
     parser.add_argument("--workers", type=int, help="processes to use (default: all cores)")
@@ -364,21 +371,15 @@ def build_parser() -> argparse.ArgumentParser:
                     "write metrics.json, plots and time series.")
     _add_robot_source(track)
     track.add_argument("--controller", default="ctc,proposed",
-                       help="ctc, proposed, ctc-z (CTC minus M ẑ), or several comma-separated (default: %(default)s)")
+                       help=f"{_choices(CONTROLLERS)}; or several comma-separated (default: %(default)s)")
     track.add_argument("--torque-limits", action="store_true",
                        help="saturate the torque at the URDF's effort limits and report how often")
     track.add_argument("--observer", default="tosm",
-                       help="tosm, sosm, levant, fd, true, or several comma-separated (default: %(default)s)")
+                       help=f"{_choices(OBSERVERS)}; or several comma-separated (default: %(default)s)")
     track.add_argument("--duration", type=float, help="run length [s] (default: the config's, 10 s)")
     track.add_argument("--seed", type=int, help="seed of the uncertainty draw (default: the config's, 0)")
     _add_sensing_options(track)
-    plant = track.add_argument_group("plant (override the config's [plant])")
-    plant.add_argument("--plant", choices=("pinocchio", "mujoco"),
-                       help="the simulated robot: the framework's RK4 on Pinocchio (default) or MuJoCo")
-    plant.add_argument("--plant-model", metavar="FILE",
-                       help="MuJoCo: an MJCF or URDF of the plant, used as it is (default: the robot's URDF)")
-    plant.add_argument("--joint-map", metavar="A=B,...",
-                       help="MuJoCo: controller joint A is the plant model's joint B")
+    _add_plant_options(track)
     _add_output_options(track, "results/track")
     _add_series_option(track)
     _add_viewer_options(track, "the proposed controller (else the first one given) with the first observer")
@@ -403,6 +404,7 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("--mismatch", choices=("none", "realistic"), default="none",
                        help="realistic: armature 0.1, damping 1 and dry friction 1 on every joint, 1 kHz, a 2^16-count "
                             "encoder with quarter-count noise (default: %(default)s)")
+    _add_plant_options(check)
     _add_output_options(check, "results/check_defaults")
     check.set_defaults(handler=_check_defaults)
 
@@ -428,8 +430,10 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--threads", type=int, help="OpenMP threads of the batched calls (default: 1)")
     sweep.add_argument("--controller", default="ctc,proposed",
                        help="controllers to compare, comma-separated; ratios are last / first (default: %(default)s)")
-    sweep.add_argument("--observer", default="tosm", help="the observer feeding them (default: %(default)s)")
+    sweep.add_argument("--observer", default="tosm",
+                       help=f"the observer feeding them: one of {', '.join(OBSERVERS)} (default: %(default)s)")
     _add_sensing_options(sweep)
+    _add_plant_options(sweep)
     sweep.add_argument("--out", default="results/sweep", help="output directory (default: %(default)s)")
     sweep.set_defaults(handler=_sweep)
 
@@ -441,6 +445,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "tosm-config-gains; writes compare.json and one figure per robot.")
     compare.add_argument("--config", action="append", required=True, help="robot config (repeat for several)")
     compare.add_argument("--duration", type=float, help="run length [s] (default: each config's)")
+    _add_plant_options(compare)
     _add_output_options(compare, "results/compare")
     compare.set_defaults(handler=_compare)
 

@@ -32,6 +32,24 @@ def _non_negative(**meta: Any) -> dict[str, Any]:
     return {"non_negative": True, **meta}
 
 
+def _choice(*values: str) -> dict[str, Any]:
+    return {"choices": values}
+
+
+def _fraction(**meta: Any) -> dict[str, Any]:
+    return {"non_negative": True, "below": 1.0, **meta}
+
+
+#: The names a config's choice keys take (the blocks check them again where they are built).
+TRAJECTORY_KINDS = ("auto", "sinusoid", "quintic", "csv")
+STRUCTURES = ("single", "per-joint")
+OUTPUTS = ("torque", "acceleration")
+BASES = ("diagonal", "tensor", "total-degree")
+DISCRETISATIONS = ("taylor", "euler", "semi-implicit")
+PLANT_ENGINES = ("pinocchio", "mujoco")
+INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
+
+
 @dataclass(frozen=True)
 class RobotSection:
     """Which robot: a URDF file (relative to the config file) or an example-robot-data name."""
@@ -74,7 +92,7 @@ class TrajectorySection:
     Every kind is checked against the URDF's position limits.
     """
 
-    kind: str = "auto"  # auto (derived from the joint limits) | sinusoid | quintic | csv
+    kind: str = field(default="auto", metadata=_choice(*TRAJECTORY_KINDS))  # auto: derived from the joint limits
     amplitude: PerJoint | None = None  # [rad or m]
     angular_frequency: PerJoint | None = None  # ω [rad/s]
     phase: PerJoint = 0.0  # [rad]
@@ -98,9 +116,9 @@ class ControllerSection:
 class OnnSection:
     """The Chebyshev ONN of the proposed controller."""
 
-    structure: str = "per-joint"  # single (all joints' e, ė; the paper) | per-joint (e_j, ė_j)
-    output: str = "acceleration"  # torque (the paper's eq. 15) | acceleration (added to a_ref)
-    basis: str = "tensor"  # diagonal (the paper's, eq. 13) | tensor | total-degree
+    structure: str = field(default="per-joint", metadata=_choice(*STRUCTURES))  # single: one net (the paper)
+    output: str = field(default="acceleration", metadata=_choice(*OUTPUTS))  # torque (eq. 15) or added to a_ref
+    basis: str = field(default="tensor", metadata=_choice(*BASES))  # diagonal: the paper's (eq. 13)
     order: int = field(default=3, metadata=_positive())  # highest Chebyshev order n (paper: 10)
     learning_rate: float = field(default=4.0, metadata=_positive())  # η (paper: 0.5 with torque output)
     leakage: float = field(default=5.0, metadata=_non_negative())  # σ in W' = η s Ψ − σ W [1/s] (paper: 0)
@@ -115,9 +133,9 @@ class TosmSection:
     """TOSM observer gains (docs/paper.md: the reading of eq. 5); unset: derived from the bound L."""
 
     k1: PerJoint | None = field(default=None, metadata=_positive())  # on |e1|^(2/3) [rad^(1/3)/s]; unset: 2 L^(1/3)
-    k2: PerJoint | None = field(default=None, metadata=_positive())  # on |e1|^(1/3) [rad^(2/3)/s²]; unset: 2.12 L^(2/3)
+    k2: PerJoint | None = field(default=None, metadata=_positive())  # on |e1|^(1/3) [rad^(2/3)/s²]; unset: 2.12 L^⅔
     k3: PerJoint | None = field(default=None, metadata=_positive())  # on sign(e1) [rad/s³]; unset: 1.1 L
-    discretisation: str = "taylor"  # taylor | euler | semi-implicit (observers/sliding_mode.py)
+    discretisation: str = field(default="taylor", metadata=_choice(*DISCRETISATIONS))  # observers/sliding_mode.py
     substeps: int = field(default=1, metadata=_positive())  # internal steps per sample
 
 
@@ -127,7 +145,7 @@ class SosmSection:
 
     k1: PerJoint | None = field(default=None, metadata=_positive())  # on |e1|^(1/2) [rad^(1/2)/s]; unset: 1.5 √L
     k2: PerJoint | None = field(default=None, metadata=_positive())  # on sign(e1) [rad/s²]; unset: 1.1 L
-    discretisation: str = "taylor"  # taylor | euler | semi-implicit
+    discretisation: str = field(default="taylor", metadata=_choice(*DISCRETISATIONS))  # observers/sliding_mode.py
     substeps: int = field(default=1, metadata=_positive())  # internal steps per sample
 
 
@@ -135,7 +153,7 @@ class SosmSection:
 class FiniteDifferenceSection:
     """Finite-difference baseline."""
 
-    cutoff_frequency: float = field(default=50.0, metadata=_positive())  # low-pass f_c [Hz]
+    cutoff_frequency: float = field(default=50.0, metadata=_positive(allow_inf=True))  # low-pass f_c [Hz]; inf: none
 
 
 @dataclass(frozen=True)
@@ -169,11 +187,13 @@ class UncertaintySection:
     load_disturbance_frequency: float = 2.0  # ω [rad/s]
     payload_mass: float | None = None  # point mass on the last link [kg]; unset: 5 % of the robot's mass
     payload_offset: tuple[float, ...] | None = None  # in the last joint's frame [m]; None: that body's CoM
-    mass_mismatch: float | None = None  # δ: controller's masses/inertias × U(1 − δ, 1 + δ), seeded; unset: 0.1
-    armature: PerJoint = 0.0  # rotor inertia reflected at each joint, the plant's only [kg·m² or kg]
-    damping: PerJoint = 0.0  # joint damping the URDF does not state [N·m·s/rad or N·s/m]
-    dry_friction: PerJoint = 0.0  # Coulomb friction with stiction (Karnopp) the URDF does not state [N·m or N]
+    mass_mismatch: float | None = field(default=None, metadata=_fraction())  # δ: inertias × U(1 ± δ); unset: 0.1
+    armature: PerJoint = field(default=0.0, metadata=_non_negative())  # plant's rotor inertia [kg·m² or kg]
+    damping: PerJoint = field(default=0.0, metadata=_non_negative())  # not in the URDF [N·m·s/rad or N·s/m]
+    dry_friction: PerJoint = field(default=0.0, metadata=_non_negative())  # Karnopp, not in the URDF [N·m or N]
     stiction_band: float = field(default=1e-3, metadata=_positive())  # |q̇| below which a joint sticks [rad/s]
+    friction_scale: float = field(default=1.0, metadata=_non_negative())  # × position, viscous and Coulomb friction
+    load_scale: float = field(default=1.0, metadata=_non_negative())  # × the velocity sine and the load amplitudes
 
 
 @dataclass(frozen=True)
@@ -182,8 +202,8 @@ class SensorSection:
 
     counts_per_revolution: int | None = field(default=None, metadata=_positive())  # revolute joints
     linear_resolution: float | None = field(default=None, metadata=_positive())  # prismatic joints [m]
-    noise: PerJoint = 0.0  # standard deviation of additive noise [rad or m]
-    delay: int = 0  # transport delay [samples]
+    noise: PerJoint = field(default=0.0, metadata=_non_negative())  # standard deviation of additive noise [rad or m]
+    delay: int = field(default=0, metadata=_non_negative())  # transport delay [samples]
 
     stuck_start: float | None = None  # the reading freezes from this time [s]
     stuck_duration: float = 0.0  # for this long [s]
@@ -195,11 +215,11 @@ class SensorSection:
 class PlantSection:
     """The simulated robot's engine: the framework's own (RK4 on Pinocchio) or MuJoCo's."""
 
-    engine: str = "pinocchio"  # pinocchio | mujoco
+    engine: str = field(default="pinocchio", metadata=_choice(*PLANT_ENGINES))  # pinocchio: the framework's RK4
     model: str | None = None  # mujoco: an MJCF or URDF of the plant (relative to the config); default: the robot's URDF
     joint_map: tuple[str, ...] = ()  # mujoco: "CONTROLLER_JOINT=PLANT_JOINT" entries for joints named differently
     timestep: float | None = field(default=None, metadata=_positive())  # mujoco: its step [s]; default: plant_step
-    integrator: str | None = None  # mujoco: RK4 | Euler | implicit | implicitfast; default: RK4 (own model: its own)
+    integrator: str | None = field(default=None, metadata=_choice(*INTEGRATORS))  # mujoco; unset: RK4 (or its own)
 
 
 @dataclass(frozen=True)
@@ -262,15 +282,63 @@ def _build(cls: Any, table: Any, file: object, prefix: str, exclude: tuple[str, 
             values[name] = _build(hint, value, file, key + ".")
             continue
         converted = _coerce(value, hint, key, file)
-        meta = fields[name].metadata
-        if (meta.get("positive") or meta.get("non_negative")) and converted is not None:
-            numbers = converted if isinstance(converted, tuple) else (converted,)
-            if meta.get("positive") and not all(x > 0 for x in numbers):
-                raise ConfigError(f"must be positive, got {value!r}", file=file, key=key)
-            if not all(x >= 0 for x in numbers):
-                raise ConfigError(f"must be ≥ 0, got {value!r}", file=file, key=key)
+        _check_value(fields[name].metadata, converted, key, file)
         values[name] = converted
     return cls(**values)
+
+
+def _numbers(value: Any) -> list[float]:
+    """Every number in a config value (a number, a tuple of them, a tuple of tuples), none for other values."""
+    if isinstance(value, bool) or value is None or isinstance(value, str):
+        return []
+    if isinstance(value, tuple):
+        return [x for item in value for x in _numbers(item)]
+    return [value]
+
+
+def _check_value(meta: Any, value: Any, key: str, file: object) -> None:
+    """A ConfigError naming the key if ``value`` breaks its field's rule: finite (unless the field allows
+    inf), positive, ≥ 0, below a bound, one of its choices."""
+    import math
+
+    numbers = _numbers(value)
+    for x in numbers:
+        if math.isnan(x) or (math.isinf(x) and not meta.get("allow_inf")):
+            raise ConfigError(f"must be a finite number, got {_shown(value)}", file=file, key=key)
+    if meta.get("positive") and not all(x > 0 for x in numbers):
+        raise ConfigError(f"must be positive, got {_shown(value)}", file=file, key=key)
+    if meta.get("non_negative") and not all(x >= 0 for x in numbers):
+        raise ConfigError(f"must be ≥ 0, got {_shown(value)}", file=file, key=key)
+    if "below" in meta and not all(x < meta["below"] for x in numbers):
+        low = "0" if meta.get("non_negative") else "-inf"
+        raise ConfigError(f"must be in [{low}, {meta['below']:g}), got {_shown(value)}", file=file, key=key)
+    choices = meta.get("choices")
+    if choices and value is not None and value not in choices:
+        raise ConfigError(f'"{value}" is not one of {list(choices)}', file=file, key=key)
+
+
+def _shown(value: Any) -> str:
+    return repr(list(value) if isinstance(value, tuple) else value)
+
+
+def check(config: Config, prefix: str = "") -> Config:
+    """Check every value of a built config against its field's rule (as :func:`from_dict` does for a file):
+    for configs changed in code, by the command line's options or by a study. Returns the config."""
+    node: Any = config
+    file = getattr(config, "path", None)
+    _check_section(node, prefix, file)
+    return config
+
+
+def _check_section(node: Any, prefix: str, file: object) -> None:
+    for f in dataclasses.fields(node):
+        if f.name == "path":
+            continue
+        value = getattr(node, f.name)
+        if dataclasses.is_dataclass(value):
+            _check_section(value, f"{prefix}{f.name}.", file)
+        else:
+            _check_value(f.metadata, value, prefix + f.name, file)
 
 
 def _coerce(value: Any, hint: Any, key: str, file: object) -> Any:
@@ -320,6 +388,61 @@ def _describe(hint: Any) -> str:
         else:
             parts.append(names[option])
     return " or ".join(parts)
+
+
+def to_toml(config: Config) -> str:
+    """The config as a robot config file that :func:`load_config` reads back to an equal config (its
+    ``path`` aside): every key that has a value, the paths it names made absolute."""
+    base = config.path.parent if config.path else Path.cwd()
+
+    def absolute(value: str) -> str:
+        return str((base / value).resolve())
+
+    resolved = dataclasses.replace(
+        config,
+        robot=dataclasses.replace(config.robot, urdf=None if config.robot.urdf is None else absolute(config.robot.urdf),
+                                  package_dirs=tuple(absolute(d) for d in config.robot.package_dirs)),
+        trajectory=dataclasses.replace(config.trajectory, file=None if config.trajectory.file is None
+                                       else absolute(config.trajectory.file)),
+        plant=dataclasses.replace(config.plant, model=None if config.plant.model is None
+                                  else absolute(config.plant.model)))
+    lines = [f"name = {_toml_value(resolved.name)}"]
+
+    def table(prefix: str, section: Any) -> None:
+        scalars, nested = [], []
+        for f in dataclasses.fields(section):
+            value = getattr(section, f.name)
+            if dataclasses.is_dataclass(value):
+                nested.append((f"{prefix}.{f.name}", value))
+            elif value is not None and not (isinstance(value, tuple) and not value):
+                scalars.append(f"{f.name} = {_toml_value(value)}")
+        lines.extend(["", f"[{prefix}]", *scalars])
+        for name, value in nested:
+            table(name, value)
+
+    for f in dataclasses.fields(resolved):
+        value = getattr(resolved, f.name)
+        if dataclasses.is_dataclass(value):
+            table(f.name, value)
+    return "\n".join(lines) + "\n"
+
+
+def _toml_value(value: Any) -> str:
+    import json
+    import math
+
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return ("nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")) if not math.isfinite(value) \
+            else repr(value)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"no TOML form for {value!r}")
 
 
 def per_joint(value: PerJoint, nv: int, key: str, file: object = None) -> tuple[float, ...]:

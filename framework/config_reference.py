@@ -75,7 +75,10 @@ def markdown() -> str:
             if dataclasses.is_dataclass(hint):
                 nested.append((f"{name}.{field.name}", hint))
                 continue
-            lines.append(f"| `{field.name}` | {_describe(hint)} | {_default(field)} | "
+            kind = _describe(hint)
+            if field.metadata.get("choices"):
+                kind = " \\| ".join(f'"{c}"' for c in field.metadata["choices"])
+            lines.append(f"| `{field.name}` | {kind} | {_default(field)} | "
                          f"{comments.get(field.name, '').replace('|', chr(92) + '|')} |")
         lines.append("")
         queue[:0] = nested

@@ -13,34 +13,38 @@ the torque to apply until the next call::
         ...                              # apply tau until the next call, one control period later
     loop.estimate                        # the observer's (position, velocity, uncertainty)
 
-It keeps the order of framework/simulation.py's tick and runs the same
-kernels: at call k ≥ 1 the observer steps from the previous sample and the
-torque held since (one ABA per internal step on the controller's model,
-none for the model-free observers), takes the new sample, and the
-controller forms its torque (one RNEA), saturated at the torque limits. The
-framework's own plant driven by a ControlLoop gives the simulator's numbers
-bit for bit (tests/test_control_loop.py).
+A ControlLoop is N wide: framework/simulation.py runs a batch of scenarios
+as one ControlLoop (``of_blocks``), each step taking one row of measurements
+per scenario; a single run and a user's own loop are N = 1. At call k ≥ 1 the
+observer steps from the previous sample and the torque held since (one ABA
+per internal step on the controller's model, none for the model-free
+observers), takes the new sample, and the controller forms its torque (one
+RNEA), saturated at the torque limits. An observer or a controller written in
+Python (N = 1) takes its slot in the same order.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from .blocks import Blocks
 from .config import Config, load_config
 from .controllers import Controller, ReferencePoint
 from .dynamics import Dynamics
-from .engine import network_arrays, uses_kernel, write_joints
 from .exceptions import InputError
+from .joints import write_joints
 from .kernels import controllers as controller_kernels
 from .kernels import observers as observer_kernels
 from .kernels import tick as tick_kernels
 from .kernels.jit import entry_point
-from .layout import GF, LEVANT, SF, TOSM, State
+from .layout import GF, SF, State
 from .model import RobotModel
-from .observers import Estimate, Observer, TrueVelocity
+from .observers import Estimate, Observer
+from .packing import check_batch, controller_model, network_arrays, uses_kernel
 from .trajectories import Trajectory
 
 FLOAT = np.dtype(float)
@@ -54,8 +58,9 @@ class ControlLoop:
 
     Args:
         model: The controller's model (the observer's, for the model-based observers).
-        observer: A built-in observer (not the true-velocity one: a real plant has no such output).
-        controller: A built-in controller.
+        observer: A built-in observer, or one written in Python (not the true-velocity one: a real plant has
+            no such output).
+        controller: A built-in controller, or one written in Python.
         control_period: The period of the calls to :meth:`step` [s].
         trajectory: The reference motion, sampled at t = k · control_period (None: every call gives one).
         torque_limit: Per-joint actuator limit [N·m or N]; None for none.
@@ -63,41 +68,80 @@ class ControlLoop:
 
     def __init__(self, model: RobotModel, observer: Observer, controller: Controller, *, control_period: float,
                  trajectory: Trajectory | None = None, torque_limit: np.ndarray | None = None):
-        if isinstance(observer, TrueVelocity):
+        if observer.reads_true_state:
             raise InputError("the true-velocity observer reads a simulated plant's state: a ControlLoop takes "
                              "positions only (use tosm, sosm, levant or fd)")
-        if not (uses_kernel(observer) and uses_kernel(controller)):
-            raise InputError("a ControlLoop runs the built-in observers and controllers; a block written in "
-                             "Python runs in framework.simulation.simulate")
+        self._setup([model], [observer], [controller], [torque_limit], control_period, trajectory, None, 1, None)
+
+    @classmethod
+    def of_blocks(cls, blocks: Sequence[Blocks], *, control_period: float, reference: np.ndarray,
+                  threads: int = 1, state: State | None = None) -> ControlLoop:
+        """The controller side of N scenarios' blocks (framework/blocks.py), in lockstep on one reference
+        table ``reference`` (ticks, 3, nq: q_d, and q̇_d, q̈_d in the first nv columns, row k at tick k).
+        ``state``: a packed state to share with the plant (framework/simulation.py), or None."""
+        check_batch(blocks)
+        loop = cls.__new__(cls)
+        loop._setup([b.plant_model for b in blocks], [b.observer for b in blocks], [b.controller for b in blocks],
+                    [b.torque_limit for b in blocks], control_period, None, reference, threads, state)
+        return loop
+
+    def _setup(self, models: Sequence[RobotModel], observers: Sequence[Observer], controllers: Sequence[Controller],
+               limits: Sequence[np.ndarray | None], control_period: float, trajectory: Trajectory | None,
+               reference: np.ndarray | None, threads: int, state: State | None) -> None:
         if not control_period > 0:
             raise InputError(f"the control period must be > 0 s, got {control_period}")
-        self.model, self.observer, self.controller = model, observer, controller
+        model, observer, controller = models[0], observers[0], controllers[0]
+        self.model, self.observer, self.controller = controller_model(controller) or model, observer, controller
+        self.observers, self.controllers = list(observers), list(controllers)
+        self.size = len(observers)
         self.control_period = float(control_period)
         self.trajectory = trajectory
         self.joint_names: tuple[str, ...] = model.dof_names
-        self._limit = np.inf if torque_limit is None else np.asarray(torque_limit, dtype=float)
-        self.state = state = State(1, model.nq, model.nv)
-        self._write_blocks()
-        weights, psi, table, indices = network_arrays([controller], model.nv)
-        self._network = (indices, table, psi, weights)  # in the kernels' order
+        self.python_observer, self.python_controller = not uses_kernel(observer), not uses_kernel(controller)
+        self.reads_true_state = observer.reads_true_state
+        self.shared = state is not None
+        self.state = state = state if state is not None else State(self.size, model.nq, model.nv)
+        # The blocks' parameters, written once: a reset zeroes the state and leaves them be.
+        for n in range(self.size):
+            write_joints(state, n, model)  # the joint layout and the period: the closed loop's own parameters
+            state.P[SF.CONTROL_PERIOD, n] = control_period
+            if not self.python_observer:
+                observers[n].write(state, n, control_period)
+            if not self.python_controller:
+                controllers[n].write(state, n, control_period)
+            limit = limits[n]
+            state.T[SF.LIMIT, n] = np.inf if limit is None else np.asarray(limit, dtype=float)
+        weights, psi, table, indices = network_arrays(controllers, model.nv)
+        self.network = (indices, table, psi, weights)  # in the kernels' order
         S, G = state.arrays
-        dynamics = Dynamics([model])
-        self._sliding_mode = TOSM <= state.I[GF.OBSERVER, 0] <= LEVANT
-        zero = np.zeros(model.nv)
-        self._observer_aba = (dynamics.forward(state.C[SF.Y], state.T[SF.X2], state.T[SF.TAU_NET])
-                              if self._sliding_mode and getattr(observer, "uses_model", False) else lambda: zero)
-        self._rnea = dynamics.inverse(state.C[SF.Y], state.T[SF.X2], state.T[SF.ACMD])
+        C, T = state.C, state.T
+        self.internal_steps = 0 if self.python_observer else observer.internal_steps
+        zero = np.zeros(self.size * model.nv)
+        if self.internal_steps and observer.uses_model:
+            self.observer_aba = Dynamics([o.model for o in observers], threads).forward(  # type: ignore[attr-defined]
+                C[SF.Y], T[SF.X2], T[SF.TAU_NET])
+        else:
+            def no_model() -> np.ndarray:
+                return zero
+            self.observer_aba = no_model
+        self.rnea = (None if self.python_controller else Dynamics(
+            [controller_model(c) for c in controllers], threads).inverse(C[SF.Y], T[SF.X2], T[SF.ACMD]))
+        self._table = reference  # the whole run's reference rows, or None: sampled in blocks from the trajectory
         self._row = np.zeros((1, 3, model.nq))
-        self._observe = entry_point(observer_kernels.sliding_mode_step, S, G, zero)
-        self._front = entry_point(controller_kernels.front, S, G, self._row, 0, *self._network)
+        # The kernels' entry points: the observer's internal step, the controller's front (errors, network).
+        self.observe = entry_point(observer_kernels.sliding_mode_step, S, G, zero)
+        self.front = entry_point(controller_kernels.front, S, G, self._row, 0, *self.network)
         self._torque = entry_point(controller_kernels.torque, S, G, zero)
-        self._early_observer_steps = range(observer.substeps - 1 if self._sliding_mode else 0)
+        self._early_steps = range(max(self.internal_steps - 1, 0))
         # The fast path's bindings (step), its measurement checked to be a contiguous float array first: a
         # compiled entry point checks no type.
-        take = entry_point(tick_kernels.take_sample, S, G, zero, zero, np.zeros((1, 3, model.nq)), 0, *self._network)
-        self._fast = (S, G, self._observer_aba, take, self._rnea, self._torque, state.T[SF.TAU, 0], self._network)
-        self._q_shape = (model.nq,)
+        self._q_shape = (model.nq,) if self.size == 1 else (self.size, model.nq)
+        take = entry_point(tick_kernels.take_sample, S, G, zero, np.zeros(self._q_shape), self._row, 0, *self.network)
+        self._fast: tuple[Any, ...] = (S, G, self.observer_aba, take, self.rnea, self._torque, T[SF.TAU, 0],
+                                       self.network)
         self._ticks = -1  # reset() has not been called
+        self._block_start = 0
+        self._block = reference if reference is not None else self._row
 
     @classmethod
     def from_config(cls, config: str | Path | Config, controller: str = "proposed",
@@ -119,123 +163,158 @@ class ControlLoop:
             config = load_config(config)
         model = load_robot(config)
         scenario = Scenario(config, model, model)
-        sim = config.simulation
-        return cls(model, scenario.observer(observer, None), scenario.controller(controller),  # type: ignore[arg-type]
-                   control_period=sim.control_period, trajectory=scenario.trajectory,
+        return cls(model, scenario.observer(observer), scenario.controller(controller),
+                   control_period=config.simulation.control_period, trajectory=scenario.trajectory,
                    torque_limit=scenario.torque_limit())
+
+    # -- what it exposes ------------------------------------------------------------------
 
     @property
     def estimate(self) -> Estimate:
-        """The observer's current estimate: configuration, velocity [rad/s or m/s], uncertainty ẑ [rad/s²]."""
+        """The observer's current estimate: configuration, velocity [rad/s or m/s], uncertainty ẑ [rad/s²]
+        (one scenario's vectors where N = 1, else one row per scenario)."""
         C, T = self.state.C, self.state.T
-        return Estimate(C[SF.X1, 0].copy(), T[SF.X2, 0].copy(), T[SF.Z, 0].copy())
+        if self.size == 1:
+            return Estimate(C[SF.X1, 0].copy(), T[SF.X2, 0].copy(), T[SF.Z, 0].copy())
+        return Estimate(C[SF.X1].copy(), T[SF.X2].copy(), T[SF.Z].copy())
 
     @property
     def torque(self) -> np.ndarray:
         """The last torque :meth:`step` returned [N·m or N]."""
-        return self.state.T[SF.TAU, 0].copy()
+        T = self.state.T
+        return T[SF.TAU, 0].copy() if self.size == 1 else T[SF.TAU].copy()
 
     @property
     def saturated_ticks(self) -> np.ndarray:
-        """Per joint, how many calls since :meth:`reset` saturated the torque."""
-        return self.state.J[GF.SATURATED, 0].copy()
+        """Per joint, how many calls since :meth:`reset` saturated the torque (a row per scenario if N > 1)."""
+        J = self.state.J
+        return J[GF.SATURATED, 0].copy() if self.size == 1 else J[GF.SATURATED].copy()
+
+    @property
+    def weights(self) -> np.ndarray:
+        """The networks' weights W now, one block per scenario (zero for a controller without a network)."""
+        return self.network[3].copy()
+
+    # -- running --------------------------------------------------------------------------
 
     def reset(self, position: Sequence[float] | np.ndarray, velocity: Sequence[float] | np.ndarray | None = None
               ) -> None:
-        """Start from the measured configuration at t = 0 and a velocity guess (zero if None)."""
+        """Start from the measured configuration at t = 0 and a velocity guess (zero if None): the observer's
+        and the controller's state zeroed, the network's weights too, the blocks' parameters as written."""
         q = self._checked(position, self.model.nq, "position")
-        v = np.zeros(self.model.nv) if velocity is None else self._checked(velocity, self.model.nv, "velocity")
+        v = np.zeros(q.shape[:-1] + (self.model.nv,)) if velocity is None else self._checked(
+            velocity, self.model.nv, "velocity")
         state = self.state
-        self.controller.reset()
-        self._write_blocks()
-        network = getattr(self.controller, "network", None)
-        if network is not None:
-            self._network[3][0] = network.weights  # zeros after the controller's reset
-        state.C[SF.Y, 0] = state.C[SF.X1, 0] = state.C[SF.SAMPLE, 0] = q
-        state.T[SF.X2, 0] = v
+        state.clear("tick", "observers", "controllers")
+        self.network[3][:] = 0.0
+        for controller in self.controllers:
+            controller.reset()
+        state.C[SF.Y] = state.C[SF.X1] = state.C[SF.SAMPLE] = q
+        state.T[SF.X2] = v
         self._ticks = 0
-        self._block_start = -REFERENCE_BLOCK
+        if self._table is None:
+            self._block_start = -REFERENCE_BLOCK
 
-    def _write_blocks(self) -> None:
-        """A zero state with the joint layout, the blocks' parameters and the torque limit written."""
-        state = self.state
-        state.S[:], state.G[:] = 0.0, 0
-        state.I[GF.ALIVE] = 1
-        write_joints(state, 0, self.model)
-        state.P[SF.CONTROL_PERIOD, 0] = self.control_period
-        self.observer.write(state, 0, self.control_period)
-        self.controller.write(state, 0, self.control_period)
-        state.T[SF.LIMIT, 0] = self._limit
+    def stop(self, n: int) -> None:
+        """Leave scenario n alone from now on (its plant diverged)."""
+        self.state.I[GF.STOPPED, n] = 1
+
+    def set_true_velocity(self, velocities: np.ndarray) -> None:
+        """The plant's velocities (N, nv), for the true-velocity observer of a reference run (simulation.py)."""
+        self.state.T[SF.V] = velocities
 
     def step(self, position: Sequence[float] | np.ndarray, t: float | None = None, *,
              reference: ReferencePoint | None = None) -> np.ndarray:
-        """The torque for the measured configuration ``position`` (nq) [N·m or N], to apply until the next call.
+        """The torque for the measured configuration ``position`` [N·m or N], to apply until the next call.
 
         Args:
-            position: The measured configuration, one control period after the last call (the first call
-                after :meth:`reset` takes the configuration given there again, at t = 0).
+            position: The measured configuration (nq; N × nq for N scenarios), one control period after the
+                last call (the first call after :meth:`reset` takes the configuration given there again, at
+                t = 0).
             t: Time since reset [s] at which to sample the config's reference (default: k · control_period
                 at the k-th call).
             reference: An explicit reference point (q_d, q̇_d, q̈_d) instead of the config's.
+
+        Returns:
+            τ (nv; N × nv for N scenarios), a view valid until the next call where N > 1.
         """
         k = self._ticks
         block = self._block_start
-        if (t is None and reference is None and k > 0 and block <= k < block + REFERENCE_BLOCK
+        if (t is None and reference is None and k > 0 and not (self.python_observer or self.python_controller)
+                and block <= k < block + len(self._block)
                 and type(position) is np.ndarray and position.shape == self._q_shape
                 and position.dtype is FLOAT and position.flags.c_contiguous):
             # The usual call: the config's reference at k · control_period, an array measurement.
             S, G, aba, take, rnea, torque, tau, network = self._fast
-            for _ in self._early_observer_steps:
-                self._observe(S, G, aba())
+            for _ in self._early_steps:
+                self.observe(S, G, aba())
             bad = take(S, G, aba(), position, self._block, k - block, *network)
             if bad < 0:
                 torque(S, G, rnea())
                 self._ticks = k + 1
-                return tau.copy()
+                return tau.copy() if self.size == 1 else self.state.T[SF.TAU]
         return self._step_checked(position, t, reference)
 
     def _step_checked(self, position: Sequence[float] | np.ndarray, t: float | None,
                       reference: ReferencePoint | None) -> np.ndarray:
-        """:meth:`step` with every input checked (a first call, an explicit time or reference, a list)."""
+        """:meth:`step` with every input checked (a first call, an explicit time or reference, a list, a block
+        written in Python)."""
         if self._ticks < 0:
             raise InputError("call reset(q0) before the first step")
         S, G = self.state.arrays
         q = self._checked(position, self.model.nq, "position")
-        R, k = self._reference(t, reference)
-        if self._ticks == 0:  # the sample at t = 0: the observer starts on it
-            bad = self._take_first(q, R, k)
+        R, row = self._reference(t, reference)
+        if self.python_observer:
+            self._python_observe(q, R, row)
+        elif self._ticks == 0:  # the sample at t = 0: the observer starts on it
+            C = self.state.C
+            C[SF.Y] = C[SF.X1] = C[SF.SAMPLE] = q
+            self.front(S, G, R, row, *self.network)
         else:
-            for _ in self._early_observer_steps:
-                self._observe(S, G, self._observer_aba())
-            bad = tick_kernels.take_sample(S, G, self._observer_aba(), q, R, k, *self._network)
-        if bad >= 0:
-            names = self.model.configuration_names
-            raise InputError(f"measured position of joint '{names[bad]}' is {q[bad]}: expected a finite number")
-        self._torque(S, G, self._rnea())
+            for _ in self._early_steps:
+                self.observe(S, G, self.observer_aba())
+            tick_kernels.take_sample(S, G, self.observer_aba(), np.ascontiguousarray(q), R, row, *self.network)
+        if self.python_controller:
+            self._torque(S, G, self._python_torque(R, row))
+        else:
+            assert self.rnea is not None
+            self._torque(S, G, self.rnea())
         self._ticks += 1
-        return S[SF.TAU, 0, :self.model.nv].copy()
+        return S[SF.TAU, 0, :self.model.nv].copy() if self.size == 1 else self.state.T[SF.TAU]
 
-    def _take_first(self, q: np.ndarray, R: np.ndarray, k: int) -> int:
-        bad = np.nonzero(~np.isfinite(q))[0]
-        if len(bad):
-            return int(bad[0])
-        C = self.state.C
-        C[SF.Y, 0] = C[SF.X1, 0] = C[SF.SAMPLE, 0] = q
-        self._front(*self.state.arrays, R, k, *self._network)
-        return -1
+    def _python_observe(self, q: np.ndarray, R: np.ndarray, row: int) -> None:
+        """The slot of an observer written in Python (N = 1): reset on the first sample, then updated with each
+        new sample and the torque held over the last period; its estimate written into the state."""
+        C, T = self.state.C, self.state.T
+        C[SF.Y, 0] = C[SF.SAMPLE, 0] = q.reshape(-1)
+        if self._ticks == 0:
+            estimate = self.observer.reset(C[SF.Y, 0].copy(), T[SF.X2, 0].copy())
+        else:
+            estimate = self.observer.update(C[SF.Y, 0].copy(), T[SF.TAU, 0].copy(), self.control_period)
+        C[SF.X1, 0], T[SF.X2, 0], T[SF.Z, 0] = estimate.position, estimate.velocity, estimate.uncertainty
+        self.front(*self.state.arrays, R, row, *self.network)
+
+    def _python_torque(self, R: np.ndarray, row: int) -> np.ndarray:
+        """The slot of a controller written in Python (N = 1): its torque for the sample and the estimate (the
+        torque kernel then saturates it)."""
+        C, T, nv = self.state.C, self.state.T, self.model.nv
+        estimate = Estimate(C[SF.X1, 0].copy(), T[SF.X2, 0].copy(), T[SF.Z, 0].copy())
+        point = ReferencePoint(R[row, 0].copy(), R[row, 1, :nv].copy(), R[row, 2, :nv].copy())
+        return np.asarray(self.controller.step(C[SF.Y, 0].copy(), estimate, point, self.control_period), dtype=float)
 
     def _reference(self, t: float | None, reference: ReferencePoint | None) -> tuple[np.ndarray, int]:
         """The reference rows and the row to read, for this call."""
-        nv = self.model.nv
+        nv, k = self.model.nv, self._ticks
         if reference is not None:
             row = self._row
             row[0, 0] = self._checked(reference.position, self.model.nq, "reference position")
             row[0, 1, :nv] = self._checked(reference.velocity, nv, "reference velocity")
             row[0, 2, :nv] = self._checked(reference.acceleration, nv, "reference acceleration")
             return row, 0
+        if self._table is not None:
+            return self._table, k
         if self.trajectory is None:
             raise InputError("this ControlLoop has no trajectory: pass reference=ReferencePoint(...)")
-        k = self._ticks
         if t is not None and abs(t - k * self.control_period) > 1e-9 * max(1.0, abs(t)):
             sample = self.trajectory.sample(np.array([float(t)]))
             row = self._row
@@ -253,15 +332,18 @@ class ControlLoop:
 
     def _checked(self, values: Sequence[float] | np.ndarray, size: int, what: str) -> np.ndarray:
         array = np.asarray(values, dtype=float)
-        if array.shape != (size,):
-            raise InputError(f"{what}: expected {size} values ({', '.join(self._names(size))}), got shape "
-                             f"{array.shape}")
-        bad = np.nonzero(~np.isfinite(array))[0]
+        expected = (size,) if self.size == 1 else (self.size, size)
+        if array.shape != expected and not (self.size == 1 and array.shape == (1, size)):
+            raise InputError(f"{what}: expected {size} values ({', '.join(self._names(size))})"
+                             + (f" for each of {self.size} scenarios" if self.size > 1 else "")
+                             + f", got shape {array.shape}")
+        bad = np.argwhere(~np.isfinite(array.reshape(-1, size)))
         if len(bad):
-            raise InputError(f"{what} of joint '{self._names(size)[bad[0]]}' is {array[bad[0]]}: expected a "
-                             f"finite number")
-        return array
+            n, i = bad[0]
+            where = f" of scenario {n}" if self.size > 1 else ""
+            raise InputError(f"{what}{where} of joint '{self._names(size)[i]}' is {array.reshape(-1, size)[n, i]}: "
+                             "expected a finite number")
+        return array.reshape(expected)
 
     def _names(self, size: int) -> tuple[str, ...]:
         return self.model.configuration_names if size == self.model.nq else self.model.dof_names
-

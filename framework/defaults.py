@@ -8,16 +8,23 @@ numbers with a stated rule, so that a new URDF runs without tuning:
 * ``torque_scale``: the largest inverse-dynamics torque of each joint along
   that motion, the unit in which the default uncertainty is expressed;
 * ``uncertainty_bound``: L, a bound on the rate of the lumped uncertainty
-  φ̇ [rad/s³] along the reference, from which the observer gains follow.
+  φ̇ [rad/s³] along the reference, from which the observer gains follow;
+* ``motion_bound``: Levant's L, a bound on |q⃛| along the reference and its
+  start-up transient;
+* ``peak_velocity``: each joint's peak reference velocity (the network's
+  third input is scaled by it, the default viscous friction set at it).
+
+and the fractions the default uncertainty is expressed in.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 
 from .model import RobotModel
 from .trajectories import Sinusoid, Trajectory
-from .uncertainty import Uncertainty
 
 #: Fallback half-range of a joint with no (or huge) position limits [rad or m].
 FALLBACK_HALF_RANGE = {"revolute": 1.0, "prismatic": 0.1}
@@ -28,6 +35,14 @@ RANGE_FRACTION = 0.3
 VELOCITY_FRACTION = 0.4
 #: Start-up ramp of the default motion [s].
 RAMP_TIME = 1.0
+
+#: The default uncertainty, as fractions of each joint's torque scale (``torque_scale``).
+FRICTION_FRACTION = 0.05  # Coulomb F_c, and viscous b at the peak reference velocity
+LOAD_FRACTION = 0.05  # load disturbance amplitude
+PAYLOAD_FRACTION = 0.05  # payload mass / robot mass
+MASS_MISMATCH = 0.1  # δ: the controller's masses and inertias × U(1 − δ, 1 + δ)
+#: Levant's bound L = LEVANT_SAFETY × (max |q⃛_d| + |e⃛(0)|) + the bound on |φ̇| (``motion_bound``).
+LEVANT_SAFETY = 3.0
 
 
 def joint_ranges(model: RobotModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -88,10 +103,11 @@ def torque_scale(model: RobotModel, trajectory: Trajectory, duration: float) -> 
     return np.maximum(np.max(np.abs(torques), axis=0), 1e-3)
 
 
-def uncertainty_bound(true_model: RobotModel, nominal_model: RobotModel, uncertainty: Uncertainty,
+def uncertainty_bound(true_model: RobotModel, nominal_model: RobotModel, uncertainty: Any,
                       trajectory: Trajectory, duration: float, safety: float = 3.0, floor: float = 1.0) -> np.ndarray:
     """L per joint: ``safety`` × max |φ̇| along the reference, tracked perfectly [rad/s³].
 
+    ``uncertainty``: the plant's terms (framework/uncertainty.py: its ``torque`` along a motion).
     With q = q_d and q̇ = q̇_d, the controller's torque is RNEA_nominal(q_d, q̇_d, q̈_d)
     and φ = ABA_true(q_d, q̇_d, τ − d) − q̈_d; φ̇ by finite differences.
     """
@@ -103,3 +119,39 @@ def uncertainty_bound(true_model: RobotModel, nominal_model: RobotModel, uncerta
         phi[k] = true_model.forward_dynamics(q[k], v[k], tau - d[k]) - a[k]
     rate = np.abs(np.diff(phi, axis=0)) / np.diff(t)[:, None]
     return np.maximum(safety * np.max(rate, axis=0), floor)
+
+
+def peak_velocity(trajectory: Trajectory, duration: float) -> np.ndarray:
+    """max_t |q̇_d| per joint along the reference, at least 0.05 [rad/s or m/s]."""
+    times = np.linspace(0, duration, 500)
+    return np.maximum(np.max(np.abs(trajectory.sample(times).velocity), axis=0), 0.05)
+
+
+def motion_bound(trajectory: Trajectory, duration: float, kp: np.ndarray, kd: np.ndarray,
+                 position_error: np.ndarray, velocity: np.ndarray, uncertainty_rate: np.ndarray) -> np.ndarray:
+    """L per joint for Levant's differentiator, a bound on |q⃛| [rad/s³ or m/s³].
+
+    q = q_d − e, so |q⃛| ≤ |q⃛_d| + |e⃛|. Along the reference, max |q⃛_d| comes from finite differences of
+    q̈_d. The error's third derivative is largest at the start, where the initial errors e(0), ė(0)
+    meet the controller's gains: with ë = −K_v ė − K_e e, e⃛(0) = (K_v² − K_e) ė(0) + K_v K_e e(0). Once
+    the error has settled, the uncertainty's rate φ̇ is what is left (``uncertainty_rate``, the bound L of
+    ``uncertainty_bound``). So L = ``LEVANT_SAFETY`` (max |q⃛_d| + |e⃛(0)|) + the bound on |φ̇|, and the
+    largest over the joints for every joint: the arm's inertial coupling carries one joint's transient into
+    the others' q⃛ as soon as the velocity estimates are off.
+
+    Args:
+        trajectory: The reference.
+        duration: The run's length [s].
+        kp, kd: CTC's gains per joint.
+        position_error: q(0) ⊖ q_d(0) per joint [rad or m].
+        velocity: q̇(0) per joint.
+        uncertainty_rate: The bound on |φ̇| per joint [rad/s³].
+    """
+    times = np.linspace(0.0, duration, 4001)
+    reference = trajectory.sample(times)
+    jerk = np.max(np.abs(np.diff(reference.acceleration, axis=0) / np.diff(times)[:, None]), axis=0)
+    error = -position_error
+    error_rate = reference.velocity[0] - velocity
+    transient = np.abs((kd * kd - kp) * error_rate + kd * kp * error)
+    bound = LEVANT_SAFETY * (jerk + transient) + uncertainty_rate
+    return np.full_like(bound, np.max(bound))

@@ -39,6 +39,10 @@ class ModelError(InputError):
     """A robot description cannot be used: missing file, bad URDF, bad inertia, unsupported joint."""
 
 
+class BatchError(InputError):
+    """Scenarios that cannot run in one batch (they differ in structure), or a joint or block with no kernel."""
+
+
 #: A state component beyond this magnitude counts as diverged [rad, rad/s or m, m/s].
 DIVERGENCE_BOUND = 1e6
 

@@ -1,7 +1,7 @@
-"""The closed loop's state, declared once: named fields in two packed arrays with a leading scenario axis.
+"""The closed loop's packed state: named fields in two arrays with a leading scenario axis.
 
 Everything a tick reads and writes lives in two arrays, in the spirit of
-MuJoCo's ``mjData``; a kernel takes them and little else:
+MuJoCo's ``mjModel`` / ``mjData``; a kernel takes them and little else:
 
 * ``S``, float, (fields, N, nq): one row of nq entries per field and
   scenario. Configuration fields (y, x̂1, q, ...) use all nq entries,
@@ -9,87 +9,98 @@ MuJoCo's ``mjData``; a kernel takes them and little else:
   steps, fault times, ...) the first;
 * ``G``, int64, (fields, N, nv): per degree of freedom integers (the joint
   layout, saturation counts) and, in their first entry, per scenario
-  integers and flags (kinds, counts, ALIVE).
+  integers and flags (kinds, counts, STOPPED).
 
 Field-major order makes ``S[Q]`` an (N, nq) C-contiguous matrix, which is
 the column-per-scenario matrix ``pin.abaInParallel`` reads, and ``S[Q, 0]``
 the vector ``pin.aba`` reads for N = 1. A single run is N = 1.
 
-The fields are listed below by name, each group's in one string; their
-indices are generated (:func:`fields`) as attributes of a named tuple, which
-numba reads as compile-time constants (``S[SF.Q, n, i]``). Python code reads
-the same rows through the views of :class:`State` (``state.T[SF.V, n]`` is
-scenario n's q̇, nv wide).
+Each kernel module declares the fields its block owns, next to its kernels,
+as ``FLOAT_FIELDS`` and ``INTEGER_FIELDS``: (role, names) pairs in order,
+the role one of
+
+* ``parameter``: written once by the block (its ``write``), read by the kernels, never changed by them;
+* ``state``: what evolves during a run; :meth:`State.clear` zeroes it (a reset), and the kernels start
+  from zero (an observer's first step after a reset sets up its own initial values);
+* ``scratch``: the values a tick passes between its kernels; zeroed with the state.
+
+This module only concatenates the declarations, in the order of
+``KERNEL_MODULES``, into the named tuples ``SF`` and ``GF``, whose
+attributes numba reads as compile-time constants (``S[SF.Q, n, i]``). The
+declarations are read from the kernel modules' source as literals, so this
+module imports none of them (the kernels import it). Python code reads the
+rows through the views of :class:`State` (``state.T[SF.V, n]`` is scenario
+n's q̇, nv wide).
 """
 
 from __future__ import annotations
 
+import ast
 from collections import namedtuple
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-
-def fields(group: str, names: str) -> Any:
-    """A named tuple whose attributes are the indices 0, 1, ... of the whitespace-separated ``names``."""
-    listed = names.split()
-    return namedtuple(group, listed)(*range(len(listed)))
+#: The kernel modules whose declarations make up the state, in this order (framework/kernels/).
+KERNEL_MODULES = ("lie", "tick", "sensor", "uncertainty", "rk4", "observers", "controllers")
+ROLES = ("parameter", "state", "scratch")
 
 
-#: The float fields: configurations (nq wide), tangent vectors (nv wide), scalars (1 wide).
-SF = fields("Float", " ".join((
-    # configurations: the sample y_k the observer and controller read, the observer's x̂1, the plant's q,
-    # the RK4 stage's q, the next sample y_k+1, a stuck sensor's frozen reading, the neutral configuration
-    "Y X1 Q QS SAMPLE FROZEN NEUTRAL",
-    "XM1 XF1",  # the TOSM observer's own x̂1 and its model-free twin's, when the twin runs
-    # tangent vectors
-    "X2 Z X3",                      # observer: velocity estimate, uncertainty estimate ẑ, Levant's q̈ estimate
-    "XM2 ZM XF2 XF3",               # the TOSM observer's own x̂2, ẑ and its model-free twin's x̂2, q̈ estimate
-    "V VS TE A1 A2 A3 V2 V3 V4",    # plant: q̇, stage q̇, stage τ − d, RK4 stage accelerations and velocities
-    "TAU ACMD OUT SLIDE TRACKING",  # controller: τ, a_ref (+ f), f_ONN, s = ė + Γ e, logged q_d ⊖ q
-    "DAMPING FRICTION TAU_NET",     # the model's joint damping b and friction F; τ − b x̂2 − F tanh(x̂2 / ε)
-    "UNIT0 UNIT1 UNIT2",            # ONN inputs of each joint, scaled onto [-1, 1]
-    "SUM0 SUM1 SUM2 SPAN0 SPAN1 SPAN2",  # ONN input ranges: a + b and b - a per input
-    "KP KD GAMMA LIMIT",            # controller gains and the torque limit
-    "K1 K2 K3 KF1 KF2 KF3",         # observer gains, in a row: its own and the model-free twin's
-    # gain adaptation, in rows: ρ (L = ρ L₀), its bounds and ρ when |e1| last rose past the accuracy, for the
-    # observer and for its twin; the sensor's accuracy
-    "GAIN_SCALE SCALE_MIN SCALE_MAX SCALE_BASE GAIN_SCALE_F SCALE_MIN_F SCALE_MAX_F SCALE_BASE_F ACCURACY",
-    "RESOLUTION NOISE SPIKE",       # sensor
-    "QUADRATIC SINE_AMPLITUDE SINE_FREQUENCY VISCOUS COULOMB LOAD_AMPLITUDE LOAD_PHASE DRY",  # uncertainty
-    # scalars
-    "PLANT_STEP CONTROL_PERIOD OBSERVER_STEP LEARNING FD_ALPHA SMOOTHING LOAD_FREQUENCY MODEL_SMOOTHING",
-    "STICTION_BAND",
-    "ADAPT_UP ADAPT_DOWN ADAPT_EPISODE",  # observer gain adaptation: growth and decay rates, growth per excursion
-    "LEAK",                               # ONN: dt σ, the weights' leakage per tick
-    "STUCK_START STUCK_END SPIKE_TIME",
-)))
+def _declarations(module: str) -> dict[str, tuple[tuple[str, str], ...]]:
+    """The FLOAT_FIELDS and INTEGER_FIELDS literals of framework/kernels/MODULE.py."""
+    source = (Path(__file__).resolve().parent / "kernels" / f"{module}.py").read_text(encoding="utf-8")
+    found: dict[str, tuple[tuple[str, str], ...]] = {"FLOAT_FIELDS": (), "INTEGER_FIELDS": ()}
+    for node in ast.parse(source).body:
+        if isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Name):
+            name = node.targets[0].id
+            if name in found:
+                found[name] = ast.literal_eval(node.value)
+    return found
 
-#: The integer fields: per degree of freedom (nv wide), then per scenario (1 wide).
-GF = fields("Integer", " ".join((
-    "IQ CIRCLE SATURATED",  # each degree of freedom's first configuration column, continuous or not, saturated ticks
-    "MODEL_FREE",           # the joint's estimate is the model-free twin's
-    "ALIVE",                                   # 0 once the scenario diverged: the kernels leave it alone
-    "NETWORK INPUTS ACCELERATION_OUTPUT SUBTRACT_Z TENSOR",  # controller: network kind, inputs per joint, flags
-    "JOINT_FRICTION",                          # the model states joint damping or friction (DAMPING, FRICTION)
-    "OBSERVER OBSERVER_SUBSTEPS DISCRETISATION",  # observer kind, internal steps, euler/taylor/semi-implicit
-    "ADAPTIVE TWIN TWIN_READY",     # observer: adapted gains, a model-free twin, the twin started
-    "HAS_QUADRATIC HAS_SINE HAS_FRICTION HAS_LOAD HAS_DRY",   # uncertainty terms present
-    "SHAPED HAS_NOISE DELAY HAS_STUCK HAS_SPIKE FROZEN_VALID SPIKE_DONE FAULTY",  # sensor settings and state
-)))
 
-# Values of the kind fields.
-NO_NETWORK, SINGLE, PER_JOINT = range(3)  # G[NETWORK]
-TOSM, SOSM, LEVANT, FINITE_DIFFERENCE, TRUE_VELOCITY = range(5)  # G[OBSERVER]
-EULER, TAYLOR, SEMI_IMPLICIT = range(3)  # G[DISCRETISATION]
-DISCRETISATION_NAMES = ("euler", "taylor", "semi-implicit")
+def _concatenate(kind: str, group: str) -> tuple[Any, dict[str, tuple[int, ...]], dict[str, str]]:
+    """The named tuple of every module's ``kind`` fields, the indices of each role, and each field's owner."""
+    names: list[str] = []
+    roles: dict[str, list[int]] = {role: [] for role in ROLES}
+    owners: dict[str, str] = {}
+    for module in KERNEL_MODULES:
+        for role, listed in _declarations(module)[kind]:
+            if role not in ROLES:
+                raise ValueError(f"framework/kernels/{module}.py: role {role!r} is not one of {ROLES}")
+            for name in listed.split():
+                if name in owners:
+                    raise ValueError(f"field {name} declared by both {owners[name]} and {module}")
+                owners[name] = module
+                roles[role].append(len(names))
+                names.append(name)
+    return namedtuple(group, names)(*range(len(names))), {r: tuple(i) for r, i in roles.items()}, owners
+
+
+#: The float fields (configurations nq wide, tangent vectors nv wide, scalars 1 wide).
+SF, FLOAT_ROLES, FLOAT_OWNERS = _concatenate("FLOAT_FIELDS", "Float")
+#: The integer fields (per degree of freedom nv wide, per scenario 1 wide).
+GF, INTEGER_ROLES, INTEGER_OWNERS = _concatenate("INTEGER_FIELDS", "Integer")
 
 # Rows of the log block L, (7, ticks, N, nq), in SimulationLog's order; tangent series in the first nv columns.
 LOG_Q, LOG_V, LOG_Y, LOG_X2, LOG_Z, LOG_TAU, LOG_E = range(7)
 
 
+
+def _evolving(fields: Any, roles: dict[str, tuple[int, ...]], owners: dict[str, str], module: str) -> np.ndarray:
+    """The indices of ``module``'s state and scratch fields."""
+    rows = set(roles["state"] + roles["scratch"])
+    return np.array([i for i, name in enumerate(fields._fields) if i in rows and owners[name] == module],
+                    dtype=np.int64)
+
+
+_EVOLVING = {module: (_evolving(SF, FLOAT_ROLES, FLOAT_OWNERS, module), _evolving(GF, INTEGER_ROLES, INTEGER_OWNERS,
+                                                                                    module))
+             for module in KERNEL_MODULES}
+
+
 class State:
-    """The two arrays of N scenarios of one joint layout (nq, nv), zero-filled; ALIVE set.
+    """The two arrays of N scenarios of one joint layout (nq, nv), zero-filled.
 
     Views for Python code, indexed by the same fields: ``C`` (fields, N, nq)
     and ``T`` (fields, N, nv) of ``S``, ``P`` (fields, N) its scalars; ``J``
@@ -107,9 +118,16 @@ class State:
         self.G = np.zeros((len(GF), size, nv), dtype=np.int64)
         self.C, self.T, self.P = self.S, self.S[:, :, :nv], self.S[:, :, 0]
         self.J, self.I = self.G, self.G[:, :, 0]
-        self.I[GF.ALIVE] = 1
 
     @property
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """(S, G), in the order the kernels take them."""
         return self.S, self.G
+
+    def clear(self, *modules: str) -> None:
+        """Zero the state and scratch fields of every scenario that the kernel ``modules`` own (a reset of their
+        blocks; every module's if none is named). The parameters stay as written."""
+        for module in modules or KERNEL_MODULES:
+            floats, integers = _EVOLVING[module]
+            self.S[floats] = 0.0
+            self.G[integers] = 0

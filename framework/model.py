@@ -72,7 +72,7 @@ class RobotModel:
             locked_joints: Joints held at zero and removed from the model (for
                 example a gripper's fingers, or mimic joints).
         """
-        from .urdf_checks import check_mass_matrix, check_urdf
+        from .urdf_checks import check_urdf
 
         path = Path(path)
         if not path.is_file():
@@ -91,8 +91,25 @@ class RobotModel:
             model = pin.buildReducedModel(model, ids, pin.neutral(model))
         source = ModelSource(path, tuple(Path(p) for p in package_dirs), model.name, tuple(locked_joints))
         robot = cls(model, source)
-        check_mass_matrix(robot, np.random.default_rng(0))
+        robot.check_mass_matrix(np.random.default_rng(0))
         return robot
+
+    def check_mass_matrix(self, rng: np.random.Generator, samples: int = 5) -> None:
+        """Raise ModelError naming the joint if M(q) is singular at some sampled configuration.
+
+        A singular M means a moving joint carries no mass or inertia about its
+        axis (for example a link with zero mass and zero inertia at the tip).
+        """
+        configurations = [self.neutral()] + [self.random_configuration(rng) for _ in range(samples)]
+        for q in configurations:
+            mass = self.mass_matrix(q)
+            eig, vectors = np.linalg.eigh(mass)
+            if eig[0] <= 1e-10 * max(1.0, eig[-1]):
+                dof = int(np.argmax(np.abs(vectors[:, 0])))
+                raise ModelError(
+                    f"the mass matrix is singular (smallest eigenvalue {eig[0]:.3g}): joint "
+                    f"'{self.dof_names[dof]}' moves links with no mass or inertia about its axis"
+                )
 
     # -- sizes and limits -------------------------------------------------
     @property

@@ -20,7 +20,7 @@ extension (the paper has σ = 0): the weights forget with time constant
 1/σ, which keeps the learning from winding up while dry friction holds a
 joint still (docs/robots.md).
 T_i comes from the recursion T_{i+1} = 2x T_i − T_{i−1} (eq. 19).
-These classes hold the structure and the weights; the arithmetic is the
+These classes hold the structure; the weights live in a run's state, the arithmetic is the
 kernel's (framework/kernels/onn.py).
 """
 
@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -114,11 +115,12 @@ class OrthogonalNeuralNetwork:
         self.n_outputs = n_outputs
         self.learning_rate = float(learning_rate)
         self.leakage = float(leakage)
-        self.reset()
 
-    def reset(self) -> None:
-        """Zero the weights: the network starts knowing nothing."""
-        self.weights = np.zeros((self.basis.size, self.n_outputs))  # W
+    @property
+    def weight_shape(self) -> tuple[int, int]:
+        """The shape of W: (nodes, outputs). The weights start at zero (the network knows nothing) and live
+        in the run's state, not here (framework/packing.py: network_arrays)."""
+        return self.basis.size, self.n_outputs
 
 
 class PerJointNetworks:
@@ -147,8 +149,23 @@ class PerJointNetworks:
         self.n_outputs = n_joints
         self.learning_rate = float(learning_rate)
         self.leakage = float(leakage)
-        self.reset()
 
-    def reset(self) -> None:
-        """Zero the weights of every joint's network."""
-        self.weights = np.zeros((self.n_outputs, self.basis.size))  # row j: joint j's W
+    @property
+    def weight_shape(self) -> tuple[int, int]:
+        """The shape of W: (joints, nodes), row j joint j's network (starting at zero, in the run's state)."""
+        return self.n_outputs, self.basis.size
+
+
+def network_from_config(section: Any, nv: int, peak_velocity: np.ndarray) -> OrthogonalNeuralNetwork | PerJointNetworks:
+    """The ONN an ``[onn]`` section describes for ``nv`` joints: one over all joints' (e, ė) (eq. 16) or one per
+    joint over (e_j, ė_j), with each joint's q̇_d as a third input scaled by ``peak_velocity`` if asked."""
+    columns = [np.full(nv, section.error_range), np.full(nv, section.error_rate_range)]
+    if section.reference_velocity_input:
+        columns.append(np.asarray(peak_velocity, dtype=float))
+    per_joint = len(columns)
+    half_ranges = np.column_stack(columns).ravel()  # interleaved by joint, as the controller builds x
+    if section.structure == "single":
+        basis = ChebyshevBasis(section.basis, per_joint * nv, section.order)
+        return OrthogonalNeuralNetwork(basis, -half_ranges, half_ranges, nv, section.learning_rate, section.leakage)
+    return PerJointNetworks(ChebyshevBasis(section.basis, per_joint, section.order), -half_ranges, half_ranges,
+                            nv, section.learning_rate, section.leakage)

@@ -19,11 +19,19 @@ framework/kernels/sensor.py.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 
 from .exceptions import ConfigError
+from .joints import write_joints
+from .kernels import sensor as sensor_kernels
 from .layout import GF, SF, State
 from .model import RobotModel
+
+#: Noise is drawn this many samples at a time (a long run need not hold all of it).
+NOISE_BLOCK = 4096
 
 
 class PositionSensor:
@@ -60,7 +68,20 @@ class PositionSensor:
             raise ConfigError("the sensor's resolution and noise must be ≥ 0")
         self.seed = seed
         self._shapes_reading = bool(np.any(self.resolution > 0) or np.any(self.noise > 0))
-        self.reset()
+
+    @classmethod
+    def from_config(cls, scenario: Any) -> PositionSensor:
+        """The encoder of ``[sensor]`` on the scenario's true model, seeded with ``simulation.seed``."""
+        section, model = scenario.config.sensor, scenario.true_model
+        resolution = np.zeros(model.nv)
+        prismatic = np.array([kind == "prismatic" for kind in model.dof_kinds])
+        if section.counts_per_revolution is not None:
+            resolution[~prismatic] = 2 * np.pi / section.counts_per_revolution
+        if section.linear_resolution is not None:
+            resolution[prismatic] = section.linear_resolution
+        return cls(model, section.stuck_start, section.stuck_duration, section.spike_time,
+                   scenario.per_joint(section.spike, "sensor.spike"), resolution,
+                   scenario.per_joint(section.noise, "sensor.noise"), section.delay, scenario.config.simulation.seed)
 
     @property
     def accuracy(self) -> np.ndarray:
@@ -74,11 +95,6 @@ class PositionSensor:
         """Whether a reading is quantised or noisy (else it is the configuration itself)."""
         return self._shapes_reading
 
-    def noise_draws(self, count: int) -> np.ndarray:
-        """The standard-normal draws of the next ``count`` readings, (count, nv), from the seeded stream
-        (NumPy's generator gives the same stream in one call or many)."""
-        return self._rng.standard_normal((count, self.model.nv))
-
     @property
     def is_ideal(self) -> bool:
         """Whether every sample is the configuration itself (no quantisation, noise, delay or fault)."""
@@ -88,11 +104,6 @@ class PositionSensor:
     def has_noise(self) -> bool:
         """Whether any joint's reading is noisy."""
         return bool(np.any(self.noise > 0))
-
-    def reset(self) -> None:
-        """Restart the noise stream (a run's sensor state, the delay line and the faults, is the kernel's)."""
-        self._rng = np.random.default_rng(self.seed)
-        self.faulty_samples = 0  # samples that were stuck or spiked in the last run
 
     def write(self, state: State, n: int) -> None:
         """The sensor's settings into scenario row n of the packed state."""
@@ -104,3 +115,73 @@ class PositionSensor:
             P[SF.STUCK_END, n] = self.stuck_start + self.stuck_duration
         if self.spike_time is not None:
             I[GF.HAS_SPIKE, n], P[SF.SPIKE_TIME, n] = 1, self.spike_time
+
+
+class Sampler:
+    """The readings of N sensors, one per scenario: sample i of the configurations at t = i · control period.
+
+    Where ``state`` is given, the sensors' fields live in it (the closed loop's own state, which the
+    framework's plant shares) and a sample is taken of its plant rows S[Q]; otherwise the sampler has a state
+    of its own, with the joint layout of ``model``, and samples the configurations it is handed.
+
+    Args:
+        sensors: One sensor per scenario.
+        model: The model whose configurations they read.
+        control_period: The sampling period [s].
+        state: A state to share, or None.
+    """
+
+    def __init__(self, sensors: Sequence[PositionSensor], model: RobotModel, control_period: float,
+                 state: State | None = None):
+        self.sensors, self.size = tuple(sensors), len(sensors)
+        self.shared = state is not None
+        self.state = state if state is not None else State(self.size, model.nq, model.nv)
+        for n, sensor in enumerate(self.sensors):
+            if not self.shared:
+                write_joints(self.state, n, model)
+                self.state.P[SF.CONTROL_PERIOD, n] = control_period
+            sensor.write(self.state, n)
+        self.ideal = all(sensor.is_ideal for sensor in self.sensors)
+        self.noisy = any(sensor.has_noise for sensor in self.sensors)
+        self.readings = np.zeros((self.size, max(sensor.delay for sensor in self.sensors) + 1, model.nq))
+        self.noise = np.zeros((self.size, NOISE_BLOCK if self.noisy else 1, model.nv))
+        self.reset()
+
+    def reset(self) -> None:
+        """Restart the noise streams (each sensor's own seed), the delay lines and the faults."""
+        self.state.clear("sensor", *(() if self.shared else ("tick",)))
+        self._streams = [np.random.default_rng(sensor.seed) for sensor in self.sensors]
+        self.samples = 0
+
+    def draw_noise(self) -> None:
+        """The next block of each noisy sensor's standard-normal draws (NumPy's generator gives the same stream
+        in one call or many)."""
+        for n, sensor in enumerate(self.sensors):
+            if sensor.has_noise:
+                self.noise[n] = self._streams[n].standard_normal((NOISE_BLOCK, sensor.model.nv))
+
+    def read(self, positions: np.ndarray | None = None) -> np.ndarray:
+        """The next sample of every scenario (N, nq), a view of S[SAMPLE] (valid until the next read):
+        of ``positions`` (N, nq), or of the shared state's S[Q] if None."""
+        S = self.state.S
+        if positions is not None:
+            S[SF.Q] = positions
+        i = self.samples
+        if self.ideal:
+            S[SF.SAMPLE] = S[SF.Q]
+        else:
+            row = i % NOISE_BLOCK
+            if row == 0 and self.noisy:
+                self.draw_noise()
+            sensor_kernels.sample(*self.state.arrays, self.readings, self.noise, i, row)
+        self.samples = i + 1
+        return S[SF.SAMPLE]
+
+    def stop(self, n: int) -> None:
+        """Take no more samples of scenario n (its plant diverged)."""
+        self.state.I[GF.STOPPED, n] = 1
+
+    @property
+    def faulty_samples(self) -> np.ndarray:
+        """Per scenario, how many samples were stuck or spiked since the reset."""
+        return self.state.I[GF.FAULTY].copy()

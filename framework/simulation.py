@@ -1,24 +1,26 @@
-"""The closed loop: plant → sensor → observer → controller, one tick at a time, for N ≥ 1 scenarios.
+"""The closed loop: a plant backend × a ControlLoop × a sensor, one tick at a time, for N ≥ 1 scenarios.
 
-One control tick k, at time t_k = k · control_period, for every scenario:
+One tick k, at time t_k = k · control_period, for every scenario, is written
+once, in :meth:`Simulation.run`:
 
-1. the controller turns the sample y_k, the observer's estimate and the
-   reference at t_k into a torque τ_k (one RNEA call), saturated;
-2. the tick is logged;
-3. the observer steps from (y_k, x̂, τ_k) (one ABA call per internal step,
-   none for the model-free ones), and the plant integrates ``substeps`` RK4
-   steps with τ_k held (four ABA calls each);
-4. the sensor samples y_{k+1}; the finite-difference observer takes it in;
-   the controller's front for tick k+1 (errors, network) is formed.
+1. ``tau = loop.step(y)``: the controller side (framework/control_loop.py):
+   the observer's step from y_{k−1} and τ_{k−1} (one ABA per internal step,
+   none for the model-free observers), the sample y_k taken in, the
+   controller's torque τ_k (one RNEA), saturated;
+2. the tick is logged (``kernels.tick.record``);
+3. ``plant.step(tau)``: the plant side (framework/plants/), τ_k held for one
+   control period: the framework's RK4 on Pinocchio or MuJoCo, as the
+   config's ``[plant] engine`` says (``plants.plant_for``: the one place the
+   plant is chosen);
+4. ``y = sampler.read(...)``: the sensor's sample y_{k+1} (framework/sensor.py).
 
-Between the Pinocchio calls (framework/dynamics.py) the arithmetic is the
-kernels' (framework/kernels/), on the packed state of every scenario
-(framework/layout.py, framework/engine.py): a single run is a batch of one,
-so a scenario gives the same numbers alone or in a batch, bit for bit.
-
-An observer or controller that a user writes in Python (a subclass with its
-own ``update`` or ``step``) takes its slot in the same loop, one scenario at
-a time; ``log.meta["engine"]`` says so.
+Where the plant is the framework's own, the three share one packed state
+(framework/layout.py) and the tick runs fused: the same kernels in the same
+order, with the calls between the Pinocchio calls merged (kernels/tick.py),
+which is a third of a tick's cost on a small arm (docs/performance.md).
+tests/test_engine.py checks that the fused tick gives the unfused loop's
+numbers bit for bit. A single run is a batch of one, so a scenario gives the
+same numbers alone or in a batch.
 """
 
 from __future__ import annotations
@@ -29,24 +31,23 @@ from typing import Any
 
 import numpy as np
 
-from .controllers.controller import Controller, ReferencePoint
-from .dynamics import Dynamics
-from .engine import BatchError, Run, controller_model, draw_noise, pack
-from .exceptions import DIVERGENCE_BOUND, ConfigError, SimulationDiverged
-from .kernels import controllers as controller_kernels
-from .kernels import observers as observer_kernels
-from .kernels import plant as plant_kernels
-from .kernels import sensor as sensor_kernels
+from .blocks import Blocks
+from .config import PlantSection
+from .control_loop import ControlLoop
+from .exceptions import DIVERGENCE_BOUND, BatchError, SimulationDiverged
 from .kernels import tick as tick_kernels
 from .kernels.jit import entry_point
-from .layout import GF, LEVANT, SF
+from .layout import GF, SF, State
 from .log import SimulationLog, check_finite
-from .observers.observer import Estimate, Observer
-from .plant import Plant
-from .sensor import PositionSensor
+from .packing import check_batch, uses_kernel
+from .plants import RigidBodyPlant, plant_for
+from .plants.backend import PlantBackend
+from .plants.rigid_body import substeps_per_tick
+from .sensor import NOISE_BLOCK, Sampler
 from .trajectories import Trajectory
 
-__all__ = ["BatchError", "Run", "SimulationLog", "simulate", "simulate_batch", "substeps_per_tick"]
+__all__ = ["BatchError", "Blocks", "Simulation", "SimulationLog", "run_scenario", "simulate", "simulate_scenarios",
+           "substeps_per_tick", "tick_count"]
 
 #: Called with the number of ticks done since the last call.
 Progress = Callable[[int], None]
@@ -54,345 +55,280 @@ Progress = Callable[[int], None]
 Monitor = Callable[[float, np.ndarray, np.ndarray], None]
 
 
-def substeps_per_tick(control_period: float, plant_step: float) -> int:
-    """How many plant steps make one control period; an error unless a whole number."""
-    if not (control_period > 0 and plant_step > 0):
-        raise ConfigError(f"control_period ({control_period}) and plant_step ({plant_step}) must be positive",
-                          key="simulation")
-    ratio = control_period / plant_step
-    count = round(ratio)
-    if count < 1 or abs(ratio - count) > 1e-9 * ratio:
-        raise ConfigError(f"control_period = {control_period} s is not a whole multiple of "
-                          f"plant_step = {plant_step} s (ratio {ratio:.9g})", key="simulation.control_period")
-    return count
-
-
 def tick_count(duration: float, control_period: float) -> int:
     """Ticks of a run of ``duration`` [s], t = 0 included."""
     return int(math.floor(duration / control_period + 1e-9)) + 1
 
 
-def simulate(plant: Plant, observer: Observer, controller: Controller, trajectory: Trajectory, *,
-             duration: float, control_period: float, plant_step: float, initial_position: np.ndarray,
-             initial_velocity: np.ndarray, observer_velocity: np.ndarray, sensor: PositionSensor | None = None,
-             progress: Progress | None = None, monitor: Monitor | None = None,
-             torque_limit: np.ndarray | None = None) -> SimulationLog:
-    """Run the closed loop of one scenario for ``duration`` [s] and return its log.
+class Simulation:
+    """N scenarios' closed loops in lockstep on one reference: one ControlLoop, one plant backend, one sampler.
 
     Args:
-        plant: The simulated robot.
-        observer: Velocity observer fed with positions only.
-        controller: Tracking controller.
-        trajectory: Reference motion in joint coordinates.
+        blocks: Each scenario's blocks and initial state (``Scenario.build``); they share the joint layout,
+            the observer's kind and the network's structure (framework/packing.py).
+        trajectory: The reference all of them track.
         duration: Length of the run [s].
         control_period: Sampling and control period [s].
-        plant_step: RK4 step of the plant [s]; must divide ``control_period``.
-        initial_position: Plant configuration at t = 0.
-        initial_velocity: Plant velocity at t = 0 [rad/s].
-        observer_velocity: Observer's initial velocity estimate [rad/s]; its
-            initial position estimate is the first sample.
-        sensor: Position sensor (ideal if None).
-        progress: Called with the number of ticks done since the last call.
-        monitor: Called every tick with (t [s], true q, desired q_d), after logging.
-        torque_limit: Per-joint actuator limit [N·m or N]; the commanded torque
-            is saturated to ±limit and the saturated ticks are counted per
-            joint in ``log.meta["saturated_ticks"]``. None: no saturation.
-
-    Returns:
-        The log. If the state diverged, the log stops at the last finite tick
-        and ``log.diverged`` holds the error (it is not raised).
+        plant_step: The framework's RK4 step [s] (MuJoCo: its step unless ``plant`` sets one); must divide
+            ``control_period``.
+        plant: The ``[plant]`` section naming the backend (default: the framework's own).
+        threads: OpenMP threads of the parallel Pinocchio calls (N > 1).
     """
-    run = Run(plant, observer, controller, sensor or PositionSensor(plant.model), np.asarray(initial_position, float),
-              np.asarray(initial_velocity, float), np.asarray(observer_velocity, float), torque_limit)
-    return simulate_batch([run], trajectory, duration=duration, control_period=control_period,
-                          plant_step=plant_step, progress=progress, monitor=monitor)[0]
 
+    def __init__(self, blocks: Sequence[Blocks], trajectory: Trajectory, *, duration: float, control_period: float,
+                 plant_step: float, plant: PlantSection | None = None, threads: int = 1):
+        check_batch(blocks)
+        section = plant or PlantSection()
+        substeps_per_tick(control_period, plant_step)
+        self.blocks, self.size = list(blocks), len(blocks)
+        first = blocks[0]
+        model = self.model = first.plant_model
+        self.control_period = float(control_period)
+        self.ticks = tick_count(duration, control_period)
+        self.times = np.arange(self.ticks) * control_period
+        reference = trajectory.sample(self.times)
+        self.reference_q = model.configurations(reference.position)
+        self.reference_velocity = reference.velocity
+        R = self.R = np.zeros((self.ticks, 3, model.nq))  # q_d, and q̇_d, q̈_d in the first nv columns
+        R[:, 0], R[:, 1, :model.nv], R[:, 2, :model.nv] = self.reference_q, reference.velocity, reference.acceleration
+        # The framework's own plant shares the closed loop's packed state (one struct for the whole tick, as
+        # MuJoCo's mjData); another backend keeps its own, and the loop and the sensor theirs.
+        shared = State(self.size, model.nq, model.nv) if section.engine == RigidBodyPlant.name else None
+        self.loop = ControlLoop.of_blocks(blocks, control_period=control_period, reference=R, threads=threads,
+                                          state=shared)
+        self.plant: PlantBackend = plant_for(section, blocks, control_period=control_period, plant_step=plant_step,
+                                             threads=threads, state=shared)
+        self.sampler = Sampler([b.sensor for b in blocks], model, control_period, state=shared)
+        self.shared = shared is not None
+        self.python = [type(block).__name__ for block, python in ((first.observer, not uses_kernel(first.observer)),
+                                                                 (first.controller, not uses_kernel(first.controller)))
+                       if python]
 
-# Overflow and NaN are caught as a divergence that names the joint; numpy's warnings would only add noise.
-@np.errstate(over="ignore", invalid="ignore")
-def simulate_batch(runs: Sequence[Run], trajectory: Trajectory, *, duration: float, control_period: float,
-                   plant_step: float, progress: Progress | None = None, monitor: Monitor | None = None,
-                   threads: int = 1, interruptible: bool = False) -> list[SimulationLog]:
-    """Run N scenarios in lockstep on one reference and return one log per scenario.
+    @property
+    def fusable(self) -> bool:
+        """Whether the tick can run fused: the framework's plant on the loop's state, every block on its kernel."""
+        return self.shared and isinstance(self.plant, RigidBodyPlant) and not self.python
 
-    A scenario that diverges stops (its log ends at its last finite tick, as a
-    single run's does) while the others go on. ``threads``: OpenMP threads of
-    the parallel Pinocchio calls (N > 1). ``interruptible``: a Ctrl-C
-    (KeyboardInterrupt) ends the run at the tick it is in, and the logs of the
-    finished ticks come back with ``meta["interrupted"]`` set (otherwise it
-    propagates). See :func:`simulate` for the rest.
-    """
-    if not runs:
-        raise BatchError("a batch needs at least one scenario")
-    substeps = substeps_per_tick(control_period, plant_step)
-    ticks = tick_count(duration, control_period)
-    first = runs[0]
-    model = first.plant.model
-    size = len(runs)
-    for run in runs:
-        run.sensor.reset()
-        run.controller.reset()
-    packed = pack(runs, control_period=control_period, plant_step=plant_step, ticks=ticks)
-    state = packed.state
-    S, G = state.arrays
-    C, T, J, I = state.C, state.T, state.J, state.I  # views of S and G by width
-    times = np.arange(ticks) * control_period
-    reference = trajectory.sample(times)
-    reference_q = model.configurations(reference.position)
-    R = np.zeros((ticks, 3, model.nq))  # q_d, and q̇_d, q̈_d in the first nv columns
-    R[:, 0], R[:, 1, :model.nv], R[:, 2, :model.nv] = reference_q, reference.velocity, reference.acceleration
-    L = np.full((7, ticks, size, model.nq), np.nan)  # framework/layout.py's LOG_* rows
+    # Overflow and NaN are caught as a divergence that names the joint; numpy's warnings would only add noise.
+    @np.errstate(over="ignore", invalid="ignore")
+    def run(self, progress: Progress | None = None, monitor: Monitor | None = None, interruptible: bool = False,
+            fused: bool = True) -> list[SimulationLog]:
+        """Run every tick and return one log per scenario.
 
-    # The Pinocchio calls, bound to the state rows they read.
-    plant_dynamics = Dynamics([run.plant.model for run in runs], threads)
-    plant_aba = plant_dynamics.forward(C[SF.QS], T[SF.VS], T[SF.TE])
-    observer = first.observer
-    sliding_mode = not packed.python_observer and 0 <= I[GF.OBSERVER, 0] <= LEVANT
-    if sliding_mode and getattr(observer, "uses_model", False):
-        observer_aba = Dynamics([run.observer.model for run in runs], threads).forward(  # type: ignore[attr-defined]
-            C[SF.Y], T[SF.X2], T[SF.TAU_NET])
-    else:
-        zero = np.zeros(size * model.nv)
+        A scenario whose state leaves |x| < 10⁶ (or turns NaN) is reported by joint and time and stops (its
+        log ends at its last finite tick, ``log.diverged`` holds the error); the others go on.
 
-        def observer_aba() -> np.ndarray:
-            return zero
-    if packed.python_controller:
-        control = _python_controller(first.controller, state, R, control_period)
-    else:
-        control = Dynamics([controller_model(run.controller) for run in runs], threads).inverse(
-            C[SF.Y], T[SF.X2], T[SF.ACMD])
-
-    # The sensor noise of the first block of ticks.
-    if not packed.ideal_sensors and any(run.sensor.has_noise for run in runs):
-        draw_noise(runs, packed)
-    indices, table, psi, weights = packed.indices, packed.table, packed.psi, packed.weights
-    readings, noise = packed.readings, packed.noise  # draw_noise refills noise in place
-    ideal = packed.ideal_sensors
-    # With a Python observer, the front for tick k+1 waits for its update: the fused kernels get no rows of R.
-    python_observer = _python_observer(observer, state, control_period) if packed.python_observer else None
-    R_tick = R if python_observer is None else R[:0]
-    a = plant_aba()
-    stage = entry_point(plant_kernels.rk4_stage, S, G, a, 0, 0.0)
-    last_of_step = entry_point(plant_kernels.rk4_last_stage, S, G, a, 0.0)
-    apply_torque = entry_point(tick_kernels.apply_torque, S, G, a, L, 0, 0.0)
-    observe = entry_point(observer_kernels.sliding_mode_step, S, G, a)
-    observe_and_stage = entry_point(tick_kernels.observe_and_stage, S, G, a, a, 0.0)
-    network = (indices, table, psi, weights)
-    finish_tick = entry_point(tick_kernels.finish_tick, S, G, readings, noise, 0, 0, R, 0, *network)
-    front = entry_point(controller_kernels.front, S, G, R, 0, *network)
-    if ideal:
-        end_tick = entry_point(tick_kernels.end_tick_ideal, S, G, a, R, 0, *network)
-        C[SF.SAMPLE] = C[SF.Q]
-    else:
-        end_sampled = entry_point(tick_kernels.end_tick, S, G, a, readings, noise, 0, 0, R, 0, *network)
-        sensor_kernels.sample(S, G, readings, noise, 0, 0)
-    # The first sample (t = 0), the observer's initial x̂1, and the controller's front for tick 0.
-    C[SF.Y] = C[SF.X1] = C[SF.SAMPLE]
-    if python_observer is not None:
-        python_observer(0)
-    front(S, G, R, 0, *network)
-
-    diverged: list[SimulationDiverged | None] = [None] * size
-    last_tick = np.full(size, ticks - 1)
-    report_every = max(1, ticks // 200)
-    early_plant_steps = substeps - 1
-    early_observer_steps = observer.substeps - 1 if sliding_mode else 0
-    half = 0.5 * plant_step
-    block = packed.noise_block
-    t_plant = 0.0
-    q_first = C[SF.Q, 0]
-    interrupted = False
-    k = 0
-    try:
-        for k in range(ticks):
-            apply_torque(S, G, control(), L, k, t_plant)
-            if monitor is not None:
-                monitor(times[k], q_first.copy(), reference_q[k])
-            for _ in range(early_plant_steps):  # RK4 steps with τ_k held: stages at t, t + h/2, t + h/2, t + h
-                t_half = t_plant + half
-                t_plant = t_plant + plant_step
-                stage(S, G, plant_aba(), 0, t_half)
-                stage(S, G, plant_aba(), 1, t_half)
-                stage(S, G, plant_aba(), 2, t_plant)
-                last_of_step(S, G, plant_aba(), t_plant)  # bounds checked after the tick's last step
-            t_half = t_plant + half
-            t_plant = t_plant + plant_step
-            if sliding_mode:  # the observer reads y_k, x̂ and τ_k only: it steps before the plant's last step
-                for _ in range(early_observer_steps):
-                    observe(S, G, observer_aba())
-                observe_and_stage(S, G, observer_aba(), plant_aba(), t_half)
+        Args:
+            progress: Called with the number of ticks done since the last call.
+            monitor: Called every tick with (t [s], true q, desired q_d) of the first scenario, after logging.
+            interruptible: A Ctrl-C (KeyboardInterrupt) ends the run at the tick it is in, and the logs of the
+                finished ticks come back with ``meta["interrupted"]`` set (otherwise it propagates).
+            fused: Run the fused tick where the plant allows it (``fusable``); False: the loop as written in
+                the module docstring, the reference the fused tick equals bit for bit.
+        """
+        blocks, loop, plant, sampler = self.blocks, self.loop, self.plant, self.sampler
+        model = self.model
+        plant.reset(np.array([b.initial_position for b in blocks]), np.array([b.initial_velocity for b in blocks]))
+        sampler.reset()
+        first = sampler.read(None if self.shared else plant.positions())
+        estimate = [b.initial_velocity if loop.reads_true_state else b.observer_velocity for b in blocks]
+        loop.reset(first if self.size > 1 else first[0], np.array(estimate) if self.size > 1 else estimate[0])
+        self.L = np.full((7, self.ticks, self.size, model.nq), np.nan)  # framework/layout.py's LOG_* rows
+        self.diverged: list[SimulationDiverged | None] = [None] * self.size
+        self.last_tick = np.full(self.size, self.ticks - 1)
+        interrupted = False
+        try:
+            if fused and self.fusable:
+                self._fused_ticks(progress, monitor)
             else:
-                stage(S, G, plant_aba(), 0, t_half)
-            stage(S, G, plant_aba(), 1, t_half)
-            stage(S, G, plant_aba(), 2, t_plant)
-            if ideal:
-                unbounded = end_tick(S, G, plant_aba(), R_tick, k + 1, indices, table, psi, weights)
-            else:
-                row = (k + 1) % block
-                if row == 0:
-                    draw_noise(runs, packed)
-                unbounded = end_sampled(S, G, plant_aba(), readings, noise, k + 1, row, R_tick, k + 1, indices,
-                                        table, psi, weights)
-            if unbounded:
-                if not _report_divergence(state, model, t_plant, k, diverged, last_tick):
+                self._ticks(progress, monitor)
+        except _Interrupted as stop:
+            if not interruptible:
+                raise KeyboardInterrupt from None
+            interrupted = True
+            np.minimum(self.last_tick, stop.tick - 1, out=self.last_tick)  # tick k may be half done
+        return self._logs(interrupted)
+
+    def _ticks(self, progress: Progress | None, monitor: Monitor | None) -> None:
+        """The tick as the module docstring writes it, for any plant backend."""
+        loop, plant, sampler, R, L = self.loop, self.plant, self.sampler, self.R, self.L
+        S, G = loop.state.arrays
+        samples = sampler.state.S[SF.SAMPLE]
+        y = samples if self.size > 1 else samples[0]  # the reading's rows, in place: the loop's fast path
+        report_every = max(1, self.ticks // 200)
+        k = 0
+        try:
+            for k in range(self.ticks):
+                if loop.reads_true_state and not self.shared:
+                    loop.set_true_velocity(plant.velocities())
+                tau = loop.step(y)
+                tick_kernels.record(S, G, L, k, R, plant.positions(), plant.velocities())
+                if monitor is not None:
+                    monitor(self.times[k], plant.positions()[0].copy(), self.reference_q[k])
+                unbounded = plant.step(tau if self.size > 1 else tau.reshape(1, -1))
+                if unbounded and not self._report_divergence(k):
                     break
-                sample, row = (-1, 0) if ideal else (k + 1, (k + 1) % block)
-                finish_tick(S, G, readings, noise, sample, row, R_tick, k + 1, indices, table, psi, weights)
-            if python_observer is not None:
-                python_observer(k + 1)
-                if k + 1 < ticks:
-                    front(S, G, R, k + 1, indices, table, psi, weights)
-            if progress is not None and (k + 1) % report_every == 0:
-                progress(report_every)
+                sampler.read(None if self.shared else plant.positions())
+                if progress is not None and (k + 1) % report_every == 0:
+                    progress(report_every)
+        except KeyboardInterrupt:
+            raise _Interrupted(k) from None
 
-    except KeyboardInterrupt:
-        if not interruptible:
-            raise
-        interrupted = True
-        np.minimum(last_tick, k - 1, out=last_tick)  # tick k may be half done: keep the ticks before it
+    def _fused_ticks(self, progress: Progress | None, monitor: Monitor | None) -> None:
+        """:meth:`_ticks` on the framework's plant, the calls between the Pinocchio calls fused
+        (kernels/tick.py): τ_k, the log row and the plant's first stage in one call; the observer's last step
+        with the first stage of the plant's last step; the plant's last combination with the sample, the
+        sampled observers and the controller's front for tick k+1. Bit for bit :meth:`_ticks`'s numbers."""
+        loop, plant, sampler, R, L = self.loop, self.plant, self.sampler, self.R, self.L
+        assert isinstance(plant, RigidBodyPlant)
+        S, G = loop.state.arrays
+        indices, table, psi, weights = network = loop.network
+        readings, noise, ideal = sampler.readings, sampler.noise, sampler.ideal
+        R_tick = R
+        rnea, observer_aba, observe = loop.rnea, loop.observer_aba, loop.observe
+        plant_aba, stage = plant.aba, plant.stage
+        assert rnea is not None
+        a = plant_aba()
+        apply_torque = entry_point(tick_kernels.apply_torque, S, G, a, L, 0, R, 0.0)
+        observe_and_stage = entry_point(tick_kernels.observe_and_stage, S, G, a, a, 0.0)
+        finish_tick = entry_point(tick_kernels.finish_tick, S, G, readings, noise, 0, 0, R, 0, *network)
+        if ideal:
+            end_tick = entry_point(tick_kernels.end_tick_ideal, S, G, a, R, 0, *network)
+        else:
+            end_sampled = entry_point(tick_kernels.end_tick, S, G, a, readings, noise, 0, 0, R, 0, *network)
+        # Tick 0's sample is in (run); the controller's front for it, as loop.step's first call forms it.
+        loop.front(S, G, R, 0, *network)
+        report_every = max(1, self.ticks // 200)
+        sliding_mode = loop.internal_steps > 0
+        early_observer_steps = range(max(loop.internal_steps - 1, 0))
+        half = 0.5 * plant.plant_step
+        q_first = S[SF.Q, 0]
+        k = 0
+        try:
+            for k in range(self.ticks):
+                apply_torque(S, G, rnea(), L, k, R, plant.time)
+                if monitor is not None:
+                    monitor(self.times[k], q_first.copy(), self.reference_q[k])
+                plant.early_steps()
+                t_half, t = plant.time + half, plant.time + plant.plant_step
+                if sliding_mode:  # the observer reads y_k, x̂ and τ_k only: it steps before the plant's last step
+                    for _ in early_observer_steps:
+                        observe(S, G, observer_aba())
+                    observe_and_stage(S, G, observer_aba(), plant_aba(), t_half)
+                else:
+                    stage(S, G, plant_aba(), 0, t_half)
+                stage(S, G, plant_aba(), 1, t_half)
+                stage(S, G, plant_aba(), 2, t)
+                plant.set_time(t)
+                i = sampler.samples
+                if ideal:
+                    unbounded = end_tick(S, G, plant_aba(), R_tick, k + 1, indices, table, psi, weights)
+                else:
+                    row = i % NOISE_BLOCK
+                    if row == 0 and sampler.noisy:
+                        sampler.draw_noise()
+                    unbounded = end_sampled(S, G, plant_aba(), readings, noise, i, row, R_tick, k + 1, indices,
+                                            table, psi, weights)
+                sampler.samples = i + 1
+                if unbounded:
+                    if not self._report_divergence(k):
+                        break
+                    sample, row = (-1, 0) if ideal else (i, i % NOISE_BLOCK)
+                    finish_tick(S, G, readings, noise, sample, row, R_tick, k + 1, indices, table, psi, weights)
+                if progress is not None and (k + 1) % report_every == 0:
+                    progress(report_every)
+        except KeyboardInterrupt:
+            raise _Interrupted(k) from None
 
-    engine = "kernels"
-    if packed.python_observer or packed.python_controller:
-        python = [f"{type(b).__name__}" for b, py in ((observer, packed.python_observer),
-                                                       (first.controller, packed.python_controller)) if py]
-        engine = f"kernels, with {' and '.join(python)} in Python"
+    def _report_divergence(self, k: int) -> bool:
+        """Stop each live scenario whose plant state left the bound at tick k, naming its joint; whether any
+        scenario lives on."""
+        model, plant, stopped = self.model, self.plant, self.loop.state.I[GF.STOPPED]
+        positions, velocities = plant.positions(), plant.velocities()
+        for n in range(self.size):
+            if stopped[n]:
+                continue
+            q, v = positions[n], velocities[n]
+            if np.all(np.abs(q) < DIVERGENCE_BOUND) and np.all(np.abs(v) < DIVERGENCE_BOUND):
+                continue
+            try:
+                check_finite(plant.time, q, v, model.dof_names, model.configuration_names)
+            except SimulationDiverged as error:
+                self.diverged[n] = error
+            self.loop.stop(n)
+            plant.stop(n)
+            self.sampler.stop(n)
+            self.last_tick[n] = k
+        return bool(np.any(stopped == 0))
+
+    def _logs(self, interrupted: bool) -> list[SimulationLog]:
+        model, L, nv = self.model, self.L, self.model.nv
+        blocks = "kernels" + (f", with {' and '.join(self.python)} in Python" if self.python else "")
+        faulty = self.sampler.faulty_samples
+        saturated = self.loop.state.J[GF.SATURATED]
+        logs = []
+        for n, block in enumerate(self.blocks):
+            rows = int(self.last_tick[n]) + 1
+            series = [np.ascontiguousarray(L[i, :rows, n, :(model.nq if i in (0, 2) else nv)]) for i in range(7)]
+            position, velocity, measured, estimate, uncertainty, torque, error = series
+            log = SimulationLog(self.times[:rows].copy(), position, velocity, self.reference_q[:rows].copy(),
+                                self.reference_velocity[:rows].copy(), measured, estimate, uncertainty, torque, error,
+                                model.joint_names, self.diverged[n])
+            log.meta.update(blocks=blocks, plant=getattr(self.plant, "name", type(self.plant).__name__),
+                            faulty_samples=int(faulty[n]))
+            if block.torque_limit is not None:
+                log.meta["saturated_ticks"] = saturated[n].tolist()
+            if self.plant.notes:
+                log.meta["notes"] = list(self.plant.notes)
+            if interrupted:
+                log.meta["interrupted"] = True
+            logs.append(log)
+        return logs
+
+
+class _Interrupted(Exception):
+    """A Ctrl-C at tick ``tick``."""
+
+    def __init__(self, tick: int):
+        super().__init__(tick)
+        self.tick = tick
+
+
+def simulate(blocks: Sequence[Blocks], trajectory: Trajectory, *, duration: float, control_period: float,
+             plant_step: float, plant: PlantSection | None = None, threads: int = 1,
+             progress: Progress | None = None, monitor: Monitor | None = None,
+             interruptible: bool = False) -> list[SimulationLog]:
+    """Run N scenarios' blocks in lockstep (a :class:`Simulation`) and return one log per scenario."""
+    return Simulation(blocks, trajectory, duration=duration, control_period=control_period, plant_step=plant_step,
+                      plant=plant, threads=threads).run(progress, monitor, interruptible)
+
+
+def run_scenario(scenario: Any, controller: str, observer: str, *, progress: Progress | None = None,
+                 monitor: Monitor | None = None, interruptible: bool = False) -> SimulationLog:
+    """Simulate one scenario (framework/scenario.py) with the named controller fed by the named observer, on
+    the plant its config names (``[plant] engine``), and return its log."""
+    return simulate_scenarios([scenario], controller, observer, progress=progress, monitor=monitor,
+                              interruptible=interruptible)[0]
+
+
+def simulate_scenarios(scenarios: Sequence[Any], controller: str, observer: str, *, threads: int = 1,
+                       progress: Progress | None = None, monitor: Monitor | None = None,
+                       interruptible: bool = False) -> list[SimulationLog]:
+    """Each scenario (framework/scenario.py) with the named controller and observer, on the plant its config
+    names: in one batch where they share the reference, the time grid and the plant, else one by one."""
+    first = scenarios[0]
+    sim, plant = first.config.simulation, first.plant
+    together = all(s.config.simulation == sim and s.config.trajectory == first.config.trajectory
+                   and s.config.robot == first.config.robot and s.plant == plant for s in scenarios)
+    groups = [list(scenarios)] if together else [[s] for s in scenarios]
     logs = []
-    for n, run in enumerate(runs):
-        log = _log(L, n, int(last_tick[n]) + 1, times, reference_q, reference.velocity, model, diverged[n])
-        log.meta["engine"] = engine
-        if interrupted:
-            log.meta["interrupted"] = True
-        if run.torque_limit is not None:
-            log.meta["saturated_ticks"] = J[GF.SATURATED, n].tolist()
-        run.sensor.faulty_samples = int(I[GF.FAULTY, n])
-        log.meta["faulty_samples"] = run.sensor.faulty_samples
-        run.plant.reset(C[SF.Q, n], T[SF.V, n], t_plant)
-        network_of = getattr(run.controller, "network", None)
-        if network_of is not None and not packed.python_controller:
-            network_of.weights = packed.weights[n].copy()
-        logs.append(log)
+    for group in groups:
+        config = group[0].config
+        logs += simulate([s.build(controller, observer) for s in group], group[0].trajectory,
+                         duration=config.simulation.duration, control_period=config.simulation.control_period,
+                         plant_step=config.simulation.plant_step, plant=group[0].plant, threads=threads,
+                         progress=progress, monitor=monitor, interruptible=interruptible)
+    for log, scenario in zip(logs, scenarios, strict=True):
+        log.meta.update(controller=controller, observer=observer, robot=scenario.config.name)
     return logs
 
-
-def _report_divergence(state: Any, model: Any, time: float, k: int, diverged: list, last_tick: np.ndarray) -> bool:
-    """Stop each live scenario whose state left the bound, naming its joint; whether any scenario lives on."""
-    C, T, I = state.C, state.T, state.I
-    for n in range(state.size):
-        if I[GF.ALIVE, n] == 0:
-            continue
-        q, v = C[SF.Q, n], T[SF.V, n]
-        if np.all(np.abs(q) < DIVERGENCE_BOUND) and np.all(np.abs(v) < DIVERGENCE_BOUND):
-            continue
-        try:
-            check_finite(time, q, v, model.dof_names, model.configuration_names)
-        except SimulationDiverged as error:
-            diverged[n] = error
-        I[GF.ALIVE, n], last_tick[n] = 0, k
-    return bool(np.any(I[GF.ALIVE] != 0))
-
-
-def _log(L: np.ndarray, n: int, rows: int, times: np.ndarray, reference_q: np.ndarray,
-         reference_velocity: np.ndarray, model: Any, diverged: SimulationDiverged | None) -> SimulationLog:
-    """Scenario n's log, each series a contiguous copy (the same layout whatever the batch)."""
-    nv = model.nv
-    series = [np.ascontiguousarray(L[i, :rows, n, :(model.nq if i in (0, 2) else nv)]) for i in range(7)]
-    position, velocity, measured, estimate, uncertainty, torque, error = series
-    return SimulationLog(times[:rows].copy(), position, velocity, reference_q[:rows].copy(),
-                         reference_velocity[:rows].copy(), measured, estimate, uncertainty, torque, error,
-                         model.joint_names, diverged)
-
-
-def _python_controller(controller: Controller, state: Any, R: np.ndarray,
-                       control_period: float) -> Callable[[], np.ndarray]:
-    """The generic slot of a controller written in Python: its torque from the state's y and estimate at the
-    tick the loop is at (``apply_torque`` then saturates it)."""
-    C, T, nv = state.C, state.T, state.nv
-    tick = [0]
-
-    def control() -> np.ndarray:
-        k = tick[0]
-        tick[0] += 1
-        estimate = Estimate(C[SF.X1, 0].copy(), T[SF.X2, 0].copy(), T[SF.Z, 0].copy())
-        reference = ReferencePoint(R[k, 0].copy(), R[k, 1, :nv].copy(), R[k, 2, :nv].copy())
-        return np.asarray(controller.step(C[SF.Y, 0].copy(), estimate, reference, control_period), dtype=float)
-    return control
-
-
-def _python_observer(observer: Observer, state: Any, control_period: float) -> Callable[[int], None]:
-    """The generic slot of an observer written in Python: at tick 0 reset on the first sample, at tick k
-    updated with the sample y_k and the torque held over the last period; its estimate is written into the
-    state."""
-    C, T = state.C, state.T
-
-    def store(estimate: Estimate) -> None:
-        C[SF.X1, 0], T[SF.X2, 0], T[SF.Z, 0] = estimate.position, estimate.velocity, estimate.uncertainty
-
-    def update(k: int) -> None:
-        if k == 0:
-            store(observer.reset(C[SF.Y, 0].copy(), T[SF.X2, 0].copy()))
-        else:
-            store(observer.update(C[SF.Y, 0].copy(), T[SF.TAU, 0].copy(), control_period))
-    return update
-
-
-def simulate_on(plant: Any, loop: Any, *, duration: float, initial_position: np.ndarray,
-                initial_velocity: np.ndarray, observer_velocity: np.ndarray | None = None,
-                progress: Progress | None = None, monitor: Monitor | None = None,
-                interruptible: bool = False) -> SimulationLog:
-    """Run a :class:`~framework.control_loop.ControlLoop` against any plant backend
-    (framework/plants/: ``reset``, ``step``, ``measure``) and log it as :func:`simulate` does.
-
-    The loop is the one a user's own driver would run: per tick, the
-    plant's measurement goes to ``loop.step`` and the torque back to the
-    plant for one control period. A plant whose state leaves the bound ends
-    the log there, with the divergence named.
-    """
-    model, dt = loop.model, loop.control_period
-    ticks = tick_count(duration, dt)
-    times = np.arange(ticks) * dt
-    reference = loop.trajectory.sample(times)
-    reference_q = model.configurations(reference.position)
-    series = {name: np.full((ticks, model.nq if name in ("position", "measured_position") else model.nv), np.nan)
-              for name in ("position", "velocity", "measured_position", "velocity_estimate", "uncertainty_estimate",
-                           "torque", "tracking_error")}
-    plant.reset(initial_position, initial_velocity)
-    measured = plant.measure()
-    loop.reset(measured, observer_velocity)
-    report_every = max(1, ticks // 200)
-    diverged, rows, interrupted, k = None, ticks, False, 0
-    try:
-        for k in range(ticks):
-            q = plant.position
-            tau = loop.step(measured)
-            estimate = loop.estimate
-            for name, value in (("position", q), ("velocity", plant.velocity), ("measured_position", measured),
-                                ("velocity_estimate", estimate.velocity),
-                                ("uncertainty_estimate", estimate.uncertainty), ("torque", tau),
-                                ("tracking_error", model.difference(q, reference_q[k]))):
-                series[name][k] = value
-            if monitor is not None:
-                monitor(times[k], q, reference_q[k])
-            try:
-                plant.step(tau)
-            except SimulationDiverged as error:
-                diverged, rows = error, k + 1
-                break
-            measured = plant.measure()
-            if progress is not None and (k + 1) % report_every == 0:
-                progress(report_every)
-    except KeyboardInterrupt:
-        if not interruptible:
-            raise
-        interrupted, rows = True, k
-
-    log = SimulationLog(times[:rows].copy(), series["position"][:rows], series["velocity"][:rows],
-                        reference_q[:rows].copy(), reference.velocity[:rows].copy(),
-                        series["measured_position"][:rows], series["velocity_estimate"][:rows],
-                        series["uncertainty_estimate"][:rows], series["torque"][:rows],
-                        series["tracking_error"][:rows], model.joint_names, diverged)
-    sampler = getattr(plant, "sampler", None)
-    log.meta.update(engine=f"ControlLoop on {type(plant).__name__}", saturated_ticks=loop.saturated_ticks.tolist(),
-                    faulty_samples=int(sampler.state.I[GF.FAULTY, 0]) if sampler is not None else 0)
-    if interrupted:
-        log.meta["interrupted"] = True
-    return log

@@ -10,12 +10,13 @@ friction, load, dry friction. Kernel: framework/kernels/uncertainty.py.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .exceptions import InputError
+from .exceptions import ConfigError, InputError
 from .layout import GF, SF, State
 
 
@@ -138,6 +139,51 @@ class Uncertainty:
             raise InputError(f"uncertainty terms {repeated} are given more than once; add their coefficients")
         self.terms = tuple(terms)
         self.nv = nv
+
+    @classmethod
+    def from_config(cls, scenario: Any) -> Uncertainty:
+        """The terms of ``[uncertainty]`` on the scenario's true model; those left unset get the robot-scaled
+        defaults (``scenario.torque_scale``, ``scenario.peak_velocity``: framework/defaults.py), and the joint
+        damping and friction the URDF states act in the plant besides (the controller knows them too:
+        ComputedTorqueController adds them to RNEA)."""
+        from . import defaults
+
+        section, model, path = scenario.config.uncertainty, scenario.true_model, scenario.config.path
+        per_joint = scenario.per_joint
+        terms: list[UncertaintyTerm] = []
+
+        def given_or(value: Any, key: str, default: Callable[[], np.ndarray]) -> np.ndarray:
+            return per_joint(value, key) if value is not None else default()
+
+        scale, load_scale = section.friction_scale, section.load_scale
+        friction = scale * per_joint(section.position_friction, "uncertainty.position_friction")
+        if np.any(friction != 0):
+            if model.nq != model.nv:
+                raise ConfigError("position_friction needs every joint's configuration to be its angle "
+                                  "(no continuous joints)", file=path, key="uncertainty.position_friction")
+            terms.append(PositionQuadraticFriction(friction))
+        amplitude = load_scale * per_joint(section.velocity_sine_amplitude, "uncertainty.velocity_sine_amplitude")
+        if np.any(amplitude != 0):
+            frequency = per_joint(section.velocity_sine_frequency, "uncertainty.velocity_sine_frequency")
+            terms.append(VelocitySineDisturbance(amplitude, frequency))
+        viscous = scale * given_or(section.viscous_friction, "uncertainty.viscous_friction", lambda: (
+            defaults.FRICTION_FRACTION * scenario.torque_scale / scenario.peak_velocity))
+        coulomb = scale * given_or(section.coulomb_friction, "uncertainty.coulomb_friction",
+                                   lambda: defaults.FRICTION_FRACTION * scenario.torque_scale)
+        viscous = viscous + np.asarray(model.model.damping, dtype=float)
+        viscous = viscous + per_joint(section.damping, "uncertainty.damping")
+        coulomb = coulomb + np.asarray(model.model.friction, dtype=float)
+        if np.any(viscous != 0) or np.any(coulomb != 0):
+            terms.append(ViscousCoulombFriction(viscous, coulomb, section.coulomb_smoothing))
+        load = load_scale * given_or(section.load_disturbance, "uncertainty.load_disturbance",
+                                             lambda: defaults.LOAD_FRACTION * scenario.torque_scale)
+        if np.any(load != 0):
+            phase = np.linspace(0, np.pi, model.nv, endpoint=False)
+            terms.append(LoadDisturbance(load, section.load_disturbance_frequency, phase))
+        dry = per_joint(section.dry_friction, "uncertainty.dry_friction")
+        if np.any(dry != 0):
+            terms.append(DryFriction(dry, section.stiction_band))
+        return cls(terms, model.nv)
 
     def write(self, state: State, n: int) -> None:
         """Every term's parameters into scenario row n."""

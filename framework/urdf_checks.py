@@ -8,14 +8,11 @@ element is at fault; these checks run first and raise :class:`ModelError`.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from .exceptions import ModelError
-
-if TYPE_CHECKING:  # model.py imports this module
-    from .model import RobotModel
 
 SUPPORTED_JOINTS = ("revolute", "continuous", "prismatic", "fixed")
 
@@ -91,21 +88,3 @@ def _check_inertial(path: Path, link: Any) -> None:  # link: a yourdfpy Link
     if c > a + b + 1e-6 * scale:
         raise ModelError(f"{path}: link '{link.name}' violates the triangle inequality of principal "
                          f"moments ({a:.6g} + {b:.6g} < {c:.6g})")
-
-
-def check_mass_matrix(model: RobotModel, rng: np.random.Generator, samples: int = 5) -> None:
-    """Raise ModelError naming the joint if M(q) is singular at some sampled configuration.
-
-    A singular M means a moving joint carries no mass or inertia about its
-    axis (for example a link with zero mass and zero inertia at the tip).
-    """
-    configurations = [model.neutral()] + [model.random_configuration(rng) for _ in range(samples)]
-    for q in configurations:
-        mass = model.mass_matrix(q)
-        eig, vectors = np.linalg.eigh(mass)
-        if eig[0] <= 1e-10 * max(1.0, eig[-1]):
-            dof = int(np.argmax(np.abs(vectors[:, 0])))
-            raise ModelError(
-                f"the mass matrix is singular (smallest eigenvalue {eig[0]:.3g}): joint "
-                f"'{model.dof_names[dof]}' moves links with no mass or inertia about its axis"
-            )

@@ -16,6 +16,7 @@ from framework.cli import main
 from framework.config import load_config
 from framework.metrics import tracking_metrics
 from framework.scenario import Scenario
+from framework.simulation import run_scenario
 
 from .conftest import PAPER_CONFIG, PAPER_URDF
 
@@ -144,7 +145,7 @@ def fault_runs():
 
     def rms(sensor_changes):
         changed = dataclasses.replace(config, sensor=dataclasses.replace(config.sensor, **sensor_changes))
-        log = Scenario.from_config(changed).run("proposed", "tosm")
+        log = run_scenario(Scenario.from_config(changed), "proposed", "tosm")
         assert log.diverged is None
         return np.array(tracking_metrics(log, 1.0)["rms"]), log.meta["faulty_samples"]
 
@@ -177,7 +178,7 @@ def test_torque_limits_saturate_and_are_counted(tmp_path, capsys):
         "kd = 100.0", "kd = 100.0\ntorque_limits = true")
     open(path, "w").write(text)
     config = load_config(path)
-    log = Scenario.from_config(config).run("ctc", "tosm")
+    log = run_scenario(Scenario.from_config(config), "ctc", "tosm")
     assert np.max(np.abs(log.torque)) <= 15.0 + 1e-12
     saturated = log.meta["saturated_ticks"]
     assert saturated[0] > 0  # gravity alone needs about 2·9.81·cos(q1) ≈ 19.6 N·m at joint 1

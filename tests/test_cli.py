@@ -105,7 +105,7 @@ CASES = [
     (["track", "--robot", "ur5", "--observer", "tosm,bar"], 'unknown observer "bar"; valid observers are'),
     (["track", "--robot", "ur5", "--counts-per-rev", "0"], "--counts-per-rev must be a positive whole number, got 0"),
     (["track", "--robot", "ur5", "--noise", "-1"], "--noise must be ≥ 0 [rad], got -1.0"),
-    (["track", "--robot", "ur5", "--delay", "-2"], "key 'sensor.delay': must be a whole number of samples ≥ 0"),
+    (["track", "--robot", "ur5", "--delay", "-2"], "key 'sensor.delay': must be ≥ 0, got -2"),
     (["track", "--config", "nosuch.toml"], "nosuch.toml: config file not found"),
     (["track", "--config", ("c.toml", UR5 + "[uncertainty]\nmass_mismatch = 1.5\n")],
      "key 'uncertainty.mass_mismatch': must be in [0, 1), got 1.5"),

@@ -8,6 +8,7 @@ import pytest
 from framework.config import load_config
 from framework.metrics import tracking_metrics, velocity_metrics
 from framework.scenario import Scenario
+from framework.simulation import run_scenario
 from framework.studies.compare import compare, variant
 
 from .conftest import PAPER_CONFIG
@@ -30,7 +31,7 @@ def one_khz_quantised():
     config = variant(load_config(PAPER_CONFIG), 1000, "quantised", True, 10.0)
     assert config.sensor.counts_per_revolution == 2**16
     scenario = Scenario.from_config(config)
-    return {(c, o): scenario.run(c, o) for c, o in
+    return {(c, o): run_scenario(scenario, c, o) for c, o in
             [("proposed", "tosm"), ("proposed", "sosm"), ("proposed", "fd"), ("ctc", "tosm")]}
 
 

@@ -10,8 +10,10 @@ import pytest
 from framework import ControlLoop, InputError
 from framework.config import load_config
 from framework.controllers import ReferencePoint
-from framework.plants import PinocchioPlant
+from framework.plants import RigidBodyPlant
 from framework.scenario import Scenario
+from framework.sensor import Sampler
+from framework.simulation import run_scenario
 
 from .conftest import PAPER_CONFIG, ROOT
 
@@ -23,25 +25,27 @@ def _config(path, duration, **sections):
 
 
 def _loop_on_the_framework_plant(scenario, controller, observer):
-    """Scenario.run's blocks, but stepped through a ControlLoop and the PinocchioPlant backend."""
+    """Scenario.run's blocks, but stepped as a user's driver would: a ControlLoop of its own, the framework's
+    plant backend with its own state, and a sampler, wired by the loop written here."""
     run = scenario.build(controller, observer)
     sim = scenario.config.simulation
     loop = ControlLoop(scenario.nominal_model, run.observer, run.controller, control_period=sim.control_period,
                        trajectory=scenario.trajectory, torque_limit=run.torque_limit)
-    plant = PinocchioPlant(run.plant, control_period=sim.control_period, plant_step=sim.plant_step,
-                           sensor=run.sensor)
-    plant.reset(run.initial_position, run.initial_velocity)
+    plant = RigidBodyPlant([run.plant_model], [run.uncertainty], control_period=sim.control_period,
+                           plant_step=sim.plant_step)
+    sampler = Sampler([run.sensor], run.plant_model, sim.control_period)
+    plant.reset(run.initial_position[None], run.initial_velocity[None])
     ticks = int(round(sim.duration / sim.control_period)) + 1
     positions, estimates, torques = [], [], []
-    loop.reset(plant.measure(), run.observer_velocity)
-    measured = loop.state.C[0, 0].copy()  # the first sample, already taken
+    measured = sampler.read(plant.positions())[0].copy()
+    loop.reset(measured, run.observer_velocity)
     for _ in range(ticks):
-        positions.append(plant.position)
+        positions.append(plant.positions()[0].copy())
         tau = loop.step(measured)
         estimates.append(loop.estimate.velocity)  # the estimate τ_k was formed with: the log's row k
         torques.append(tau)
-        plant.step(tau)
-        measured = plant.measure()
+        plant.step(tau[None])
+        measured = sampler.read(plant.positions())[0].copy()
     return np.array(positions), np.array(estimates), np.array(torques)
 
 
@@ -54,7 +58,7 @@ def _loop_on_the_framework_plant(scenario, controller, observer):
 def test_control_loop_on_the_framework_plant_gives_the_simulators_numbers_bit_for_bit(path, controller, observer,
                                                                                        sections):
     scenario = Scenario.from_config(_config(path, 0.1, **sections))
-    log = scenario.run(controller, observer)
+    log = run_scenario(scenario, controller, observer)
     positions, estimates, torques = _loop_on_the_framework_plant(scenario, controller, observer)
     assert np.array_equal(positions, log.position)
     assert np.array_equal(torques, log.torque)
@@ -134,6 +138,6 @@ def test_tracking_through_the_loop_matches_the_simulation_of_the_exact_model():
     config = _config(PAPER_CONFIG, 0.2, uncertainty={"position_friction": 0.0, "velocity_sine_amplitude": 0.0,
                                                      "mass_mismatch": 0.0})
     scenario = Scenario.from_config(config)
-    log = scenario.run("ctc", "tosm")
+    log = run_scenario(scenario, "ctc", "tosm")
     positions, _, _ = _loop_on_the_framework_plant(scenario, "ctc", "tosm")
     assert np.array_equal(positions, log.position)

@@ -12,21 +12,19 @@ import numpy as np
 
 from framework.controllers import ComputedTorqueController
 from framework.observers import TrueVelocity
-from framework.plant import Plant
-from framework.simulation import simulate
 from framework.trajectories import Sinusoid
-from framework.uncertainty import Uncertainty
+
+from .utils import run_one
 
 PAPER_REFERENCE = Sinusoid([1, 1], [2 / np.pi, 1 / np.pi], [0, np.pi / 2], [-1, 0])
 
 
 def _max_error(model, period: float) -> float:
-    plant = Plant(model, Uncertainty([], model.nv))
     start = PAPER_REFERENCE.sample(np.array([0.0]))
-    log = simulate(plant, TrueVelocity(plant), ComputedTorqueController(model, 20, 100), PAPER_REFERENCE,
-                   duration=5.0, control_period=period, plant_step=period,
-                   initial_position=start.position[0], initial_velocity=start.velocity[0],
-                   observer_velocity=start.velocity[0])
+    log = run_one(model, TrueVelocity(model), ComputedTorqueController(model, 20, 100), PAPER_REFERENCE,
+                  duration=5.0, control_period=period, plant_step=period,
+                  initial_position=start.position[0], initial_velocity=start.velocity[0],
+                  observer_velocity=start.velocity[0])
     assert log.diverged is None
     return float(np.max(np.abs(log.tracking_error)))
 

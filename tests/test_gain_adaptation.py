@@ -15,10 +15,13 @@ import pytest
 from framework.config import from_dict
 from framework.control_loop import ControlLoop
 from framework.kernels import observers
+from framework.kernels.observers import TAYLOR, TOSM
 from framework.layout import GF, SF
 from framework.metrics import tracking_metrics, velocity_metrics
-from framework.plants import PinocchioPlant
+from framework.plants import RigidBodyPlant
 from framework.scenario import Scenario
+from framework.sensor import Sampler
+from framework.simulation import run_scenario
 from framework.studies.check_defaults import realistic
 from framework.studies.track import config_for, with_overrides
 
@@ -74,14 +77,15 @@ def test_the_scale_grows_by_the_episode_factor_at_most_while_the_error_stays_hig
 def _twin_state(paper_model, scale_model, scale_free):
     state = state_for(paper_model)
     C, T, P, I, J = state.C, state.T, state.P, state.I, state.J
-    I[GF.OBSERVER, 0], I[GF.DISCRETISATION, 0], I[GF.ADAPTIVE, 0], I[GF.TWIN, 0] = 0, 1, 1, 1  # TOSM, taylor
+    I[GF.OBSERVER, 0], I[GF.DISCRETISATION, 0], I[GF.ADAPTIVE, 0], I[GF.TWIN, 0] = TOSM, TAYLOR, 1, 1
+    I[GF.INTERNAL_STEPS, 0] = 1
     P[SF.OBSERVER_STEP, 0] = 1e-3
     C[SF.Y, 0], C[SF.X1, 0], T[SF.X2, 0], T[SF.Z, 0] = [0.1, 0.2], [0.1, 0.2], [0.5, -0.5], [1.0, 2.0]
     for gains in (SF.K1, SF.KF1):
         T[gains, 0], T[gains + 1, 0], T[gains + 2, 0] = 2.0, 2.12, 1.1
     P[SF.ADAPT_EPISODE, 0] = 1e9
-    for scale, value in ((SF.GAIN_SCALE, scale_model), (SF.GAIN_SCALE_F, scale_free)):
-        T[scale, 0], T[scale + 1, 0], T[scale + 2, 0] = value, 0.0, 1e9
+    for scale, value in ((SF.GAIN_SCALE, scale_model), (SF.GAIN_SCALE_F, scale_free)):  # ρ's start, bounds
+        T[scale + 4, 0], T[scale + 1, 0], T[scale + 2, 0] = value, 0.0, 1e9
     J[GF.MODEL_FREE, 0] = 0
     return state
 
@@ -122,17 +126,18 @@ def _spinner_run(tmp_path, armature: float) -> tuple[ControlLoop, float]:
     run = scenario.build("ctc", "tosm")
     loop = ControlLoop(scenario.nominal_model, run.observer, run.controller, control_period=1e-3,
                        trajectory=scenario.trajectory)
-    plant = PinocchioPlant(run.plant, control_period=1e-3, plant_step=1e-4, sensor=run.sensor)
-    plant.reset(run.initial_position, run.initial_velocity)
-    loop.reset(plant.measure())
-    measured = loop.state.C[SF.Y, 0].copy()
+    plant = RigidBodyPlant([run.plant_model], [run.uncertainty], control_period=1e-3, plant_step=1e-4)
+    sampler = Sampler([run.sensor], run.plant_model, 1e-3)
+    plant.reset(run.initial_position[None], run.initial_velocity[None])
+    measured = sampler.read(plant.positions())[0].copy()
+    loop.reset(measured)
     errors = []
     for k in range(3000):
         loop.step(measured)
         if k >= 1000:
-            errors.append(loop.estimate.velocity[0] - plant.velocity[0])
-        plant.step(loop.torque)
-        measured = plant.measure()
+            errors.append(loop.estimate.velocity[0] - plant.velocities()[0, 0])
+        plant.step(loop.torque[None])
+        measured = sampler.read(plant.positions())[0].copy()
     return loop, float(np.sqrt(np.mean(np.square(errors))))
 
 
@@ -169,12 +174,12 @@ def test_targets_under_armature_damping_and_dry_friction(robot):
         config, observers=dataclasses.replace(config.observers, adaptive_gains=False)))
     tracked = {}
     for controller in ("ctc", "proposed"):
-        logs = {o: scenario.run(controller, o) for o in ("tosm", "fd")}
+        logs = {o: run_scenario(scenario, controller, o) for o in ("tosm", "fd")}
         assert not any(log.diverged for log in logs.values())
         tosm, fd = (np.array(velocity_metrics(logs[o], 1.0)["rms"]) for o in ("tosm", "fd"))
         assert np.all(tosm <= 0.02), (controller, tosm)
         assert np.median(tosm) < np.median(fd), (controller, tosm, fd)
-        before = np.array(velocity_metrics(fixed.run(controller, "tosm"), 1.0)["rms"])
+        before = np.array(velocity_metrics(run_scenario(fixed, controller, "tosm"), 1.0)["rms"])
         assert np.max(before) >= 2 * np.max(tosm), (controller, before, tosm)
         tracked[controller] = logs["tosm"]
     ctc, proposed = (np.array(tracking_metrics(tracked[c], 1.0)["rms"]) for c in ("ctc", "proposed"))
@@ -198,7 +203,7 @@ def test_a_frozen_reading_on_an_arm_with_adapted_gains(realistic_plant):
         config = realistic(config)
     frozen = dataclasses.replace(config, sensor=dataclasses.replace(config.sensor, stuck_start=2.0,
                                                                     stuck_duration=0.05))
-    clean = tracking_metrics(Scenario.from_config(config).run("proposed", "tosm"), 1.0)["rms"]
-    log = Scenario.from_config(frozen).run("proposed", "tosm")
+    clean = tracking_metrics(run_scenario(Scenario.from_config(config), "proposed", "tosm"), 1.0)["rms"]
+    log = run_scenario(Scenario.from_config(frozen), "proposed", "tosm")
     assert not log.diverged
     assert max(tracking_metrics(log, 1.0)["rms"]) <= 1.5 * max(clean)

@@ -2,16 +2,12 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
 from framework.config import from_dict
 from framework.model import RobotModel
-from framework.plant import Plant
-from framework.plants import PinocchioPlant
-from framework.plants.mujoco import MujocoPlant
+from framework.plants import MujocoPlant, RigidBodyPlant
 from framework.scenario import Scenario
 from framework.uncertainty import DryFriction, Uncertainty, ViscousCoulombFriction
 
@@ -30,23 +26,26 @@ def spinner(tmp_path):
 
 
 def _velocities(plant, steps: int) -> np.ndarray:
-    plant.reset(np.zeros(1), np.zeros(1))
+    plant.reset(np.zeros((1, 1)), np.zeros((1, 1)))
     velocities = []
     for _ in range(steps):
-        plant.step(np.array([TORQUE]))
-        velocities.append(plant.velocity[0])
+        plant.step(np.array([[TORQUE]]))
+        velocities.append(plant.velocities()[0, 0])
     return np.array(velocities)
+
+
+def _plant(model, term) -> RigidBodyPlant:
+    return RigidBodyPlant([model], [Uncertainty([term], 1)], control_period=1e-3, plant_step=1e-4)
 
 
 def test_armature_and_damping_under_a_constant_torque_follow_the_closed_form(spinner):
     """(I + I_a) q̈ + b q̇ = τ from rest: q̇(t) = τ / b (1 − exp(−b t / (I + I_a)))."""
     times = 1e-3 * np.arange(1, 2001)
     exact = TORQUE / DAMPING * (1 - np.exp(-DAMPING * times / (INERTIA + ARMATURE)))
-    ours = PinocchioPlant(Plant(spinner, Uncertainty([ViscousCoulombFriction([DAMPING], [0.0], 0.01)], 1)),
-                          control_period=1e-3, plant_step=1e-4)
+    ours = _plant(spinner, ViscousCoulombFriction([DAMPING], [0.0], 0.01))
     np.testing.assert_allclose(_velocities(ours, 2000), exact, rtol=0, atol=1e-10)  # RK4 at 0.1 ms
-    mujoco = MujocoPlant.from_robot(spinner, spinner, control_period=1e-3, timestep=1e-4,
-                                    uncertainty=Uncertainty([ViscousCoulombFriction([DAMPING], [0.0], 0.01)], 1))
+    mujoco = MujocoPlant.from_robot([spinner], spinner, control_period=1e-3, timestep=1e-4,
+                                    uncertainties=[Uncertainty([ViscousCoulombFriction([DAMPING], [0.0], 0.01)], 1)])
     # MuJoCo holds the framework's terms over each of its steps: an error of b h / (2 (I + I_a)) = 4e-5, relative.
     np.testing.assert_allclose(_velocities(mujoco, 2000), exact, rtol=1e-4, atol=1e-12)
 
@@ -54,20 +53,17 @@ def test_armature_and_damping_under_a_constant_torque_follow_the_closed_form(spi
 @pytest.mark.parametrize("torque_over_breakaway", [0.5, 0.99])
 def test_dry_friction_holds_the_joint_still_below_its_breakaway_torque(spinner, torque_over_breakaway):
     friction = TORQUE / torque_over_breakaway
-    plant = PinocchioPlant(Plant(spinner, Uncertainty([DryFriction([friction], 1e-3)], 1)), control_period=1e-3,
-                           plant_step=1e-4)
-    plant.reset(np.zeros(1), np.zeros(1))
+    plant = _plant(spinner, DryFriction([friction], 1e-3))
+    plant.reset(np.zeros((1, 1)), np.zeros((1, 1)))
     for _ in range(1000):
-        plant.step(np.array([TORQUE]))
-    assert abs(plant.velocity[0]) < 1e-12 and abs(plant.position[0]) < 1e-12
+        plant.step(np.array([[TORQUE]]))
+    assert abs(plant.velocities()[0, 0]) < 1e-12 and abs(plant.positions()[0, 0]) < 1e-12
 
 
 def test_above_breakaway_the_joint_slides_with_the_coulomb_force(spinner):
     """τ = 2 F: q̈ = (τ − F) / (I + I_a) once sliding."""
     friction = TORQUE / 2
-    plant = PinocchioPlant(Plant(spinner, Uncertainty([DryFriction([friction], 1e-3)], 1)), control_period=1e-3,
-                           plant_step=1e-4)
-    velocities = _velocities(plant, 1000)
+    velocities = _velocities(_plant(spinner, DryFriction([friction], 1e-3)), 1000)
     acceleration = (TORQUE - friction) / (INERTIA + ARMATURE)
     np.testing.assert_allclose(velocities[-1], acceleration * 1.0, rtol=1e-3)
 
@@ -83,9 +79,9 @@ def test_the_config_keys_reach_the_plant_only(tmp_path):
     assert {"ViscousCoulombFriction", "DryFriction"} <= kinds
     viscous = next(t for t in scenario.uncertainty.terms if isinstance(t, ViscousCoulombFriction))
     assert viscous.viscous[0] >= 0.4
-    bad = dataclasses.replace(config, uncertainty=dataclasses.replace(config.uncertainty, armature=-1.0))
     with pytest.raises(Exception, match="uncertainty.armature"):
-        Scenario.from_config(bad)
+        Scenario.from_config(from_dict({"robot": {"urdf": str(tmp_path / "spinner.urdf")},
+                                        "uncertainty": {"armature": -1.0}}))
 
 
 @pytest.mark.slow

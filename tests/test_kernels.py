@@ -6,8 +6,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from framework.kernels import controllers, lie, observers, onn, plant, sensor
-from framework.layout import GF, PER_JOINT, SF, SINGLE
+from framework.kernels import controllers, lie, observers, onn, rk4, sensor
+from framework.kernels.observers import EULER, FINITE_DIFFERENCE, LEVANT, TAYLOR, TOSM
+from framework.kernels.onn import PER_JOINT, SINGLE
+from framework.layout import GF, SF
 from framework.onn import ChebyshevBasis
 from framework.uncertainty import (
     LoadDisturbance,
@@ -61,11 +63,11 @@ def _rk4_kernel(model, q, v, tau, h, steps):
     def aba():
         return pin.aba(model.model, data, C[SF.QS, 0], T[SF.VS, 0], T[SF.TE, 0], pin.Convention.WORLD)
 
-    plant.rk4_begin(*state.arrays, 0.0)
+    rk4.rk4_begin(*state.arrays, 0.0)
     for _ in range(steps):
         for stage in range(3):
-            plant.rk4_stage(*state.arrays, aba(), stage, 0.0)
-        plant.rk4_last_stage(*state.arrays, aba(), 0.0)
+            rk4.rk4_stage(*state.arrays, aba(), stage, 0.0)
+        rk4.rk4_last_stage(*state.arrays, aba(), 0.0)
     return C[SF.Q, 0].copy(), T[SF.V, 0].copy()
 
 
@@ -112,11 +114,12 @@ def _one_observer_step(model, kind, scheme, y, x1, x2, z, f, k, h):
     C[SF.Y, 0], C[SF.X1, 0], T[SF.X2, 0], T[SF.Z, 0] = y, x1, x2, z
     T[SF.K1, 0], T[SF.K2, 0], T[SF.K3, 0] = k
     I[GF.OBSERVER, 0], I[GF.DISCRETISATION, 0], P[SF.OBSERVER_STEP, 0] = kind, scheme, h
+    I[GF.INTERNAL_STEPS, 0] = 1
     observers.sliding_mode_step(*state.arrays, f)
     return C[SF.X1, 0].copy(), T[SF.X2, 0].copy(), T[SF.Z, 0].copy()
 
 
-@pytest.mark.parametrize("scheme", [0, 1])  # euler, taylor
+@pytest.mark.parametrize("scheme", [EULER, TAYLOR])
 def test_tosm_step_equals_its_equations(paper_model, scheme):
     rng = np.random.default_rng(4)
     k, h = (np.array([3.0, 4.0]), np.array([20.0, 30.0]), np.array([50.0, 60.0])), 1e-3
@@ -128,7 +131,7 @@ def test_tosm_step_equals_its_equations(paper_model, scheme):
         rate = f + z + u2
         x1_new = x1 + h * (x2 + u1) + (0.5 * h * h * rate if scheme == 1 else 0.0)
         x2_new = x2 + h * rate + (0.5 * h * h * u3 if scheme == 1 else 0.0)
-        ours = _one_observer_step(paper_model, 0, scheme, y, x1, x2, z, f, k, h)
+        ours = _one_observer_step(paper_model, TOSM, scheme, y, x1, x2, z, f, k, h)
         np.testing.assert_allclose(ours[0], x1_new, rtol=1e-14, atol=1e-14)
         np.testing.assert_allclose(ours[1], x2_new, rtol=1e-14, atol=1e-14)
         np.testing.assert_allclose(ours[2], z + h * u3, rtol=1e-14, atol=1e-14)
@@ -142,7 +145,8 @@ def test_levant_differentiator_is_exact_on_a_cubic_after_convergence(paper_model
     state = state_for(paper_model)
     C, T, P, I = state.C, state.T, state.P, state.I
     T[SF.K1, 0], T[SF.K2, 0], T[SF.K3, 0] = k
-    I[GF.OBSERVER, 0], I[GF.DISCRETISATION, 0], P[SF.OBSERVER_STEP, 0] = 2, 1, h  # LEVANT, taylor
+    I[GF.OBSERVER, 0], I[GF.DISCRETISATION, 0], P[SF.OBSERVER_STEP, 0] = LEVANT, TAYLOR, h
+    I[GF.INTERNAL_STEPS, 0] = 1
     zero = np.zeros(2)
     for step in range(int(round(3.0 / h))):
         t = step * h
@@ -157,7 +161,7 @@ def test_levant_differentiator_is_exact_on_a_cubic_after_convergence(paper_model
 def test_finite_difference_step_equals_its_equations(paper_model):
     state = state_for(paper_model)
     C, T, P, I = state.C, state.T, state.P, state.I
-    I[GF.OBSERVER, 0], P[SF.CONTROL_PERIOD, 0], P[SF.FD_ALPHA, 0] = 3, 1e-3, 0.25  # FINITE_DIFFERENCE
+    I[GF.OBSERVER, 0], P[SF.CONTROL_PERIOD, 0], P[SF.FD_ALPHA, 0] = FINITE_DIFFERENCE, 1e-3, 0.25
     C[SF.X1, 0], C[SF.SAMPLE, 0], T[SF.X2, 0] = [0.1, 0.2], [0.1005, 0.1990], [0.3, -0.1]
     observers.sampled_step(*state.arrays)
     raw = (np.array([0.1005, 0.1990]) - [0.1, 0.2]) / 1e-3

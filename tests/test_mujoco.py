@@ -12,6 +12,7 @@ import pytest
 from framework.config import load_config
 from framework.metrics import tracking_metrics, velocity_metrics
 from framework.scenario import Scenario
+from framework.simulation import run_scenario
 
 from .conftest import ROOT
 
@@ -39,10 +40,10 @@ def _config(robot: str, exact: bool):
 @pytest.mark.parametrize("exact,tolerance", [(True, 0.02), (False, 0.05)])
 def test_the_same_urdf_tracks_alike_on_mujoco_and_on_the_framework_plant(robot, exact, tolerance):
     config = _config(robot, exact)
-    ours = Scenario.from_config(config).run("ctc", "tosm")
+    ours = run_scenario(Scenario.from_config(config), "ctc", "tosm")
     mujoco_config = dataclasses.replace(config, plant=dataclasses.replace(config.plant, engine="mujoco"))
-    theirs = Scenario.from_config(mujoco_config).run("ctc", "tosm")
-    assert theirs.meta["engine"] == "ControlLoop on MujocoPlant" and theirs.diverged is None
+    theirs = run_scenario(Scenario.from_config(mujoco_config), "ctc", "tosm")
+    assert theirs.meta["plant"] == "mujoco" and ours.meta["plant"] == "pinocchio" and theirs.diverged is None
     start = config.simulation.metrics_start
     ratio = np.array(tracking_metrics(theirs, start)["rms"]) / np.array(tracking_metrics(ours, start)["rms"])
     assert np.all(np.abs(ratio - 1.0) <= tolerance), ratio
@@ -57,7 +58,7 @@ def test_a_plant_model_of_its_own_runs_with_a_joint_map_and_reports_per_joint():
     scenario = Scenario.from_config(config)
     assert scenario.true_model.total_mass == scenario.nominal_model.total_mass  # no synthetic payload
     assert not scenario.uncertainty.terms  # nor synthetic forces: the plant model is the plant
-    log = scenario.run("ctc", "fd")
+    log = run_scenario(scenario, "ctc", "fd")
     assert log.diverged is None and len(velocity_metrics(log, 0.0)["rms"]) == 6
 
 
@@ -120,3 +121,68 @@ def test_the_mujoco_loop_demo_runs():
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     assert "tracking RMS over the second half [rad]:" in result.stdout
+
+
+# -- the plant a config names reaches every command that runs scenarios ---------------------------
+
+def _mujoco_base(tmp_path, duration=0.05):
+    """ur5's config on the MuJoCo plant, short runs at 1 kHz, in tmp_path/base.toml (paths made absolute)."""
+    from framework.config import to_toml
+
+    config = load_config(ROOT / "robots" / "ur5.toml")
+    config = dataclasses.replace(config, simulation=dataclasses.replace(
+        config.simulation, duration=duration, control_period=1e-3, plant_step=1e-4, metrics_start=0.02),
+        plant=dataclasses.replace(config.plant, engine="mujoco"))
+    path = tmp_path / "base.toml"
+    path.write_text(to_toml(config))
+    return path
+
+
+def _track_rms(config, controller):
+    """What track reports for one scenario of the config: its log's tracking RMS per joint."""
+    log = run_scenario(Scenario.from_config(config), controller, "tosm")
+    assert log.meta["plant"] == config.plant.engine
+    return tracking_metrics(log, config.simulation.metrics_start)["rms"]
+
+
+def _csv_rms(path, joints):
+    import csv
+
+    with path.open() as stream:
+        return {(int(r["scenario"]), r["controller"]): [float(r[f"tracking_rms_{j}"]) for j in joints]
+                for r in csv.DictReader(stream)}
+
+
+def test_a_study_and_a_monte_carlo_sweep_on_a_mujoco_config_give_mujocos_numbers_equal_to_track(tmp_path):
+    from framework.studies.parameter_sweep import run_study
+    from framework.studies.study import load_study
+    from framework.studies.sweep import monte_carlo_study, monte_carlo_sweep
+
+    base = _mujoco_base(tmp_path)
+    (tmp_path / "study.toml").write_text('[sweep]\nbase = "base.toml"\ncontrollers = ["ctc", "proposed"]\n'
+                                         '[sweep.grid]\n"controller.kp" = [225.0, 400.0]\n')
+    study = load_study(tmp_path / "study.toml")
+    run_study(tmp_path / "study.toml", tmp_path / "study", show_progress=False)
+    joints = Scenario.from_config(study.config(0)).nominal_model.dof_names
+    rows = _csv_rms(tmp_path / "study" / "sweep.csv", joints)
+    for (i, controller), rms in rows.items():
+        assert rms == _track_rms(study.config(i), controller)  # MuJoCo's numbers, to the last bit
+    on_rk4 = dataclasses.replace(study.config(0), plant=dataclasses.replace(study.config(0).plant, engine="pinocchio"))
+    assert rows[(0, "ctc")] != _track_rms(on_rk4, "ctc")  # and not the framework plant's
+
+    config = load_config(base)
+    monte_carlo_sweep(config, 2, tmp_path / "mc", seed=3, show_progress=False)
+    drawn = monte_carlo_study(config, 2, 3)
+    for (i, controller), rms in _csv_rms(tmp_path / "mc" / "sweep.csv", joints).items():
+        assert rms == _track_rms(drawn.config(i), controller)
+
+
+def test_check_defaults_on_the_mujoco_plant_gives_tracks_numbers(tmp_path):
+    from framework.studies.check_defaults import check_defaults
+    from framework.studies.track import config_for, with_overrides, with_plant
+
+    rows = check_defaults(["ur5"], tmp_path, duration=0.05, workers=1, show_progress=False,
+                          plant=("mujoco", None, None))
+    config = with_plant(with_overrides(config_for(robot="ur5"), 0.05), "mujoco")
+    assert rows[0]["ctc_rms"] == _track_rms(config, "ctc")
+    assert rows[0]["proposed_rms"] == _track_rms(config, "proposed")

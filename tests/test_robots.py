@@ -11,6 +11,7 @@ from framework.cli import main
 from framework.exceptions import ModelError
 from framework.model import RobotModel
 from framework.scenario import Scenario, load_robot
+from framework.simulation import run_scenario
 from framework.studies.track import config_for
 
 ARM = """<?xml version="1.0"?>
@@ -62,7 +63,7 @@ def test_continuous_and_prismatic_joints_track(tmp_path, type1, type2):
                                                                        control_period=1e-3, plant_step=1e-4))
     scenario = Scenario.from_config(short)
     for controller in ("ctc", "proposed"):
-        log = scenario.run(controller, "tosm")
+        log = run_scenario(scenario, controller, "tosm")
         assert log.diverged is None
         assert np.max(np.abs(log.tracking_error)) < 0.05  # [rad or m] over a 1 s run
 
@@ -177,8 +178,8 @@ def test_default_proposed_controller_no_worse_than_ctc_on_every_joint(robot):
     scenario = Scenario.from_config(config)
     from framework.metrics import tracking_metrics
 
-    ctc = np.array(tracking_metrics(scenario.run("ctc", "tosm"), 1.0)["rms"])
-    proposed = np.array(tracking_metrics(scenario.run("proposed", "tosm"), 1.0)["rms"])
+    ctc = np.array(tracking_metrics(run_scenario(scenario, "ctc", "tosm"), 1.0)["rms"])
+    proposed = np.array(tracking_metrics(run_scenario(scenario, "proposed", "tosm"), 1.0)["rms"])
     assert np.all(proposed <= ctc), proposed / ctc
 
 

@@ -10,14 +10,14 @@ import pytest
 from framework.config import load_config
 from framework.controllers import ComputedTorqueController, Controller, ObserverCompensatedController
 from framework.observers import Estimate, FiniteDifferenceObserver, Observer, TosmObserver
-from framework.plant import Plant
-from framework.scenario import tosm_gains_from_bound
+from framework.observers.adaptation import balanced_gains
 from framework.sensor import PositionSensor
-from framework.simulation import simulate
+from framework.simulation import run_scenario
 from framework.trajectories import Sinusoid
 from framework.uncertainty import LoadDisturbance, Uncertainty
 
 from .conftest import PAPER_CONFIG
+from .utils import run_one
 
 
 class ConstantTorque(Controller):
@@ -29,12 +29,11 @@ class ConstantTorque(Controller):
 
 def _observer_run(model, discretisation: str, h: float, duration: float = 0.1) -> np.ndarray:
     """x̂2 at the times 0, 0.01, …, duration of an observer started 0.5 rad/s off."""
-    plant = Plant(model, Uncertainty([], model.nv))
-    observer = TosmObserver(model, *tosm_gains_from_bound(50.0), discretisation=discretisation)
+    observer = TosmObserver(model, *balanced_gains(50.0), discretisation=discretisation)
     still = Sinusoid([0.0, 0.0], [1.0, 1.0], [0.0, 0.0], [-0.5, 0.8])
-    log = simulate(plant, observer, ConstantTorque(), still, duration=duration, control_period=h, plant_step=h,
-                   initial_position=np.array([-0.5, 0.8]), initial_velocity=np.zeros(2),
-                   observer_velocity=np.array([0.5, -0.5]))
+    log = run_one(model, observer, ConstantTorque(), still, duration=duration, control_period=h, plant_step=h,
+                  initial_position=np.array([-0.5, 0.8]), initial_velocity=np.zeros(2),
+                  observer_velocity=np.array([0.5, -0.5]))
     return log.velocity_estimate[::int(round(0.01 / h))]
 
 
@@ -53,12 +52,11 @@ def test_zhat_baseline_removes_a_constant_disturbance(paper_model):
     reference = Sinusoid([0.3, 0.3], [1.0, 1.5], [0, 0], [-0.5, 0.5], ramp_time=0.5)
 
     def final_error(make_controller):
-        plant = Plant(paper_model, Uncertainty([constant], 2))
-        observer = TosmObserver(paper_model, *tosm_gains_from_bound(50.0))
+        observer = TosmObserver(paper_model, *balanced_gains(50.0))
         start = reference.sample(np.array([0.0])).position[0]
-        log = simulate(plant, observer, make_controller(), reference, duration=4.0, control_period=1e-3,
-                       plant_step=1e-4, initial_position=start, initial_velocity=np.zeros(2),
-                       observer_velocity=np.zeros(2))
+        log = run_one(paper_model, observer, make_controller(), reference, duration=4.0, control_period=1e-3,
+                      plant_step=1e-4, initial_position=start, initial_velocity=np.zeros(2),
+                      observer_velocity=np.zeros(2), uncertainty=Uncertainty([constant], 2))
         return np.sqrt(np.mean(log.tracking_error[log.time >= 2.0] ** 2, axis=0))
 
     ctc = final_error(lambda: ComputedTorqueController(paper_model, 100, 20))
@@ -75,7 +73,7 @@ def test_sensor_config_reaches_the_run():
     )
     from framework.scenario import Scenario
 
-    log = Scenario.from_config(config).run("ctc", "fd")
+    log = run_scenario(Scenario.from_config(config), "ctc", "fd")
     step = 2 * np.pi / 2**12
     counts = log.measured_position / step
     np.testing.assert_allclose(counts, np.round(counts), atol=1e-6)
@@ -124,12 +122,11 @@ def test_a_python_observer_runs_in_the_loop_and_matches_the_kernel_it_restates(p
     start = reference.sample(np.array([0.0])).position[0]
     logs = []
     for observer in (FiniteDifferenceObserver(paper_model, 200.0), PythonFiniteDifference(paper_model, 200.0)):
-        plant = Plant(paper_model, Uncertainty([], 2))
-        logs.append(simulate(plant, observer, ComputedTorqueController(paper_model, 100, 20), reference,
-                             duration=0.5, control_period=1e-3, plant_step=1e-4, initial_position=start,
-                             initial_velocity=np.zeros(2), observer_velocity=np.zeros(2),
-                             sensor=PositionSensor(paper_model, resolution=np.full(2, 2 * np.pi / 2 ** 16))))
-    assert logs[0].meta["engine"] == "kernels"
-    assert logs[1].meta["engine"] == "kernels, with PythonFiniteDifference in Python"
+        logs.append(run_one(paper_model, observer, ComputedTorqueController(paper_model, 100, 20), reference,
+                            duration=0.5, control_period=1e-3, plant_step=1e-4, initial_position=start,
+                            initial_velocity=np.zeros(2), observer_velocity=np.zeros(2),
+                            sensor=PositionSensor(paper_model, resolution=np.full(2, 2 * np.pi / 2 ** 16))))
+    assert logs[0].meta["blocks"] == "kernels"
+    assert logs[1].meta["blocks"] == "kernels, with PythonFiniteDifference in Python"
     np.testing.assert_allclose(logs[1].velocity_estimate, logs[0].velocity_estimate, rtol=0, atol=1e-9)
     np.testing.assert_allclose(logs[1].position, logs[0].position, rtol=0, atol=1e-9)

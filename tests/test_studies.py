@@ -168,3 +168,14 @@ def test_diverged_runs_are_counted_and_left_out_of_the_ratios(tmp_path):
     stable, unstable = meta["summary"]
     assert meta["diverged"] == 6 and unstable["diverged"] == {"ctc": 3, "proposed": 3}
     assert unstable["scenarios"] == 0 and stable["scenarios"] == 3 and stable["diverged"] == {"ctc": 0, "proposed": 0}
+
+
+def test_the_monte_carlo_sweep_runs_on_a_local_cluster_with_the_in_process_rows(tmp_path):
+    """``sweep --robot ... --n N --scheduler local:2``: the draw is a study, so every backend runs it."""
+    from framework.cli import main
+
+    common = ["sweep", "--robot", "paper_2dof", "--n", "4", "--duration", "0.05", "--seed", "9"]
+    assert main([*common, "--out", str(tmp_path / "alone")]) == 0
+    assert main([*common, "--scheduler", "local:2", "--out", str(tmp_path / "cluster")]) == 0
+    assert (tmp_path / "cluster" / "sweep.csv").read_bytes() == (tmp_path / "alone" / "sweep.csv").read_bytes()
+    assert json.loads((tmp_path / "cluster" / "sweep.json").read_text())["backend"] == "local:2"

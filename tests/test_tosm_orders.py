@@ -18,11 +18,11 @@ import pytest
 
 from framework.controllers import Controller
 from framework.observers import TosmObserver
-from framework.plant import Plant
-from framework.scenario import tosm_gains_from_bound
-from framework.simulation import simulate
+from framework.observers.adaptation import balanced_gains
 from framework.trajectories import Sinusoid
 from framework.uncertainty import Uncertainty, VelocitySineDisturbance
+
+from .utils import run_one
 
 DISTURBANCE = VelocitySineDisturbance([0.5, 1.0], [2.0, 2.0])
 
@@ -43,13 +43,12 @@ class OpenLoop(Controller):
 
 
 def _max_errors(model, dt: float, discretisation: str = "taylor", duration: float = 4.0) -> tuple[float, float]:
-    plant = Plant(model, Uncertainty([DISTURBANCE], 2))
-    observer = TosmObserver(model, *tosm_gains_from_bound(200.0), discretisation=discretisation)
+    observer = TosmObserver(model, *balanced_gains(200.0), discretisation=discretisation)
     still = Sinusoid([0.0, 0.0], [1.0, 1.0], [0.0, 0.0], [-0.5, 0.8])  # unused by the open-loop controller
-    log = simulate(plant, observer, OpenLoop(model), still, duration=duration, control_period=dt, plant_step=dt,
-                   initial_position=np.array([-0.5, 0.8]), initial_velocity=np.zeros(2),
-                   observer_velocity=np.zeros(2))
-    assert log.diverged is None and "OpenLoop in Python" in log.meta["engine"]
+    log = run_one(model, observer, OpenLoop(model), still, duration=duration, control_period=dt, plant_step=dt,
+                  initial_position=np.array([-0.5, 0.8]), initial_velocity=np.zeros(2),
+                  observer_velocity=np.zeros(2), uncertainty=Uncertainty([DISTURBANCE], 2))
+    assert log.diverged is None and "OpenLoop in Python" in log.meta["blocks"]
     late = np.nonzero(log.time > duration / 2)[0]  # after convergence
     # Row k + 1 holds the estimate at t_k+1, under the torque τ_k held since t_k: φ = −M⁻¹ d there.
     phi = np.array([model.forward_dynamics(q, v, tau - DISTURBANCE.amplitude * np.sin(DISTURBANCE.frequency * v))

@@ -32,6 +32,7 @@ from framework.config import load_config
 from framework.model import RobotModel
 from framework.robots import load_example_robot
 from framework.scenario import Scenario, load_robot
+from framework.simulation import run_scenario
 from framework.studies.runner import Job, run_jobs
 from framework.viz import LiveView, MeshcatConnection, Recording, RobotScene, load_viewer_models, write_replay
 from framework.viz import connection as connection_module
@@ -334,7 +335,7 @@ def test_a_lost_viewer_is_reported_once_and_the_run_goes_on(paper, capsys):
 
         config = load_config(PAPER_CONFIG)
         config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, duration=0.3))
-        log = Scenario.from_config(config).run("ctc", "tosm", monitor=monitor)
+        log = run_scenario(Scenario.from_config(config), "ctc", "tosm", monitor=monitor)
     finally:
         connection.close()
     err = capsys.readouterr().err

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from framework.engine import write_joints
+from framework.joints import write_joints
 from framework.layout import State
 from framework.model import RobotModel
 
@@ -31,3 +31,19 @@ SPINNER = """<?xml version="1.0"?>
     <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.2"/></inertial></link>
 </robot>
 """
+
+
+def run_one(model: RobotModel, observer, controller, trajectory, *, duration: float, control_period: float,
+            plant_step: float, initial_position, initial_velocity, observer_velocity, uncertainty=None, sensor=None,
+            torque_limit=None, plant=None):
+    """One closed loop of the given blocks on ``model``'s plant (framework.simulation.simulate, N = 1)."""
+    from framework.blocks import Blocks
+    from framework.sensor import PositionSensor
+    from framework.simulation import simulate
+    from framework.uncertainty import Uncertainty
+
+    blocks = Blocks(model, uncertainty or Uncertainty([], model.nv), observer, controller,
+                    sensor or PositionSensor(model), np.asarray(initial_position, float),
+                    np.asarray(initial_velocity, float), np.asarray(observer_velocity, float), torque_limit)
+    return simulate([blocks], trajectory, duration=duration, control_period=control_period, plant_step=plant_step,
+                    plant=plant)[0]

@@ -13,6 +13,8 @@ Kernel: ``front`` and ``torque`` in framework/kernels/controllers.py.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -43,12 +45,21 @@ class ComputedTorqueController(Controller):
         kd: Velocity gain K_v per joint [1/s].
     """
 
+    summary = "computed-torque control, eq. (4)"
+
     def __init__(self, model: RobotModel, kp: ArrayLike, kd: ArrayLike):
         self.model = model
         self.kp = np.broadcast_to(np.asarray(kp, dtype=float), (model.nv,)).copy()
         self.kd = np.broadcast_to(np.asarray(kd, dtype=float), (model.nv,)).copy()
         if not (np.all(np.isfinite(self.kp)) and np.all(np.isfinite(self.kd))):
             raise ConfigError(f"CTC gains must be finite, got kp = {self.kp.tolist()}, kd = {self.kd.tolist()}")
+
+    @classmethod
+    def from_config(cls, scenario: Any) -> ComputedTorqueController:
+        """CTC with ``[controller]``'s gains on the scenario's nominal model."""
+        section = scenario.config.controller
+        return cls(scenario.nominal_model, scenario.per_joint(section.kp, "controller.kp"),
+                   scenario.per_joint(section.kd, "controller.kd"))
 
     def write(self, state: State, n: int, control_period: float) -> None:
         state.T[SF.KP, n], state.T[SF.KD, n] = self.kp, self.kd

@@ -14,7 +14,7 @@ the observer's estimate, never the plant's true velocity.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -33,12 +33,21 @@ class ReferencePoint(NamedTuple):
 class Controller:
     """Computes joint torques from measurements, estimates and a reference."""
 
+    #: What it is, in a line (the command line's help).
+    summary = "a user's controller"
+
+    @classmethod
+    def from_config(cls, scenario: Any) -> Controller:
+        """The controller a scenario's config describes (framework/scenario.py: its models, reference and config)."""
+        raise NotImplementedError(f"{cls.__name__} is built with its constructor, not from a config")
+
     def write(self, state: State, n: int, control_period: float) -> None:
         """Write the controller's parameters into scenario row n of the packed state (built-in controllers)."""
         raise NotImplementedError(f"{type(self).__name__} has neither a kernel nor a Python step")
 
     def reset(self) -> None:
-        """Forget anything learned during a previous run."""
+        """Forget anything learned during a previous run (Python controllers; a built-in one keeps what it
+        learns in the run's state)."""
 
     def step(self, measured_position: np.ndarray, estimate: Estimate, reference: ReferencePoint,
              dt: float) -> np.ndarray:

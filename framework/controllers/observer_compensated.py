@@ -11,6 +11,8 @@ This measures what the ONN adds over what the observer already knows.
 
 from __future__ import annotations
 
+from typing import Any
+
 from ..layout import GF, State
 from .computed_torque import ComputedTorqueController
 from .controller import Controller
@@ -23,8 +25,15 @@ class ObserverCompensatedController(Controller):
         computed_torque: The CTC part (nominal model and gains).
     """
 
+    summary = "CTC minus M ẑ, ẑ the TOSM observer's uncertainty estimate: a baseline for what the ONN adds"
+
     def __init__(self, computed_torque: ComputedTorqueController):
         self.computed_torque = computed_torque
+
+    @classmethod
+    def from_config(cls, scenario: Any) -> ObserverCompensatedController:
+        """CTC of ``[controller]`` with the observer's ẑ subtracted."""
+        return cls(ComputedTorqueController.from_config(scenario))
 
     def write(self, state: State, n: int, control_period: float) -> None:
         self.computed_torque.write(state, n, control_period)

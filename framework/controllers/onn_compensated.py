@@ -13,12 +13,15 @@ framework/kernels/controllers.py, and framework/kernels/onn.py.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ..exceptions import ConfigError
-from ..layout import GF, PER_JOINT, SF, SINGLE, State
-from ..onn import OrthogonalNeuralNetwork, PerJointNetworks
+from ..kernels.onn import PER_JOINT, SINGLE
+from ..layout import GF, SF, State
+from ..onn import OrthogonalNeuralNetwork, PerJointNetworks, network_from_config
 from .computed_torque import ComputedTorqueController
 from .controller import Controller
 
@@ -36,6 +39,8 @@ class OnnCompensatedController(Controller):
         reference_velocity_input: Also feed each joint's desired velocity q̇_d
             to the network (an extension; the paper feeds errors only).
     """
+
+    summary = "CTC + ONN, eq. (15): the paper's proposed controller"
 
     def __init__(
         self,
@@ -56,8 +61,15 @@ class OnnCompensatedController(Controller):
         # represent forces that depend on the joint's speed (friction) and not only on errors.
         self.inputs_per_joint = 3 if reference_velocity_input else 2
 
-    def reset(self) -> None:
-        self.network.reset()
+    @classmethod
+    def from_config(cls, scenario: Any) -> OnnCompensatedController:
+        """CTC of ``[controller]`` plus the network of ``[onn]`` on the scenario's nominal model; the desired
+        velocity input is scaled by each joint's peak along the reference (``scenario.peak_velocity``)."""
+        onn = scenario.config.onn
+        network = network_from_config(onn, scenario.nominal_model.nv, scenario.peak_velocity)
+        return cls(ComputedTorqueController.from_config(scenario), network,
+                   scenario.per_joint(onn.sliding_gain, "onn.sliding_gain"), output=onn.output,
+                   reference_velocity_input=onn.reference_velocity_input)
 
     def write(self, state: State, n: int, control_period: float) -> None:
         self.computed_torque.write(state, n, control_period)

@@ -12,19 +12,31 @@ from __future__ import annotations
 
 import math
 
-from ..layout import GF, NO_NETWORK, SF
+from ..layout import GF, SF
 from .jit import kernel
 from .lie import difference
-from .onn import nodes, output_and_learning
+from .onn import NO_NETWORK, nodes, output_and_learning
+
+#: The controllers' fields (framework/layout.py). State: τ, held over the period. Scratch: a_ref (+ f),
+#: f_ONN, s = ė + Γ e, τ minus the model's joint friction, the network's inputs scaled onto [-1, 1].
+#: Parameters: the inputs' ranges (a + b, b - a), the gains, the torque limit, the model's joint damping b and
+#: friction F and its smoothing, dt η and dt σ. Integers: the network's kind, inputs per joint and flags; the
+#: saturated ticks per joint.
+FLOAT_FIELDS = (("state", "TAU"),
+                ("scratch", "ACMD OUT SLIDE TAU_NET UNIT0 UNIT1 UNIT2"),
+                ("parameter", "SUM0 SUM1 SUM2 SPAN0 SPAN1 SPAN2 KP KD GAMMA LIMIT DAMPING FRICTION MODEL_SMOOTHING "
+                              "LEARNING LEAK"))
+INTEGER_FIELDS = (("parameter", "NETWORK INPUTS ACCELERATION_OUTPUT SUBTRACT_Z TENSOR JOINT_FRICTION"),
+                  ("state", "SATURATED"))
 
 
 @kernel
 def front(S, G, R, k, indices, table, psi, W):
     """Every live scenario's controller up to its RNEA call, for tick k of the reference R (k, 3, nq):
-    q_d, and q̇_d, q̈_d in the first nv columns. Also the logged tracking error q_d ⊖ q."""
+    q_d, and q̇_d, q̈_d in the first nv columns."""
     nv = G.shape[2]
     for n in range(S.shape[1]):
-        if G[GF.ALIVE, n, 0] == 0:
+        if G[GF.STOPPED, n, 0] != 0:
             continue
         m, network = G[GF.INPUTS, n, 0], G[GF.NETWORK, n, 0]
         subtract_z = G[GF.SUBTRACT_Z, n, 0] != 0
@@ -36,7 +48,6 @@ def front(S, G, R, k, indices, table, psi, W):
                 a = a - S[SF.Z, n, j]
             S[SF.ACMD, n, j] = a
             S[SF.SLIDE, n, j] = ed + S[SF.GAMMA, n, j] * e
-            S[SF.TRACKING, n, j] = difference(G, n, j, S[SF.Q, n], R[k, 0])
             for c in range(m):
                 x = e if c == 0 else (ed if c == 1 else R[k, 1, j])
                 u = (2.0 * x - S[SF.SUM0 + c, n, j]) / S[SF.SPAN0 + c, n, j]
@@ -66,7 +77,7 @@ def torque(S, G, rnea):
     the torque output, saturated and counted; and τ − the joint friction, the torque ABA sees (TAU_NET)."""
     nv = G.shape[2]
     for n in range(S.shape[1]):
-        if G[GF.ALIVE, n, 0] == 0:
+        if G[GF.STOPPED, n, 0] != 0:
             continue
         add_output = G[GF.NETWORK, n, 0] != NO_NETWORK and G[GF.ACCELERATION_OUTPUT, n, 0] == 0
         known = G[GF.JOINT_FRICTION, n, 0] != 0

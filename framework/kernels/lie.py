@@ -14,6 +14,10 @@ import numpy as np
 from ..layout import GF
 from .jit import kernel
 
+#: The fields of the joint layout (framework/layout.py concatenates every kernel module's): (role, names).
+FLOAT_FIELDS = (("parameter", "NEUTRAL"),)  # the neutral configuration (nq)
+INTEGER_FIELDS = (("parameter", "IQ CIRCLE"),)  # per degree of freedom: its first configuration column; continuous?
+
 
 @kernel
 def sign_of(x):

@@ -26,10 +26,33 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..layout import EULER, GF, LEVANT, SEMI_IMPLICIT, SF, SOSM, TAYLOR, TOSM, TRUE_VELOCITY
+from ..layout import GF, SF
 from .controllers import joint_friction
 from .jit import kernel
 from .lie import difference, integrate, sign_of
+
+#: The observers' fields (framework/layout.py). State: x̂1, x̂2, ẑ (Levant: x̂3, its q̈ estimate), and, when the
+#: TOSM observer runs beside its model-free twin, each one's own; the gain scale ρ (L = ρ L₀) and ρ when |e1| last
+#: rose past the accuracy, for the observer and for its twin. Parameters: the gains in a row (its own, the twin's),
+#: ρ's bounds and start (each in the fields after its ρ), the sensor's accuracy, the internal step, the finite
+#: difference's α, the adaptation's rates. Integers: the kind, internal steps per sample (0: it reads samples
+#: only), the discretisation, whether it feeds the model's ABA, adapts, runs a twin; per joint whether the twin
+#: gives the estimate; whether its first step since the reset was taken.
+FLOAT_FIELDS = (("state", "X1 XM1 XF1 X2 Z X3 XM2 ZM XF2 XF3"),
+                ("parameter", "K1 K2 K3 KF1 KF2 KF3"),
+                ("state", "GAIN_SCALE"), ("parameter", "SCALE_MIN SCALE_MAX"), ("state", "SCALE_BASE"),
+                ("parameter", "SCALE_START"),
+                ("state", "GAIN_SCALE_F"), ("parameter", "SCALE_MIN_F SCALE_MAX_F"), ("state", "SCALE_BASE_F"),
+                ("parameter", "SCALE_START_F"),
+                ("parameter", "ACCURACY OBSERVER_STEP FD_ALPHA ADAPT_UP ADAPT_DOWN ADAPT_EPISODE"))
+INTEGER_FIELDS = (("parameter", "OBSERVER INTERNAL_STEPS DISCRETISATION USES_MODEL ADAPTIVE TWIN"),
+                  ("state", "MODEL_FREE STARTED"))
+
+#: The values of G[OBSERVER], the equations an observer's kernel steps (NO_OBSERVER: a block written in Python,
+#: which no kernel touches), and of G[DISCRETISATION].
+NO_OBSERVER, TOSM, SOSM, LEVANT, FINITE_DIFFERENCE, TRUE_VELOCITY = range(6)
+EULER, TAYLOR, SEMI_IMPLICIT = range(3)
+DISCRETISATION_NAMES = ("euler", "taylor", "semi-implicit")
 
 #: The discrete sliding accuracy's constant c in |e1| ≤ c L h³ (TOSM, Levant) and c L h² (SOSM).
 DISCRETE_ACCURACY = 10.0
@@ -162,13 +185,31 @@ def twin_step(S, G, n, j, f):
 
 
 @kernel
+def start(S, G, n):
+    """An observer's own initial values, at its first step since a reset (which zeroed its state): ρ at its
+    start (the observer's and its twin's), and the twin's states from the estimate as set."""
+    nv = G.shape[2]
+    for j in range(nv):
+        S[SF.GAIN_SCALE, n, j] = S[SF.SCALE_START, n, j]
+        S[SF.GAIN_SCALE_F, n, j] = S[SF.SCALE_START_F, n, j]
+    if G[GF.TWIN, n, 0] != 0:
+        for j in range(nv):
+            copy_joint(G, n, j, S[SF.X1, n], S[SF.XM1, n])
+            copy_joint(G, n, j, S[SF.X1, n], S[SF.XF1, n])
+            S[SF.XM2, n, j] = S[SF.XF2, n, j] = S[SF.X2, n, j]
+            S[SF.ZM, n, j] = S[SF.XF3, n, j] = S[SF.Z, n, j]
+    G[GF.STARTED, n, 0] = 1
+
+
+@kernel
 def sliding_mode_step(S, G, f):
-    """One internal step of every live sliding-mode scenario (module docstring); f flat, n nv + j."""
+    """One internal step of every live scenario whose observer steps between samples (module docstring);
+    f flat, n nv + j."""
     nv = G.shape[2]
     for n in range(S.shape[1]):
-        kind = G[GF.OBSERVER, n, 0]
-        if G[GF.ALIVE, n, 0] == 0 or kind < TOSM or kind > LEVANT:  # < TOSM: an observer in Python
+        if G[GF.STOPPED, n, 0] != 0 or G[GF.INTERNAL_STEPS, n, 0] == 0:  # or it reads samples only (or is Python)
             continue
+        kind = G[GF.OBSERVER, n, 0]
         second_order = kind == SOSM
         third = SF.X3 if kind == LEVANT else SF.Z
         known = G[GF.JOINT_FRICTION, n, 0] != 0
@@ -176,13 +217,8 @@ def sliding_mode_step(S, G, f):
         # A controller that feeds ẑ back (CTC + ẑ) would close a loop through the twin's ẑ = q̈̂ − f, f being
         # the prediction for a torque formed from that ẑ: the twin is for observers whose ẑ is not fed back.
         twin = G[GF.TWIN, n, 0] != 0 and G[GF.SUBTRACT_Z, n, 0] == 0
-        if twin and G[GF.TWIN_READY, n, 0] == 0:  # first step after a reset: both start from the estimate as set
-            for j in range(nv):
-                copy_joint(G, n, j, S[SF.X1, n], S[SF.XM1, n])
-                copy_joint(G, n, j, S[SF.X1, n], S[SF.XF1, n])
-                S[SF.XM2, n, j] = S[SF.XF2, n, j] = S[SF.X2, n, j]
-                S[SF.ZM, n, j] = S[SF.XF3, n, j] = S[SF.Z, n, j]
-            G[GF.TWIN_READY, n, 0] = 1
+        if G[GF.STARTED, n, 0] == 0:
+            start(S, G, n)
         for j in range(nv):
             if twin:
                 twin_step(S, G, n, j, f[n * nv + j])
@@ -199,7 +235,7 @@ def sampled_step(S, G):
     x̂2 ← x̂2 + α (v_raw − x̂2), x̂1 ← y_k+1; or the true velocity, x̂2 ← q̇. Sliding modes are left alone."""
     for n in range(S.shape[1]):
         kind = G[GF.OBSERVER, n, 0]
-        if G[GF.ALIVE, n, 0] == 0 or kind <= LEVANT:
+        if G[GF.STOPPED, n, 0] != 0 or (kind != FINITE_DIFFERENCE and kind != TRUE_VELOCITY):
             continue
         dt, alpha = S[SF.CONTROL_PERIOD, n, 0], S[SF.FD_ALPHA, n, 0]
         for j in range(G.shape[2]):

@@ -8,8 +8,11 @@ j m + c); per-joint networks have nv groups of m inputs. Node i of group g is
 
 from __future__ import annotations
 
-from ..layout import GF, PER_JOINT, SF
+from ..layout import GF, SF
 from .jit import kernel
+
+#: The values of G[NETWORK]: no network, one over every joint's inputs, one per joint.
+NO_NETWORK, SINGLE, PER_JOINT = range(3)
 
 
 @kernel

@@ -16,12 +16,19 @@ from ..layout import GF, SF
 from .jit import kernel
 from .lie import difference, integrate
 
+#: The sensor's fields (framework/layout.py): the sample taken and a stuck reading's frozen value; resolution,
+#: noise and spike per joint, the fault times; its settings and its fault state.
+FLOAT_FIELDS = (("state", "SAMPLE FROZEN"),
+                ("parameter", "RESOLUTION NOISE SPIKE STUCK_START STUCK_END SPIKE_TIME"))
+INTEGER_FIELDS = (("parameter", "SHAPED HAS_NOISE DELAY HAS_STUCK HAS_SPIKE"),
+                  ("state", "FROZEN_VALID SPIKE_DONE FAULTY"))
+
 
 @kernel
 def sample(S, G, readings, noise, i, row):
     """Sample i of every live scenario; noise[n, row] holds its draws (readings: (N, ring, nq))."""
     for n in range(S.shape[1]):
-        if G[GF.ALIVE, n, 0] == 0:
+        if G[GF.STOPPED, n, 0] != 0:
             continue
         delay = G[GF.DELAY, n, 0]
         t = i * S[SF.CONTROL_PERIOD, n, 0]

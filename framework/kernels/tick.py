@@ -1,9 +1,15 @@
-"""The few fused entry points one tick calls between its Pinocchio calls, composed from the block kernels.
+"""The kernels of a tick that cross from one block to the next: the log row, the new sample taken in, and the
+fused entry points of the framework's own plant.
 
-One tick k (framework/engine.py drives them):
+The controller side (framework/control_loop.py) takes a new sample in with ``take_sample`` (the
+sliding-mode observer's last internal step, the sample, the sampled observers, y ← the sample, the
+controller's front) and forms τ with ``controllers.torque``; a tick's log row is ``record``.
+
+Where the plant is the framework's RK4 on the same packed state (framework/simulation.py), one tick k
+calls the same arithmetic fused across the blocks, fewer calls between the Pinocchio calls:
 
 1. ``apply_torque``: τ_k from the RNEA result, the tick's log row, the first RK4 stage's τ − d;
-2. the plant's RK4 stages (``plant.rk4_stage``; ``observe_and_stage`` fuses the sliding-mode observer's
+2. the plant's RK4 stages (``rk4.rk4_stage``; ``observe_and_stage`` fuses the sliding-mode observer's
    step, which reads only y_k, x̂ and τ_k, with the plant's first stage of the tick's last step);
 3. ``end_tick`` (``end_tick_ideal`` when no scenario's sensor shapes its reading): the new state and its
    bound check, then ``finish_tick``: the sample y_k+1, the finite-difference or true-velocity observer,
@@ -15,27 +21,40 @@ from __future__ import annotations
 from ..layout import GF, LOG_E, LOG_Q, LOG_TAU, LOG_V, LOG_X2, LOG_Y, LOG_Z, SF
 from .controllers import front, torque
 from .jit import kernel
+from .lie import difference
 from .observers import sampled_step, sliding_mode_step
-from .plant import rk4_begin, rk4_combine, rk4_stage
+from .rk4 import rk4_begin, rk4_combine, rk4_stage
 from .sensor import sample
+
+#: The closed loop's own fields (framework/layout.py): the sample y_k that the observer and the controller
+#: read, the control period; whether a scenario stopped (it diverged: the kernels leave it alone).
+FLOAT_FIELDS = (("state", "Y"), ("parameter", "CONTROL_PERIOD"))
+INTEGER_FIELDS = (("state", "STOPPED"),)
 
 
 @kernel
-def apply_torque(S, G, rnea, L, k, t):
-    """τ_k (controllers.torque), log row k of every live scenario, and the first RK4 stage at time t."""
-    torque(S, G, rnea)
+def record(S, G, L, k, R, q, v):
+    """Log row k of every live scenario: the plant's q and q̇ (rows of q, v), the sample y_k, the estimate
+    x̂2 and ẑ, τ_k, and the tracking error q_d ⊖ q (q_d: row k of the reference R)."""
     for n in range(S.shape[1]):
-        if G[GF.ALIVE, n, 0] == 0:
+        if G[GF.STOPPED, n, 0] != 0:
             continue
         for j in range(G.shape[2]):
-            L[LOG_V, k, n, j] = S[SF.V, n, j]
+            L[LOG_V, k, n, j] = v[n, j]
             L[LOG_X2, k, n, j] = S[SF.X2, n, j]
             L[LOG_Z, k, n, j] = S[SF.Z, n, j]
             L[LOG_TAU, k, n, j] = S[SF.TAU, n, j]
-            L[LOG_E, k, n, j] = S[SF.TRACKING, n, j]
+            L[LOG_E, k, n, j] = difference(G, n, j, q[n], R[k, 0])
         for i in range(S.shape[2]):
-            L[LOG_Q, k, n, i] = S[SF.Q, n, i]
+            L[LOG_Q, k, n, i] = q[n, i]
             L[LOG_Y, k, n, i] = S[SF.Y, n, i]
+
+
+@kernel
+def apply_torque(S, G, rnea, L, k, R, t):
+    """τ_k (controllers.torque), log row k of every live scenario, and the first RK4 stage at time t."""
+    torque(S, G, rnea)
+    record(S, G, L, k, R, S[SF.Q], S[SF.V])
     rk4_begin(S, G, t)
 
 
@@ -59,7 +78,7 @@ def finish_tick(S, G, readings, noise, i, row, R, k, indices, table, psi, W):
                 S[SF.SAMPLE, n, c] = S[SF.Q, n, c]
     sampled_step(S, G)
     for n in range(S.shape[1]):
-        if G[GF.ALIVE, n, 0] == 0:
+        if G[GF.STOPPED, n, 0] != 0:
             continue
         for c in range(S.shape[2]):
             S[SF.Y, n, c] = S[SF.SAMPLE, n, c]
@@ -88,18 +107,29 @@ def end_tick_ideal(S, G, a, R, k, indices, table, psi, W):
 
 @kernel
 def take_sample(S, G, f, q, R, k, indices, table, psi, W):
-    """The controller side's update for a new measurement q (scenario 0, framework/control_loop.py): the
-    sliding-mode observer's last internal step (f: its ABA), then q as the sample, the sampled observers,
-    y ← q, and the controller's front for row k of R. Returns the index of the first entry of q that is not
-    finite (nothing is changed then), or −1."""
-    for i in range(q.shape[0]):
-        if not (q[i] - q[i] == 0.0):  # NaN and ±inf
-            return i
+    """The controller side's update for new measurements q (one row of nq per scenario, or one configuration
+    where N = 1): the sliding-mode observer's last internal step (f: its ABA), then q as the sample, the sampled
+    observers, y ← q, and the controller's front for row k of R. Returns n nq + i for the first entry i of a
+    live scenario n's q that is not finite (nothing is changed then), or −1."""
+    size, width = S.shape[1], S.shape[2]
+    rows = q.reshape((size, width))
+    for n in range(size):
+        if G[GF.STOPPED, n, 0] != 0:
+            continue
+        for i in range(width):
+            if not (rows[n, i] - rows[n, i] == 0.0):  # NaN and ±inf
+                return n * width + i
     sliding_mode_step(S, G, f)
-    for c in range(S.shape[2]):
-        S[SF.SAMPLE, 0, c] = q[c]
+    for n in range(size):
+        if G[GF.STOPPED, n, 0] != 0:
+            continue
+        for c in range(width):
+            S[SF.SAMPLE, n, c] = rows[n, c]
     sampled_step(S, G)
-    for c in range(S.shape[2]):
-        S[SF.Y, 0, c] = q[c]
+    for n in range(size):
+        if G[GF.STOPPED, n, 0] != 0:
+            continue
+        for c in range(width):
+            S[SF.Y, n, c] = rows[n, c]
     front(S, G, R, k, indices, table, psi, W)
     return -1

@@ -9,6 +9,11 @@ import numpy as np
 from ..layout import GF, SF
 from .jit import kernel
 
+#: The uncertainty terms' coefficients and flags (framework/layout.py).
+FLOAT_FIELDS = (("parameter", "QUADRATIC SINE_AMPLITUDE SINE_FREQUENCY VISCOUS COULOMB LOAD_AMPLITUDE LOAD_PHASE DRY "
+                              "SMOOTHING LOAD_FREQUENCY STICTION_BAND"),)
+INTEGER_FIELDS = (("parameter", "HAS_QUADRATIC HAS_SINE HAS_FRICTION HAS_LOAD HAS_DRY"),)
+
 
 @kernel
 def disturbance(S, G, n, t):

@@ -9,9 +9,11 @@ low-pass of cut-off f_c. Kernel: ``sampled_step`` in framework/kernels/observers
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from ..exceptions import ConfigError
-from ..layout import FINITE_DIFFERENCE, GF, SF, State
+from ..kernels.observers import FINITE_DIFFERENCE
+from ..layout import GF, SF, State
 from ..model import RobotModel
 from .observer import Observer
 
@@ -24,6 +26,8 @@ class FiniteDifferenceObserver(Observer):
         cutoff_frequency: Low-pass cut-off f_c [Hz]; ``math.inf`` disables the filter.
     """
 
+    summary = "finite difference plus a low-pass"
+
     def __init__(self, model: RobotModel, cutoff_frequency: float):
         if not cutoff_frequency > 0:
             raise ConfigError(f"the cut-off frequency must be > 0 Hz, got {cutoff_frequency}")
@@ -33,3 +37,8 @@ class FiniteDifferenceObserver(Observer):
     def write(self, state: State, n: int, control_period: float) -> None:
         state.I[GF.OBSERVER, n] = FINITE_DIFFERENCE
         state.P[SF.FD_ALPHA, n] = control_period / (self.time_constant + control_period)
+
+    @classmethod
+    def from_config(cls, scenario: Any) -> FiniteDifferenceObserver:
+        """The filter of ``[observers.finite_difference]`` on the scenario's nominal model."""
+        return cls(scenario.nominal_model, scenario.config.observers.finite_difference.cutoff_frequency)

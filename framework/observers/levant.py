@@ -10,17 +10,20 @@ controller's model being right), per joint, with e1 = y ⊖ x̂1:
 It is exact, after a finite time, for any q whose third derivative is
 bounded by L: |q⃛| ≤ L. The gains are Levant's balanced set for that bound,
 k1 = 2 L^(1/3), k2 = 2.12 L^(2/3), k3 = 1.1 L, with L derived from the
-reference motion (framework/scenario.py). x̂3 estimates q̈; it is not an
+reference motion (``defaults.motion_bound``). x̂3 estimates q̈; it is not an
 estimate of the model's uncertainty, so ``Estimate.uncertainty`` stays zero.
 Discretised like the TOSM observer (``sliding_mode.py``), with f = 0.
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 from numpy.typing import ArrayLike
 
-from ..layout import LEVANT
+from ..kernels.observers import LEVANT
 from ..model import RobotModel
+from .adaptation import balanced_gains
 from .sliding_mode import SlidingModeObserver, per_dof
 
 
@@ -38,8 +41,18 @@ class LevantDifferentiator(SlidingModeObserver):
 
     kind = LEVANT
     uses_model = False
+    summary = "Levant's model-free robust exact differentiator of order 2"
 
     def __init__(self, model: RobotModel, k1: ArrayLike, k2: ArrayLike,
                  k3: ArrayLike, discretisation: str = "taylor", substeps: int = 1):
         self.k1, self.k2, self.k3 = (per_dof(k, model.nv) for k in (k1, k2, k3))
         super().__init__(model, discretisation, substeps)
+
+    @classmethod
+    def from_config(cls, scenario: Any) -> LevantDifferentiator:
+        """The differentiator for the motion's bound on |q⃛| (``scenario.motion_bound``), with the TOSM
+        observer's discretisation, adapted on line (its gains are always derived)."""
+        section = scenario.config.observers.tosm
+        observer = cls(scenario.nominal_model, *balanced_gains(scenario.motion_bound),
+                       discretisation=section.discretisation)
+        return observer.adapt_if_derived(scenario, True, scenario.motion_bound)

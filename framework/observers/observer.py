@@ -17,7 +17,7 @@ instead, and runs on the loop's generic Python slot (one scenario at a time):
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -33,12 +33,27 @@ class Estimate(NamedTuple):
 
 
 class Observer:
-    """Estimates joint velocities from joint positions."""
+    """Estimates joint velocities from joint positions.
+
+    Each observer says what it is, and the loop wires it by these properties alone:
+    """
 
     #: Whether ``Estimate.uncertainty`` carries a real estimate of φ.
     estimates_uncertainty = False
-    #: Internal steps per sample interval.
-    substeps = 1
+    #: Whether each internal step calls the controller's model (one ABA): the model-based observers.
+    uses_model = False
+    #: Steps between two samples, on the sample y_k and the torque τ_k held, before the next sample (the
+    #: sliding-mode observers); 0 for an observer that only takes in each new sample.
+    internal_steps = 0
+    #: Whether it reads the simulated plant's own state (reference runs only: no real plant has that output).
+    reads_true_state = False
+    #: What it is, in a line (the command line's help).
+    summary = "a user's observer"
+
+    @classmethod
+    def from_config(cls, scenario: Any) -> Observer:
+        """The observer a scenario's config describes (framework/scenario.py: its models, reference and config)."""
+        raise NotImplementedError(f"{cls.__name__} is built with its constructor, not from a config")
 
     def write(self, state: State, n: int, control_period: float) -> None:
         """Write the observer's parameters into scenario row n of the packed state (built-in observers)."""

@@ -36,11 +36,14 @@ model-free twin that takes over the joints where the model is too far off.
 
 from __future__ import annotations
 
+from typing import Any, Self
+
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ..exceptions import ConfigError
-from ..layout import DISCRETISATION_NAMES, GF, SF, TOSM, State
+from ..kernels.observers import DISCRETISATION_NAMES, TOSM
+from ..layout import GF, SF, State
 from ..model import RobotModel
 from .adaptation import GainAdaptation, balanced_gains
 from .observer import Observer
@@ -53,6 +56,14 @@ def per_dof(value: ArrayLike, nv: int) -> np.ndarray:
     return np.broadcast_to(np.asarray(value, dtype=float), (nv,)).copy()
 
 
+def stated_or_derived(scenario: Any, given: tuple, rule: Any, observer: str) -> list[np.ndarray]:
+    """Each gain as the config states it, or from ``rule(L)`` (L: ``scenario.uncertainty_bound``) where it is
+    left out, per joint."""
+    derived = rule(scenario.uncertainty_bound) if None in given else given
+    return [scenario.per_joint(g if g is not None else d, f"observers.{observer}.k{i + 1}")
+            for i, (g, d) in enumerate(zip(given, derived, strict=True))]
+
+
 class SlidingModeObserver(Observer):
     """Sliding-mode observer; subclasses give the kind and the gains k1, k2 (and k3).
 
@@ -62,9 +73,8 @@ class SlidingModeObserver(Observer):
         substeps: Internal steps per sample interval (≥ 1).
     """
 
-    #: The kind in framework/layout.py (TOSM, SOSM, LEVANT).
+    #: The kind in framework/layout.py (TOSM, SOSM, LEVANT): which equations its kernel steps.
     kind: int
-    #: Whether f is the model's forward dynamics (False: f = 0).
     uses_model = True
     k1: np.ndarray
     k2: np.ndarray
@@ -84,30 +94,47 @@ class SlidingModeObserver(Observer):
                 raise ConfigError(f"observer gain {name} must be finite and ≥ 0, got {gain.tolist()}")
         self.model = model
         self.discretisation = discretisation
-        self.substeps = int(substeps)
+        self.internal_steps = int(substeps)
+
+    @property
+    def substeps(self) -> int:
+        """Internal steps per sample interval (the config's ``substeps``)."""
+        return self.internal_steps
+
+    def adapt_if_derived(self, scenario: Any, derived: bool, bound: ArrayLike, twin_bound: ArrayLike | None = None
+                         ) -> Self:
+        """Give the observer its on-line gain adaptation (adaptation.py) if its gains were derived from a bound
+        the config does not state and ``observers.adaptive_gains`` is on; returns the observer."""
+        section = scenario.config.observers
+        if section.adaptive_gains and derived and section.uncertainty_bound is None:
+            twin = twin_bound if section.model_free_twin else None
+            self.adaptation = GainAdaptation(bound, scenario.sensor().accuracy, twin)
+        return self
 
     def write(self, state: State, n: int, control_period: float) -> None:
-        state.I[GF.OBSERVER, n], state.I[GF.OBSERVER_SUBSTEPS, n] = self.kind, self.substeps
-        state.I[GF.DISCRETISATION, n] = DISCRETISATION_NAMES.index(self.discretisation)
-        state.P[SF.OBSERVER_STEP, n] = control_period / self.substeps
-        state.T[SF.K1, n], state.T[SF.K2, n] = self.k1, self.k2
-        state.T[SF.K3, n] = getattr(self, "k3", 0.0)
+        I, P, T = state.I, state.P, state.T
+        I[GF.OBSERVER, n], I[GF.INTERNAL_STEPS, n] = self.kind, self.internal_steps
+        I[GF.USES_MODEL, n] = self.uses_model
+        I[GF.DISCRETISATION, n] = DISCRETISATION_NAMES.index(self.discretisation)
+        P[SF.OBSERVER_STEP, n] = control_period / self.internal_steps
+        T[SF.K1, n], T[SF.K2, n] = self.k1, self.k2
+        T[SF.K3, n] = getattr(self, "k3", 0.0)
         adaptation = self.adaptation
-        state.I[GF.ADAPTIVE, n] = adaptation is not None
+        I[GF.ADAPTIVE, n] = adaptation is not None
         if adaptation is None:
             return
         nv = self.model.nv
-        state.T[SF.ACCURACY, n] = adaptation.accuracy
-        state.P[SF.ADAPT_UP, n], state.P[SF.ADAPT_DOWN, n] = adaptation.rate_up, adaptation.rate_down
-        state.P[SF.ADAPT_EPISODE, n] = adaptation.episode_growth
+        T[SF.ACCURACY, n] = adaptation.accuracy
+        P[SF.ADAPT_UP, n], P[SF.ADAPT_DOWN, n] = adaptation.rate_up, adaptation.rate_down
+        P[SF.ADAPT_EPISODE, n] = adaptation.episode_growth
         rows = [(SF.GAIN_SCALE, np.broadcast_to(np.asarray(adaptation.bound, dtype=float), (nv,)))]
         twin_bound = adaptation.twin_bound if self.kind == TOSM else None  # the twin is the TOSM observer's
-        state.I[GF.TWIN, n] = twin_bound is not None
+        I[GF.TWIN, n] = twin_bound is not None
         if twin_bound is not None:
             twin_bound = np.broadcast_to(np.asarray(twin_bound, dtype=float), (nv,))
-            state.T[SF.KF1, n], state.T[SF.KF2, n], state.T[SF.KF3, n] = balanced_gains(twin_bound)
+            T[SF.KF1, n], T[SF.KF2, n], T[SF.KF3, n] = balanced_gains(twin_bound)
             rows.append((SF.GAIN_SCALE_F, twin_bound))
-        for row, size in rows:  # ρ, then its bounds, in the fields that follow it
+        for row, size in rows:  # ρ's bounds and its start, in the fields that follow it (ρ is the kernel's)
             low, high = adaptation.bound_min / size, adaptation.bound_max / size
-            state.T[row, n] = np.clip(adaptation.initial_fraction, low, high)
-            state.T[row + 1, n], state.T[row + 2, n] = low, high
+            T[row + 1, n], T[row + 2, n] = low, high
+            T[row + 4, n] = np.clip(adaptation.initial_fraction, low, high)

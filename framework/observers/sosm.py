@@ -13,11 +13,20 @@ uncertainty estimate: ``Estimate.uncertainty`` stays zero.
 
 from __future__ import annotations
 
+from typing import Any
+
+import numpy as np
 from numpy.typing import ArrayLike
 
-from ..layout import SOSM
+from ..kernels.observers import SOSM
 from ..model import RobotModel
-from .sliding_mode import SlidingModeObserver, per_dof
+from .sliding_mode import SlidingModeObserver, per_dof, stated_or_derived
+
+
+def super_twisting_gains(bound: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Davila-Fridman-Levant super-twisting gains for a bound L: k1 = 1.5 √L, k2 = 1.1 L (docs/paper.md)."""
+    bound = np.asarray(bound, dtype=float)
+    return 1.5 * np.sqrt(bound), 1.1 * bound
 
 
 class SosmObserver(SlidingModeObserver):
@@ -32,8 +41,20 @@ class SosmObserver(SlidingModeObserver):
     """
 
     kind = SOSM
+    summary = "the super-twisting observer"
 
     def __init__(self, model: RobotModel, k1: ArrayLike, k2: ArrayLike,
                  discretisation: str = "taylor", substeps: int = 1):
         self.k1, self.k2 = (per_dof(k, model.nv) for k in (k1, k2))
         super().__init__(model, discretisation, substeps)
+
+    @classmethod
+    def from_config(cls, scenario: Any) -> SosmObserver:
+        """The observer of ``[observers.sosm]`` on the scenario's nominal model: the gains it states, or the
+        super-twisting set for the bound L where it leaves them out (then adapted on line)."""
+        section = scenario.config.observers.sosm
+        given = (section.k1, section.k2)
+        k1, k2 = stated_or_derived(scenario, given, super_twisting_gains, "sosm")
+        observer = cls(scenario.nominal_model, k1, k2, discretisation=section.discretisation,
+                       substeps=section.substeps)
+        return observer.adapt_if_derived(scenario, None in given, scenario.uncertainty_bound)

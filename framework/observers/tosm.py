@@ -15,11 +15,14 @@ in acceleration units (eq. 8). Discretisation: see ``sliding_mode.py``.
 
 from __future__ import annotations
 
+from typing import Any
+
 from numpy.typing import ArrayLike
 
-from ..layout import TOSM
+from ..kernels.observers import TOSM
 from ..model import RobotModel
-from .sliding_mode import SlidingModeObserver, per_dof
+from .adaptation import balanced_gains
+from .sliding_mode import SlidingModeObserver, per_dof, stated_or_derived
 
 
 class TosmObserver(SlidingModeObserver):
@@ -36,8 +39,22 @@ class TosmObserver(SlidingModeObserver):
 
     estimates_uncertainty = True
     kind = TOSM
+    summary = "the paper's third-order sliding-mode observer"
 
     def __init__(self, model: RobotModel, k1: ArrayLike, k2: ArrayLike,
                  k3: ArrayLike, discretisation: str = "taylor", substeps: int = 1):
         self.k1, self.k2, self.k3 = (per_dof(k, model.nv) for k in (k1, k2, k3))
         super().__init__(model, discretisation, substeps)
+
+    @classmethod
+    def from_config(cls, scenario: Any) -> TosmObserver:
+        """The observer of ``[observers.tosm]`` on the scenario's nominal model: the gains it states, Levant's
+        balanced set for the bound L (``scenario.uncertainty_bound``) where it leaves them out, then adapted
+        on line beside a model-free twin whose bound is the motion's (adaptation.py)."""
+        section = scenario.config.observers.tosm
+        given = (section.k1, section.k2, section.k3)
+        k1, k2, k3 = stated_or_derived(scenario, given, balanced_gains, "tosm")
+        observer = cls(scenario.nominal_model, k1, k2, k3, discretisation=section.discretisation,
+                       substeps=section.substeps)
+        return observer.adapt_if_derived(scenario, None in given, scenario.uncertainty_bound,
+                                         scenario.motion_bound)

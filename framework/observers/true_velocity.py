@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
-from ..layout import GF, TRUE_VELOCITY, State
-from ..plant import Plant
+from typing import Any
+
+from ..kernels.observers import TRUE_VELOCITY
+from ..layout import GF, State
+from ..model import RobotModel
 from .observer import Observer
 
 
@@ -11,12 +14,19 @@ class TrueVelocity(Observer):
     """Not an observer: reads the simulated robot's velocity (x̂2 ← q̇ after each plant step).
 
     Args:
-        plant: The simulated robot whose velocity is passed through.
+        model: The robot model (its joints; the velocity read is the plant's).
     """
 
-    def __init__(self, plant: Plant):
-        self.plant = plant
-        self.model = plant.model
+    reads_true_state = True
+    summary = "the plant's velocity, for reference runs"
+
+    def __init__(self, model: RobotModel):
+        self.model = model
+
+    @classmethod
+    def from_config(cls, scenario: Any) -> TrueVelocity:
+        """The pass-through of the scenario's plant velocity."""
+        return cls(scenario.nominal_model)
 
     def write(self, state: State, n: int, control_period: float) -> None:
         state.I[GF.OBSERVER, n] = TRUE_VELOCITY

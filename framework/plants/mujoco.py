@@ -28,20 +28,19 @@ from __future__ import annotations
 
 import re
 import xml.etree.ElementTree as ElementTree
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..config import PlantSection
 from ..exceptions import DIVERGENCE_BOUND, InputError
 from ..kernels.uncertainty import disturbance
 from ..layout import GF, SF, State
-from ..log import check_finite
 from ..model import RobotModel
-from ..sensor import PositionSensor
 from ..uncertainty import Uncertainty
-from .plant import PlantBackend, Sampler
+from .backend import PlantBackend
 
 #: The least principal moment of inertia of a moving body given to MuJoCo [kg·m²] (module docstring).
 INERTIA_FLOOR = 1e-10
@@ -75,82 +74,111 @@ def parse_joint_map(text: str | Mapping[str, str] | None) -> dict[str, str]:
 
 
 class MujocoPlant(PlantBackend):
-    """A MuJoCo model driven by the controller's torques.
+    """N MuJoCo models (one ``MjData`` each) driven by the controller's torques.
 
     Args:
-        mj_model: The MuJoCo model (its actuators are disabled here).
+        mj_models: One MuJoCo model per scenario, of one joint structure (their actuators are disabled here).
         model: The controller's model: its joints, in its order, are the plant's interface.
         control_period: The length of one :meth:`step` [s].
         joint_map: Controller joint name → plant joint name, for joints named differently.
         timestep: MuJoCo's step [s] (default: the model's); must divide ``control_period``.
         integrator: One of INTEGRATORS (default: the model's).
-        sensor: The position sensor applied to the plant's configuration (ideal if None).
-        uncertainty: Extra generalized forces opposing the actuators (the framework's terms), or None.
-        source: The file the model came from, for messages.
+        uncertainties: Per scenario, extra generalized forces opposing the actuators (the framework's terms),
+            or None.
+        source: The file the models came from, for messages.
     """
 
-    def __init__(self, mj_model: Any, model: RobotModel, *, control_period: float,
+    name = "mujoco"
+    summary = "MuJoCo's integrator on the robot's URDF, or on a model of its own (--plant-model)"
+
+    def __init__(self, mj_models: Sequence[Any], model: RobotModel, *, control_period: float,
                  joint_map: Mapping[str, str] | None = None, timestep: float | None = None,
-                 integrator: str | None = None, sensor: PositionSensor | None = None,
-                 uncertainty: Uncertainty | None = None, source: str = "the MuJoCo model"):
+                 integrator: str | None = None, uncertainties: Sequence[Uncertainty] | None = None,
+                 source: str = "the MuJoCo model"):
         mujoco = _mujoco()
-        self.mujoco, self.mj_model, self.model = mujoco, mj_model, model
+        self.mujoco, self.mj_models, self.model = mujoco, list(mj_models), model
+        self.size = len(self.mj_models)
+        self.mj_model = self.mj_models[0]
         self.joint_names = model.dof_names
         self.control_period = float(control_period)
         self.source = source
         self.notes: list[str] = []
         self._match_joints(dict(joint_map or {}))
-        if timestep is not None:
-            mj_model.opt.timestep = float(timestep)
-        if integrator is not None:
-            if integrator not in INTEGRATORS:
-                raise InputError(f'MuJoCo integrator "{integrator}" is not one of {list(INTEGRATORS)}')
-            mj_model.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
-        ratio = self.control_period / mj_model.opt.timestep
+        for m in self.mj_models:
+            if timestep is not None:
+                m.opt.timestep = float(timestep)
+            if integrator is not None:
+                if integrator not in INTEGRATORS:
+                    raise InputError(f'MuJoCo integrator "{integrator}" is not one of {list(INTEGRATORS)}')
+                m.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
+            m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_ACTUATION
+        ratio = self.control_period / self.mj_model.opt.timestep
         self.substeps = round(ratio)
         if self.substeps < 1 or abs(ratio - self.substeps) > 1e-9 * ratio:
-            raise InputError(f"{source}: its time step {mj_model.opt.timestep} s does not divide the control "
+            raise InputError(f"{source}: its time step {self.mj_model.opt.timestep} s does not divide the control "
                              f"period {self.control_period} s (set [plant] timestep)")
-        if mj_model.nu:
-            self.notes.append(f"{source}: its {mj_model.nu} actuators are not used; the controller's torques "
+        if self.mj_model.nu:
+            self.notes.append(f"{source}: its {self.mj_model.nu} actuators are not used; the controller's torques "
                               "act as generalized forces on the joints")
-        mj_model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_ACTUATION
-        self.data = mujoco.MjData(mj_model)
-        self.uncertainty = uncertainty if uncertainty is not None and uncertainty.terms else None
-        if self.uncertainty is not None:
-            self._terms = State(1, model.nq, model.nv)
-            self._terms.J[GF.IQ, 0] = np.arange(model.nv)  # the quadratic friction's angle column
-            self.uncertainty.write(self._terms, 0)
-        self.sampler = Sampler(sensor or PositionSensor(model), model)
+        self.datas = [mujoco.MjData(m) for m in self.mj_models]
+        terms = [u for u in (uncertainties or ()) if u is not None and u.terms]
+        self._terms: State | None = None
+        if terms:
+            self._terms = State(self.size, model.nq, model.nv)
+            self._terms.J[GF.IQ] = np.arange(model.nv)  # the quadratic friction's angle column
+            for n, uncertainty in enumerate(uncertainties or ()):
+                uncertainty.write(self._terms, n)
+        self._positions = np.zeros((self.size, model.nq))
+        self._velocities = np.zeros((self.size, model.nv))
+        self._live = np.ones(self.size, dtype=bool)
 
     # -- construction ------------------------------------------------------------------
 
     @classmethod
-    def from_robot(cls, true_model: RobotModel, controller_model: RobotModel, **options: Any) -> MujocoPlant:
-        """The plant of the controller's own URDF, with ``true_model``'s inertias (module docstring)."""
-        mujoco = _mujoco()
-        urdf = true_model.source.urdf if true_model.source else None
-        if urdf is None:
-            raise InputError("the MuJoCo plant of a robot needs its URDF file")
-        xml = dynamics_only_urdf(Path(urdf), true_model.source.locked_joints if true_model.source else ())
-        try:
-            mj_model = mujoco.MjModel.from_xml_string(xml)
-        except ValueError as err:
-            raise InputError(f"{urdf}: MuJoCo cannot load it ({err})") from None
-        set_inertias(mj_model, true_model)
-        pin_model = true_model.model
-        for j in range(mj_model.njnt):  # the plant's rotor inertia (armature), as the framework's plant has it
-            name = mujoco.mj_id2name(mj_model, mujoco.mjtObj.mjOBJ_JOINT, j)
-            if pin_model.existJointName(name):
-                joint = pin_model.joints[pin_model.getJointId(name)]
-                mj_model.dof_armature[mj_model.jnt_dofadr[j]] = pin_model.armature[joint.idx_v]
-        mujoco.mj_setConst(mj_model, mujoco.MjData(mj_model))  # MuJoCo derives the mass matrix's armature part here
-        options.setdefault("integrator", "RK4")
-        return cls(mj_model, controller_model, source=str(urdf), **options)
+    def from_blocks(cls, blocks: Sequence[Any], section: PlantSection, *, control_period: float,
+                    plant_step: float, threads: int = 1, state: Any = None) -> MujocoPlant:
+        """The plants of each scenario's blocks (framework/blocks.py): the config's ``[plant] model`` as it
+        is (an absolute path, framework/scenario.py), or the robot's own URDF with each scenario's true model,
+        and their uncertainty terms."""
+        layout = blocks[0].plant_model  # the joints the controller's torques act on (every model's, by name)
+        options: dict[str, Any] = dict(control_period=control_period, joint_map=parse_joint_map(
+            ",".join(section.joint_map)), uncertainties=[b.uncertainty for b in blocks])
+        if section.model is not None:
+            return cls.from_file(section.model, layout, size=len(blocks), timestep=section.timestep,
+                                 integrator=section.integrator, **options)
+        return cls.from_robot([b.plant_model for b in blocks], layout, timestep=section.timestep or plant_step,
+                              integrator=section.integrator or "RK4", **options)
 
     @classmethod
-    def from_file(cls, path: str | Path, controller_model: RobotModel, **options: Any) -> MujocoPlant:
-        """The plant of a MuJoCo model of the user's (MJCF, or a URDF MuJoCo reads), as it is."""
+    def from_robot(cls, true_models: Sequence[RobotModel], controller_model: RobotModel, **options: Any
+                   ) -> MujocoPlant:
+        """The plants of the controller's own URDF, each with its true model's inertias (module docstring)."""
+        mujoco = _mujoco()
+        first = true_models[0]
+        urdf = first.source.urdf if first.source else None
+        if urdf is None:
+            raise InputError("the MuJoCo plant of a robot needs its URDF file")
+        xml = dynamics_only_urdf(Path(urdf), first.source.locked_joints if first.source else ())
+        mj_models = []
+        for true_model in true_models:
+            try:
+                mj_model = mujoco.MjModel.from_xml_string(xml)
+            except ValueError as err:
+                raise InputError(f"{urdf}: MuJoCo cannot load it ({err})") from None
+            set_inertias(mj_model, true_model)
+            pin_model = true_model.model
+            for j in range(mj_model.njnt):  # the plant's rotor inertia (armature), as the framework's plant has it
+                name = mujoco.mj_id2name(mj_model, mujoco.mjtObj.mjOBJ_JOINT, j)
+                if pin_model.existJointName(name):
+                    joint = pin_model.joints[pin_model.getJointId(name)]
+                    mj_model.dof_armature[mj_model.jnt_dofadr[j]] = pin_model.armature[joint.idx_v]
+            mujoco.mj_setConst(mj_model, mujoco.MjData(mj_model))  # MuJoCo derives the armature's share here
+            mj_models.append(mj_model)
+        return cls(mj_models, controller_model, source=str(urdf), **options)
+
+    @classmethod
+    def from_file(cls, path: str | Path, controller_model: RobotModel, size: int = 1, **options: Any) -> MujocoPlant:
+        """The plants of a MuJoCo model of the user's (MJCF, or a URDF MuJoCo reads), as it is."""
         mujoco = _mujoco()
         path = Path(path)
         if not path.is_file():
@@ -163,10 +191,10 @@ class MujocoPlant(PlantBackend):
             raise InputError(f"{path}: not an MJCF or URDF file: the root element is <{root}>, expected "
                              "<mujoco> or <robot>")
         try:
-            mj_model = mujoco.MjModel.from_xml_path(str(path))
+            mj_models = [mujoco.MjModel.from_xml_path(str(path)) for _ in range(size)]
         except ValueError as err:
             raise InputError(f"{path}: MuJoCo cannot load it ({err})") from None
-        return cls(mj_model, controller_model, source=str(path), **options)
+        return cls(mj_models, controller_model, source=str(path), **options)
 
     def _match_joints(self, joint_map: dict[str, str]) -> None:
         mujoco, m = self.mujoco, self.mj_model
@@ -194,54 +222,62 @@ class MujocoPlant(PlantBackend):
         ids = [plant_joints[name] for name in wanted]
         self._qpos = np.array([m.jnt_qposadr[j] for j in ids])
         self._dof = np.array([m.jnt_dofadr[j] for j in ids])
-        pin_model = self.model.model
-        self._continuous = np.array([pin_model.joints[pin_model.getJointId(name)].nq == 2
-                                     for name in self.model.dof_names])
 
     # -- the backend interface ------------------------------------------------------------
 
-    def reset(self, position: np.ndarray, velocity: np.ndarray) -> None:
-        mujoco, data = self.mujoco, self.data
-        mujoco.mj_resetData(self.mj_model, data)
-        data.qpos[self._qpos] = self.model.difference(self.model.neutral(), np.asarray(position, dtype=float))
-        data.qvel[self._dof] = velocity
-        mujoco.mj_forward(self.mj_model, data)
-        self.sampler.reset()
+    def reset(self, positions: np.ndarray, velocities: np.ndarray) -> None:
+        mujoco, neutral = self.mujoco, self.model.neutral()
+        self._live[:] = True
+        for n, (m, data) in enumerate(zip(self.mj_models, self.datas, strict=True)):
+            mujoco.mj_resetData(m, data)
+            data.qpos[self._qpos] = self.model.difference(neutral, np.asarray(positions[n], dtype=float))
+            data.qvel[self._dof] = velocities[n]
+            mujoco.mj_forward(m, data)
+        self._read_state()
 
-    def step(self, torque: np.ndarray) -> None:
-        mujoco, m, data = self.mujoco, self.mj_model, self.data
-        applied = data.qfrc_applied
-        for _ in range(self.substeps):
-            if self.uncertainty is None:
-                applied[self._dof] = torque
-            else:  # τ − d(t, q, q̇), d held over the MuJoCo step
-                applied[self._dof] = self._minus_terms(torque)
-            mujoco.mj_step(m, data)
-        q, v = data.qpos[self._qpos], data.qvel[self._dof]
-        if not (np.all(np.abs(q) < DIVERGENCE_BOUND) and np.all(np.abs(v) < DIVERGENCE_BOUND)):
-            check_finite(data.time, q, v, self.model.dof_names, self.model.dof_names)
+    def step(self, torques: np.ndarray) -> int:
+        mujoco = self.mujoco
+        for n, (m, data) in enumerate(zip(self.mj_models, self.datas, strict=True)):
+            if not self._live[n]:
+                continue
+            applied = data.qfrc_applied
+            for _ in range(self.substeps):
+                if self._terms is None:
+                    applied[self._dof] = torques[n]
+                else:  # τ − d(t, q, q̇), d held over the MuJoCo step
+                    applied[self._dof] = self._minus_terms(n, data, torques[n])
+                mujoco.mj_step(m, data)
+        self._read_state()
+        bounded = np.all(np.abs(self._positions) < DIVERGENCE_BOUND, axis=1) & np.all(
+            np.abs(self._velocities) < DIVERGENCE_BOUND, axis=1)
+        return int(np.count_nonzero(self._live & ~bounded))
 
-    def _minus_terms(self, torque: np.ndarray) -> np.ndarray:
+    def _read_state(self) -> None:
+        for n, data in enumerate(self.datas):
+            if self._live[n]:
+                self._positions[n] = self.model.configuration(data.qpos[self._qpos])
+                self._velocities[n] = data.qvel[self._dof]
+
+    def _minus_terms(self, n: int, data: Any, torque: np.ndarray) -> np.ndarray:
         state = self._terms
-        state.C[SF.QS, 0] = self.position
-        state.T[SF.VS, 0], state.T[SF.TAU, 0] = self.data.qvel[self._dof], torque
-        disturbance(*state.arrays, 0, self.data.time)
-        return state.T[SF.TE, 0]
+        assert state is not None
+        state.C[SF.QS, n] = self.model.configuration(data.qpos[self._qpos])
+        state.T[SF.VS, n], state.T[SF.TAU, n] = data.qvel[self._dof], torque
+        disturbance(*state.arrays, n, data.time)
+        return state.T[SF.TE, n]
 
-    def measure(self) -> np.ndarray:
-        return self.sampler.sample(self.position, self.control_period)
+    def positions(self) -> np.ndarray:
+        return self._positions
 
-    @property
-    def position(self) -> np.ndarray:
-        return self.model.configuration(self.data.qpos[self._qpos])
+    def velocities(self) -> np.ndarray:
+        return self._velocities
 
-    @property
-    def velocity(self) -> np.ndarray:
-        return self.data.qvel[self._dof].copy()
+    def stop(self, n: int) -> None:
+        self._live[n] = False
 
     @property
     def time(self) -> float:
-        return float(self.data.time)
+        return float(self.datas[0].time)
 
 
 def dynamics_only_urdf(path: str | Path, locked_joints: tuple[str, ...]) -> str:

@@ -27,7 +27,7 @@ import numpy as np
 from ..config import Config
 from ..metrics import tracking_metrics, velocity_metrics
 from .runner import Job, run_jobs
-from .track import config_for, with_overrides
+from .track import config_for, with_overrides, with_plant
 
 MISMATCHES = ("none", "realistic")
 CONTROLLERS = ("ctc", "proposed")
@@ -44,11 +44,13 @@ def realistic(config: Config) -> Config:
 
 
 def check_defaults(robots: Sequence[str], out: Path, duration: float = 5.0, workers: int | None = None,
-                   show_progress: bool = True, mismatch: str = "none") -> list[dict]:
-    """One row per robot: CTC's RMS per joint, proposed / CTC per joint, the worst ratio, the velocity errors."""
+                   show_progress: bool = True, mismatch: str = "none",
+                   plant: tuple[str | None, str | None, str | None] = (None, None, None)) -> list[dict]:
+    """One row per robot: CTC's RMS per joint, proposed / CTC per joint, the worst ratio, the velocity errors.
+    ``plant``: the command line's (--plant, --plant-model, --joint-map), applied to every robot's config."""
     if mismatch not in MISMATCHES:
         raise ValueError(f"mismatch {mismatch!r} is not one of {MISMATCHES}")
-    configs = {robot: with_overrides(config_for(robot=robot), duration) for robot in robots}
+    configs = {robot: with_plant(with_overrides(config_for(robot=robot), duration), *plant) for robot in robots}
     if mismatch == "realistic":
         configs = {robot: realistic(config) for robot, config in configs.items()}
     jobs = [Job(f"{robot}|{c}", config, c, "tosm") for robot, config in configs.items() for c in CONTROLLERS]

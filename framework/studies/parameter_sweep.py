@@ -5,7 +5,7 @@
 
 One task is a batch of scenarios for one controller and observer
 (``Study.batch_size`` scenarios, run in lockstep by ``simulate_batch``, so
-the batch engine's speed is kept on every worker). Backends:
+a batch's speed is kept on every worker). Backends:
 
 * in process (the default): the tasks one after the other;
 * ``local:N``: a ``dask.distributed.LocalCluster`` of N single-threaded worker processes;
@@ -37,7 +37,7 @@ import numpy as np
 from ..exceptions import InputError
 from ..metrics import tracking_metrics, velocity_metrics
 from ..scenario import Scenario
-from ..simulation import simulate_batch
+from ..simulation import simulate_scenarios
 from .study import Study, load_study
 
 #: A task: (scenario indices, controller, observer).
@@ -47,20 +47,13 @@ QUANTITIES = ("tracking_rms", "tracking_max", "velocity_rms")
 
 # -- one task, wherever it runs -------------------------------------------------------------
 
-def run_task(study: Study, task: Task) -> list[dict[str, Any]]:
-    """The rows of one task: each scenario's parameters and metrics, in index order."""
+def run_task(study: Study, task: Task, threads: int = 1) -> list[dict[str, Any]]:
+    """The rows of one task: each scenario's parameters and metrics, in index order. Its scenarios run on the
+    plant their config names, in one batch where they share the reference and the time grid."""
     indices, controller, observer = task
     configs = [study.config(i) for i in indices]
     scenarios = [Scenario.from_config(config) for config in configs]
-    first = configs[0]
-    shared = all(c.simulation == first.simulation and c.trajectory == first.trajectory and c.robot == first.robot
-                 for c in configs)
-    if shared:  # one reference and one time grid: a batch
-        sim = first.simulation
-        logs = simulate_batch([s.build(controller, observer) for s in scenarios], scenarios[0].trajectory,
-                              duration=sim.duration, control_period=sim.control_period, plant_step=sim.plant_step)
-    else:
-        logs = [s.run(controller, observer) for s in scenarios]
+    logs = simulate_scenarios(scenarios, controller, observer, threads=threads)
     rows = []
     for index, config, log in zip(indices, configs, logs, strict=True):
         start = config.simulation.metrics_start
@@ -80,14 +73,21 @@ def tasks_of(study: Study) -> list[Task]:
 # -- backends ---------------------------------------------------------------------------------
 
 class Backend:
-    """Where tasks run; ``run`` yields each task's rows as it ends (in any order)."""
+    """Where tasks run; ``run`` yields each task's rows as it ends (in any order).
+
+    Args:
+        threads: OpenMP threads of a batch's parallel Pinocchio calls, in this process.
+    """
 
     name = "in process"
     dashboard: str | None = None
 
+    def __init__(self, threads: int = 1):
+        self.threads = threads
+
     def run(self, study: Study, tasks: Sequence[Task]) -> Iterator[list[dict[str, Any]]]:
         for task in tasks:
-            yield run_task(study, task)
+            yield run_task(study, task, self.threads)
 
     def close(self) -> None:
         """Stop what the backend started."""
@@ -141,16 +141,16 @@ class DaskBackend(Backend):
             self.cluster.close()
 
 
-def backend_for(scheduler: str | None) -> Backend:
-    """The backend ``--scheduler`` names (None: in process)."""
-    return Backend() if scheduler is None else DaskBackend(scheduler)
+def backend_for(scheduler: str | None, threads: int = 1) -> Backend:
+    """The backend ``--scheduler`` names (None: in process, with ``threads`` OpenMP threads per batch)."""
+    return Backend(threads) if scheduler is None else DaskBackend(scheduler)
 
 
 # -- the sweep --------------------------------------------------------------------------------
 
 def run_study(study_path: Path | None, out: Path, *, scheduler: str | None = None, resume: bool = False,
               show_progress: bool = True, on_rows: Callable[[int], None] | None = None,
-              backend: Backend | None = None) -> dict[str, Any]:
+              backend: Backend | None = None, threads: int = 1) -> dict[str, Any]:
     """Run (or, with ``resume``, finish) a study into ``out``; returns what ``sweep.json`` holds.
 
     ``on_rows(done)`` is called after each task's rows are written (``done``: scenario runs so far).
@@ -177,12 +177,12 @@ def run_study(study_path: Path | None, out: Path, *, scheduler: str | None = Non
         meta_path.write_text(json.dumps(meta, indent=2) + "\n")
     joints = list(Scenario.from_config(study.config(0)).nominal_model.dof_names)
     header = _header(study, joints)
-    done = _read_rows(csv_path, header)
+    done = _read_rows(csv_path, header, study, joints)
     keys = {(r["scenario"], r["controller"], r["observer"]) for r in done}
     tasks = [t for t in tasks_of(study) if not all((i, t[1], t[2]) in keys for i in t[0])]
     total = study.size * len(study.controllers) * len(study.observers)
     own_backend = backend is None
-    backend = backend_for(scheduler) if backend is None else backend
+    backend = backend_for(scheduler, threads) if backend is None else backend
     if backend.dashboard:
         print(f"Dask dashboard: {backend.dashboard}", flush=True)
     bar = tqdm(total=total, initial=len(keys), desc=f"sweep {study.path.stem if study.path else ''}",
@@ -225,20 +225,27 @@ def _fingerprint(study: Study) -> str:
     return hashlib.sha256(repr(dataclasses.replace(study, path=None)).encode()).hexdigest()[:16]
 
 
+def _parameter_columns(study: Study, joints: list[str]) -> list[tuple[str, str, int | None]]:
+    """(column, key, joint index or None) of each varied key's columns: one per joint for a per-joint draw."""
+    columns: list[tuple[str, str, int | None]] = [(key, key, None) for key in study.grid]
+    for key, spec in study.draw.items():
+        columns += [(f"{key}_{joint}", key, j) for j, joint in enumerate(joints)] if spec[3] else [(key, key, None)]
+    return columns
+
+
 def _header(study: Study, joints: list[str]) -> list[str]:
-    parameters = list(study.grid) + list(study.draw)
-    return (["scenario", "controller", "observer"] + parameters
+    return (["scenario", "controller", "observer"] + [c for c, _, _ in _parameter_columns(study, joints)]
             + [f"{q}_{j}" for q in QUANTITIES for j in joints] + ["diverged"])
 
 
 def _flat(row: dict[str, Any], study: Study, joints: list[str]) -> list[Any]:
     values = [row["scenario"], row["controller"], row["observer"]]
-    values += [repr(float(row[k])) for k in list(study.grid) + list(study.draw)]
+    values += [repr(float(row[key] if j is None else row[key][j])) for _, key, j in _parameter_columns(study, joints)]
     values += [repr(float(x)) for q in QUANTITIES for x in row[q]]
     return values + [row["diverged"]]
 
 
-def _read_rows(path: Path, header: list[str]) -> list[dict[str, Any]]:
+def _read_rows(path: Path, header: list[str], study: Study, joints: list[str]) -> list[dict[str, Any]]:
     """The complete rows of an existing sweep.csv (a last line cut short by a kill is left out)."""
     if not path.is_file():
         return []
@@ -256,12 +263,13 @@ def _read_rows(path: Path, header: list[str]) -> list[dict[str, Any]]:
         record = dict(zip(header, values, strict=True))
         row: dict[str, Any] = {"scenario": int(record["scenario"]), "controller": record["controller"],
                                "observer": record["observer"], "diverged": record["diverged"]}
-        for name in header[3:-1]:
-            quantity = next((q for q in QUANTITIES if name.startswith(q + "_")), None)
-            if quantity is None:
-                row[name] = float(record[name])
+        for column, key, j in _parameter_columns(study, joints):
+            if j is None:
+                row[key] = float(record[column])
             else:
-                row.setdefault(quantity, []).append(float(record[name]))
+                row[key] = (*row.get(key, ()), float(record[column]))
+        for quantity in QUANTITIES:
+            row[quantity] = [float(record[f"{quantity}_{joint}"]) for joint in joints]
         rows.append(row)
     return rows
 

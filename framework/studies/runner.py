@@ -25,6 +25,7 @@ from ..config import Config
 from ..exceptions import InputError
 from ..log import SimulationLog
 from ..scenario import Scenario
+from ..simulation import run_scenario
 
 
 @dataclass(frozen=True)
@@ -62,7 +63,7 @@ def _run_in_worker(job: Job, factory: ScenarioFactory, summarise: Callable[[Simu
     """One job; a Ctrl-C during its run ends the run there and returns the finished part."""
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        log = factory(job.config).run(job.controller, job.observer, progress=_progress_queue.put,
+        log = run_scenario(factory(job.config), job.controller, job.observer, progress=_progress_queue.put,
                                       interruptible=True)
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -123,7 +124,7 @@ def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_confi
 
     def run_here(job: Job, progress: Callable[[int], None]) -> None:
         try:
-            log = factory(job.config).run(job.controller, job.observer, progress=progress,
+            log = run_scenario(factory(job.config), job.controller, job.observer, progress=progress,
                                           monitor=monitors.get(job.label), interruptible=True)
         except BaseException:
             bar.close()  # an error message then starts on a line of its own, not on the bar's
@@ -188,10 +189,9 @@ def diverged_runs(logs: dict[str, SimulationLog]) -> dict[str, str]:
     return {label: str(log.diverged) for label, log in logs.items() if log.diverged}
 
 
-def engines_used(logs: dict[str, SimulationLog]) -> dict[str, str]:
-    """Label → the engine that ran it ("kernels", or which blocks ran in Python)."""
-    return {label: log.meta["engine"]
-            for label, log in logs.items()}
+def blocks_used(logs: dict[str, SimulationLog]) -> dict[str, str]:
+    """Label → how its blocks ran ("kernels", or which of them ran in Python)."""
+    return {label: log.meta["blocks"] for label, log in logs.items()}
 
 
 #: The time series are written at this rate at most by default [Hz]: a 60 s run of a 7-DOF arm is then

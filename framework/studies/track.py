@@ -8,14 +8,16 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ..config import Config, RobotSection, from_dict, load_config
+from ..config import Config, RobotSection, check, from_dict, load_config
+from ..controllers import CONTROLLERS
 from ..exceptions import InputError
 from ..metrics import tracking_metrics, velocity_metrics, window_start
+from ..observers import OBSERVERS
 from ..plots import decimate, torque_figure, tracking_error_figure, velocity_error_figure
 from ..resources import ROBOTS_DIR
-from ..scenario import CONTROLLERS, OBSERVERS, Scenario
+from ..scenario import Scenario, check_names
 from .reproduce import settings_of
-from .runner import Job, Monitor, diverged_runs, engines_used, mark_interrupted, run_jobs, write_results
+from .runner import Job, Monitor, blocks_used, diverged_runs, mark_interrupted, run_jobs, write_results
 
 
 def config_for(robot: str | None = None, urdf: str | None = None, config: str | None = None) -> Config:
@@ -70,18 +72,18 @@ def with_overrides(config: Config, duration: float | None = None, seed: int | No
         if noise is not None and noise < 0:
             raise InputError(f"--noise must be ≥ 0 [rad], got {noise}")
         config = dataclasses.replace(config, sensor=dataclasses.replace(config.sensor, **sensor))
-    return config
+    return check(config)
 
 
 def with_plant(config: Config, engine: str | None = None, model: str | None = None,
                joint_map: str | None = None) -> Config:
     """The config with the command line's plant: ``--plant``, ``--plant-model`` (a path as given, made
     absolute: the config's own ``[plant] model`` is relative to the config file) and ``--joint-map``."""
-    from ..scenario import PLANT_ENGINES
+    from ..plants import PLANTS
 
     changes: dict = {}
     if engine is not None:
-        check_names([engine], PLANT_ENGINES, "plant")
+        check_names([engine], PLANTS, "plant")
         changes["engine"] = engine
     if model is not None:
         changes["model"] = str(Path(model).resolve())
@@ -93,13 +95,6 @@ def with_plant(config: Config, engine: str | None = None, model: str | None = No
     if (model is not None or joint_map is not None) and changes.get("engine", config.plant.engine) != "mujoco":
         raise InputError("--plant-model and --joint-map describe a MuJoCo plant: use them with --plant mujoco")
     return dataclasses.replace(config, plant=dataclasses.replace(config.plant, **changes)) if changes else config
-
-
-def check_names(names: Sequence[str], valid: Sequence[str], what: str) -> None:
-    """An InputError naming the first of ``names`` that is not one of ``valid``, and the valid ones."""
-    for name in names:
-        if name not in valid:
-            raise InputError(f'unknown {what} "{name}"; valid {what}s are {list(valid)}')
 
 
 def live_run(controllers: Sequence[str], observers: Sequence[str]) -> str:
@@ -147,7 +142,7 @@ def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "propo
         "velocity": velocity,
         "uncertainty_bound": scenario.uncertainty_bound.tolist(),
         "diverged": diverged_runs(logs),
-        "engines": engines_used(logs),
+        "blocks": blocks_used(logs),
         "plant": config.plant.engine,
         "notes": sorted({note for log in logs.values() for note in log.meta.get("notes", [])}),
         "settings": settings_of(config),

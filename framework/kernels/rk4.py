@@ -20,6 +20,10 @@ from .jit import kernel
 from .lie import integrate
 from .uncertainty import disturbance
 
+#: The plant's fields (framework/layout.py): q and q̇; the RK4 stage's q, q̇ and τ − d, the stage accelerations
+#: and velocities; the step.
+FLOAT_FIELDS = (("state", "Q V"), ("scratch", "QS VS TE A1 A2 A3 V2 V3 V4"), ("parameter", "PLANT_STEP"))
+
 BOUND = DIVERGENCE_BOUND
 
 
@@ -27,7 +31,7 @@ BOUND = DIVERGENCE_BOUND
 def rk4_begin(S, G, t):
     """Stage 1 at time t: the stage state is the state itself, and its τ − d."""
     for n in range(S.shape[1]):
-        if G[GF.ALIVE, n, 0] == 0:
+        if G[GF.STOPPED, n, 0] != 0:
             continue
         for i in range(S.shape[2]):
             S[SF.QS, n, i] = S[SF.Q, n, i]
@@ -43,7 +47,7 @@ def rk4_stage(S, G, a, stage, t):
     acceleration, velocity = SF.A1 + stage, SF.V2 + stage
     previous = SF.V if stage == 0 else SF.V2 + stage - 1
     for n in range(S.shape[1]):
-        if G[GF.ALIVE, n, 0] == 0:
+        if G[GF.STOPPED, n, 0] != 0:
             continue
         dt = S[SF.PLANT_STEP, n, 0]
         h = dt if stage == 2 else 0.5 * dt
@@ -58,11 +62,11 @@ def rk4_stage(S, G, a, stage, t):
 @kernel
 def rk4_combine(S, G, a):
     """The fourth stage's acceleration a and the new state. Returns the number of live scenarios whose
-    state left |x| < BOUND (or is NaN); they are the caller's to report (their ALIVE is left set)."""
+    state left |x| < BOUND (or is NaN); they are the caller's to report (their STOPPED is left clear)."""
     nv = G.shape[2]
     unbounded = 0
     for n in range(S.shape[1]):
-        if G[GF.ALIVE, n, 0] == 0:
+        if G[GF.STOPPED, n, 0] != 0:
             continue
         sixth = S[SF.PLANT_STEP, n, 0] / 6.0
         bounded = True

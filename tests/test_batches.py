@@ -1,21 +1,22 @@
-"""One engine: a scenario in a batch gives exactly its single run's numbers; the sweep built on batches."""
+"""One loop: a scenario in a batch gives exactly its single run's numbers, the fused tick exactly the unfused
+loop's; the Monte-Carlo sweep as a study of batches."""
 
 from __future__ import annotations
 
 import dataclasses
-import json
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from framework.config import load_config
-from framework.engine import BatchError
+from framework.exceptions import BatchError
 from framework.log import SimulationLog
 from framework.metrics import tracking_metrics, velocity_metrics
 from framework.scenario import Scenario
-from framework.simulation import simulate_batch
-from framework.studies.sweep import draw, scenarios_for, sweep
+from framework.simulation import Simulation, run_scenario
+from framework.studies.study import load_study
+from framework.studies.sweep import monte_carlo_study, monte_carlo_sweep
 from framework.studies.track import config_for
 
 from .conftest import ROOT
@@ -72,11 +73,11 @@ def _scenarios(configs):
     return [Scenario(c, base.true_model, base.nominal_model) for c in configs]
 
 
-def _batch(scenarios, controller, observer="tosm", threads=1):
+def _batch(scenarios, controller, observer="tosm", threads=1, fused=True):
     sim = scenarios[0].config.simulation
-    return simulate_batch([s.build(controller, observer) for s in scenarios], scenarios[0].trajectory,
-                          duration=sim.duration, control_period=sim.control_period, plant_step=sim.plant_step,
-                          threads=threads)
+    return Simulation([s.build(controller, observer) for s in scenarios], scenarios[0].trajectory,
+                      duration=sim.duration, control_period=sim.control_period, plant_step=sim.plant_step,
+                      threads=threads).run(fused=fused)
 
 
 def _assert_same(batched, log):
@@ -122,13 +123,23 @@ def test_batched_scenarios_give_exactly_their_single_runs(robot, duration, contr
     configs = _variants(_config(robot, duration, **sections))
     scenarios = _scenarios(configs)
     for batched, scenario in zip(_batch(scenarios, controller, observer), scenarios):
-        _assert_same(batched, scenario.run(controller, observer))
+        _assert_same(batched, run_scenario(scenario, controller, observer))
+
+
+@pytest.mark.parametrize("robot,duration,controller,observer,sections", CASES)
+def test_the_fused_tick_gives_exactly_the_unfused_loop(robot, duration, controller, observer, sections):
+    """The reference: ControlLoop.step, the log row, the plant backend's step, the sampler's read, as
+    framework/simulation.py writes the tick; the fused kernels must change nothing, in a batch or alone."""
+    scenarios = _scenarios(_variants(_config(robot, duration, **sections)))
+    fused, unfused = _batch(scenarios, controller, observer), _batch(scenarios, controller, observer, fused=False)
+    for a, b in zip(fused, unfused, strict=True):
+        _assert_same(a, b)
 
 
 def test_batches_on_two_threads_give_exactly_the_single_runs():
     scenarios = _scenarios(_variants(_config("ur5", 0.03)))
     for batched, scenario in zip(_batch(scenarios, "proposed", threads=2), scenarios):
-        _assert_same(batched, scenario.run("proposed", "tosm"))
+        _assert_same(batched, run_scenario(scenario, "proposed", "tosm"))
 
 
 def test_scenarios_with_their_own_models_batch_exactly():
@@ -139,7 +150,7 @@ def test_scenarios_with_their_own_models_batch_exactly():
     scenarios = [Scenario.from_config(c) for c in configs]
     assert scenarios[0].nominal_model.model != scenarios[1].nominal_model.model
     for batched, scenario in zip(_batch(scenarios, "proposed"), scenarios):
-        _assert_same(batched, scenario.run("proposed", "tosm"))
+        _assert_same(batched, run_scenario(scenario, "proposed", "tosm"))
 
 
 @pytest.mark.parametrize("robot", ["paper_2dof", "ur5", "panda"])
@@ -160,80 +171,88 @@ def test_a_diverging_scenario_stops_alone_and_names_the_joint_as_a_single_run_do
     unstable = _replace(config, controller={"kp": 1e6, "kd": 1e5})  # far beyond what 10 kHz sampling holds
     scenarios = _scenarios([config, unstable])
     stable, diverged = _batch(scenarios, "ctc")
-    single = scenarios[1].run("ctc", "tosm")
+    single = run_scenario(scenarios[1], "ctc", "tosm")
     assert single.diverged is not None and stable.diverged is None
     assert "on joint 'joint" in str(single.diverged)
     _assert_same(diverged, single)
-    _assert_same(stable, scenarios[0].run("ctc", "tosm"))
+    _assert_same(stable, run_scenario(scenarios[0], "ctc", "tosm"))
 
 
 @pytest.mark.parametrize("change,observer,message", [
     (lambda c: _replace(c, onn={"order": 4}), "tosm", "network differs in structure"),
     (lambda c: _replace(c, observers={"tosm": dataclasses.replace(c.observers.tosm, substeps=2)}), "tosm",
-     "observer .* differs in kind or substeps"),
-    (lambda c: c, "sosm", "observer .* differs in kind or substeps"),
+     "observer .* differs in kind or internal steps"),
+    (lambda c: c, "sosm", "observer .* differs in kind or internal steps"),
 ])
 def test_scenarios_that_cannot_share_a_batch_are_refused_with_the_reason(change, observer, message):
     config = _config("paper_2dof", 0.01)
     first, second = _scenarios([config, change(config)])
     runs = [first.build("proposed", "tosm"), second.build("proposed", observer)]
     with pytest.raises(BatchError, match=message):
-        simulate_batch(runs, first.trajectory, duration=0.01, control_period=1e-4, plant_step=1e-4)
+        Simulation(runs, first.trajectory, duration=0.01, control_period=1e-4, plant_step=1e-4)
 
 
-# -- the sweep ---------------------------------------------------------------------
+# -- the Monte-Carlo sweep, a study ---------------------------------------------------------
 
 
-def test_sweep_writes_one_row_per_scenario_and_controller(tmp_path):
+def _rows(path):
+    import csv
+
+    with path.open() as stream:
+        return list(csv.DictReader(stream))
+
+
+def test_the_monte_carlo_sweep_writes_its_study_and_one_row_per_scenario_and_controller(tmp_path):
     config = _config("paper_2dof", 0.05)
-    result = sweep(config, 3, tmp_path, seed=7, threads=1, show_progress=False)
-    lines = (tmp_path / "sweep.csv").read_text().splitlines()
-    header = lines[0].split(",")
-    assert len(lines) == 1 + 2 * 3
-    assert len(header) == 4 + 4 * 2 + 1  # ids and draws, 4 per-joint quantities × 2 joints, diverged
-    assert all(len(line.split(",")) == len(header) for line in lines[1:])
-    stored = json.loads((tmp_path / "sweep.json").read_text())
-    assert stored["n"] == 3 and len(stored["scenarios"]) == 6 == len(result["scenarios"])
-    assert {row["controller"] for row in stored["scenarios"]} == {"ctc", "proposed"}
-    assert all(len(row["tracking_rms"]) == 2 for row in stored["scenarios"])
-    assert (tmp_path / "sweep.png").stat().st_size > 0
-    for row in stored["scenarios"]:
-        assert 0.5 <= row["friction_scale"] <= 1.5 and 0.5 <= row["load_scale"] <= 1.5
-        assert all(abs(e) <= 0.05 for e in row["initial_error"])  # [rad]
+    meta = monte_carlo_sweep(config, 3, tmp_path, seed=7, show_progress=False)
+    study = load_study(tmp_path / "study.toml")  # the draw as a study file, with its base config beside it
+    assert study.n == 3 and study.seed == 7 and set(study.draw) == {
+        "uncertainty.friction_scale", "uncertainty.load_scale", "initial_state.position_error"}
+    rows = _rows(tmp_path / "sweep.csv")
+    assert len(rows) == 2 * 3 and {r["controller"] for r in rows} == {"ctc", "proposed"}
+    assert meta["complete"] and meta["runs"] == 6 and (tmp_path / "sweep.png").stat().st_size > 0
+    for row in rows:
+        assert 0.5 <= float(row["uncertainty.friction_scale"]) <= 1.5
+        assert 0.5 <= float(row["uncertainty.load_scale"]) <= 1.5
+        assert all(abs(float(row[f"initial_state.position_error_{j}"])) <= 0.05 for j in ("joint1", "joint2"))
 
 
-def test_sweep_is_determined_by_its_seed(tmp_path):
+def test_the_monte_carlo_sweep_is_determined_by_its_seed(tmp_path):
     config = _config("paper_2dof", 0.05)
     for name, seed in (("a", 11), ("b", 11), ("c", 12)):
-        sweep(config, 2, tmp_path / name, seed=seed, threads=1, show_progress=False)
+        monte_carlo_sweep(config, 2, tmp_path / name, seed=seed, show_progress=False)
     csv = {name: (tmp_path / name / "sweep.csv").read_text() for name in "abc"}
     assert csv["a"] == csv["b"]
     assert csv["a"] != csv["c"]
 
 
-def test_sweep_scenarios_match_their_single_runs(tmp_path):
+def test_monte_carlo_scenarios_match_their_single_runs(tmp_path):
     config = _config("ur5", 0.05)
-    result = sweep(config, 2, tmp_path, seed=5, threads=1, show_progress=False)
-    base = Scenario.from_config(config)
-    scenarios = scenarios_for(base, draw(2, 5, base.true_model.dof_kinds))
-    for row in result["scenarios"]:
-        log = scenarios[row["scenario"]].run(row["controller"], "tosm")
+    monte_carlo_sweep(config, 2, tmp_path, seed=5, show_progress=False)
+    study = monte_carlo_study(config, 2, 5)
+    for row in _rows(tmp_path / "sweep.csv"):
+        log = run_scenario(Scenario.from_config(study.config(int(row["scenario"]))), row["controller"], "tosm")
         expected = tracking_metrics(log, config.simulation.metrics_start)["rms"]
-        assert row["tracking_rms"] == expected  # the same numbers, to the last bit
+        assert [float(row[f"tracking_rms_{j}"]) for j in log.joint_names] == expected  # to the last bit
 
 
-def test_a_sweep_on_an_arm_with_continuous_joints(tmp_path):
-    """The Kinova Jaco 2 (`kinova`: continuous joints) sweeps as one batch per controller."""
-    config = config_for(robot="kinova")
-    result = sweep(config, 2, tmp_path, seed=1, duration=0.05, show_progress=False)
-    assert result["engine"] == "batch"
-    assert len(result["scenarios"]) == 4 and all(len(r["tracking_rms"]) == 6 for r in result["scenarios"])
-    assert all(r["diverged"] is None for r in result["scenarios"])
+def test_a_kinova_sweep_with_sosm_and_a_real_encoder_equals_its_single_runs(tmp_path):
+    """Continuous joints, the SOSM observer, a quantised and noisy encoder: batches, the same numbers."""
+    config = _replace(config_for(robot="kinova"), sensor={"counts_per_revolution": 65536, "noise": 2.4e-5},
+                      simulation={"duration": 0.05})
+    meta = monte_carlo_sweep(config, 3, tmp_path, seed=2, show_progress=False, observer="sosm")
+    assert meta["observers"] == ["sosm"] and meta["diverged"] == 0
+    study = monte_carlo_study(config, 3, 2, observer="sosm")
+    start = config.simulation.metrics_start
+    for row in _rows(tmp_path / "sweep.csv"):
+        log = run_scenario(Scenario.from_config(study.config(int(row["scenario"]))), row["controller"], "sosm")
+        assert [float(row[f"tracking_rms_{j}"]) for j in log.joint_names] == tracking_metrics(log, start)["rms"]
+        assert [float(row[f"velocity_rms_{j}"]) for j in log.joint_names] == velocity_metrics(log, start)["rms"]
 
 
 def test_a_diverged_single_run_keeps_its_reference_rows_truncated_with_the_rest():
     config = _replace(_config("paper_2dof", 0.3), controller={"kp": 1e6, "kd": 1e5})
-    log = Scenario.from_config(config).run("ctc", "tosm")
+    log = run_scenario(Scenario.from_config(config), "ctc", "tosm")
     assert log.diverged is not None
     rows = len(log.time)
     assert all(len(getattr(log, name)) == rows for name in log.array_names())
@@ -244,23 +263,9 @@ def test_sweep_command_line(tmp_path, capsys):
     from framework.cli import main
 
     assert main(["sweep", "--robot", "ur5", "--n", "3", "--duration", "0.1", "--out", str(tmp_path)]) == 0
-    assert "median proposed / ctc" in capsys.readouterr().out
-    for name in ("sweep.csv", "sweep.json", "sweep.png"):
+    assert "proposed/ctc" in capsys.readouterr().out
+    for name in ("sweep.csv", "sweep.json", "sweep.png", "study.toml", "base.toml"):
         assert (tmp_path / name).stat().st_size > 0
-
-
-def test_a_kinova_sweep_with_sosm_and_a_real_encoder_is_one_batch_equal_to_single_runs(tmp_path):
-    """Continuous joints, the SOSM observer, a quantised and noisy encoder: batches, the same numbers."""
-    config = config_for(robot="kinova")
-    config = _replace(config, sensor={"counts_per_revolution": 65536, "noise": 2.4e-5})
-    result = sweep(config, 3, tmp_path, seed=2, duration=0.05, show_progress=False, observer="sosm")
-    assert result["engine"] == "batch" and result["observer"] == "sosm"
-    base = Scenario.from_config(_replace(config, simulation={"duration": 0.05}))
-    scenarios = scenarios_for(base, draw(3, 2, base.true_model.dof_kinds))
-    for row in result["scenarios"]:
-        log = scenarios[row["scenario"]].run(row["controller"], "sosm")
-        assert row["tracking_rms"] == tracking_metrics(log, config.simulation.metrics_start)["rms"]
-        assert row["velocity_rms"] == velocity_metrics(log, config.simulation.metrics_start)["rms"]
 
 
 def test_a_divergence_survives_pickling_as_a_worker_process_returns_it():
@@ -278,6 +283,6 @@ def test_levant_differentiator_tracks_the_paper_arm_without_the_model():
     """The model-free observer on the paper's arm and gains (CTC, K_v = 100): stable, with its bound L from
     the reference and the start's error transient (Scenario.motion_bound)."""
     config = _config("paper_2dof", 3.0)
-    log = Scenario.from_config(config).run("ctc", "levant")
+    log = run_scenario(Scenario.from_config(config), "ctc", "levant")
     assert log.diverged is None
     assert np.all(np.array(velocity_metrics(log, 1.0)["rms"]) < 1e-3)  # measured 2.0e-4, 2.2e-4 rad/s

@@ -10,14 +10,14 @@ from __future__ import annotations
 
 import os
 
-from . import controllers, observers, plant, sensor, tick
+from .kernels import controllers, observers, rk4, sensor, tick
 
 
 def compiled() -> bool:
     """Whether numba's cache holds the tick's kernels (True if the cache cannot be inspected)."""
     try:
-        for kernel in (tick.apply_torque, tick.end_tick_ideal, tick.end_tick, tick.observe_and_stage,
-                       plant.rk4_stage, observers.sliding_mode_step, controllers.front, sensor.sample):
+        for kernel in (tick.apply_torque, tick.end_tick_ideal, tick.end_tick, tick.observe_and_stage, tick.record,
+                       tick.take_sample, rk4.rk4_stage, observers.sliding_mode_step, controllers.front, sensor.sample):
             if not os.path.exists(kernel._cache._cache_file._index_path):
                 return False
     except AttributeError:  # another numba's internals: no message, the run compiles what it needs
@@ -29,12 +29,13 @@ def warm_up() -> None:
     """Compile (or load) every kernel a run calls: a few ticks of the paper arm, ideal and quantised."""
     import dataclasses
 
-    from ..config import load_config
-    from ..resources import ROBOTS_DIR
-    from ..scenario import Scenario
+    from .config import load_config
+    from .resources import ROBOTS_DIR
+    from .scenario import Scenario
+    from .simulation import run_scenario
 
     config = load_config(ROBOTS_DIR / "paper_2dof.toml")
     config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, duration=3e-4))
-    Scenario.from_config(config).run("proposed", "tosm")
+    run_scenario(Scenario.from_config(config), "proposed", "tosm")
     quantised = dataclasses.replace(config, sensor=dataclasses.replace(config.sensor, counts_per_revolution=4096))
-    Scenario.from_config(quantised).run("ctc", "fd")
+    run_scenario(Scenario.from_config(quantised), "ctc", "fd")

@@ -1,0 +1,155 @@
+"""The framework's own plant: each scenario's true model plus its uncertainty, RK4 on the kernels.
+
+The plant integrates M(q) q̈ + H(q, q̇) + d(t, q, q̇) = τ with classical
+fourth-order Runge-Kutta on the configuration manifold (positions advanced
+with ⊕, so continuous joints stay on their circle), τ held over each step
+(the controller's zero-order hold). With step h and f(t, q, v) = ABA(q, v,
+τ − d(t, q, v)) on the true model:
+
+    a_1 = f(t, q, v),               v_2 = v + h/2 a_1,  q_2 = q ⊕ h/2 v
+    a_2 = f(t + h/2, q_2, v_2),     v_3 = v + h/2 a_2,  q_3 = q ⊕ h/2 v_2
+    a_3 = f(t + h/2, q_3, v_3),     v_4 = v + h a_3,    q_4 = q ⊕ h v_3
+    a_4 = f(t + h, q_4, v_4)
+    q ← q ⊕ h/6 (v + 2 (v_2 + v_3) + v_4),   v ← v + h/6 (a_1 + 2 (a_2 + a_3) + a_4)
+
+``substeps`` = control period / h steps per control period. N scenarios step
+in lockstep, one ``pin.abaInParallel`` per stage where they share a model
+(framework/dynamics.py). Kernels: framework/kernels/rk4.py (the stages between
+the ABA calls) and framework/kernels/uncertainty.py (d).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ..config import PlantSection
+from ..dynamics import Dynamics
+from ..exceptions import ConfigError
+from ..joints import joint_layout, write_joints
+from ..kernels import rk4 as rk4_kernels
+from ..kernels.jit import entry_point
+from ..layout import GF, SF, State
+from ..model import RobotModel
+from ..uncertainty import Uncertainty
+from .backend import PlantBackend
+
+
+def substeps_per_tick(control_period: float, plant_step: float) -> int:
+    """How many plant steps make one control period; an error unless a whole number."""
+    if not (control_period > 0 and plant_step > 0):
+        raise ConfigError(f"control_period ({control_period}) and plant_step ({plant_step}) must be positive",
+                          key="simulation")
+    ratio = control_period / plant_step
+    count = round(ratio)
+    if count < 1 or abs(ratio - count) > 1e-9 * ratio:
+        raise ConfigError(f"control_period = {control_period} s is not a whole multiple of "
+                          f"plant_step = {plant_step} s (ratio {ratio:.9g})", key="simulation.control_period")
+    return count
+
+
+class RigidBodyPlant(PlantBackend):
+    """N simulated robots: true models and uncertainty terms, ``substeps`` RK4 steps per control period.
+
+    Args:
+        models: Each scenario's true model (one joint layout).
+        uncertainties: Each scenario's forces unknown to the controller.
+        control_period: The length of one :meth:`step` [s].
+        plant_step: The RK4 step h [s]; must divide ``control_period``.
+        threads: OpenMP threads of the parallel ABA calls.
+        state: A packed state to share (the closed loop's own, framework/simulation.py), or None for one of
+            its own.
+    """
+
+    name = "pinocchio"
+    summary = "the framework's RK4 on Pinocchio"
+
+    def __init__(self, models: Sequence[RobotModel], uncertainties: Sequence[Uncertainty], *,
+                 control_period: float, plant_step: float, threads: int = 1, state: State | None = None):
+        first = models[0]
+        self.models, self.size = list(models), len(models)
+        self.joint_names = first.dof_names
+        self.control_period, self.plant_step = float(control_period), float(plant_step)
+        self.substeps = substeps_per_tick(control_period, plant_step)
+        self.notes: list[str] = []
+        joint_layout(first)  # refuses joints the kernels cannot integrate
+        self.shared = state is not None
+        self.state = state if state is not None else State(self.size, first.nq, first.nv)
+        for n, (model, uncertainty) in enumerate(zip(models, uncertainties, strict=True)):
+            if not self.shared:
+                write_joints(self.state, n, model)
+                self.state.P[SF.CONTROL_PERIOD, n] = control_period
+            self.state.P[SF.PLANT_STEP, n] = plant_step
+            uncertainty.write(self.state, n)
+        S, G = self.state.arrays
+        C, T = self.state.C, self.state.T
+        self.aba = Dynamics(self.models, threads).forward(C[SF.QS], T[SF.VS], T[SF.TE])
+        a = self.aba()
+        self._begin = entry_point(rk4_kernels.rk4_begin, S, G, 0.0)
+        self.stage = entry_point(rk4_kernels.rk4_stage, S, G, a, 0, 0.0)
+        self._last_of_step = entry_point(rk4_kernels.rk4_last_stage, S, G, a, 0.0)
+        self._combine = entry_point(rk4_kernels.rk4_combine, S, G, a)
+        self._time = 0.0
+
+    @classmethod
+    def from_blocks(cls, blocks: Sequence[Any], section: PlantSection, *, control_period: float,
+                    plant_step: float, threads: int = 1, state: State | None = None) -> RigidBodyPlant:
+        """The plant of each scenario's blocks (framework/blocks.py): its true model and uncertainty."""
+        return cls([b.plant_model for b in blocks], [b.uncertainty for b in blocks], control_period=control_period,
+                   plant_step=plant_step, threads=threads, state=state)
+
+    # -- the backend interface ------------------------------------------------------------
+
+    def reset(self, positions: np.ndarray, velocities: np.ndarray) -> None:
+        self.state.clear("rk4")
+        self.state.C[SF.Q], self.state.T[SF.V] = positions, velocities
+        self._time = 0.0
+
+    def step(self, torques: np.ndarray) -> int:
+        self.state.T[SF.TAU] = torques  # (a copy onto itself where the loop shares the state)
+        self._begin(*self.state.arrays, self._time)
+        self.early_steps()
+        aba, stage, h = self.aba, self.stage, self.plant_step
+        S, G = self.state.arrays
+        t_half, t = self._time + 0.5 * h, self._time + h
+        stage(S, G, aba(), 0, t_half)
+        stage(S, G, aba(), 1, t_half)
+        stage(S, G, aba(), 2, t)
+        self._time = t
+        return int(self._combine(S, G, aba()))
+
+    def early_steps(self) -> None:
+        """The RK4 steps of a control period before its last one (each ends with the next one's first stage,
+        at its time): the first ``substeps − 1`` steps, the stage state set by the step's beginning. The
+        closed loop's fused tick (framework/simulation.py) calls them and then the last step's stages itself."""
+        S, G = self.state.arrays
+        aba, stage, last = self.aba, self.stage, self._last_of_step
+        h = self.plant_step
+        t = self._time
+        for _ in range(self.substeps - 1):  # stages at t, t + h/2, t + h/2, t + h
+            t_half = t + 0.5 * h
+            t = t + h
+            stage(S, G, aba(), 0, t_half)
+            stage(S, G, aba(), 1, t_half)
+            stage(S, G, aba(), 2, t)
+            last(S, G, aba(), t)  # bounds checked after the tick's last step
+        self._time = t
+
+    def set_time(self, t: float) -> None:
+        """The plant's clock after a step taken by the closed loop's fused tick (framework/simulation.py)."""
+        self._time = t
+
+    def positions(self) -> np.ndarray:
+        return self.state.C[SF.Q]
+
+    def velocities(self) -> np.ndarray:
+        return self.state.T[SF.V]
+
+    def stop(self, n: int) -> None:
+        self.state.I[GF.STOPPED, n] = 1
+
+    @property
+    def time(self) -> float:
+        return self._time
