@@ -184,7 +184,6 @@ class Simulation:
         S, G = loop.state.arrays
         indices, table, psi, weights = network = loop.network
         readings, noise, ideal = sampler.readings, sampler.noise, sampler.ideal
-        R_tick = R
         rnea, observer_aba, observe = loop.rnea, loop.observer_aba, loop.observe
         plant_aba, stage = plant.aba, plant.stage
         assert rnea is not None
@@ -201,16 +200,22 @@ class Simulation:
         report_every = max(1, self.ticks // 200)
         sliding_mode = loop.internal_steps > 0
         early_observer_steps = range(max(loop.internal_steps - 1, 0))
-        half = 0.5 * plant.plant_step
+        early_plant_steps = plant.early_steps if plant.substeps > 1 else None
+        h = plant.plant_step
+        half = 0.5 * h
+        noisy = sampler.noisy
         q_first = S[SF.Q, 0]
+        t = plant.time  # the plant's clock, kept here and handed back to it (set_time) where anyone reads it
         k = 0
         try:
             for k in range(self.ticks):
-                apply_torque(S, G, rnea(), L, k, R, plant.time)
+                apply_torque(S, G, rnea(), L, k, R, t)
                 if monitor is not None:
                     monitor(self.times[k], q_first.copy(), self.reference_q[k])
-                plant.early_steps()
-                t_half, t = plant.time + half, plant.time + plant.plant_step
+                if early_plant_steps is not None:
+                    t = early_plant_steps(t)
+                t_half = t + half
+                t = t + h
                 if sliding_mode:  # the observer reads y_k, x̂ and τ_k only: it steps before the plant's last step
                     for _ in early_observer_steps:
                         observe(S, G, observer_aba())
@@ -219,26 +224,28 @@ class Simulation:
                     stage(S, G, plant_aba(), 0, t_half)
                 stage(S, G, plant_aba(), 1, t_half)
                 stage(S, G, plant_aba(), 2, t)
-                plant.set_time(t)
-                i = sampler.samples
+                i = k + 1  # the sample of tick k + 1 (the first, tick 0's, was taken in run)
                 if ideal:
-                    unbounded = end_tick(S, G, plant_aba(), R_tick, k + 1, indices, table, psi, weights)
+                    unbounded = end_tick(S, G, plant_aba(), R, i, indices, table, psi, weights)
                 else:
                     row = i % NOISE_BLOCK
-                    if row == 0 and sampler.noisy:
+                    if row == 0 and noisy:
                         sampler.draw_noise()
-                    unbounded = end_sampled(S, G, plant_aba(), readings, noise, i, row, R_tick, k + 1, indices,
-                                            table, psi, weights)
-                sampler.samples = i + 1
+                    unbounded = end_sampled(S, G, plant_aba(), readings, noise, i, row, R, i, indices, table, psi,
+                                            weights)
                 if unbounded:
+                    plant.set_time(t)
                     if not self._report_divergence(k):
                         break
                     sample, row = (-1, 0) if ideal else (i, i % NOISE_BLOCK)
-                    finish_tick(S, G, readings, noise, sample, row, R_tick, k + 1, indices, table, psi, weights)
+                    finish_tick(S, G, readings, noise, sample, row, R, i, indices, table, psi, weights)
                 if progress is not None and (k + 1) % report_every == 0:
                     progress(report_every)
         except KeyboardInterrupt:
             raise _Interrupted(k) from None
+        finally:
+            plant.set_time(t)
+            sampler.samples = k + 2
 
     def _report_divergence(self, k: int) -> bool:
         """Stop each live scenario whose plant state left the bound at tick k, naming its joint; whether any

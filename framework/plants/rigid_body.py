@@ -110,24 +110,24 @@ class RigidBodyPlant(PlantBackend):
     def step(self, torques: np.ndarray) -> int:
         self.state.T[SF.TAU] = torques  # (a copy onto itself where the loop shares the state)
         self._begin(*self.state.arrays, self._time)
-        self.early_steps()
+        t = self.early_steps(self._time)
         aba, stage, h = self.aba, self.stage, self.plant_step
         S, G = self.state.arrays
-        t_half, t = self._time + 0.5 * h, self._time + h
+        t_half, t = t + 0.5 * h, t + h
         stage(S, G, aba(), 0, t_half)
         stage(S, G, aba(), 1, t_half)
         stage(S, G, aba(), 2, t)
         self._time = t
         return int(self._combine(S, G, aba()))
 
-    def early_steps(self) -> None:
-        """The RK4 steps of a control period before its last one (each ends with the next one's first stage,
-        at its time): the first ``substeps − 1`` steps, the stage state set by the step's beginning. The
-        closed loop's fused tick (framework/simulation.py) calls them and then the last step's stages itself."""
+    def early_steps(self, t: float) -> float:
+        """The RK4 steps of a control period before its last one, from time t [s] (each ends with the next
+        one's first stage, at its time; the first begins where ``step`` began it): the first ``substeps − 1``
+        steps. Returns the time reached. The closed loop's fused tick (framework/simulation.py) calls them
+        and then takes the last step's stages itself."""
         S, G = self.state.arrays
         aba, stage, last = self.aba, self.stage, self._last_of_step
         h = self.plant_step
-        t = self._time
         for _ in range(self.substeps - 1):  # stages at t, t + h/2, t + h/2, t + h
             t_half = t + 0.5 * h
             t = t + h
@@ -135,7 +135,7 @@ class RigidBodyPlant(PlantBackend):
             stage(S, G, aba(), 1, t_half)
             stage(S, G, aba(), 2, t)
             last(S, G, aba(), t)  # bounds checked after the tick's last step
-        self._time = t
+        return t
 
     def set_time(self, t: float) -> None:
         """The plant's clock after a step taken by the closed loop's fused tick (framework/simulation.py)."""
