@@ -18,7 +18,8 @@ from .exceptions import FrameworkError, InputError
 from .observers import OBSERVERS
 from .plants import PLANTS
 
-EPILOG = "exit codes: 0 success, 1 other framework error, 2 bad input, 3 a run diverged, 130 interrupted (Ctrl-C)"
+EPILOG = ("exit codes: 0 success, 1 other framework error, 2 bad input, 3 a run diverged or left the robot's limits, "
+          "130 interrupted (Ctrl-C)")
 
 
 def _format_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
@@ -31,15 +32,18 @@ def _format_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
 
 def _exit_code(metrics: dict, out: str) -> int:
     """130 if a Ctrl-C cut the runs short (their finished part is written), 3 (and a message per run) if any
-    run diverged, else 0."""
+    run diverged or left the robot's limits (framework/limits.py), else 0."""
     for label, message in metrics["diverged"].items():
         print(f"error: run {label}: {message}", file=sys.stderr)
+    for label, messages in metrics.get("limits_left", {}).items():
+        for message in messages:
+            print(f"error: run {label} left the robot's limits: {message}", file=sys.stderr)
     if metrics.get("interrupted"):
         not_started = metrics.get("runs_not_started") or []
         print(f"interrupted: wrote the finished part of the runs to {out}"
               + (f" (not started: {', '.join(not_started)})" if not_started else ""), file=sys.stderr)
         return 130
-    return 3 if metrics["diverged"] else 0
+    return 3 if metrics["diverged"] or metrics.get("limits_left") else 0
 
 
 def _choices(registry: dict) -> str:
@@ -163,7 +167,14 @@ def _track(args: argparse.Namespace) -> int:
             if "saturation" in metrics:
                 rows.append([f"{c} + {o}", "saturated [% ticks]"]
                             + [f"{100 * x:.3g}" for x in metrics["saturation"][label]["fraction"]])
+            limits = metrics["limits"][label]
+            for name, key in (("peak |q̇| / limit", "peak_velocity_ratio"), ("peak |τ| / limit", "peak_torque_ratio")):
+                rows.append([f"{c} + {o}", name] + ["—" if x is None else f"{x:.3g}" for x in limits[key]])
+            if label in metrics["limits_left"]:
+                rows.append([f"{c} + {o}", "LEFT THE LIMITS"] + ["see below"] * len(joints))
     print(_format_table(["run", f"metric (t ≥ {metrics['metrics_from_s']:g} s)"] + list(joints), rows))
+    for note in metrics["notes"]:
+        print(f"note: {note}", file=sys.stderr)
     print(f"wrote {args.out}/metrics.json, tracking_error.png, velocity_error.png, torque.png and one .npz per run")
     return _exit_code(metrics, args.out)
 
@@ -236,7 +247,7 @@ def _sweep(args: argparse.Namespace) -> int:
         return _print_study(meta, out)
     if args.n is None:
         raise InputError("--n is needed for a draw over the config's uncertainty (or give a study file)")
-    config = with_overrides(config_for(args.robot, args.urdf, args.config), args.duration, None, False, args.rate,
+    config = with_overrides(config_for(args.robot, args.urdf, args.config), args.duration, None, None, args.rate,
                             args.counts_per_rev, args.noise, args.delay)
     config = with_plant(config, args.plant, args.plant_model, args.joint_map)
     controllers = [c.strip() for c in args.controller.split(",")]
@@ -248,6 +259,40 @@ def _sweep(args: argparse.Namespace) -> int:
     meta = monte_carlo_sweep(config, args.n, Path(args.out), seed=args.seed, controllers=controllers,
                              observer=args.observer, scheduler=args.scheduler, threads=threads)
     return _print_study(meta, args.out)
+
+
+def _robustness(args: argparse.Namespace) -> int:
+    from .studies.robustness import MODES, TARGETS, Settings, resume_settings, robustness
+
+    if args.resume is not None:
+        settings, out = resume_settings(Path(args.resume)), Path(args.resume)
+    else:
+        quick = args.quick
+        robots = (args.robots.split(",") if args.robots else
+                  (["ur5", "panda", "double_pendulum"] if quick else _known_robots()))
+        modes = args.modes.split(",") if args.modes else list(MODES)
+        draws = args.draws if args.draws is not None else (2 if quick else 20)
+        duration = args.duration if args.duration is not None else (1.0 if quick else 5.0)
+        settings = Settings(tuple(robots), draws, tuple(modes), duration, (args.plant, args.plant_model,
+                                                                            args.joint_map))
+        out = Path(args.out)
+    _kernels_ready()
+    result = robustness(settings, out, scheduler=args.scheduler, resume=args.resume is not None)
+    names = list(TARGETS)
+    head = ["", "draws"] + [f"{name} (≥ {100 * TARGETS[name]:.0f} %)" for name in names]
+
+    def row(label: str, rates: dict) -> list[str]:
+        return [label, str(rates["draws"])] + [
+            "—" if rates[name] is None else f"{100 * rates[name]:.0f} %" + ("" if rates["met"][name] else " NO")
+            for name in names]
+
+    table = [row(robot, rates) for robot, rates in result["by_robot"].items()]
+    table += [row(f"mode {mode}", rates) for mode, rates in result["by_mode"].items()]
+    table.append(row("overall", result["overall"]))
+    print(_format_table(head, table))
+    print(f"wrote {out}/robustness.json, robustness.png, worst/ ({len(result['worst'])} configs to replay with "
+          "track --config) and each robot's and mode's study in ROBOT/MODE/")
+    return 0
 
 
 def _compare(args: argparse.Namespace) -> int:
@@ -372,8 +417,10 @@ def build_parser() -> argparse.ArgumentParser:
     _add_robot_source(track)
     track.add_argument("--controller", default="ctc,proposed",
                        help=f"{_choices(CONTROLLERS)}; or several comma-separated (default: %(default)s)")
-    track.add_argument("--torque-limits", action="store_true",
-                       help="saturate the torque at the URDF's effort limits and report how often")
+    track.add_argument("--torque-limits", action=argparse.BooleanOptionalAction, default=None,
+                       help="saturate the torque at the URDF's effort limits and report how often (default: the "
+                            "config's, on); --no-torque-limits: command any torque (the limit is then checked: "
+                            "framework/limits.py)")
     track.add_argument("--observer", default="tosm",
                        help=f"{_choices(OBSERVERS)}; or several comma-separated (default: %(default)s)")
     track.add_argument("--duration", type=float, help="run length [s] (default: the config's, 10 s)")
@@ -448,6 +495,29 @@ def build_parser() -> argparse.ArgumentParser:
     _add_plant_options(compare)
     _add_output_options(compare, "results/compare")
     compare.set_defaults(handler=_compare)
+
+    robust = commands.add_parser(
+        "robustness", help="CTC against the proposed controller on perturbed plants of every arm, three sensing modes",
+        epilog=EPILOG,
+        description="For each robot and sensing mode (10 kHz ideal, 1 kHz and 500 Hz with a 2^16-count encoder), "
+                    "N plants drawn around the robot's description ([perturbation]: link inertias, a tool added "
+                    "or removed, armature, damping and dry friction scaled to each joint), each run by CTC and the "
+                    "proposed controller; pass rates per arm and overall in robustness.json, the per-joint ratio's "
+                    "distribution in robustness.png, the worst draws as configs in worst/ (docs/robustness.md).")
+    robust.add_argument("--robots", help="comma-separated names (default: every robot list-robots shows)")
+    robust.add_argument("--draws", type=int, help="perturbed plants per robot and mode (default: 20)")
+    robust.add_argument("--modes", help="comma-separated sensing modes (default: ideal-10k,quantised-1k,quantised-500)")
+    robust.add_argument("--duration", type=float, help="run length [s] (default: 5)")
+    robust.add_argument("--quick", action="store_true",
+                        help="a short form for a first look and for CI: ur5, panda and the double pendulum, 2 draws, "
+                             "1 s runs")
+    robust.add_argument("--scheduler", metavar="local:N|tcp://HOST:PORT",
+                        help="run on a Dask LocalCluster of N worker processes, or on the scheduler at that address "
+                             "(default: in this process)")
+    robust.add_argument("--resume", metavar="DIR", help="finish the interrupted benchmark in DIR, with its settings")
+    _add_plant_options(robust)
+    robust.add_argument("--out", default="results/robustness", help="output directory (default: %(default)s)")
+    robust.set_defaults(handler=_robustness)
 
     listing = commands.add_parser("list-robots", help="example-robot-data robots that load as fixed-base arms")
     listing.set_defaults(handler=_list_robots)

@@ -109,7 +109,7 @@ class ControllerSection:
 
     kp: PerJoint = field(default=225.0, metadata=_positive())  # K_e [1/s²] (ω_n = 15 rad/s)
     kd: PerJoint = field(default=30.0, metadata=_positive())  # K_v [1/s] (critically damped)
-    torque_limits: bool = False  # saturate τ at the URDF's effort limits (and count it)
+    torque_limits: bool | None = None  # saturate τ at the URDF's effort limits; unset: where they carry the reference
 
 
 @dataclass(frozen=True)
@@ -120,9 +120,9 @@ class OnnSection:
     output: str = field(default="acceleration", metadata=_choice(*OUTPUTS))  # torque (eq. 15) or added to a_ref
     basis: str = field(default="tensor", metadata=_choice(*BASES))  # diagonal: the paper's (eq. 13)
     order: int = field(default=3, metadata=_positive())  # highest Chebyshev order n (paper: 10)
-    learning_rate: float = field(default=4.0, metadata=_positive())  # η (paper: 0.5 with torque output)
+    learning_rate: PerJoint = field(default=10.0, metadata=_positive())  # η (paper: 0.5 with torque output)
     leakage: float = field(default=5.0, metadata=_non_negative())  # σ in W' = η s Ψ − σ W [1/s] (paper: 0)
-    sliding_gain: PerJoint = field(default=100.0, metadata=_positive())  # Γ [1/s] (docs/robots.md: the n-DOF defaults)
+    sliding_gain: PerJoint = field(default=15.0, metadata=_positive())  # Γ [1/s] (docs/robots.md: the n-DOF defaults)
     error_range: float = field(default=1.0, metadata=_positive())  # e scaled from [−r, r] [rad]
     error_rate_range: float = field(default=1.0, metadata=_positive())  # ė from [−r, r] [rad/s]
     reference_velocity_input: bool = True  # also feed q̇_d,j (scaled by its peak along the reference)
@@ -212,6 +212,25 @@ class SensorSection:
 
 
 @dataclass(frozen=True)
+class PerturbationSection:
+    """A plant drawn around the robot's description, physically consistent (framework/perturbation.py); 0: off.
+
+    Each range r draws, per link or joint, from the seeded generator: links' masses × U(1 − r, 1 + r), centres
+    of mass moved, principal moments scaled (the triangle inequality kept), a tool mass added or removed at the
+    last link; joints' armature, viscous damping and dry friction scaled to each joint's own size.
+    """
+
+    seed: int | None = field(default=None, metadata=_non_negative())  # the draws' seed; unset: simulation.seed
+    mass: float = field(default=0.0, metadata=_fraction())  # r: each link's mass × U(1 − r, 1 + r)
+    com: float = field(default=0.0, metadata=_non_negative())  # r: each link's CoM ± r × its radius of gyration
+    inertia: float = field(default=0.0, metadata=_fraction())  # r: each principal moment × U(1 − r, 1 + r)
+    tool_mass: float = field(default=0.0, metadata=_non_negative())  # r: ± U(0, r) × robot mass at the last link
+    armature: float = field(default=0.0, metadata=_non_negative())  # r: U(0, r) × the drive's torque / 100 rad/s²
+    damping: float = field(default=0.0, metadata=_non_negative())  # r: U(0, r) × torque used / peak speed
+    friction: float = field(default=0.0, metadata=_non_negative())  # r: Karnopp, U(0, r) × the torque used
+
+
+@dataclass(frozen=True)
 class PlantSection:
     """The simulated robot's engine: the framework's own (RK4 on Pinocchio) or MuJoCo's."""
 
@@ -235,6 +254,7 @@ class Config:
     observers: ObserversSection = ObserversSection()
     uncertainty: UncertaintySection = UncertaintySection()
     sensor: SensorSection = SensorSection()
+    perturbation: PerturbationSection = PerturbationSection()
     plant: PlantSection = PlantSection()
     name: str = ""  # the robot's name in outputs; default: the file's stem
     path: Path | None = None  # the file it was read from

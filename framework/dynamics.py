@@ -64,10 +64,12 @@ class Dynamics:
                 call()
                 return flat
             return pooled
-        models, datas = self.models, self.datas
+        # One call per scenario, each bound once to its model, data and state rows (views: they follow the state).
+        calls = [(out[i], functools.partial(single, self.models[i], self.datas[i], x[i], y[i], z[i], *extra))
+                 for i in range(n)]
 
         def per_row() -> np.ndarray:
-            for i in range(n):
-                out[i] = single(models[i], datas[i], x[i], y[i], z[i], *extra)
+            for row, call in calls:
+                row[:] = call()
             return flat
         return per_row

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .log import SimulationLog
+from .model import RobotModel
 
 
 def window_start(start: float, length: float) -> float:
@@ -46,3 +47,38 @@ def velocity_metrics(log: SimulationLog, start: float) -> dict[str, list[float]]
         "max": np.max(np.abs(error), axis=0).tolist(),
         "chattering": chattering(error).tolist(),
     }
+
+
+def finite_difference_velocity(log: SimulationLog, model: RobotModel, cutoff_frequency: float) -> np.ndarray:
+    """What the finite-difference observer (framework/observers/finite_difference.py) would have estimated from
+    this run's own samples: the backward difference of the measured configurations over the sample period,
+    low-passed at ``cutoff_frequency`` [Hz], from a zero estimate (T, nv) [rad/s or m/s]. The same readings the
+    run's observer had, so its velocity error against this one's compares the observers, not the runs."""
+    from .joints import joint_layout
+    from .kernels.observers import finite_difference_series
+
+    y = log.measured_position
+    raw = np.zeros((len(y), model.nv))
+    if len(y) > 1:
+        dt = float(log.time[1] - log.time[0])
+        for idx_q, idx_v, continuous in joint_layout(model):
+            if continuous:  # (cos θ, sin θ): the angle moved, wrapped into (−π, π]
+                step = np.diff(np.arctan2(y[:, idx_q + 1], y[:, idx_q]))
+                step = (step + np.pi) % (2 * np.pi) - np.pi
+            else:
+                step = np.diff(y[:, idx_q])
+            raw[1:, idx_v] = step / dt
+        time_constant = 0.0 if np.isinf(cutoff_frequency) else 1.0 / (2.0 * np.pi * cutoff_frequency)
+        alpha = dt / (time_constant + dt)
+    else:
+        alpha = 1.0
+    estimate = np.zeros_like(raw)
+    finite_difference_series(raw, alpha, estimate)
+    return estimate
+
+
+def finite_difference_metrics(log: SimulationLog, model: RobotModel, cutoff_frequency: float,
+                              start: float) -> dict[str, list[float]]:
+    """:func:`velocity_metrics` of the finite-difference estimate of the run's own samples."""
+    error = (log.velocity - finite_difference_velocity(log, model, cutoff_frequency))[_after(log, start)]
+    return {"rms": rms(error).tolist(), "max": np.max(np.abs(error), axis=0).tolist()}

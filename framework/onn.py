@@ -96,7 +96,7 @@ class OrthogonalNeuralNetwork:
         input_lower: a per input (the physical range [a, b] of each input).
         input_upper: b per input.
         n_outputs: Number of outputs (joints).
-        learning_rate: η [output units per (s · learning-error unit)].
+        learning_rate: η, one or per output [output units per (s · learning-error unit)].
         leakage: σ [1/s].
     """
 
@@ -106,14 +106,14 @@ class OrthogonalNeuralNetwork:
         input_lower: ArrayLike,
         input_upper: ArrayLike,
         n_outputs: int,
-        learning_rate: float,
+        learning_rate: ArrayLike,
         leakage: float = 0.0,
     ):
         self.basis = basis
         self.input_lower = np.asarray(input_lower, dtype=float)
         self.input_upper = np.asarray(input_upper, dtype=float)
         self.n_outputs = n_outputs
-        self.learning_rate = float(learning_rate)
+        self.learning_rate = np.broadcast_to(np.asarray(learning_rate, dtype=float), (n_outputs,)).copy()
         self.leakage = float(leakage)
 
     @property
@@ -136,18 +136,18 @@ class PerJointNetworks:
         input_lower: a per input (m · n_joints entries, interleaved by joint).
         input_upper: b per input.
         n_joints: Number of joints (outputs).
-        learning_rate: η.
+        learning_rate: η, one or per output.
         leakage: σ [1/s].
     """
 
     def __init__(self, basis: ChebyshevBasis, input_lower: ArrayLike, input_upper: ArrayLike,
-                 n_joints: int, learning_rate: float, leakage: float = 0.0):
+                 n_joints: int, learning_rate: ArrayLike, leakage: float = 0.0):
         self.basis = basis
         self.inputs_per_joint = basis.indices.shape[1]
         self.input_lower = np.asarray(input_lower, dtype=float).reshape(n_joints, self.inputs_per_joint)
         self.input_upper = np.asarray(input_upper, dtype=float).reshape(n_joints, self.inputs_per_joint)
         self.n_outputs = n_joints
-        self.learning_rate = float(learning_rate)
+        self.learning_rate = np.broadcast_to(np.asarray(learning_rate, dtype=float), (n_joints,)).copy()
         self.leakage = float(leakage)
 
     @property
@@ -163,9 +163,10 @@ def network_from_config(section: Any, nv: int, peak_velocity: np.ndarray) -> Ort
     if section.reference_velocity_input:
         columns.append(np.asarray(peak_velocity, dtype=float))
     per_joint = len(columns)
+    rate = np.broadcast_to(np.asarray(section.learning_rate, dtype=float), (nv,))
     half_ranges = np.column_stack(columns).ravel()  # interleaved by joint, as the controller builds x
     if section.structure == "single":
         basis = ChebyshevBasis(section.basis, per_joint * nv, section.order)
-        return OrthogonalNeuralNetwork(basis, -half_ranges, half_ranges, nv, section.learning_rate, section.leakage)
+        return OrthogonalNeuralNetwork(basis, -half_ranges, half_ranges, nv, rate, section.leakage)
     return PerJointNetworks(ChebyshevBasis(section.basis, per_joint, section.order), -half_ranges, half_ranges,
-                            nv, section.learning_rate, section.leakage)
+                            nv, rate, section.leakage)

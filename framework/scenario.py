@@ -26,11 +26,12 @@ import numpy as np
 
 from . import defaults
 from .blocks import Blocks
-from .config import Config, PlantSection, per_joint
+from .config import Config, PerturbationSection, PlantSection, per_joint
 from .controllers import CONTROLLERS, Controller
 from .exceptions import ConfigError
 from .model import RobotModel
 from .observers import OBSERVERS, Observer
+from .perturbation import Perturbation, perturb
 from .robots import load_example_robot
 from .sensor import PositionSensor
 from .trajectories import QuinticViaPoints, Sinusoid, Trajectory, read_csv_trajectory
@@ -65,11 +66,13 @@ class Scenario:
         config: The checked config.
         true_model: What the plant integrates.
         nominal_model: What the observer and the controller know.
+        perturbation: What ``[perturbation]`` drew for the plant (framework/perturbation.py), or None.
     """
 
     config: Config
     true_model: RobotModel
     nominal_model: RobotModel
+    perturbation: Perturbation | None = None
 
     @classmethod
     def from_config(cls, config: Config) -> Scenario:
@@ -96,13 +99,22 @@ class Scenario:
             payload = defaults.PAYLOAD_FRACTION * model.total_mass if model.is_serial_chain else 0.0
         offset = model.last_body_com if section.payload_offset is None else np.array(section.payload_offset)
         true_model = model.with_payload(payload, offset) if payload > 0 else model.copy()
+        perturbation = None
+        if config.perturbation != PerturbationSection():
+            if config.plant.model is not None:
+                raise ConfigError("perturbs the robot's own model; a plant model of its own ([plant] model) is "
+                                  "used as it is", file=config.path, key="perturbation")
+            seed = config.simulation.seed if config.perturbation.seed is None else config.perturbation.seed
+            described = Scenario(config, model, model)  # the description's torques and speeds, before the draw
+            true_model, perturbation = perturb(true_model, config.perturbation, seed, described.torque_scale,
+                                               described.peak_velocity, tool=model.is_serial_chain)
         delta = defaults.MASS_MISMATCH if section.mass_mismatch is None else section.mass_mismatch
         rng = np.random.default_rng(config.simulation.seed)
         factors = rng.uniform(1 - delta, 1 + delta, model.model.njoints - 1)
         nominal = model.with_scaled_inertias(factors) if delta > 0 else model.copy()
         armature = np.array(per_joint(section.armature, model.nv, "uncertainty.armature", config.path))
         true_model.model.armature[:] = true_model.model.armature + armature  # the plant's rotors, not the model's
-        return cls(config, true_model, nominal)
+        return cls(config, true_model, nominal, perturbation)
 
     def per_joint(self, value: Any, key: str) -> np.ndarray:
         """A scalar or per-joint config value (or a derived array) as an array of nv entries."""
@@ -207,11 +219,35 @@ class Scenario:
         return PositionSensor.from_config(self)
 
     def torque_limit(self) -> np.ndarray | None:
-        """The URDF's effort limits if ``controller.torque_limits`` is on (joints without one: none)."""
-        if not self.config.controller.torque_limits:
-            return None
+        """The description's effort limits (joints without one: none) if the torque is saturated at them:
+        where ``controller.torque_limits`` says so, or, unset, where the limits carry the reference (its largest
+        torque on every joint within them), as a real drive saturates. A description whose limits are below
+        what its own reference needs (an underwater arm's, say) is run unsaturated then, and says so
+        (:meth:`notes`)."""
+        setting = self.config.controller.torque_limits
         limits = self.true_model.effort_limits
-        return np.where((limits > 0) & np.isfinite(limits), limits, np.inf)
+        stated = (limits > 0) & np.isfinite(limits)
+        if setting is False or (setting is None and not self.limits_carry_reference):
+            return None
+        return np.where(stated, limits, np.inf)
+
+    @cached_property
+    def limits_carry_reference(self) -> bool:
+        """Whether every stated effort limit is above the largest torque its joint needs along the reference."""
+        limits = self.true_model.effort_limits
+        stated = (limits > 0) & np.isfinite(limits)
+        return bool(np.all(self.torque_scale[stated] <= limits[stated]))
+
+    def notes(self) -> list[str]:
+        """What a user of this scenario should know that no error says."""
+        notes = []
+        if self.config.controller.torque_limits is None and not self.limits_carry_reference:
+            limits = self.true_model.effort_limits
+            j = int(np.argmax(np.where((limits > 0) & np.isfinite(limits), self.torque_scale / limits, 0.0)))
+            notes.append(f"{self.config.name}: the effort limit of joint '{self.true_model.dof_names[j]}' "
+                         f"({limits[j]:.4g}) is below the {self.torque_scale[j]:.4g} its reference needs: the torque "
+                         "is not saturated (controller.torque_limits = true saturates it anyway)")
+        return notes
 
     @property
     def plant(self) -> PlantSection:

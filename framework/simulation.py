@@ -38,6 +38,7 @@ from .exceptions import DIVERGENCE_BOUND, BatchError, SimulationDiverged
 from .kernels import tick as tick_kernels
 from .kernels.jit import entry_point
 from .layout import GF, SF, State
+from .limits import limit_report
 from .log import SimulationLog, check_finite
 from .packing import check_batch, uses_kernel
 from .plants import RigidBodyPlant, plant_for
@@ -282,7 +283,9 @@ class Simulation:
                                 self.reference_velocity[:rows].copy(), measured, estimate, uncertainty, torque, error,
                                 model.joint_names, self.diverged[n])
             log.meta.update(blocks=blocks, plant=getattr(self.plant, "name", type(self.plant).__name__),
-                            faulty_samples=int(faulty[n]))
+                            faulty_samples=int(faulty[n]),
+                            limits=limit_report(model, log.time, position, velocity, torque,
+                                                block.torque_limit is not None))
             if block.torque_limit is not None:
                 log.meta["saturated_ticks"] = saturated[n].tolist()
             if self.plant.notes:
@@ -337,5 +340,8 @@ def simulate_scenarios(scenarios: Sequence[Any], controller: str, observer: str,
                          progress=progress, monitor=monitor, interruptible=interruptible)
     for log, scenario in zip(logs, scenarios, strict=True):
         log.meta.update(controller=controller, observer=observer, robot=scenario.config.name)
+        notes = scenario.notes()
+        if notes:
+            log.meta["notes"] = log.meta.get("notes", []) + notes
     return logs
 

@@ -170,8 +170,11 @@ class Uncertainty:
             defaults.FRICTION_FRACTION * scenario.torque_scale / scenario.peak_velocity))
         coulomb = scale * given_or(section.coulomb_friction, "uncertainty.coulomb_friction",
                                    lambda: defaults.FRICTION_FRACTION * scenario.torque_scale)
+        drawn = scenario.perturbation  # framework/perturbation.py: the damping and friction drawn for this plant
         viscous = viscous + np.asarray(model.model.damping, dtype=float)
         viscous = viscous + per_joint(section.damping, "uncertainty.damping")
+        if drawn is not None:
+            viscous = viscous + drawn.damping
         coulomb = coulomb + np.asarray(model.model.friction, dtype=float)
         if np.any(viscous != 0) or np.any(coulomb != 0):
             terms.append(ViscousCoulombFriction(viscous, coulomb, section.coulomb_smoothing))
@@ -180,7 +183,7 @@ class Uncertainty:
         if np.any(load != 0):
             phase = np.linspace(0, np.pi, model.nv, endpoint=False)
             terms.append(LoadDisturbance(load, section.load_disturbance_frequency, phase))
-        dry = per_joint(section.dry_friction, "uncertainty.dry_friction")
+        dry = per_joint(section.dry_friction, "uncertainty.dry_friction") + (0.0 if drawn is None else drawn.friction)
         if np.any(dry != 0):
             terms.append(DryFriction(dry, section.stiction_band))
         return cls(terms, model.nv)

@@ -175,7 +175,7 @@ def test_torque_limits_saturate_and_are_counted(tmp_path, capsys):
     urdf_path.write_text(urdf)
     path = _config(tmp_path)
     text = open(path).read().replace(str(PAPER_URDF), str(urdf_path)).replace(
-        "kd = 100.0", "kd = 100.0\ntorque_limits = true")
+        "torque_limits = false", "torque_limits = true")
     open(path, "w").write(text)
     config = load_config(path)
     log = run_scenario(Scenario.from_config(config), "ctc", "tosm")

@@ -47,7 +47,7 @@ def test_bad_input_exits_2_with_the_name_and_no_traceback(tmp_path):
 @pytest.mark.slow
 def test_a_diverging_run_exits_3_naming_time_and_joint(tmp_path):
     config = write(tmp_path, "unstable.toml", f'[robot]\nurdf = "{ROOT / "urdf" / "paper_2dof.urdf"}"\n'
-                   '[controller]\nkp = 1e6\nkd = 1e5\n[simulation]\nduration = 0.3\n')
+                   '[controller]\nkp = 1e6\nkd = 1e5\ntorque_limits = false\n[simulation]\nduration = 0.3\n')
     code, _, err = framework("track", "--config", config, "--controller", "ctc", "--out", tmp_path / "out")
     assert code == 3 and "simulation diverged at t = " in err and "on joint 'joint" in err
     assert "Traceback" not in err

@@ -181,7 +181,7 @@ def test_network_nodes_output_and_learning_equal_their_closed_forms(basis, struc
     b = ChebyshevBasis(basis, m * nv if single else m, order)
     state = state_for_size(nv)
     T, P, I = state.T, state.P, state.I
-    I[GF.INPUTS, 0], I[GF.NETWORK, 0], P[SF.LEARNING, 0] = m, structure, 1e-3 * 0.5
+    I[GF.INPUTS, 0], I[GF.NETWORK, 0], T[SF.LEARNING, 0] = m, structure, 1e-3 * 0.5
     P[SF.LEAK, 0] = 1e-3 * leakage
     keep = 1.0 - 1e-3 * leakage
     x = rng.uniform(-1, 1, (nv, m))
@@ -339,9 +339,9 @@ def test_weights_stay_bounded_with_inputs_a_million_times_their_range(structure,
     nv, m, order = 2, 2, 3
     b = ChebyshevBasis(basis, m * nv if structure == SINGLE else m, order)
     state = state_for_size(nv)
-    T, P, I = state.T, state.P, state.I
+    T, I = state.T, state.I
     I[GF.INPUTS, 0], I[GF.NETWORK, 0], I[GF.TENSOR, 0] = m, structure, basis == "tensor"
-    T[SF.SPAN0, 0], T[SF.SPAN1, 0], P[SF.LEARNING, 0] = 2.0, 2.0, 1e-3 * 0.5  # inputs from [-1, 1]
+    T[SF.SPAN0, 0], T[SF.SPAN1, 0], T[SF.LEARNING, 0] = 2.0, 2.0, 1e-3 * 0.5  # inputs from [-1, 1]
     groups, inputs = (1, m * nv) if structure == SINGLE else (nv, m)
     table, psi = np.zeros((1, order + 1, groups, inputs)), np.zeros((1, groups, b.size))
     W = np.zeros((1, b.size, nv) if structure == SINGLE else (1, nv, b.size))

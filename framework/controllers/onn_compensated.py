@@ -82,5 +82,5 @@ class OnnCompensatedController(Controller):
         state.I[GF.NETWORK, n] = PER_JOINT if isinstance(network, PerJointNetworks) else SINGLE
         state.I[GF.INPUTS, n], state.I[GF.ACCELERATION_OUTPUT, n] = m, self.output == "acceleration"
         state.I[GF.TENSOR, n] = network.basis.name == "tensor"  # the kernel's gather-free path
-        state.P[SF.LEARNING, n] = control_period * network.learning_rate
+        T[SF.LEARNING, n] = control_period * network.learning_rate  # dt η per joint
         state.P[SF.LEAK, n] = control_period * network.leakage

@@ -247,3 +247,12 @@ def sampled_step(S, G):
         for i in range(S.shape[2]):
             S[SF.X1, n, i] = S[SF.SAMPLE, n, i]
 
+
+@kernel
+def finite_difference_series(raw, alpha, out):
+    """The finite-difference observer's low-pass over a record: from out[0] (given: the estimate's start),
+    out[k] = out[k − 1] + α (raw[k] − out[k − 1]) per column (raw: (T, nv) backward differences over the sample
+    period)."""
+    for k in range(1, raw.shape[0]):
+        for j in range(raw.shape[1]):
+            out[k, j] = out[k - 1, j] + alpha * (raw[k, j] - out[k - 1, j])

@@ -60,7 +60,7 @@ def output_and_learning(S, G, n, psi, W):
     Single network: W[n] is (nodes, nv), f_j = Σ_i Ψ_i W[i, j]. Per-joint networks: W[n] is (nv, nodes),
     f_j = Σ_i W[j, i] Ψ[j, i]. Sums run in node order.
     """
-    nv, rate = G.shape[2], S[SF.LEARNING, n, 0]
+    nv = G.shape[2]
     ps, w = psi[n], W[n]
     keep = 1.0 - S[SF.LEAK, n, 0]
     if G[GF.NETWORK, n, 0] == PER_JOINT:
@@ -70,7 +70,7 @@ def output_and_learning(S, G, n, psi, W):
             for i in range(1, weights.shape[0]):
                 total = total + weights[i] * nodes_j[i]
             S[SF.OUT, n, j] = total
-            s = S[SF.SLIDE, n, j]
+            s, rate = S[SF.SLIDE, n, j], S[SF.LEARNING, n, j]
             for i in range(weights.shape[0]):
                 weights[i] = keep * weights[i] + rate * (s * nodes_j[i])
     else:
@@ -84,4 +84,4 @@ def output_and_learning(S, G, n, psi, W):
             p = single[i]
             row = w[i]
             for j in range(nv):
-                row[j] = keep * row[j] + rate * (p * S[SF.SLIDE, n, j])
+                row[j] = keep * row[j] + S[SF.LEARNING, n, j] * (p * S[SF.SLIDE, n, j])

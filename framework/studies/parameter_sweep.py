@@ -35,14 +35,18 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import InputError
-from ..metrics import tracking_metrics, velocity_metrics
+from ..metrics import finite_difference_metrics, tracking_metrics, velocity_metrics
 from ..scenario import Scenario
 from ..simulation import simulate_scenarios
 from .study import Study, load_study
 
 #: A task: (scenario indices, controller, observer).
 Task = tuple[tuple[int, ...], str, str]
-QUANTITIES = ("tracking_rms", "tracking_max", "velocity_rms")
+#: The per-joint columns of a row: tracking RMS and max [rad or m], the velocity estimate's RMS error, and the
+#: finite difference's on the run's own samples (metrics.finite_difference_metrics) [rad/s or m/s]; peak |q̇|
+#: and |τ| over the joint's limits (framework/limits.py; nan where none is stated).
+QUANTITIES = ("tracking_rms", "tracking_max", "velocity_rms", "fd_velocity_rms", "peak_velocity_ratio",
+              "peak_torque_ratio")
 
 
 # -- one task, wherever it runs -------------------------------------------------------------
@@ -55,12 +59,18 @@ def run_task(study: Study, task: Task, threads: int = 1) -> list[dict[str, Any]]
     scenarios = [Scenario.from_config(config) for config in configs]
     logs = simulate_scenarios(scenarios, controller, observer, threads=threads)
     rows = []
-    for index, config, log in zip(indices, configs, logs, strict=True):
+    for index, config, scenario, log in zip(indices, configs, scenarios, logs, strict=True):
         start = config.simulation.metrics_start
         tracking, velocity = tracking_metrics(log, start), velocity_metrics(log, start)
+        fd = finite_difference_metrics(log, scenario.nominal_model, config.observers.finite_difference.cutoff_frequency,
+                                       start)
+        limits = log.meta["limits"]
         rows.append({"scenario": index, "controller": controller, "observer": observer,
                      **study.parameters(index), "tracking_rms": tracking["rms"], "tracking_max": tracking["max"],
-                     "velocity_rms": velocity["rms"], "diverged": str(log.diverged) if log.diverged else ""})
+                     "velocity_rms": velocity["rms"], "fd_velocity_rms": fd["rms"],
+                     "peak_velocity_ratio": [math.nan if x is None else x for x in limits["peak_velocity_ratio"]],
+                     "peak_torque_ratio": [math.nan if x is None else x for x in limits["peak_torque_ratio"]],
+                     "limits": "; ".join(limits["left"]), "diverged": str(log.diverged) if log.diverged else ""})
     return rows
 
 
@@ -85,9 +95,10 @@ class Backend:
     def __init__(self, threads: int = 1):
         self.threads = threads
 
-    def run(self, study: Study, tasks: Sequence[Task]) -> Iterator[list[dict[str, Any]]]:
-        for task in tasks:
-            yield run_task(study, task, self.threads)
+    def run(self, items: Sequence[tuple[Any, Study, Task]]) -> Iterator[tuple[Any, list[dict[str, Any]]]]:
+        """Each (key, study, task)'s rows as the task ends, with its key."""
+        for key, study, task in items:
+            yield key, run_task(study, task, self.threads)
 
     def close(self) -> None:
         """Stop what the backend started."""
@@ -128,12 +139,14 @@ class DaskBackend(Backend):
         self.name = scheduler
         self.dashboard = self.client.dashboard_link
 
-    def run(self, study: Study, tasks: Sequence[Task]) -> Iterator[list[dict[str, Any]]]:
+    def run(self, items: Sequence[tuple[Any, Study, Task]]) -> Iterator[tuple[Any, list[dict[str, Any]]]]:
         from dask.distributed import as_completed
 
-        futures = [self.client.submit(run_task, study, task, pure=False) for task in tasks]
-        for future in as_completed(futures):
-            yield future.result()
+        keys = {}
+        for key, study, task in items:
+            keys[self.client.submit(run_task, study, task, pure=False)] = key
+        for future in as_completed(list(keys)):
+            yield keys[future], future.result()
 
     def close(self) -> None:
         self.client.close()
@@ -156,69 +169,120 @@ def run_study(study_path: Path | None, out: Path, *, scheduler: str | None = Non
     ``on_rows(done)`` is called after each task's rows are written (``done``: scenario runs so far).
     ``backend``: one already started (then left running), instead of the one ``scheduler`` names.
     """
+    return run_studies([(study_path, Path(out), resume)], scheduler=scheduler, show_progress=show_progress,
+                       on_rows=on_rows, backend=backend, threads=threads)[0]
+
+
+def run_studies(entries: Sequence[tuple[Path | None, Path, bool]], *, scheduler: str | None = None,
+                show_progress: bool = True, on_rows: Callable[[int], None] | None = None,
+                backend: Backend | None = None, threads: int = 1, description: str | None = None
+                ) -> list[dict[str, Any]]:
+    """Run several studies on one backend, their tasks together (so a cluster stays busy from the first to the
+    last): each entry (study file, output directory, resume) as :func:`run_study` runs one, rows streamed to
+    its own ``sweep.csv``. Returns each study's ``sweep.json``, in the order of ``entries``."""
     from tqdm import tqdm
 
-    out = Path(out)
-    meta_path, csv_path = out / "sweep.json", out / "sweep.csv"
-    if resume:
-        if not meta_path.is_file():
-            raise InputError(f"{out}: nothing to resume (no sweep.json)")
-        meta = json.loads(meta_path.read_text())
-        study = load_study(meta["study_file"])
-        if _fingerprint(study) != meta["fingerprint"]:
-            raise InputError(f"{meta['study_file']} changed since the sweep in {out} started; start a new sweep")
-    else:
-        if study_path is None:
-            raise InputError("give a study file (--config) or --resume DIR")
-        study = load_study(study_path)
-        out.mkdir(parents=True, exist_ok=True)
-        csv_path.unlink(missing_ok=True)
-        meta = {"study_file": str(Path(study_path).resolve()), "fingerprint": _fingerprint(study), "complete": False}
-        meta_path.write_text(json.dumps(meta, indent=2) + "\n")
-    joints = list(Scenario.from_config(study.config(0)).nominal_model.dof_names)
-    header = _header(study, joints)
-    done = _read_rows(csv_path, header, study, joints)
-    keys = {(r["scenario"], r["controller"], r["observer"]) for r in done}
-    tasks = [t for t in tasks_of(study) if not all((i, t[1], t[2]) in keys for i in t[0])]
-    total = study.size * len(study.controllers) * len(study.observers)
+    sweeps = [_Sweep.open(path, Path(out), resume) for path, out, resume in entries]
+    items = [(i, sweep.study, task) for i, sweep in enumerate(sweeps) for task in sweep.tasks]
+    total = sum(sweep.total for sweep in sweeps)
     own_backend = backend is None
     backend = backend_for(scheduler, threads) if backend is None else backend
     if backend.dashboard:
         print(f"Dask dashboard: {backend.dashboard}", flush=True)
-    bar = tqdm(total=total, initial=len(keys), desc=f"sweep {study.path.stem if study.path else ''}",
-               unit="run", disable=not show_progress, leave=False)
+    name = description or f"sweep {sweeps[0].study.path.stem if sweeps[0].study.path else ''}"
+    bar = tqdm(total=total, initial=sum(len(sweep.keys) for sweep in sweeps), desc=name, unit="run",
+               disable=not show_progress, leave=False)
     try:
-        with csv_path.open("a", newline="") as stream:
-            writer = csv.writer(stream)
-            if stream.tell() == 0:
-                writer.writerow(header)
-            for rows in backend.run(study, tasks):
-                new = [r for r in rows if (r["scenario"], r["controller"], r["observer"]) not in keys]
-                writer.writerows(_flat(r, study, joints) for r in new)
-                stream.flush()
-                os.fsync(stream.fileno())
-                keys.update((r["scenario"], r["controller"], r["observer"]) for r in new)
-                done.extend(new)
-                bar.update(len(new))
-                if on_rows is not None:
-                    on_rows(len(keys))
+        for i, rows in backend.run(items):
+            bar.update(sweeps[i].write(rows))
+            if on_rows is not None:
+                on_rows(sum(len(sweep.keys) for sweep in sweeps))
     finally:
         bar.close()
+        for sweep in sweeps:
+            sweep.stream.close()
         if own_backend:
             backend.close()
-    rows = sorted(done, key=lambda r: (r["scenario"], study.controllers.index(r["controller"]),
-                                       study.observers.index(r["observer"])))
-    _write_sorted(csv_path, header, rows, study, joints)
-    if tasks or "backend" not in meta:  # a resume with nothing left to run keeps the backend that ran it
-        meta.update(backend=backend.name, dashboard=backend.dashboard)
-    meta.update(complete=True, scenarios=study.size, diverged=sum(1 for r in rows if r["diverged"]),
-                runs=len(rows), joints=joints, controllers=list(study.controllers), observers=list(study.observers),
-                grid={k: list(v) for k, v in study.grid.items()},
-                draw={k: list(v) for k, v in study.draw.items()}, n=study.n, seed=study.seed,
-                summary=summary(rows, study, joints))
-    meta_path.write_text(json.dumps(meta, indent=2) + "\n")
-    _figure(rows, study, joints, out / "sweep.png")
-    return meta
+    return [sweep.finish(backend) for sweep in sweeps]
+
+
+class _Sweep:
+    """One study's files while it runs: its ``sweep.json``, the rows in its ``sweep.csv``, the tasks left."""
+
+    def __init__(self, study: Study, out: Path, meta: dict[str, Any]):
+        self.study, self.out, self.meta = study, out, meta
+        self.meta_path, self.csv_path = out / "sweep.json", out / "sweep.csv"
+        self.joints = list(Scenario.from_config(study.config(0)).nominal_model.dof_names)
+        self.header = _header(study, self.joints)
+        self.done = _read_rows(self.csv_path, self.header, study, self.joints)
+        self.keys = {(r["scenario"], r["controller"], r["observer"]) for r in self.done}
+        self.tasks = [t for t in tasks_of(study) if not all((i, t[1], t[2]) in self.keys for i in t[0])]
+        self.total = study.size * len(study.controllers) * len(study.observers)
+        self.stream = self.csv_path.open("a", newline="")
+        self.writer = csv.writer(self.stream)
+        if self.stream.tell() == 0:
+            self.writer.writerow(self.header)
+
+    @classmethod
+    def open(cls, study_path: Path | None, out: Path, resume: bool) -> _Sweep:
+        meta_path, csv_path = out / "sweep.json", out / "sweep.csv"
+        if resume:
+            if not meta_path.is_file():
+                raise InputError(f"{out}: nothing to resume (no sweep.json)")
+            meta = json.loads(meta_path.read_text())
+            study = load_study(meta["study_file"])
+            if _fingerprint(study) != meta["fingerprint"]:
+                raise InputError(f"{meta['study_file']} changed since the sweep in {out} started; start a new sweep")
+        else:
+            if study_path is None:
+                raise InputError("give a study file (--config) or --resume DIR")
+            study = load_study(study_path)
+            out.mkdir(parents=True, exist_ok=True)
+            csv_path.unlink(missing_ok=True)
+            meta = {"study_file": str(Path(study_path).resolve()), "fingerprint": _fingerprint(study),
+                    "complete": False}
+            meta_path.write_text(json.dumps(meta, indent=2) + "\n")
+        return cls(study, out, meta)
+
+    def write(self, rows: list[dict[str, Any]]) -> int:
+        """Append a task's new rows to sweep.csv, on disk before this returns; how many were new."""
+        new = [r for r in rows if (r["scenario"], r["controller"], r["observer"]) not in self.keys]
+        self.writer.writerows(_flat(r, self.study, self.joints) for r in new)
+        self.stream.flush()
+        os.fsync(self.stream.fileno())
+        self.keys.update((r["scenario"], r["controller"], r["observer"]) for r in new)
+        self.done.extend(new)
+        return len(new)
+
+    def finish(self, backend: Backend) -> dict[str, Any]:
+        """sweep.csv in scenario order, sweep.json complete with the summary, sweep.png; returns the meta."""
+        study, meta = self.study, self.meta
+        rows = sorted(self.done, key=lambda r: (r["scenario"], study.controllers.index(r["controller"]),
+                                                study.observers.index(r["observer"])))
+        _write_sorted(self.csv_path, self.header, rows, study, self.joints)
+        if self.tasks or "backend" not in meta:  # a resume with nothing left to run keeps the backend that ran it
+            meta.update(backend=backend.name, dashboard=backend.dashboard)
+        meta.update(complete=True, scenarios=study.size, diverged=sum(1 for r in rows if r["diverged"]),
+                    limits_left=sum(1 for r in rows if r["limits"]), runs=len(rows), joints=self.joints,
+                    controllers=list(study.controllers), observers=list(study.observers),
+                    grid={k: list(v) for k, v in study.grid.items()},
+                    draw={k: list(v) for k, v in study.draw.items()}, n=study.n, seed=study.seed,
+                    summary=summary(rows, study, self.joints))
+        self.meta_path.write_text(json.dumps(meta, indent=2) + "\n")
+        _figure(rows, study, self.joints, self.out / "sweep.png")
+        self.rows = rows
+        return meta
+
+
+def read_rows(out: Path) -> tuple[list[str], list[dict[str, Any]]]:
+    """A study's joints and the rows its directory holds (all of them once it is complete)."""
+    meta_path = Path(out) / "sweep.json"
+    if not meta_path.is_file():
+        raise InputError(f"{out}: not a study's directory (no sweep.json)")
+    meta = json.loads(meta_path.read_text())
+    study = load_study(meta["study_file"])
+    joints = meta.get("joints") or list(Scenario.from_config(study.config(0)).nominal_model.dof_names)
+    return joints, _read_rows(Path(out) / "sweep.csv", _header(study, joints), study, joints)
 
 
 def _fingerprint(study: Study) -> str:
@@ -235,14 +299,14 @@ def _parameter_columns(study: Study, joints: list[str]) -> list[tuple[str, str, 
 
 def _header(study: Study, joints: list[str]) -> list[str]:
     return (["scenario", "controller", "observer"] + [c for c, _, _ in _parameter_columns(study, joints)]
-            + [f"{q}_{j}" for q in QUANTITIES for j in joints] + ["diverged"])
+            + [f"{q}_{j}" for q in QUANTITIES for j in joints] + ["limits", "diverged"])
 
 
 def _flat(row: dict[str, Any], study: Study, joints: list[str]) -> list[Any]:
     values = [row["scenario"], row["controller"], row["observer"]]
     values += [repr(float(row[key] if j is None else row[key][j])) for _, key, j in _parameter_columns(study, joints)]
     values += [repr(float(x)) for q in QUANTITIES for x in row[q]]
-    return values + [row["diverged"]]
+    return values + [row["limits"], row["diverged"]]
 
 
 def _read_rows(path: Path, header: list[str], study: Study, joints: list[str]) -> list[dict[str, Any]]:
@@ -262,7 +326,8 @@ def _read_rows(path: Path, header: list[str], study: Study, joints: list[str]) -
             continue
         record = dict(zip(header, values, strict=True))
         row: dict[str, Any] = {"scenario": int(record["scenario"]), "controller": record["controller"],
-                               "observer": record["observer"], "diverged": record["diverged"]}
+                               "observer": record["observer"], "limits": record["limits"],
+                               "diverged": record["diverged"]}
         for column, key, j in _parameter_columns(study, joints):
             if j is None:
                 row[key] = float(record[column])

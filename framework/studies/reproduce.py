@@ -16,7 +16,17 @@ from ..exceptions import InputError
 from ..metrics import tracking_metrics, velocity_metrics, window_start
 from ..plots import decimate, tracking_error_figure, velocity_error_figure, velocity_figure
 from ..resources import ROBOTS_DIR
-from .runner import Job, Monitor, blocks_used, diverged_runs, mark_interrupted, run_jobs, write_results
+from .runner import (
+    Job,
+    Monitor,
+    blocks_used,
+    diverged_runs,
+    limits_left,
+    limits_of,
+    mark_interrupted,
+    run_jobs,
+    write_results,
+)
 
 PAPER_CONFIG = ROBOTS_DIR / "paper_2dof.toml"
 
@@ -73,6 +83,8 @@ def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | 
         "joints": list(next(iter(logs.values())).joint_names),
         "metrics_from_s": window_start(start, config.simulation.duration),
         "diverged": diverged_runs(logs),
+        "limits": limits_of(logs),
+        "limits_left": limits_left(logs),
         "blocks": blocks_used(logs),
         "settings": settings_of(config),
     }

@@ -189,6 +189,16 @@ def diverged_runs(logs: dict[str, SimulationLog]) -> dict[str, str]:
     return {label: str(log.diverged) for label, log in logs.items() if log.diverged}
 
 
+def limits_of(logs: Mapping[str, SimulationLog]) -> dict[str, dict]:
+    """Label → what the run did against the robot's limits (framework/limits.py), per joint."""
+    return {label: log.meta["limits"] for label, log in logs.items()}
+
+
+def limits_left(logs: Mapping[str, SimulationLog]) -> dict[str, list[str]]:
+    """Label → the limits each run that left some of them left (framework/limits.py), by joint."""
+    return {label: log.meta["limits"]["left"] for label, log in logs.items() if log.meta["limits"]["left"]}
+
+
 def blocks_used(logs: dict[str, SimulationLog]) -> dict[str, str]:
     """Label → how its blocks ran ("kernels", or which of them ran in Python)."""
     return {label: log.meta["blocks"] for label, log in logs.items()}

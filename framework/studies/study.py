@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import math
 import tomllib
 import typing
 from dataclasses import dataclass, field
@@ -136,8 +137,9 @@ def _replace_path(node: Any, path: list[str], value: Any, key: str, file: object
         if not _per_joint(hint):
             raise ConfigError(f'"{key}" is not a per-joint key: draw it without per_joint', file=file, key="sweep")
         return dataclasses.replace(section, **{name: value})
-    if hint is int or (isinstance(current, int) and not isinstance(current, bool)):
-        if value != int(value):
+    whole = int in (typing.get_args(hint) or (hint,)) and float not in (typing.get_args(hint) or (hint,))
+    if whole or (isinstance(current, int) and not isinstance(current, bool)):
+        if not math.isfinite(value) or value != int(value):
             raise ConfigError(f'"{key}" takes whole numbers, got {value}', file=file, key="sweep")
         return dataclasses.replace(section, **{name: int(value)})
     return dataclasses.replace(section, **{name: value})

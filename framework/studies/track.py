@@ -17,7 +17,17 @@ from ..plots import decimate, torque_figure, tracking_error_figure, velocity_err
 from ..resources import ROBOTS_DIR
 from ..scenario import Scenario, check_names
 from .reproduce import settings_of
-from .runner import Job, Monitor, blocks_used, diverged_runs, mark_interrupted, run_jobs, write_results
+from .runner import (
+    Job,
+    Monitor,
+    blocks_used,
+    diverged_runs,
+    limits_left,
+    limits_of,
+    mark_interrupted,
+    run_jobs,
+    write_results,
+)
 
 
 def config_for(robot: str | None = None, urdf: str | None = None, config: str | None = None) -> Config:
@@ -38,7 +48,7 @@ def config_for(robot: str | None = None, urdf: str | None = None, config: str | 
 
 
 def with_overrides(config: Config, duration: float | None = None, seed: int | None = None,
-                   torque_limits: bool = False, rate_hz: float | None = None,
+                   torque_limits: bool | None = None, rate_hz: float | None = None,
                    counts_per_revolution: int | None = None, noise: float | None = None,
                    delay: int | None = None) -> Config:
     """The config with the command line's overrides applied.
@@ -62,8 +72,9 @@ def with_overrides(config: Config, duration: float | None = None, seed: int | No
         simulation["plant_step"] = period / math.ceil(period / config.simulation.plant_step - 1e-9)
     if simulation:
         config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, **simulation))
-    if torque_limits:
-        config = dataclasses.replace(config, controller=dataclasses.replace(config.controller, torque_limits=True))
+    if torque_limits is not None:
+        config = dataclasses.replace(config, controller=dataclasses.replace(config.controller,
+                                                                            torque_limits=torque_limits))
     given = (("counts_per_revolution", counts_per_revolution), ("noise", noise), ("delay", delay))
     sensor: dict[str, Any] = {key: value for key, value in given if value is not None}
     if sensor:
@@ -142,6 +153,8 @@ def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "propo
         "velocity": velocity,
         "uncertainty_bound": scenario.uncertainty_bound.tolist(),
         "diverged": diverged_runs(logs),
+        "limits": limits_of(logs),
+        "limits_left": limits_left(logs),
         "blocks": blocks_used(logs),
         "plant": config.plant.engine,
         "notes": sorted({note for log in logs.values() for note in log.meta.get("notes", [])}),

@@ -1,0 +1,274 @@
+"""The robustness benchmark: CTC and the proposed controller on perturbed plants of every arm, in three sensing modes.
+
+    python -m framework robustness [--robots a,b] [--draws N] [--modes ...] [--duration S]
+                                   [--scheduler local:N | tcp://HOST:PORT] [--out DIR] [--quick]
+    python -m framework robustness --resume DIR
+
+For each robot (default: every arm ``list-robots`` shows) and sensing mode, a
+study (framework/studies/study.py) of N plants drawn around the robot's
+description (``[perturbation]``, framework/perturbation.py, with the ranges
+``PERTURBATION``; plant i is drawn with ``perturbation.seed = i``), each run
+by CTC and by the proposed controller with the TOSM observer, on the robot's
+default config otherwise (its n-DOF defaults and the synthetic uncertainty).
+The modes (``MODES``): 10 kHz with ideal sensing (the paper's), and 1 kHz and
+500 Hz with a 2¹⁶-count encoder and quarter-count noise (the rates of common
+arms' real-time interfaces). The studies run together on one backend, their
+rows streamed to ``DIR/ROBOT/MODE/sweep.csv``; ``--resume DIR`` finishes an
+interrupted benchmark.
+
+What it checks, per draw (a pair of runs, CTC and proposed, on one plant):
+
+* *no harm*: the proposed controller's run does not diverge or leave the
+  robot's limits (framework/limits.py) unless CTC's does too;
+* *every joint*: proposed ≤ ``EVERY_JOINT`` × CTC in tracking RMS on every joint;
+* *median joint*: the median over the joints of proposed / CTC ≤ ``MEDIAN_JOINT``;
+* per run (both controllers): *velocity*: the TOSM observer's velocity RMS
+  error ≤ ``VELOCITY_BOUND`` on every joint; *beats fd*: on the median joint,
+  at most the finite difference's error on the run's own samples.
+
+The ratio checks count the draws where CTC's run stayed sound (a draw where
+CTC diverges or leaves the limits has no baseline; the proposed run there
+counts for no harm only). ``TARGETS`` are the shares to reach.
+``robustness.json`` holds the pass rates per arm, per mode and overall,
+``robustness.png`` the per-joint proposed / CTC distribution, and ``worst/``
+the worst draws as robot configs that ``track --config`` replays.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..config import Config, PerturbationSection, to_toml
+from ..exceptions import InputError
+from .parameter_sweep import read_rows, run_studies
+from .study import Study, write_study
+from .track import config_for, with_overrides, with_plant
+
+#: The sensing modes: rate [Hz] and encoder (None: ideal).
+MODES = {"ideal-10k": (10000.0, None), "quantised-1k": (1000.0, 2 ** 16), "quantised-500": (500.0, 2 ** 16)}
+#: The plants drawn around each robot's description (framework/perturbation.py states each range).
+PERTURBATION = PerturbationSection(mass=0.2, com=0.2, inertia=0.3, tool_mass=0.05, armature=1.0, damping=0.1,
+                                   friction=0.05)
+#: What each check asks (module docstring) and the share of draws or runs that must pass it.
+EVERY_JOINT, MEDIAN_JOINT, VELOCITY_BOUND = 1.05, 0.5, 0.02
+TARGETS = {"no_harm": 1.0, "every_joint": 0.95, "median_joint": 0.90, "velocity": 0.95, "beats_fd": 1.0}
+CONTROLLERS = ("ctc", "proposed")
+#: The worst draws written as configs.
+WORST = 10
+
+
+@dataclasses.dataclass(frozen=True)
+class Settings:
+    """One benchmark's settings (written to ``settings.json``, read back by ``--resume``)."""
+
+    robots: tuple[str, ...]
+    draws: int = 20
+    modes: tuple[str, ...] = tuple(MODES)
+    duration: float = 5.0
+    plant: tuple[str | None, str | None, str | None] = (None, None, None)
+
+
+def base_config(robot: str, mode: str, settings: Settings) -> Config:
+    """The robot's default config in one sensing mode, with the perturbation's ranges."""
+    rate, counts = MODES[mode]
+    config = config_for(robot=robot)
+    config = with_overrides(config, settings.duration, None, None, rate, counts,
+                            None if counts is None else 0.25 * 2 * math.pi / counts)
+    if counts is None:
+        config = dataclasses.replace(config, sensor=dataclasses.replace(config.sensor, counts_per_revolution=None,
+                                                                        noise=0.0))
+    config = dataclasses.replace(config, perturbation=PERTURBATION, name=f"{robot}-{mode}")
+    return with_plant(config, *settings.plant)
+
+
+def study_of(robot: str, mode: str, settings: Settings) -> Study:
+    """The study of one robot and mode: the draws as a grid of perturbation seeds."""
+    seeds = tuple(float(i) for i in range(settings.draws))
+    return Study(base_config(robot, mode, settings), CONTROLLERS, ("tosm",), {"perturbation.seed": seeds}, {}, 1, 0,
+                 max(1, settings.draws))
+
+
+def robustness(settings: Settings, out: Path, *, scheduler: str | None = None, resume: bool = False,
+               show_progress: bool = True) -> dict[str, Any]:
+    """Run (or finish) the benchmark into ``out``; returns what ``robustness.json`` holds."""
+    out = Path(out)
+    for mode in settings.modes:
+        if mode not in MODES:
+            raise InputError(f'unknown sensing mode "{mode}"; valid modes are {list(MODES)}')
+    if settings.draws < 1:
+        raise InputError(f"--draws must be at least 1, got {settings.draws}")
+    entries: list[tuple[Path | None, Path, bool]] = []
+    for robot in settings.robots:
+        for mode in settings.modes:
+            folder = out / robot / mode
+            if resume and (folder / "sweep.json").is_file():
+                entries.append((None, folder, True))
+            else:
+                entries.append((write_study(study_of(robot, mode, settings), folder), folder, False))
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "settings.json").write_text(json.dumps(dataclasses.asdict(settings), indent=2) + "\n")
+    run_studies(entries, scheduler=scheduler, show_progress=show_progress, description="robustness")
+    return evaluate(settings, out)
+
+
+def resume_settings(out: Path) -> Settings:
+    """The settings a benchmark in ``out`` was started with."""
+    path = Path(out) / "settings.json"
+    if not path.is_file():
+        raise InputError(f"{out}: nothing to resume (no settings.json)")
+    try:
+        values = json.loads(path.read_text())
+        return Settings(tuple(values["robots"]), int(values["draws"]), tuple(values["modes"]),
+                        float(values["duration"]), tuple(values["plant"]))
+    except (ValueError, KeyError, TypeError) as err:
+        raise InputError(f"{path}: not a benchmark's settings ({type(err).__name__}: {err})") from None
+
+
+# -- reading the results ----------------------------------------------------------------------
+
+def _pairs(folder: Path) -> tuple[list[str], list[tuple[int, dict, dict]]]:
+    """The joints and, per draw, (seed, CTC's row, the proposed controller's row)."""
+    joints, rows = read_rows(folder)
+    by = {(r["scenario"], r["controller"]): r for r in rows}
+    seeds = sorted({r["scenario"] for r in rows})
+    return joints, [(s, by[(s, "ctc")], by[(s, "proposed")]) for s in seeds if (s, "ctc") in by and
+                    (s, "proposed") in by]
+
+
+def _sound(row: dict) -> bool:
+    return not row["diverged"] and not row["limits"] and all(np.isfinite(row["tracking_rms"]))
+
+
+def _checks(ctc: dict, proposed: dict) -> dict[str, Any]:
+    """The checks of one draw (module docstring): None where a check does not apply."""
+    result: dict[str, Any] = {"no_harm": _sound(proposed) or not _sound(ctc)}
+    if _sound(ctc) and _sound(proposed):
+        ratio = np.array(proposed["tracking_rms"]) / np.maximum(np.array(ctc["tracking_rms"]), 1e-300)
+        result.update(ratio=ratio.tolist(), every_joint=bool(np.all(ratio <= EVERY_JOINT)),
+                      median_joint=bool(np.median(ratio) <= MEDIAN_JOINT))
+    elif _sound(ctc):  # the proposed run failed where CTC's did not
+        result.update(ratio=None, every_joint=False, median_joint=False)
+    else:
+        result.update(ratio=None, every_joint=None, median_joint=None)
+    for name, row in (("ctc", ctc), ("proposed", proposed)):
+        velocity, fd = np.array(row["velocity_rms"]), np.array(row["fd_velocity_rms"])
+        result[f"velocity_{name}"] = bool(_sound(row) and np.all(velocity <= VELOCITY_BOUND))
+        result[f"beats_fd_{name}"] = bool(_sound(row) and np.median(velocity) <= np.median(fd))
+    return result
+
+
+def _rate(values: Sequence[bool | None]) -> float | None:
+    counted = [v for v in values if v is not None]
+    return float(np.mean(counted)) if counted else None
+
+
+def _rates(checks: list[dict]) -> dict[str, Any]:
+    """The share of draws (or runs) passing each check, and the counts."""
+    rates: dict[str, Any] = {name: _rate([c[name] for c in checks]) for name in ("no_harm", "every_joint",
+                                                                                 "median_joint")}
+    rates["velocity"] = _rate([c[f"velocity_{n}"] for c in checks for n in CONTROLLERS])
+    rates["beats_fd"] = _rate([c[f"beats_fd_{n}"] for c in checks for n in CONTROLLERS])
+    rates["draws"] = len(checks)
+    rates["draws_without_baseline"] = sum(1 for c in checks if c["every_joint"] is None)
+    rates["met"] = {name: rates[name] is not None and rates[name] >= target for name, target in TARGETS.items()}
+    return rates
+
+
+def evaluate(settings: Settings, out: Path) -> dict[str, Any]:
+    """Read every study's rows in ``out``, write ``robustness.json``, ``robustness.png`` and ``worst/``."""
+    per: dict[tuple[str, str], list[dict]] = {}
+    draws: list[dict[str, Any]] = []
+    for robot in settings.robots:
+        for mode in settings.modes:
+            joints, pairs = _pairs(out / robot / mode)
+            per[(robot, mode)] = []
+            for seed, ctc, proposed in pairs:
+                check = _checks(ctc, proposed)
+                per[(robot, mode)].append(check)
+                draws.append({"robot": robot, "mode": mode, "seed": seed, "joints": joints, **check,
+                              "ctc": {k: ctc[k] for k in ("tracking_rms", "velocity_rms", "limits", "diverged")},
+                              "proposed": {k: proposed[k] for k in ("tracking_rms", "velocity_rms", "limits",
+                                                                    "diverged")}})
+    every = [c for checks in per.values() for c in checks]
+    result = {
+        "settings": dataclasses.asdict(settings),
+        "perturbation": dataclasses.asdict(PERTURBATION),
+        "targets": TARGETS, "bounds": {"every_joint": EVERY_JOINT, "median_joint": MEDIAN_JOINT,
+                                       "velocity": VELOCITY_BOUND},
+        "overall": _rates(every),
+        "by_mode": {mode: _rates([c for (_, m), checks in per.items() if m == mode for c in checks])
+                    for mode in settings.modes},
+        "by_robot": {robot: _rates([c for (r, _), checks in per.items() if r == robot for c in checks])
+                     for robot in settings.robots},
+        "worst": _write_worst(draws, settings, out),
+    }
+    (out / "robustness.json").write_text(json.dumps(result, indent=2) + "\n")
+    _figure(draws, settings, out / "robustness.png")
+    return result
+
+
+def _badness(draw: dict) -> float:
+    """How bad a draw is for the proposed controller: a failure first, then its worst joint's ratio."""
+    if not draw["no_harm"]:
+        return math.inf
+    if draw["ratio"] is None:
+        return 0.0
+    return float(max(draw["ratio"]))
+
+
+def _write_worst(draws: list[dict], settings: Settings, out: Path) -> list[dict]:
+    """The worst draws as replayable configs in ``out/worst/``; their list."""
+    folder = out / "worst"
+    folder.mkdir(parents=True, exist_ok=True)
+    for old in folder.glob("*.toml"):
+        old.unlink()
+    worst = sorted(draws, key=_badness, reverse=True)[:WORST]
+    listed = []
+    for draw in worst:
+        config = study_of(draw["robot"], draw["mode"], settings).config(int(draw["seed"]))
+        name = f"{draw['robot']}-{draw['mode']}-plant{int(draw['seed'])}.toml"
+        header = (f"# The robustness benchmark's draw {int(draw['seed'])} of {draw['robot']} ({draw['mode']}).\n"
+                  f"# Replay: python -m framework track --config {name}\n")
+        (folder / name).write_text(header + to_toml(dataclasses.replace(config, name=name[:-5])))
+        worst_ratio = None if draw["ratio"] is None else float(max(draw["ratio"]))
+        listed.append({"config": f"worst/{name}", "robot": draw["robot"], "mode": draw["mode"],
+                       "seed": int(draw["seed"]), "no_harm": draw["no_harm"], "worst_joint_ratio": worst_ratio,
+                       "proposed_limits": draw["proposed"]["limits"],
+                       "proposed_diverged": draw["proposed"]["diverged"]})
+    return listed
+
+
+def _figure(draws: list[dict], settings: Settings, path: Path) -> None:
+    """Per mode, the per-joint proposed / CTC tracking ratio of every draw, one box per robot (log scale)."""
+    from ..plots import _pyplot
+
+    plt = _pyplot()
+    modes = list(settings.modes)
+    fig, axes = plt.subplots(len(modes), 1, figsize=(max(6.0, 0.55 * len(settings.robots) + 2), 3.2 * len(modes)),
+                             squeeze=False)
+    for ax, mode in zip(axes[:, 0], modes, strict=True):
+        data = []
+        for robot in settings.robots:
+            ratios = [x for d in draws if d["robot"] == robot and d["mode"] == mode and d["ratio"] is not None
+                      for x in d["ratio"]]
+            data.append([x for x in ratios if x > 0 and math.isfinite(x)] or [np.nan])
+        ax.boxplot(data, widths=0.6, showfliers=True)
+        ax.axhline(EVERY_JOINT, color="tab:red", lw=0.8, ls="--", label=f"{EVERY_JOINT:g} × CTC")
+        ax.axhline(MEDIAN_JOINT, color="tab:green", lw=0.8, ls=":", label=f"{MEDIAN_JOINT:g} × CTC")
+        ax.set_yscale("log")
+        ax.set_xticks(range(1, len(settings.robots) + 1), list(settings.robots), rotation=60, ha="right",
+                      fontsize="x-small")
+        ax.set_ylabel("proposed / CTC, per joint")
+        ax.set_title(f"{mode}: tracking RMS ratio over {settings.draws} perturbed plants per arm", fontsize="small")
+        ax.grid(alpha=0.3, which="both", axis="y")
+        ax.legend(fontsize="x-small", loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
