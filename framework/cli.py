@@ -7,19 +7,40 @@ Exit codes: 0 success, 2 bad input (file, config key, value, name),
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
+from . import endings
+from .cli_types import names, number, numbers, whole
 from .controllers import CONTROLLERS
 from .exceptions import FrameworkError, InputError
 from .observers import OBSERVERS
 from .plants import PLANTS
 
+#: --duration: a run's length [s] (its cost against memory is checked where the run is built).
+DURATION = number(0, strict=True, high=1e12, unit=" [s]")
+#: --rate at most [Hz] (no robot's control loop runs faster; beyond, the plant step underflows).
+MAX_RATE = 1e6
+#: The most worker processes or threads an option asks for.
+MAX_PROCESSES = 1024
+
 EPILOG = ("exit codes: 0 success, 1 other framework error, 2 bad input, 3 a run diverged or left the robot's limits, "
-          "130 interrupted (Ctrl-C)")
+          "130 / 143 / 129 stopped by SIGINT (Ctrl-C) / SIGTERM / SIGHUP, the finished part written")
+
+
+def _g(x: float | None, spec: str = ".3g") -> str:
+    """A number for a table: "—" where there is none (None, NaN, ±inf: a run that diverged has no RMS)."""
+    import math
+
+    return "—" if x is None or not math.isfinite(x) else format(x, spec)
+
+
+def _series_written(series: str) -> str:
+    return "" if series == "none" else " and one .npz time series per run"
 
 
 def _format_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
@@ -40,9 +61,9 @@ def _exit_code(metrics: dict, out: str) -> int:
             print(f"error: run {label} left the robot's limits: {message}", file=sys.stderr)
     if metrics.get("interrupted"):
         not_started = metrics.get("runs_not_started") or []
-        print(f"interrupted: wrote the finished part of the runs to {out}"
+        print(f"interrupted ({endings.signal_name()}): wrote the finished part of the runs to {out}"
               + (f" (not started: {', '.join(not_started)})" if not_started else ""), file=sys.stderr)
-        return 130
+        return endings.exit_code()
     return 3 if metrics["diverged"] or metrics.get("limits_left") else 0
 
 
@@ -88,10 +109,12 @@ def _viewer_session(args: argparse.Namespace, config: Any, title: str) -> Any:
 
 def _add_sensing_options(parser: argparse.ArgumentParser) -> None:
     sensing = parser.add_argument_group("sensing (override the config's [simulation] and [sensor])")
-    sensing.add_argument("--rate", type=float, metavar="HZ", help="sampling and control rate [Hz]")
-    sensing.add_argument("--counts-per-rev", type=int, metavar="N", help="encoder counts per revolution")
-    sensing.add_argument("--noise", type=float, metavar="RAD", help="encoder noise standard deviation [rad]")
-    sensing.add_argument("--delay", type=int, metavar="SAMPLES", help="measurement delay [samples]")
+    sensing.add_argument("--rate", type=number(0, strict=True, high=MAX_RATE, unit=" [Hz]"), metavar="HZ",
+                         help="sampling and control rate [Hz]")
+    sensing.add_argument("--counts-per-rev", type=whole(1), metavar="N", help="encoder counts per revolution")
+    sensing.add_argument("--noise", type=number(0, high=1.0, unit=" [rad]"), metavar="RAD",
+                         help="encoder noise standard deviation [rad]")
+    sensing.add_argument("--delay", type=whole(0), metavar="SAMPLES", help="measurement delay [samples]")
 
 
 def _reproduce(args: argparse.Namespace) -> int:
@@ -111,26 +134,25 @@ def _reproduce(args: argparse.Namespace) -> int:
     rows = []
     for label, key in (("CTC (TOSM)", "ctc"), ("proposed (TOSM)", "proposed")):
         if key in metrics["tracking"]:
-            rows.append([f"tracking rms [rad] {label}"] + [f"{x:.4g}" for x in metrics["tracking"][key]["rms"]])
+            rows.append([f"tracking rms [rad] {label}"] + [_g(x, ".4g") for x in metrics["tracking"][key]["rms"]])
     for label, key in (("TOSM", "tosm"), ("SOSM", "sosm")):
         if key not in metrics["velocity"]:
             continue
         v = metrics["velocity"][key]
-        rows.append([f"velocity rms [rad/s] {label}"] + [f"{x:.4g}" for x in v["rms"]])
-        rows.append([f"chattering [rad/s] {label}"] + [f"{x:.4g}" for x in v["chattering"]])
+        rows.append([f"velocity rms [rad/s] {label}"] + [_g(x, ".4g") for x in v["rms"]])
+        rows.append([f"chattering [rad/s] {label}"] + [_g(x, ".4g") for x in v["chattering"]])
     print(_format_table([f"metric (t ≥ {metrics['metrics_from_s']:g} s)"] + joints, rows))
-    print(f"wrote {args.out}/metrics.json, velocity.png, velocity_error.png, tracking_error.png "
-          "and one .npz per run")
+    print(f"wrote {args.out}/metrics.json, velocity.png, velocity_error.png, tracking_error.png"
+          + _series_written(args.series))
     return _exit_code(metrics, args.out)
 
 
 def _gamma_sweep(args: argparse.Namespace) -> int:
     from .studies.gamma_sweep import gamma_sweep
 
-    gammas = [float(x) for x in args.values.split(",")]
-    rows = gamma_sweep(Path(args.out), gammas, workers=args.workers)
+    rows = gamma_sweep(Path(args.out), args.values, workers=args.workers)
     table = [[("—" if r["gamma"] is None else f"{r['gamma']:g}"), r["controller"]]
-             + [f"{x:.4g}" for x in r["rms"]] + [" ".join(f"{x:.3f}" for x in r["ratio_to_ctc"])]
+             + [_g(x, ".4g") for x in r["rms"]] + [" ".join(_g(x, ".3f") for x in r["ratio_to_ctc"])]
              for r in rows]
     print(_format_table(["Γ [1/s]", "controller", "rms joint1 [rad]", "rms joint2 [rad]", "ratio to CTC"],
                         table))
@@ -144,8 +166,7 @@ def _track(args: argparse.Namespace) -> int:
     config = with_overrides(config_for(args.robot, args.urdf, args.config), args.duration, args.seed,
                             args.torque_limits, args.rate, args.counts_per_rev, args.noise, args.delay)
     config = with_plant(config, args.plant, args.plant_model, args.joint_map)
-    controllers = args.controller.split(",")
-    observers = args.observer.split(",")
+    controllers, observers = args.controller, args.observer
     session = _viewer_session(args, config, f"track {config.name}: {live_run(controllers, observers)}")
     _kernels_ready()
     try:
@@ -161,38 +182,42 @@ def _track(args: argparse.Namespace) -> int:
             label = f"{c}_{o}"
             if label not in metrics["tracking"]:
                 continue
-            rows.append([f"{c} + {o}", "tracking rms [rad]"] + [f"{x:.3g}" for x in metrics["tracking"][label]["rms"]])
+            if label in metrics["diverged"]:  # its numbers are not results: see the error below
+                rows.append([f"{c} + {o}", "DIVERGED (see below)"] + ["—"] * len(joints))
+                continue
+            rows.append([f"{c} + {o}", "tracking rms [rad]"] + [_g(x) for x in metrics["tracking"][label]["rms"]])
             rows.append([f"{c} + {o}", "velocity rms [rad/s]"]
-                        + [f"{x:.3g}" for x in metrics["velocity"][label]["rms"]])
+                        + [_g(x, ".3g") for x in metrics["velocity"][label]["rms"]])
             if "saturation" in metrics:
                 rows.append([f"{c} + {o}", "saturated [% ticks]"]
-                            + [f"{100 * x:.3g}" for x in metrics["saturation"][label]["fraction"]])
+                            + [_g(100 * x) for x in metrics["saturation"][label]["fraction"]])
             limits = metrics["limits"][label]
             for name, key in (("peak |q̇| / limit", "peak_velocity_ratio"), ("peak |τ| / limit", "peak_torque_ratio")):
-                rows.append([f"{c} + {o}", name] + ["—" if x is None else f"{x:.3g}" for x in limits[key]])
+                rows.append([f"{c} + {o}", name] + [_g(x) for x in limits[key]])
             if label in metrics["limits_left"]:
                 rows.append([f"{c} + {o}", "LEFT THE LIMITS"] + ["see below"] * len(joints))
     print(_format_table(["run", f"metric (t ≥ {metrics['metrics_from_s']:g} s)"] + list(joints), rows))
     for note in metrics["notes"]:
         print(f"note: {note}", file=sys.stderr)
-    print(f"wrote {args.out}/metrics.json, tracking_error.png, velocity_error.png, torque.png and one .npz per run")
+    print(f"wrote {args.out}/metrics.json, tracking_error.png, velocity_error.png, torque.png"
+          + _series_written(args.series))
     return _exit_code(metrics, args.out)
 
 
 def _check_defaults(args: argparse.Namespace) -> int:
     from .studies.check_defaults import check_defaults
 
-    robots = args.robots.split(",") if args.robots else _known_robots()
+    robots = args.robots or _known_robots()
     rows = check_defaults(robots, Path(args.out), duration=args.duration, workers=args.workers,
                           mismatch=args.mismatch, plant=(args.plant, args.plant_model, args.joint_map))
     realistic = args.mismatch == "realistic"
     table = []
     for r in rows:
-        row = [r["robot"], len(r["joints"]), f"{max(r['ctc_rms']):.3g}", f"{r['worst_ratio']:.3f}",
-               f"{r['median_ratio']:.3f}", f"{r['worst_velocity_rms']['ctc']:.3g}",
-               f"{r['worst_velocity_rms']['proposed']:.3g}"]
+        row = [r["robot"], str(len(r["joints"])), _g(max(r["ctc_rms"])), _g(r["worst_ratio"], ".3f"),
+               _g(r["median_ratio"], ".3f"), _g(r["worst_velocity_rms"]["ctc"]),
+               _g(r["worst_velocity_rms"]["proposed"])]
         if realistic:  # the median joint's velocity error, TOSM / finite difference, per controller
-            row += [f"{r['median_velocity_rms'][c]:.3g} / {r['fd_median_velocity_rms'][c]:.3g}"
+            row += [f"{_g(r['median_velocity_rms'][c])} / {_g(r['fd_median_velocity_rms'][c])}"
                     for c in ("ctc", "proposed")]
         table.append(row + ["yes" if r["diverged"] else "no",
                             "yes" if r["worst_ratio"] <= 1 and not r["diverged"] else "NO"])
@@ -213,14 +238,25 @@ def _is_study(path: str | None) -> bool:
     if path is None or not Path(path).is_file():
         return False
     try:
-        return "sweep" in tomllib.loads(Path(path).read_text())
-    except tomllib.TOMLDecodeError:
-        return False
+        return "sweep" in tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError):
+        return False  # not a study: reading it as a robot config says what is wrong with it
+
+
+@contextlib.contextmanager
+def _resumable(out: str | Path, command: str) -> Iterator[None]:
+    """A study stopped by a signal keeps its streamed rows: say so, and how to finish it."""
+    try:
+        yield
+    except KeyboardInterrupt:
+        print(f"interrupted ({endings.signal_name()}): the rows of the finished tasks are in {out}; finish with "
+              f"python -m framework {command} --resume {out}", file=sys.stderr)
+        raise
 
 
 def _print_study(meta: dict, out: str) -> int:
     rows = [[", ".join(f"{k}={v:g}" for k, v in row["grid"].items()) or "all", row["ratio"], row["scenarios"]]
-            + [f"{m:.3g} [{lo:.3g}, {hi:.3g}]" for m, lo, hi in zip(row["median"], row["p10"], row["p90"],
+            + [f"{_g(m)} [{_g(lo)}, {_g(hi)}]" for m, lo, hi in zip(row["median"], row["p10"], row["p90"],
                                                                    strict=True)]
             + [f"{100 * row['better_on_every_joint']:.0f} %"] for row in meta["summary"] if row["scenarios"]]
     if meta["diverged"]:
@@ -242,22 +278,24 @@ def _sweep(args: argparse.Namespace) -> int:
     if args.resume is not None or _is_study(args.config):
         _kernels_ready()
         out = args.resume or args.out
-        meta = run_study(Path(args.config) if args.config else None, Path(out), scheduler=args.scheduler,
-                         resume=args.resume is not None, threads=threads)
+        with _resumable(out, "sweep"):
+            meta = run_study(Path(args.config) if args.config else None, Path(out), scheduler=args.scheduler,
+                             resume=args.resume is not None, threads=threads)
         return _print_study(meta, out)
     if args.n is None:
         raise InputError("--n is needed for a draw over the config's uncertainty (or give a study file)")
     config = with_overrides(config_for(args.robot, args.urdf, args.config), args.duration, None, None, args.rate,
                             args.counts_per_rev, args.noise, args.delay)
     config = with_plant(config, args.plant, args.plant_model, args.joint_map)
-    controllers = [c.strip() for c in args.controller.split(",")]
+    controllers = args.controller
     check_names(controllers, CONTROLLERS, "controller")
     check_names([args.observer], OBSERVERS, "observer")
     if len(controllers) < 2:
         raise InputError(f"--controller needs at least two controllers to compare, got {controllers}")
     _kernels_ready()
-    meta = monte_carlo_sweep(config, args.n, Path(args.out), seed=args.seed, controllers=controllers,
-                             observer=args.observer, scheduler=args.scheduler, threads=threads)
+    with _resumable(args.out, "sweep"):
+        meta = monte_carlo_sweep(config, args.n, Path(args.out), seed=args.seed, controllers=controllers,
+                                 observer=args.observer, scheduler=args.scheduler, threads=threads)
     return _print_study(meta, args.out)
 
 
@@ -268,23 +306,24 @@ def _robustness(args: argparse.Namespace) -> int:
         settings, out = resume_settings(Path(args.resume)), Path(args.resume)
     else:
         quick = args.quick
-        robots = (args.robots.split(",") if args.robots else
+        robots = (args.robots if args.robots else
                   (["ur5", "panda", "double_pendulum"] if quick else _known_robots()))
-        modes = args.modes.split(",") if args.modes else list(MODES)
+        modes = args.modes or list(MODES)
         draws = args.draws if args.draws is not None else (2 if quick else 20)
         duration = args.duration if args.duration is not None else (1.0 if quick else 5.0)
         settings = Settings(tuple(robots), draws, tuple(modes), duration, (args.plant, args.plant_model,
                                                                             args.joint_map))
         out = Path(args.out)
     _kernels_ready()
-    result = robustness(settings, out, scheduler=args.scheduler, resume=args.resume is not None)
-    names = list(TARGETS)
-    head = ["", "draws"] + [f"{name} (≥ {100 * TARGETS[name]:.0f} %)" for name in names]
+    with _resumable(out, "robustness"):
+        result = robustness(settings, out, scheduler=args.scheduler, resume=args.resume is not None)
+    targets = list(TARGETS)
+    head = ["", "draws"] + [f"{name} (≥ {100 * TARGETS[name]:.0f} %)" for name in targets]
 
     def row(label: str, rates: dict) -> list[str]:
         return [label, str(rates["draws"])] + [
             "—" if rates[name] is None else f"{100 * rates[name]:.0f} %" + ("" if rates["met"][name] else " NO")
-            for name in names]
+            for name in targets]
 
     table = [row(robot, rates) for robot, rates in result["by_robot"].items()]
     table += [row(f"mode {mode}", rates) for mode, rates in result["by_mode"].items()]
@@ -303,7 +342,7 @@ def _compare(args: argparse.Namespace) -> int:
     configs = [with_plant(load_config(path), args.plant, args.plant_model, args.joint_map) for path in args.config]
     rows = compare(configs, Path(args.out), duration=args.duration, workers=args.workers)
     table = [[r["robot"], f"{r['rate_hz'] // 1000} kHz", r["sensing"], r["observer"], r["controller"],
-              f"{max(r['velocity_rms']):.3g}", f"{max(r['tracking_rms']):.3g}"] for r in rows]
+              _g(max(r["velocity_rms"])), _g(max(r["tracking_rms"]))] for r in rows]
     print(_format_table(["robot", "rate", "sensing", "observer", "controller", "velocity rms (worst joint)",
                          "tracking rms (worst joint)"], table))
     figures = ", ".join(f"compare_{config.name}.png" for config in configs)
@@ -334,7 +373,7 @@ def _add_viewer_options(parser: argparse.ArgumentParser, watched: str) -> None:
     group.add_argument("--zmq-url", metavar="URL",
                        help="use the meshcat server at this ZeroMQ address, e.g. tcp://127.0.0.1:6000 "
                             "(implies --viz)")
-    group.add_argument("--realtime-factor", type=float, metavar="X",
+    group.add_argument("--realtime-factor", type=number(0), metavar="X",
                        help="simulated seconds per wall-clock second of the live run (default: 1; "
                             "0: as fast as possible)")
     group.add_argument("--html", metavar="FILE",
@@ -371,7 +410,7 @@ def _add_plant_options(parser: argparse.ArgumentParser) -> None:
 
 def _add_output_options(parser: argparse.ArgumentParser, default_out: str) -> None:
     parser.add_argument("--out", default=default_out, help="output directory (default: %(default)s)")
-    parser.add_argument("--workers", type=int, help="processes to use (default: all cores)")
+    parser.add_argument("--workers", type=whole(1, MAX_PROCESSES), help="processes to use (default: all cores)")
 
 
 def _add_robot_source(parser: argparse.ArgumentParser) -> None:
@@ -397,15 +436,16 @@ def build_parser() -> argparse.ArgumentParser:
                     "tracking_error.png and the time series of every run.")
     reproduce.add_argument("--out", default="results/reproduce", help="output directory (default: %(default)s)")
     reproduce.add_argument("--config", help="robot config (default: robots/paper_2dof.toml)")
-    reproduce.add_argument("--duration", type=float, help="override the run length [s]")
-    reproduce.add_argument("--workers", type=int, help="processes to use (default: all cores)")
+    reproduce.add_argument("--duration", type=DURATION, help="override the run length [s]")
+    reproduce.add_argument("--workers", type=whole(1, MAX_PROCESSES), help="processes to use (default: all cores)")
     _add_series_option(reproduce)
     _add_viewer_options(reproduce, "the proposed controller with the TOSM observer (proposed_tosm)")
     reproduce.set_defaults(handler=_reproduce)
 
     sweep = commands.add_parser("gamma-sweep", help="tracking error of the proposed controller against Γ",
                                 epilog=EPILOG)
-    sweep.add_argument("--values", default="0.1,1,5,20,50,100,200,500", help="comma-separated Γ values [1/s]")
+    sweep.add_argument("--values", type=numbers(0, high=1e12, unit=" [1/s]"), default="0.1,1,5,20,50,100,200,500",
+                       help="comma-separated Γ values [1/s]")
     _add_output_options(sweep, "results/gamma_sweep")
     sweep.set_defaults(handler=_gamma_sweep)
 
@@ -415,16 +455,16 @@ def build_parser() -> argparse.ArgumentParser:
                     "controller with the TOSM observer, under the robot-scaled default uncertainty) and "
                     "write metrics.json, plots and time series.")
     _add_robot_source(track)
-    track.add_argument("--controller", default="ctc,proposed",
+    track.add_argument("--controller", type=names, default="ctc,proposed",
                        help=f"{_choices(CONTROLLERS)}; or several comma-separated (default: %(default)s)")
     track.add_argument("--torque-limits", action=argparse.BooleanOptionalAction, default=None,
                        help="saturate the torque at the URDF's effort limits and report how often (default: the "
                             "config's, on); --no-torque-limits: command any torque (the limit is then checked: "
                             "framework/limits.py)")
-    track.add_argument("--observer", default="tosm",
+    track.add_argument("--observer", type=names, default="tosm",
                        help=f"{_choices(OBSERVERS)}; or several comma-separated (default: %(default)s)")
-    track.add_argument("--duration", type=float, help="run length [s] (default: the config's, 10 s)")
-    track.add_argument("--seed", type=int, help="seed of the uncertainty draw (default: the config's, 0)")
+    track.add_argument("--duration", type=DURATION, help="run length [s] (default: the config's, 10 s)")
+    track.add_argument("--seed", type=whole(0), help="seed of the uncertainty draw (default: the config's, 0)")
     _add_sensing_options(track)
     _add_plant_options(track)
     _add_output_options(track, "results/track")
@@ -446,8 +486,8 @@ def build_parser() -> argparse.ArgumentParser:
     check = commands.add_parser(
         "check-defaults", help="CTC against the proposed controller on every arm, with the n-DOF defaults",
         epilog=EPILOG)
-    check.add_argument("--robots", help="comma-separated names (default: every robot list-robots shows)")
-    check.add_argument("--duration", type=float, default=5.0, help="run length [s] (default: %(default)s)")
+    check.add_argument("--robots", type=names, help="comma-separated names (default: every robot list-robots shows)")
+    check.add_argument("--duration", type=DURATION, default=5.0, help="run length [s] (default: %(default)s)")
     check.add_argument("--mismatch", choices=("none", "realistic"), default="none",
                        help="realistic: armature 0.1, damping 1 and dry friction 1 on every joint, 1 kHz, a 2^16-count "
                             "encoder with quarter-count noise (default: %(default)s)")
@@ -471,11 +511,12 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--scheduler", metavar="local:N|tcp://HOST:PORT",
                        help="study files: run on a Dask LocalCluster of N worker processes, or on the scheduler "
                             "at that address (default: in this process)")
-    sweep.add_argument("--n", type=int, help="number of scenarios of a Monte-Carlo draw")
-    sweep.add_argument("--seed", type=int, default=0, help="seed of the draws (default: %(default)s)")
-    sweep.add_argument("--duration", type=float, help="run length [s] (default: the config's)")
-    sweep.add_argument("--threads", type=int, help="OpenMP threads of the batched calls (default: 1)")
-    sweep.add_argument("--controller", default="ctc,proposed",
+    sweep.add_argument("--n", type=whole(1), help="number of scenarios of a Monte-Carlo draw")
+    sweep.add_argument("--seed", type=whole(0), default=0, help="seed of the draws (default: %(default)s)")
+    sweep.add_argument("--duration", type=DURATION, help="run length [s] (default: the config's)")
+    sweep.add_argument("--threads", type=whole(1, MAX_PROCESSES),
+                       help="OpenMP threads of the batched calls (default: 1)")
+    sweep.add_argument("--controller", type=names, default="ctc,proposed",
                        help="controllers to compare, comma-separated; ratios are last / first (default: %(default)s)")
     sweep.add_argument("--observer", default="tosm",
                        help=f"the observer feeding them: one of {', '.join(OBSERVERS)} (default: %(default)s)")
@@ -491,7 +532,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "a config that gives its own TOSM gains is also run with them, as observer "
                     "tosm-config-gains; writes compare.json and one figure per robot.")
     compare.add_argument("--config", action="append", required=True, help="robot config (repeat for several)")
-    compare.add_argument("--duration", type=float, help="run length [s] (default: each config's)")
+    compare.add_argument("--duration", type=DURATION, help="run length [s] (default: each config's)")
     _add_plant_options(compare)
     _add_output_options(compare, "results/compare")
     compare.set_defaults(handler=_compare)
@@ -504,10 +545,11 @@ def build_parser() -> argparse.ArgumentParser:
                     "or removed, armature, damping and dry friction scaled to each joint), each run by CTC and the "
                     "proposed controller; pass rates per arm and overall in robustness.json, the per-joint ratio's "
                     "distribution in robustness.png, the worst draws as configs in worst/ (docs/robustness.md).")
-    robust.add_argument("--robots", help="comma-separated names (default: every robot list-robots shows)")
-    robust.add_argument("--draws", type=int, help="perturbed plants per robot and mode (default: 20)")
-    robust.add_argument("--modes", help="comma-separated sensing modes (default: ideal-10k,quantised-1k,quantised-500)")
-    robust.add_argument("--duration", type=float, help="run length [s] (default: 5)")
+    robust.add_argument("--robots", type=names, help="comma-separated names (default: every robot list-robots shows)")
+    robust.add_argument("--draws", type=whole(1), help="perturbed plants per robot and mode (default: 20)")
+    robust.add_argument("--modes", type=names,
+                        help="comma-separated sensing modes (default: ideal-10k,quantised-1k,quantised-500)")
+    robust.add_argument("--duration", type=DURATION, help="run length [s] (default: 5)")
     robust.add_argument("--quick", action="store_true",
                         help="a short form for a first look and for CI: ur5, panda and the double pendulum, 2 draws, "
                              "1 s runs")
@@ -524,23 +566,49 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _check_output_directory(out: str) -> None:
+    """An InputError naming --out unless it is a directory this process can write into, or one it can make
+    (nothing is created here: a command refused later leaves no directory behind)."""
+    if not out.strip():
+        raise InputError("--out is empty: give an output directory")
+    path = Path(out).absolute()
+    if path.exists() and not path.is_dir():
+        raise InputError(f"--out {out}: exists and is not a directory")
+    existing = path
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise InputError(f"--out {out}: {existing} is not a directory")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise InputError(f"--out {out}: cannot write into {existing} (permission denied)")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit code."""
-    args = build_parser().parse_args(argv)
+    """Entry point; returns the exit code (2 for an option argparse refuses, after its usage message)."""
     try:
-        return args.handler(args)
+        args = build_parser().parse_args(argv)
+    except SystemExit as stop:  # argparse's own ending: --help (0) or a bad option (2)
+        return stop.code if isinstance(stop.code, int) else 2
+    try:
+        if getattr(args, "out", None) is not None and getattr(args, "resume", None) is None:
+            _check_output_directory(args.out)  # before the first tick, not after the last
+        with endings.stopping_on_signals():  # SIGINT, SIGTERM, SIGHUP stop the runs where they are
+            return args.handler(args)
     except FrameworkError as err:
         print(f"error: {err}", file=sys.stderr)
         return err.exit_code
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+        print(f"interrupted ({endings.signal_name()})", file=sys.stderr)
+        return endings.exit_code()
     except BrokenPipeError:
         # The reader of our output went away (| head): stop quietly, as command-line tools do; point stdout at
         # /dev/null so that the interpreter's own flush at exit does not fail again.
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 141
+    except OSError as err:  # a file the command writes or reads (a full disk, a file system that refuses)
+        print(f"error: {err.filename or 'a file'}: {err.strerror or err}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

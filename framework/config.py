@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Union
 
-from .exceptions import ConfigError
+from .exceptions import DIVERGENCE_BOUND, ConfigError
 
 PerJoint = float | tuple[float, ...]
 
@@ -32,6 +32,16 @@ def _non_negative(**meta: Any) -> dict[str, Any]:
     return {"non_negative": True, **meta}
 
 
+def _state(**meta: Any) -> dict[str, Any]:
+    """A state at t = 0: within the divergence bound (a state beyond it has diverged before the first tick)."""
+    return {"magnitude": STATE_BOUND, **meta}
+
+
+def _spread(at_most: float) -> dict[str, Any]:
+    """A perturbation's range r: ≥ 0, and at most ``at_most`` (beyond it, no plant of the description)."""
+    return {"non_negative": True, "at_most": at_most}
+
+
 def _choice(*values: str) -> dict[str, Any]:
     return {"choices": values}
 
@@ -39,6 +49,14 @@ def _choice(*values: str) -> dict[str, Any]:
 def _fraction(**meta: Any) -> dict[str, Any]:
     return {"non_negative": True, "below": 1.0, **meta}
 
+
+#: No number of a config is larger than this in magnitude (SI units: no robot has a quantity of 10¹² of
+#: them; beyond it, sums and squares of such numbers overflow long before a run would say so).
+MAX_MAGNITUDE = 1e12
+#: A state at t = 0 stays below the divergence bound (framework/exceptions.py's DIVERGENCE_BOUND).
+STATE_BOUND = DIVERGENCE_BOUND
+#: Internal steps per sample of an observer, at most.
+MAX_SUBSTEPS = 1000
 
 #: The names a config's choice keys take (the blocks check them again where they are built).
 TRAJECTORY_KINDS = ("auto", "sinusoid", "quintic", "csv")
@@ -67,17 +85,17 @@ class SimulationSection:
     duration: float = field(default=10.0, metadata=_positive())  # [s]
     plant_step: float = field(default=1e-4, metadata=_positive())  # RK4 step [s]
     control_period: float = field(default=1e-4, metadata=_positive())  # sampling = control [s]
-    metrics_start: float = 1.0  # metrics use t ≥ this [s]
-    seed: int = 0  # seeds the mass-mismatch draw and the sensor noise
+    metrics_start: float = field(default=1.0, metadata=_non_negative())  # metrics use t ≥ this [s]
+    seed: int = field(default=0, metadata=_non_negative())  # seeds the mass-mismatch draw and the sensor noise
 
 
 @dataclass(frozen=True)
 class InitialStateSection:
     """State at t = 0, relative to the reference."""
 
-    position_error: PerJoint = 0.0  # q(0) = q_d(0) ⊕ this [rad or m]
-    velocity: PerJoint = 0.0  # q̇(0) [rad/s or m/s]
-    observer_velocity: PerJoint = 0.0  # initial velocity estimate [rad/s]; x̂1(0) = y(0), ẑ(0) = 0
+    position_error: PerJoint = field(default=0.0, metadata=_state())  # q(0) = q_d(0) ⊕ this [rad or m]
+    velocity: PerJoint = field(default=0.0, metadata=_state())  # q̇(0) [rad/s or m/s]
+    observer_velocity: PerJoint = field(default=0.0, metadata=_state())  # estimate [rad/s]; x̂1(0) = y(0), ẑ(0) = 0
 
 
 @dataclass(frozen=True)
@@ -97,7 +115,7 @@ class TrajectorySection:
     angular_frequency: PerJoint | None = None  # ω [rad/s]
     phase: PerJoint = 0.0  # [rad]
     offset: PerJoint = 0.0  # [rad or m]
-    ramp_time: float = 0.0  # [s]
+    ramp_time: float = field(default=0.0, metadata=_non_negative())  # [s]
     via_points: tuple[tuple[float, ...], ...] | None = None  # one row per point [rad or m]
     segment_time: float = field(default=2.0, metadata=_positive())  # [s]
     file: str | None = None  # CSV of θ(t), relative to the config file
@@ -136,7 +154,7 @@ class TosmSection:
     k2: PerJoint | None = field(default=None, metadata=_positive())  # on |e1|^(1/3) [rad^(2/3)/s²]; unset: 2.12 L^⅔
     k3: PerJoint | None = field(default=None, metadata=_positive())  # on sign(e1) [rad/s³]; unset: 1.1 L
     discretisation: str = field(default="taylor", metadata=_choice(*DISCRETISATIONS))  # observers/sliding_mode.py
-    substeps: int = field(default=1, metadata=_positive())  # internal steps per sample
+    substeps: int = field(default=1, metadata=_positive(at_most=MAX_SUBSTEPS))  # internal steps per sample
 
 
 @dataclass(frozen=True)
@@ -146,7 +164,7 @@ class SosmSection:
     k1: PerJoint | None = field(default=None, metadata=_positive())  # on |e1|^(1/2) [rad^(1/2)/s]; unset: 1.5 √L
     k2: PerJoint | None = field(default=None, metadata=_positive())  # on sign(e1) [rad/s²]; unset: 1.1 L
     discretisation: str = field(default="taylor", metadata=_choice(*DISCRETISATIONS))  # observers/sliding_mode.py
-    substeps: int = field(default=1, metadata=_positive())  # internal steps per sample
+    substeps: int = field(default=1, metadata=_positive(at_most=MAX_SUBSTEPS))  # internal steps per sample
 
 
 @dataclass(frozen=True)
@@ -177,16 +195,16 @@ class UncertaintySection:
     5 % of the robot's mass, and masses and inertias mis-scaled by up to ±10 %.
     """
 
-    position_friction: PerJoint = 0.0  # paper's F_f = c q² [N·m/rad²]
-    velocity_sine_amplitude: PerJoint = 0.0  # paper's τ_c = A sin(ω q̇) [N·m]
-    velocity_sine_frequency: PerJoint = 2.0  # ω [s/rad]
-    viscous_friction: PerJoint | None = None  # b [N·m·s/rad]; unset: 5 % of the torque scale at the peak speed
-    coulomb_friction: PerJoint | None = None  # F_c [N·m]; unset: 5 % of the joint's torque scale
+    position_friction: PerJoint = field(default=0.0, metadata=_non_negative())  # paper's F_f = c q² [N·m/rad²]
+    velocity_sine_amplitude: PerJoint = field(default=0.0, metadata=_non_negative())  # paper's A sin(ω q̇) [N·m]
+    velocity_sine_frequency: PerJoint = field(default=2.0, metadata=_non_negative())  # ω [s/rad]
+    viscous_friction: PerJoint | None = field(default=None, metadata=_non_negative())  # b [N·m·s/rad]; unset: 5 %
+    coulomb_friction: PerJoint | None = field(default=None, metadata=_non_negative())  # F_c [N·m]; unset: 5 %
     coulomb_smoothing: float = field(default=0.01, metadata=_positive())  # ε of tanh(q̇/ε) [rad/s]
-    load_disturbance: PerJoint | None = None  # amplitude of A sin(ω t + φ_j) [N·m]; unset: 5 % of the torque scale
-    load_disturbance_frequency: float = 2.0  # ω [rad/s]
-    payload_mass: float | None = None  # point mass on the last link [kg]; unset: 5 % of the robot's mass
-    payload_offset: tuple[float, ...] | None = None  # in the last joint's frame [m]; None: that body's CoM
+    load_disturbance: PerJoint | None = field(default=None, metadata=_non_negative())  # A of A sin(ω t + φ_j) [N·m]
+    load_disturbance_frequency: float = field(default=2.0, metadata=_non_negative())  # ω [rad/s]
+    payload_mass: float | None = field(default=None, metadata=_non_negative())  # on the last link [kg]; unset: 5 %
+    payload_offset: tuple[float, ...] | None = field(default=None, metadata={"length": 3})  # last joint's frame [m]
     mass_mismatch: float | None = field(default=None, metadata=_fraction())  # δ: inertias × U(1 ± δ); unset: 0.1
     armature: PerJoint = field(default=0.0, metadata=_non_negative())  # plant's rotor inertia [kg·m² or kg]
     damping: PerJoint = field(default=0.0, metadata=_non_negative())  # not in the URDF [N·m·s/rad or N·s/m]
@@ -202,12 +220,12 @@ class SensorSection:
 
     counts_per_revolution: int | None = field(default=None, metadata=_positive())  # revolute joints
     linear_resolution: float | None = field(default=None, metadata=_positive())  # prismatic joints [m]
-    noise: PerJoint = field(default=0.0, metadata=_non_negative())  # standard deviation of additive noise [rad or m]
-    delay: int = field(default=0, metadata=_non_negative())  # transport delay [samples]
+    noise: PerJoint = field(default=0.0, metadata=_non_negative(at_most=1.0))  # standard deviation [rad or m]
+    delay: int = field(default=0, metadata=_non_negative())  # transport delay [samples], shorter than the run
 
-    stuck_start: float | None = None  # the reading freezes from this time [s]
-    stuck_duration: float = 0.0  # for this long [s]
-    spike_time: float | None = None  # a one-sample outlier at this time [s]
+    stuck_start: float | None = field(default=None, metadata=_non_negative())  # the reading freezes from then [s]
+    stuck_duration: float = field(default=0.0, metadata=_non_negative())  # for this long [s]
+    spike_time: float | None = field(default=None, metadata=_non_negative())  # a one-sample outlier then [s]
     spike: PerJoint = 0.0  # added to each joint coordinate [rad or m]
 
 
@@ -222,12 +240,12 @@ class PerturbationSection:
 
     seed: int | None = field(default=None, metadata=_non_negative())  # the draws' seed; unset: simulation.seed
     mass: float = field(default=0.0, metadata=_fraction())  # r: each link's mass × U(1 − r, 1 + r)
-    com: float = field(default=0.0, metadata=_non_negative())  # r: each link's CoM ± r × its radius of gyration
+    com: float = field(default=0.0, metadata=_spread(10.0))  # r: each link's CoM ± r × its radius of gyration
     inertia: float = field(default=0.0, metadata=_fraction())  # r: each principal moment × U(1 − r, 1 + r)
-    tool_mass: float = field(default=0.0, metadata=_non_negative())  # r: ± U(0, r) × robot mass at the last link
-    armature: float = field(default=0.0, metadata=_non_negative())  # r: U(0, r) × the drive's torque / 100 rad/s²
-    damping: float = field(default=0.0, metadata=_non_negative())  # r: U(0, r) × torque used / peak speed
-    friction: float = field(default=0.0, metadata=_non_negative())  # r: Karnopp, U(0, r) × the torque used
+    tool_mass: float = field(default=0.0, metadata=_spread(10.0))  # r: ± U(0, r) × robot mass at the last link
+    armature: float = field(default=0.0, metadata=_spread(100.0))  # r: U(0, r) × the drive's torque / 100 rad/s²
+    damping: float = field(default=0.0, metadata=_spread(10.0))  # r: U(0, r) × torque used / peak speed
+    friction: float = field(default=0.0, metadata=_spread(10.0))  # r: Karnopp, U(0, r) × the torque used
 
 
 @dataclass(frozen=True)
@@ -272,6 +290,10 @@ def load_config(path: str | Path) -> Config:
             table = tomllib.load(stream)
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"not valid TOML: {err}", file=path) from None
+    except UnicodeDecodeError:
+        raise ConfigError("not UTF-8 text (TOML files are UTF-8)", file=path) from None
+    except OSError as err:
+        raise ConfigError(f"cannot be read ({err.strerror})", file=path) from None
     config = from_dict(table, file=path)
     return dataclasses.replace(config, name=config.name or path.stem, path=path.resolve())
 
@@ -325,6 +347,16 @@ def _check_value(meta: Any, value: Any, key: str, file: object) -> None:
     for x in numbers:
         if math.isnan(x) or (math.isinf(x) and not meta.get("allow_inf")):
             raise ConfigError(f"must be a finite number, got {_shown(value)}", file=file, key=key)
+        bound = meta.get("magnitude", MAX_MAGNITUDE)
+        if math.isfinite(x) and abs(x) > bound:
+            why = ("a state beyond the divergence bound has diverged before the first tick"
+                   if "magnitude" in meta else "no robot's quantity in SI units is that large")
+            raise ConfigError(f"must be at most {bound:g} in magnitude ({why}), got {_shown(value)}", file=file,
+                              key=key)
+    if "at_most" in meta and not all(x <= meta["at_most"] for x in numbers):
+        raise ConfigError(f"must be at most {meta['at_most']:g}, got {_shown(value)}", file=file, key=key)
+    if "length" in meta and value is not None and len(value) != meta["length"]:
+        raise ConfigError(f"must be a list of {meta['length']} numbers, got {_shown(value)}", file=file, key=key)
     if meta.get("positive") and not all(x > 0 for x in numbers):
         raise ConfigError(f"must be positive, got {_shown(value)}", file=file, key=key)
     if meta.get("non_negative") and not all(x >= 0 for x in numbers):
@@ -463,6 +495,43 @@ def _toml_value(value: Any) -> str:
     if isinstance(value, tuple):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     raise TypeError(f"no TOML form for {value!r}")
+
+
+#: The [plant] keys only the MuJoCo plant reads.
+MUJOCO_KEYS = ("model", "joint_map", "timestep", "integrator")
+#: The [trajectory] keys only one kind reads.
+KIND_KEYS = {"file": "csv", "via_points": "quintic"}
+
+
+def check_for_robot(config: Config, nv: int) -> None:
+    """What a config can only be checked against once its robot is loaded, and what it states that its run
+    would not read: every per-joint list has ``nv`` entries (used or not); no MuJoCo key on the framework's
+    plant; no trajectory key of another kind. A ConfigError names the key."""
+    _check_lengths(config, "", nv, config.path)
+    if config.plant.engine != "mujoco":
+        for name in MUJOCO_KEYS:
+            if getattr(config.plant, name) not in (None, ()):
+                raise ConfigError(f'is read by the MuJoCo plant only, and [plant] engine is "{config.plant.engine}" '
+                                  '(set engine = "mujoco", or --plant mujoco)', file=config.path, key=f"plant.{name}")
+    for name, kind in KIND_KEYS.items():
+        if getattr(config.trajectory, name) is not None and config.trajectory.kind != kind:
+            raise ConfigError(f'is read only with kind = "{kind}", and trajectory.kind is "{config.trajectory.kind}"',
+                              file=config.path, key=f"trajectory.{name}")
+
+
+def _check_lengths(node: Any, prefix: str, nv: int, file: object) -> None:
+    hints = typing.get_type_hints(type(node))
+    for f in dataclasses.fields(node):
+        value = getattr(node, f.name)
+        if dataclasses.is_dataclass(value):
+            _check_lengths(value, f"{prefix}{f.name}.", nv, file)
+        elif isinstance(value, tuple) and value and _is_per_joint(hints[f.name]):
+            per_joint(value, nv, prefix + f.name, file)
+
+
+def _is_per_joint(hint: Any) -> bool:
+    options = typing.get_args(hint) if typing.get_origin(hint) in (Union, types.UnionType) else (hint,)
+    return float in options and any(typing.get_origin(o) is tuple for o in options)
 
 
 def per_joint(value: PerJoint, nv: int, key: str, file: object = None) -> tuple[float, ...]:

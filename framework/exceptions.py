@@ -31,8 +31,21 @@ class ConfigError(InputError):
             where.append(f"key '{key}'")
         prefix = ": ".join(where)
         super().__init__(f"{prefix}: {message}" if prefix else message)
+        self.message = message
         self.file = file
         self.key = key
+
+    def __reduce__(self) -> tuple:
+        # Raised in a worker process, it comes back through pickle with its file and key.
+        return _config_error, (self.message, self.file, self.key)
+
+    def in_file(self, file: object) -> ConfigError:
+        """This error, naming ``file`` if it names none yet (a check that knows the key, not the file)."""
+        return self if self.file is not None or file is None else ConfigError(self.message, file=file, key=self.key)
+
+
+def _config_error(message: str, file: object, key: str | None) -> ConfigError:
+    return ConfigError(message, file=file, key=key)
 
 
 class ModelError(InputError):
@@ -52,19 +65,20 @@ class SimulationDiverged(FrameworkError):
 
     exit_code = 3
 
-    def __init__(self, time: float, joint: str, quantity: str, value: float):
+    def __init__(self, time: float, joint: str, quantity: str, value: float, detail: str | None = None):
         super().__init__(
             f"simulation diverged at t = {time:.6g} s on joint '{joint}': "
-            f"{quantity} = {value:.6g}"
+            + (detail if detail is not None else f"{quantity} = {value:.6g}")
         )
         self.time = time
         self.joint = joint
         self.quantity = quantity
         self.value = value
+        self.detail = detail
 
     def __reduce__(self) -> tuple:
         # A run in a worker process returns its log, divergence included, through pickle.
-        return type(self), (self.time, self.joint, self.quantity, self.value)
+        return type(self), (self.time, self.joint, self.quantity, self.value, self.detail)
 
 
 class ViewerError(FrameworkError):

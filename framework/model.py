@@ -20,6 +20,10 @@ import pinocchio as pin
 
 from .exceptions import ModelError
 
+#: The most degrees of freedom of a robot (no manipulator or humanoid has more than about 70). Pinocchio's data
+#: holds four nv × nv × nv tensors: 67 MB per model at 128 joints, 4 GiB at 500, and a run holds several.
+MAX_DOF = 128
+
 
 @dataclass(frozen=True)
 class ModelSource:
@@ -88,7 +92,13 @@ class RobotModel:
                 raise ModelError(f"{path}: locked joint(s) {unknown} not in the model; joints are "
                                  f"{list(model.names)[1:]}")
             ids = [model.getJointId(name) for name in locked_joints]
+            if sum(model.joints[i].nv for i in ids) >= model.nv:
+                raise ModelError(f"{path}: locking {list(locked_joints)} leaves no joint that moves")
             model = pin.buildReducedModel(model, ids, pin.neutral(model))
+        if model.nv > MAX_DOF:
+            raise ModelError(f"{path}: {model.nv} degrees of freedom; at most {MAX_DOF} are supported (each model "
+                             "holds Pinocchio's nv³ derivative tensors: 4 GiB at 500; lock joints with "
+                             "robot.locked_joints)")
         source = ModelSource(path, tuple(Path(p) for p in package_dirs), model.name, tuple(locked_joints))
         robot = cls(model, source)
         robot.check_mass_matrix(np.random.default_rng(0))

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .config import per_joint as per_joint_values
 from .exceptions import ConfigError
 
 BASES = ("diagonal", "tensor", "total-degree")
@@ -163,7 +164,7 @@ def network_from_config(section: Any, nv: int, peak_velocity: np.ndarray) -> Ort
     if section.reference_velocity_input:
         columns.append(np.asarray(peak_velocity, dtype=float))
     per_joint = len(columns)
-    rate = np.broadcast_to(np.asarray(section.learning_rate, dtype=float), (nv,))
+    rate = np.array(per_joint_values(section.learning_rate, nv, "onn.learning_rate"))
     half_ranges = np.column_stack(columns).ravel()  # interleaved by joint, as the controller builds x
     if section.structure == "single":
         basis = ChebyshevBasis(section.basis, per_joint * nv, section.order)

@@ -12,6 +12,9 @@ from .log import SimulationLog
 
 Series = Callable[[SimulationLog], np.ndarray]
 
+#: Panels of a per-joint figure, at most (a humanoid's 30 joints would make a figure 70 inches tall).
+MAX_PANELS = 12
+
 
 def _pyplot() -> ModuleType:
     import matplotlib
@@ -22,10 +25,17 @@ def _pyplot() -> ModuleType:
     return plt
 
 
+def prepare_figures() -> None:
+    """Import matplotlib now (about half a second), so that the figures of a run cut short are drawn at once."""
+    _pyplot()
+
+
 def per_joint_figure(logs: Mapping[str, SimulationLog], series: Series, unit: str, path: Path,
                      title: str, reference: SimulationLog | None = None,
                      reference_series: Series | None = None) -> None:
-    """One panel per joint with ``series(log)[:, j]`` of every labelled log.
+    """One panel per joint with ``series(log)[:, j]`` of every labelled log; for a robot of more than
+    ``MAX_PANELS`` joints, the ``MAX_PANELS`` joints where the series reach furthest from zero (the title says
+    so; every joint is in the time series and the metrics).
 
     Args:
         logs: Label → run.
@@ -39,10 +49,17 @@ def per_joint_figure(logs: Mapping[str, SimulationLog], series: Series, unit: st
     plt = _pyplot()
     first = next(iter(logs.values()))
     names = first.joint_names
-    fig, axes = plt.subplots(len(names), 1, figsize=(9, 2.3 * len(names) + 0.8), sharex=True,
+    shown = list(range(len(names)))
+    if len(names) > MAX_PANELS:
+        with np.errstate(invalid="ignore"):
+            reach = np.max([np.nan_to_num(np.nanmax(np.abs(series(log)), axis=0, initial=0.0))
+                            for log in logs.values()], axis=0)
+        shown = sorted(np.argsort(-reach, kind="stable")[:MAX_PANELS].tolist())
+        title += f" (the {MAX_PANELS} of {len(names)} joints where it is largest)"
+    fig, axes = plt.subplots(len(shown), 1, figsize=(9, 2.3 * len(shown) + 0.8), sharex=True,
                              squeeze=False)
     fig.suptitle(title)
-    for j, ax in enumerate(axes[:, 0]):
+    for j, ax in zip(shown, axes[:, 0], strict=True):
         if reference is not None:
             assert reference_series is not None  # given with reference
             ax.plot(reference.time, reference_series(reference)[:, j], "k-", lw=2.2, label="true")

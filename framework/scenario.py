@@ -26,7 +26,7 @@ import numpy as np
 
 from . import defaults
 from .blocks import Blocks
-from .config import Config, PerturbationSection, PlantSection, per_joint
+from .config import Config, PerturbationSection, PlantSection, check_for_robot, per_joint
 from .controllers import CONTROLLERS, Controller
 from .exceptions import ConfigError
 from .model import RobotModel
@@ -84,6 +84,7 @@ class Scenario:
         with the config's seed.
         """
         model = load_robot(config)
+        check_for_robot(config, model.nv)
         section = config.uncertainty
         if config.plant.model is not None:
             # A plant model of its own: the synthetic uncertainty describes the framework's plant, so only

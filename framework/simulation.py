@@ -34,12 +34,13 @@ import numpy as np
 from .blocks import Blocks
 from .config import PlantSection
 from .control_loop import ControlLoop
-from .exceptions import DIVERGENCE_BOUND, BatchError, SimulationDiverged
+from .exceptions import DIVERGENCE_BOUND, BatchError, ConfigError, SimulationDiverged
 from .kernels import tick as tick_kernels
 from .kernels.jit import entry_point
 from .layout import GF, SF, State
 from .limits import limit_report
 from .log import SimulationLog, check_finite
+from .memory import check_fits, run_bytes
 from .packing import check_batch, uses_kernel
 from .plants import RigidBodyPlant, plant_for
 from .plants.backend import PlantBackend
@@ -47,8 +48,8 @@ from .plants.rigid_body import substeps_per_tick
 from .sensor import NOISE_BLOCK, Sampler
 from .trajectories import Trajectory
 
-__all__ = ["BatchError", "Blocks", "Simulation", "SimulationLog", "run_scenario", "simulate", "simulate_scenarios",
-           "substeps_per_tick", "tick_count"]
+__all__ = ["BatchError", "Blocks", "Simulation", "SimulationLog", "check_run", "preflight", "run_scenario", "simulate",
+           "simulate_scenarios", "substeps_per_tick", "tick_count"]
 
 #: Called with the number of ticks done since the last call.
 Progress = Callable[[int], None]
@@ -59,6 +60,76 @@ Monitor = Callable[[float, np.ndarray, np.ndarray], None]
 def tick_count(duration: float, control_period: float) -> int:
     """Ticks of a run of ``duration`` [s], t = 0 included."""
     return int(math.floor(duration / control_period + 1e-9)) + 1
+
+
+def check_run(blocks: Sequence[Blocks], trajectory: Trajectory, *, duration: float, control_period: float,
+              plant_step: float, reference: bool = True) -> int:
+    """What a run checks before it allocates anything: the plant steps per period, the ticks against memory,
+    the sensor's delay against the ticks, and (``reference``) the reference on every tick, in pieces. Returns
+    the tick count; a ConfigError names the key at fault."""
+    substeps_per_tick(control_period, plant_step)
+    model = blocks[0].plant_model
+    ticks = _checked_ticks(duration, control_period, len(blocks), model.nq)
+    for block in blocks:
+        if block.sensor.delay >= ticks:
+            raise ConfigError(f"a delay of {block.sensor.delay} samples is not shorter than the run ({ticks} ticks)",
+                              key="sensor.delay")
+    if reference:
+        for start in range(0, ticks, REFERENCE_PIECE):
+            times = np.arange(start, min(ticks, start + REFERENCE_PIECE)) * control_period
+            with np.errstate(all="ignore"):  # what overflows is named below, by joint and time
+                sampled = trajectory.sample(times)
+            _check_reference(sampled, times, model.dof_names)
+    return ticks
+
+
+def preflight(scenario: Any, runs: Sequence[tuple[str, str]]) -> None:
+    """Everything the runs of ``scenario`` with these (controller, observer) pairs check before their first
+    tick, here, before any of them starts (in this process, not minutes later in a worker): each pair's
+    blocks, the run's length, the reference and the plant (a MuJoCo model loaded and its joints matched)."""
+    config = scenario.config
+    sim = config.simulation
+    try:
+        for i, (controller, observer) in enumerate(runs):
+            blocks = [scenario.build(controller, observer)]
+            check_batch(blocks)
+            check_run(blocks, scenario.trajectory, duration=sim.duration, control_period=sim.control_period,
+                      plant_step=sim.plant_step, reference=i == 0)
+            if i == 0:
+                plant_for(scenario.plant, blocks, control_period=sim.control_period, plant_step=sim.plant_step).close()
+    except ConfigError as error:
+        raise error.in_file(config.path) from None
+
+
+#: The reference is checked this many ticks at a time (a long run's reference is not held twice).
+REFERENCE_PIECE = 100_000
+
+
+def _checked_ticks(duration: float, control_period: float, scenarios: int, coordinates: int) -> int:
+    """The run's tick count, once it is known to be at least one period long and to fit in memory."""
+    ratio = duration / control_period
+    if not ratio >= 1.0 - 1e-9:
+        raise ConfigError(f"a run of {duration:g} s is shorter than one control period ({control_period:g} s)",
+                          key="simulation.duration")
+    check_fits(run_bytes(ratio + 1, scenarios, coordinates),
+               f"a run of {duration:g} s at {1 / control_period:g} Hz ({ratio + 1:.4g} ticks, {scenarios} "
+               f"scenario{'s' if scenarios > 1 else ''} of {coordinates} coordinates)",
+               "shorten simulation.duration (--duration), lower the rate, or run fewer scenarios at once")
+    return tick_count(duration, control_period)
+
+
+def _check_reference(reference: Any, times: np.ndarray, joints: tuple[str, ...]) -> None:
+    """A ConfigError naming the joint and the time where the reference is not finite or beyond any robot's
+    motion (|q_d|, |q̇_d|, |q̈_d| < the divergence bound): a trajectory key is at fault, not the controller."""
+    for name, values in (("position", reference.position), ("velocity", reference.velocity),
+                         ("acceleration", reference.acceleration)):
+        bad = ~(np.abs(values) < DIVERGENCE_BOUND)
+        if bad.any():
+            k, j = np.argwhere(bad)[0]
+            raise ConfigError(f"the reference's {name} is {values[k, j]:.4g} on joint '{joints[j]}' at "
+                              f"t = {times[k]:.6g} s (not finite, or beyond {DIVERGENCE_BOUND:g}): check the "
+                              "[trajectory] keys (its frequency, amplitude, ramp_time, segment_time or file)",
+                              key="trajectory")
 
 
 class Simulation:
@@ -80,14 +151,16 @@ class Simulation:
                  plant_step: float, plant: PlantSection | None = None, threads: int = 1):
         check_batch(blocks)
         section = plant or PlantSection()
-        substeps_per_tick(control_period, plant_step)
         self.blocks, self.size = list(blocks), len(blocks)
         first = blocks[0]
         model = self.model = first.plant_model
         self.control_period = float(control_period)
-        self.ticks = tick_count(duration, control_period)
+        self.ticks = check_run(blocks, trajectory, duration=duration, control_period=control_period,
+                               plant_step=plant_step, reference=False)
         self.times = np.arange(self.ticks) * control_period
-        reference = trajectory.sample(self.times)
+        with np.errstate(all="ignore"):  # what overflows is named below, by joint and time
+            reference = trajectory.sample(self.times)
+        _check_reference(reference, self.times, model.dof_names)
         self.reference_q = model.configurations(reference.position)
         self.reference_velocity = reference.velocity
         R = self.R = np.zeros((self.ticks, 3, model.nq))  # q_d, and q̇_d, q̈_d in the first nv columns
@@ -249,20 +322,24 @@ class Simulation:
             sampler.samples = k + 2
 
     def _report_divergence(self, k: int) -> bool:
-        """Stop each live scenario whose plant state left the bound at tick k, naming its joint; whether any
-        scenario lives on."""
+        """Stop each live scenario whose plant failed at tick k (its state left the bound, or the backend says
+        why), naming its joint; whether any scenario lives on."""
         model, plant, stopped = self.model, self.plant, self.loop.state.I[GF.STOPPED]
         positions, velocities = plant.positions(), plant.velocities()
         for n in range(self.size):
             if stopped[n]:
                 continue
             q, v = positions[n], velocities[n]
-            if np.all(np.abs(q) < DIVERGENCE_BOUND) and np.all(np.abs(v) < DIVERGENCE_BOUND):
+            failure = plant.failure(n)
+            if failure is not None:
+                self.diverged[n] = failure
+            elif np.all(np.abs(q) < DIVERGENCE_BOUND) and np.all(np.abs(v) < DIVERGENCE_BOUND):
                 continue
-            try:
-                check_finite(plant.time, q, v, model.dof_names, model.configuration_names)
-            except SimulationDiverged as error:
-                self.diverged[n] = error
+            else:
+                try:
+                    check_finite(plant.time, q, v, model.dof_names, model.configuration_names)
+                except SimulationDiverged as error:
+                    self.diverged[n] = error
             self.loop.stop(n)
             plant.stop(n)
             self.sampler.stop(n)
@@ -334,10 +411,13 @@ def simulate_scenarios(scenarios: Sequence[Any], controller: str, observer: str,
     logs = []
     for group in groups:
         config = group[0].config
-        logs += simulate([s.build(controller, observer) for s in group], group[0].trajectory,
-                         duration=config.simulation.duration, control_period=config.simulation.control_period,
-                         plant_step=config.simulation.plant_step, plant=group[0].plant, threads=threads,
-                         progress=progress, monitor=monitor, interruptible=interruptible)
+        try:
+            logs += simulate([s.build(controller, observer) for s in group], group[0].trajectory,
+                             duration=config.simulation.duration, control_period=config.simulation.control_period,
+                             plant_step=config.simulation.plant_step, plant=group[0].plant, threads=threads,
+                             progress=progress, monitor=monitor, interruptible=interruptible)
+        except ConfigError as error:
+            raise error.in_file(config.path) from None
     for log, scenario in zip(logs, scenarios, strict=True):
         log.meta.update(controller=controller, observer=observer, robot=scenario.config.name)
         notes = scenario.notes()

@@ -79,7 +79,8 @@ class Sinusoid(Trajectory):
         sin, cos = np.sin(arg), np.cos(arg)
         if self.ramp_time > 0:
             r, dr, ddr = smoothstep(t / self.ramp_time)
-            dr, ddr = dr / self.ramp_time, ddr / self.ramp_time**2
+            with np.errstate(all="ignore"):  # a ramp too short to be sampled is refused by name in check_run
+                dr, ddr = dr / self.ramp_time, ddr / self.ramp_time**2
         else:
             r, dr, ddr = np.ones_like(t), np.zeros_like(t), np.zeros_like(t)
         return Reference(
@@ -149,7 +150,7 @@ class SampledTrajectory(Trajectory):
         big_a = (a1 - a0) * h * h
         c = [p0, v0 * h, 0.5 * a0 * h * h, 10 * big_p - 4 * big_v + 0.5 * big_a,
              -15 * big_p + 7 * big_v - big_a, 6 * big_p - 3 * big_v + 0.5 * big_a]
-        position = sum(c[i] * s**i for i in range(6))
+        position = np.asarray(sum(c[i] * s**i for i in range(6)))
         velocity = sum(i * c[i] * s ** (i - 1) for i in range(1, 6)) / h
         acceleration = sum(i * (i - 1) * c[i] * s ** (i - 2) for i in range(2, 6)) / (h * h)
         outside = ((t < times[0]) | (t > times[-1]))[:, None]
@@ -173,8 +174,13 @@ def read_csv_trajectory(path: str | os.PathLike[str], joint_names: Sequence[str]
     path = Path(path)
     if not path.is_file():
         raise ConfigError("reference CSV not found", file=path)
-    with path.open(newline="") as stream:
-        rows = [row for row in csv.reader(stream) if row and not row[0].startswith("#")]
+    try:
+        with path.open(newline="", encoding="utf-8") as stream:
+            rows = [row for row in csv.reader(stream) if row and not row[0].startswith("#")]
+    except UnicodeDecodeError:
+        raise ConfigError("not UTF-8 text", file=path) from None
+    except (OSError, csv.Error) as err:
+        raise ConfigError(f"cannot be read ({err})", file=path) from None
     if not rows:
         raise ConfigError("empty reference CSV", file=path)
     header = [name.strip() for name in rows[0]]

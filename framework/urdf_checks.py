@@ -1,12 +1,26 @@
-"""Checks of a URDF as a document (yourdfpy), so errors can name the joint or link.
+"""Checks of a URDF as a document (its XML, then yourdfpy), so errors can name the joint or link.
 
 Pinocchio would build models the framework cannot control correctly (a
-floating base, mimic joints) or fail with messages that do not say which
-element is at fault; these checks run first and raise :class:`ModelError`.
+floating base, mimic joints), fail with messages that do not say which
+element is at fault, read a NaN as a number, or crash the interpreter (joints
+that form a cycle, a chain of thousands of joints); these checks run first
+and raise :class:`ModelError`:
+
+* the tree: every link and joint named once, every joint's parent and child
+  a link of the file, every link the child of one joint at most, one root,
+  every link reached from it (no cycle), at most ``MAX_JOINTS`` joints;
+* the numbers: every number of a link or joint (origins, axes, masses,
+  inertias, limits, dynamics, mimic factors, geometry sizes) finite and at
+  most ``MAX_MAGNITUDE`` in magnitude; an ``<inertial>`` has its ``<mass>``
+  and all six ``<inertia>`` moments; masses, effort and velocity limits,
+  damping and friction are ≥ 0; a moving joint's axis is a direction (not 0 0 0);
+* then, through yourdfpy: the joint types, limits, the mimic joints, and each
+  inertia's positive semi-definiteness and triangle inequality.
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +29,26 @@ import numpy as np
 from .exceptions import ModelError
 
 SUPPORTED_JOINTS = ("revolute", "continuous", "prismatic", "fixed")
+MOVING = ("revolute", "continuous", "prismatic")
+
+#: The most joints (moving and fixed) a robot description may have: the largest humanoids with hands have
+#: about a hundred; a chain of thousands overflows the stack of Pinocchio's URDF parser (a crash, no message).
+MAX_JOINTS = 512
+
+#: No number of a description is larger than this in magnitude (SI units; as for a config, framework/config.py).
+MAX_MAGNITUDE = 1e12
+
+#: Attributes that hold numbers, by element (space-separated vectors included).
+NUMBERS = {"origin": ("xyz", "rpy"), "axis": ("xyz",), "mass": ("value",),
+           "inertia": ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"),
+           "limit": ("lower", "upper", "effort", "velocity"), "dynamics": ("damping", "friction"),
+           "mimic": ("multiplier", "offset"), "safety_controller": ("soft_lower_limit", "soft_upper_limit",
+                                                                    "k_position", "k_velocity"),
+           "calibration": ("rising", "falling"), "box": ("size",), "cylinder": ("radius", "length"),
+           "sphere": ("radius",), "mesh": ("scale",)}
+#: Attributes that must also be ≥ 0.
+NON_NEGATIVE = {("mass", "value"), ("limit", "effort"), ("limit", "velocity"), ("dynamics", "damping"),
+                ("dynamics", "friction")}
 
 
 def check_urdf(path: Path, locked_joints: tuple[str, ...] = ()) -> None:
@@ -33,6 +67,8 @@ def check_urdf(path: Path, locked_joints: tuple[str, ...] = ()) -> None:
         raise ModelError(f"{path}: not valid XML ({err})") from None
     if root.tag != "robot":
         raise ModelError(f"{path}: valid XML but not a URDF: the root element is <{root.tag}>, expected <robot>")
+    _check_tree(path, root)
+    _check_numbers(path, root)
     try:
         urdf = yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False,
                                   build_collision_scene_graph=False)
@@ -72,12 +108,97 @@ def check_urdf(path: Path, locked_joints: tuple[str, ...] = ()) -> None:
         _check_inertial(path, link)
 
 
+def _check_tree(path: Path, root: Any) -> None:  # root: the <robot> element
+    """Names, parents and children, one root, no cycle, not too many joints (module docstring)."""
+    links, joints = root.findall("link"), root.findall("joint")
+    if len(joints) > MAX_JOINTS:
+        raise ModelError(f"{path}: {len(joints)} joints; at most {MAX_JOINTS} are supported (the largest robots "
+                         "have about a hundred)")
+    names: set[str] = set()
+    for i, link in enumerate(links):
+        name = link.get("name")
+        if not name:
+            raise ModelError(f"{path}: <link> number {i + 1} has no name")
+        if name in names:
+            raise ModelError(f"{path}: two links are named '{name}'")
+        names.add(name)
+    parent_of: dict[str, str] = {}
+    children: dict[str, list[str]] = {}
+    joint_names: set[str] = set()
+    for i, joint in enumerate(joints):
+        name = joint.get("name")
+        if not name:
+            raise ModelError(f"{path}: <joint> number {i + 1} has no name")
+        if name in joint_names:
+            raise ModelError(f"{path}: two joints are named '{name}'")
+        joint_names.add(name)
+        if not joint.get("type"):
+            raise ModelError(f"{path}: joint '{name}' has no type")
+        ends = {}
+        for end in ("parent", "child"):
+            element = joint.find(end)
+            link = element.get("link") if element is not None else None
+            if not link:
+                raise ModelError(f"{path}: joint '{name}' has no <{end} link=...>")
+            if link not in names:
+                raise ModelError(f"{path}: joint '{name}' names {end} link '{link}', which is not a link of the file")
+            ends[end] = link
+        if ends["child"] in parent_of:
+            raise ModelError(f"{path}: link '{ends['child']}' is the child of joints '{parent_of[ends['child']]}' and "
+                             f"'{name}': a URDF is a tree (each link has one parent joint)")
+        parent_of[ends["child"]] = name
+        children.setdefault(ends["parent"], []).append(ends["child"])
+    roots = [link.get("name") for link in links if link.get("name") not in parent_of]
+    if len(roots) != 1:
+        cycle = " (its other links form a cycle)" if not roots else ""
+        raise ModelError(f"{path}: expected one root link, found {len(roots)}: {roots}{cycle}")
+    reached, frontier = {roots[0]}, [roots[0]]
+    while frontier:
+        frontier = [child for link in frontier for child in children.get(link, ()) if child not in reached]
+        reached.update(frontier)
+    if len(reached) != len(names):
+        cut_off = sorted(names - reached)
+        raise ModelError(f"{path}: links {cut_off[:10]} are not reached from the root link '{roots[0]}': their "
+                         "joints form a cycle (a URDF is a tree)")
+
+
+def _check_numbers(path: Path, root: Any) -> None:
+    """Every number of every link and joint (module docstring)."""
+    for owner in (*root.findall("link"), *root.findall("joint")):
+        what = f"{owner.tag} '{owner.get('name')}'"
+        for element in owner.iter():
+            for attribute in NUMBERS.get(element.tag, ()):
+                text = element.get(attribute)
+                if text is None:
+                    continue
+                where = f"{path}: {what}: <{element.tag} {attribute}=\"{text}\">"
+                try:
+                    values = [float(x) for x in text.split()]
+                except ValueError:
+                    raise ModelError(f"{where}: not a number") from None
+                if not values:
+                    raise ModelError(f"{where}: empty")
+                if not all(math.isfinite(x) and abs(x) <= MAX_MAGNITUDE for x in values):
+                    raise ModelError(f"{where}: not a finite number of at most {MAX_MAGNITUDE:g} in magnitude")
+                if (element.tag, attribute) in NON_NEGATIVE and values[0] < 0:
+                    raise ModelError(f"{where}: must be ≥ 0")
+                if element.tag == "axis" and not any(values) and owner.get("type") in MOVING:
+                    raise ModelError(f"{where}: not a direction (give the axis of motion, e.g. 0 0 1)")
+        if owner.tag == "link":
+            inertial = owner.find("inertial")
+            if inertial is not None:
+                mass, inertia = inertial.find("mass"), inertial.find("inertia")
+                if mass is None or mass.get("value") is None:
+                    raise ModelError(f"{path}: {what}: its <inertial> has no <mass value=...>")
+                missing = [a for a in NUMBERS["inertia"] if inertia is None or inertia.get(a) is None]
+                if missing:
+                    raise ModelError(f"{path}: {what}: its <inertial> has no <inertia> {' '.join(missing)}")
+
+
 def _check_inertial(path: Path, link: Any) -> None:  # link: a yourdfpy Link
     inertial = link.inertial
     if inertial is None:
         return
-    if inertial.mass < 0:
-        raise ModelError(f"{path}: link '{link.name}' has negative mass {inertial.mass}")
     inertia = np.asarray(inertial.inertia, dtype=float)
     eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
     scale = float(np.max(np.abs(eig))) + 1e-12

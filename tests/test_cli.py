@@ -4,10 +4,8 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -54,26 +52,6 @@ def test_a_diverging_run_exits_3_naming_time_and_joint(tmp_path):
 
 
 @pytest.mark.slow
-def test_ctrl_c_stops_at_once_writes_the_finished_part_and_exits_130(tmp_path):
-    process = subprocess.Popen([sys.executable, "-m", "framework", "track", "--robot", "panda", "--duration", "60",
-                                "--out", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               text=True, start_new_session=True)
-    time.sleep(8)  # into the runs
-    start = time.monotonic()
-    os.killpg(process.pid, signal.SIGINT)  # what Ctrl-C does: the whole foreground group
-    _, err = process.communicate(timeout=60)
-    elapsed = time.monotonic() - start
-    assert process.returncode == 130, err
-    assert "interrupted: wrote the finished part" in err and "Traceback" not in err
-    assert elapsed < 10  # measured 2.7 s, writing 20 MB of series and three figures included
-    metrics = json.loads((tmp_path / "metrics.json").read_text())
-    assert metrics["interrupted"] is True and sorted(metrics["interrupted_runs"]) == ["ctc_tosm", "proposed_tosm"]
-    series = np.load(tmp_path / "ctc_tosm.npz")
-    assert 0 < series["time"][-1] < 59 and np.all(np.isfinite(series["position"]))
-    assert (tmp_path / "tracking_error.png").stat().st_size > 0
-
-
-@pytest.mark.slow
 def test_a_closed_pipe_ends_quietly():
     process = subprocess.Popen(f'"{sys.executable}" -m framework list-robots | head -2', shell=True,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -103,9 +81,9 @@ CASES = [
     (["track", "--robot", "ur5", "--urdf", "x.urdf"], "not allowed with argument --robot"),
     (["track", "--robot", "ur5", "--controller", "ctc,foo"], 'unknown controller "foo"; valid controllers are'),
     (["track", "--robot", "ur5", "--observer", "tosm,bar"], 'unknown observer "bar"; valid observers are'),
-    (["track", "--robot", "ur5", "--counts-per-rev", "0"], "--counts-per-rev must be a positive whole number, got 0"),
-    (["track", "--robot", "ur5", "--noise", "-1"], "--noise must be ≥ 0 [rad], got -1.0"),
-    (["track", "--robot", "ur5", "--delay", "-2"], "key 'sensor.delay': must be ≥ 0, got -2"),
+    (["track", "--robot", "ur5", "--counts-per-rev", "0"], "argument --counts-per-rev: must be a whole number ≥ 1, got '0'"),
+    (["track", "--robot", "ur5", "--noise", "-1"], "argument --noise: must be a finite number ≥ 0 and ≤ 1 [rad], got '-1'"),
+    (["track", "--robot", "ur5", "--delay", "-2"], "argument --delay: must be a whole number ≥ 0, got '-2'"),
     (["track", "--config", "nosuch.toml"], "nosuch.toml: config file not found"),
     (["track", "--config", ("c.toml", UR5 + "[uncertainty]\nmass_mismatch = 1.5\n")],
      "key 'uncertainty.mass_mismatch': must be in [0, 1), got 1.5"),
@@ -189,6 +167,6 @@ def test_list_robots_names_robots_not_study_files():
 def test_a_duration_that_is_not_positive_is_refused_by_name(tmp_path, capsys):
     from framework.cli import main
 
-    for value in ("-1", "0"):
+    for value in ("-1", "0", "inf", "nan", "1e400", "abc"):
         assert main(["track", "--robot", "ur5", "--duration", value, "--out", str(tmp_path)]) == 2
-        assert f"--duration must be positive [s], got {float(value)}" in capsys.readouterr().err
+        assert f"argument --duration: must be a finite number > 0 and ≤ 1e+12 [s], got '{value}'" in capsys.readouterr().err

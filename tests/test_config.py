@@ -52,9 +52,8 @@ def test_per_joint_list_of_wrong_length_names_key(tmp_path):
     text = PAPER_CONFIG.read_text().replace("kp = 20.0", "kp = [20.0, 20.0, 20.0]")
     absolute = f'urdf = "{PAPER_CONFIG.parent.parent}/urdf/paper_2dof.urdf"'
     path = _write(tmp_path, text.replace('urdf = "../urdf/paper_2dof.urdf"', absolute))
-    scenario = Scenario.from_config(load_config(path))
     with pytest.raises(ConfigError, match="controller.kp.*expected 2 entries"):
-        scenario.controller("ctc")
+        Scenario.from_config(load_config(path))  # as soon as the robot is known, used or not
 
 
 @pytest.mark.parametrize("period,step", [(1e-3, 3e-4), (1e-4, 1e-3), (1.5e-4, 1e-4)])

@@ -186,3 +186,25 @@ def test_check_defaults_on_the_mujoco_plant_gives_tracks_numbers(tmp_path):
     config = with_plant(with_overrides(config_for(robot="ur5"), 0.05), "mujoco")
     assert rows[0]["ctc_rms"] == _track_rms(config, "ctc")
     assert rows[0]["proposed_rms"] == _track_rms(config, "proposed")
+
+
+def test_an_unstable_mujoco_run_exits_3_naming_the_joint_and_leaves_no_file_behind(tmp_path):
+    """kp = 1e11 without torque limits: MuJoCo meets a huge acceleration in its first steps and would reset the
+    state and go on (finite, wrong numbers), writing MUJOCO_LOG.TXT into the working directory. The run ends as
+    a divergence instead, naming the joint and the time; nothing is written outside --out."""
+    config = tmp_path / "unstable.toml"
+    config.write_text('name = "ur5_unstable"\n[robot]\nexample_robot_data = "ur5"\n[controller]\nkp = 1e11\n'
+                      '[plant]\nengine = "mujoco"\n[simulation]\nduration = 0.05\n')
+    work = tmp_path / "work"
+    work.mkdir()
+    result = subprocess.run([sys.executable, "-m", "framework", "track", "--config", str(config), "--out", "out",
+                             "--controller", "ctc", "--no-torque-limits", "--workers", "1"], cwd=work,
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 3, result.stderr
+    assert "simulation diverged at t = " in result.stderr and "mjWARN_BADQACC" in result.stderr
+    assert "on joint 'shoulder_lift_joint'" in result.stderr and "Traceback" not in result.stderr
+    assert sorted(p.name for p in work.iterdir()) == ["out"]
+    metrics = (work / "out" / "metrics.json").read_text()
+    assert "NaN" not in metrics and "Infinity" not in metrics
+    assert "ctc_tosm" in __import__("json").loads(metrics)["diverged"]
+    assert "DIVERGED" in result.stdout and "nan" not in result.stdout

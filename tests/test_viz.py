@@ -419,7 +419,7 @@ def test_view_command_shows_a_model(server, capsys, monkeypatch):
 
 @pytest.mark.parametrize("args,message", [
     (["--realtime-factor", "2"], "--realtime-factor paces the live view; add --viz"),
-    (["--viz", "--realtime-factor", "-1"], "the realtime factor must be 0 (as fast as possible) or positive"),
+    (["--viz", "--realtime-factor", "-1"], "argument --realtime-factor: must be a finite number ≥ 0, got '-1'"),
     (["--html", "."], "is a folder; give a file name"),
 ])
 def test_bad_viewer_options_fail_before_simulating(args, message, tmp_path, capsys):

@@ -14,6 +14,8 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from ..exceptions import SimulationDiverged
+
 
 class PlantBackend(ABC):
     """N robots of one joint layout that a closed loop drives, one control period at a time.
@@ -40,7 +42,8 @@ class PlantBackend(ABC):
     @abstractmethod
     def step(self, torques: np.ndarray) -> int:
         """Apply ``torques`` (N, nv) [N·m or N] for one control period; the number of live scenarios whose
-        state left the divergence bound (or turned NaN) during it (0 if none)."""
+        state left the divergence bound (or turned NaN) during it, or that failed otherwise (:meth:`failure`),
+        0 if none."""
 
     @abstractmethod
     def positions(self) -> np.ndarray:
@@ -49,6 +52,11 @@ class PlantBackend(ABC):
     @abstractmethod
     def velocities(self) -> np.ndarray:
         """The true velocities now (N, nv) [rad/s or m/s] (a view the next step may change)."""
+
+    def failure(self, n: int) -> SimulationDiverged | None:
+        """Why scenario n failed in the last step, where the backend knows more than its state shows (MuJoCo
+        resets a state it could not integrate: the state is then finite, the run is not); None otherwise."""
+        return None
 
     @abstractmethod
     def stop(self, n: int) -> None:

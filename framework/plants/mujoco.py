@@ -35,18 +35,32 @@ from typing import Any
 import numpy as np
 
 from ..config import PlantSection
-from ..exceptions import DIVERGENCE_BOUND, InputError
+from ..exceptions import DIVERGENCE_BOUND, InputError, SimulationDiverged
 from ..kernels.uncertainty import disturbance
 from ..layout import GF, SF, State
 from ..model import RobotModel
 from ..uncertainty import Uncertainty
 from .backend import PlantBackend
+from .rigid_body import MAX_SUBSTEPS
 
 #: The least principal moment of inertia of a moving body given to MuJoCo [kg·m²] (module docstring).
 INERTIA_FLOOR = 1e-10
 
 #: MuJoCo integrators by the names a config uses.
 INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
+
+#: MuJoCo's warnings that mean it could not integrate the state (it then resets the state to the model's
+#: initial one and goes on): each ends the run as a divergence. The others become notes.
+UNSTABLE = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS")
+
+#: MuJoCo's warning messages since the last step (its own handler would write them to a MUJOCO_LOG.TXT in
+#: the working directory and to the terminal; the framework reports them instead).
+_messages: list[str] = []
+
+
+def _collect_warning(message: str) -> None:
+    if len(_messages) < 100:
+        _messages.append(str(message).strip())
 
 
 def _mujoco() -> Any:
@@ -55,6 +69,8 @@ def _mujoco() -> Any:
     except ImportError:
         raise InputError("the MuJoCo plant needs the mujoco package: pip install 'onn-tosm-framework[mujoco]' "
                          "(or pip install mujoco)") from None
+    if mujoco.get_mju_user_warning() is None:  # MuJoCo's warnings reach the framework, not a file
+        mujoco.set_mju_user_warning(_collect_warning)
     return mujoco
 
 
@@ -117,6 +133,9 @@ class MujocoPlant(PlantBackend):
         if self.substeps < 1 or abs(ratio - self.substeps) > 1e-9 * ratio:
             raise InputError(f"{source}: its time step {self.mj_model.opt.timestep} s does not divide the control "
                              f"period {self.control_period} s (set [plant] timestep)")
+        if self.substeps > MAX_SUBSTEPS:
+            raise InputError(f"{source}: its time step {self.mj_model.opt.timestep:g} s makes {self.substeps} MuJoCo "
+                             f"steps per control period (at most {MAX_SUBSTEPS}; set [plant] timestep)")
         if self.mj_model.nu:
             self.notes.append(f"{source}: its {self.mj_model.nu} actuators are not used; the controller's torques "
                               "act as generalized forces on the joints")
@@ -131,6 +150,8 @@ class MujocoPlant(PlantBackend):
         self._positions = np.zeros((self.size, model.nq))
         self._velocities = np.zeros((self.size, model.nv))
         self._live = np.ones(self.size, dtype=bool)
+        self._unstable = [int(getattr(mujoco.mjtWarning, name)) for name in UNSTABLE]
+        self._failures: list[SimulationDiverged | None] = [None] * self.size
 
     # -- construction ------------------------------------------------------------------
 
@@ -228,6 +249,8 @@ class MujocoPlant(PlantBackend):
     def reset(self, positions: np.ndarray, velocities: np.ndarray) -> None:
         mujoco, neutral = self.mujoco, self.model.neutral()
         self._live[:] = True
+        self._failures = [None] * self.size
+        _messages.clear()
         for n, (m, data) in enumerate(zip(self.mj_models, self.datas, strict=True)):
             mujoco.mj_resetData(m, data)
             data.qpos[self._qpos] = self.model.difference(neutral, np.asarray(positions[n], dtype=float))
@@ -236,21 +259,63 @@ class MujocoPlant(PlantBackend):
         self._read_state()
 
     def step(self, torques: np.ndarray) -> int:
-        mujoco = self.mujoco
+        mujoco, unstable = self.mujoco, self._unstable
+        failed = 0
         for n, (m, data) in enumerate(zip(self.mj_models, self.datas, strict=True)):
             if not self._live[n]:
                 continue
-            applied = data.qfrc_applied
+            applied, warnings = data.qfrc_applied, data.warning
             for _ in range(self.substeps):
                 if self._terms is None:
                     applied[self._dof] = torques[n]
                 else:  # τ − d(t, q, q̇), d held over the MuJoCo step
                     applied[self._dof] = self._minus_terms(n, data, torques[n])
+                before = data.time
                 mujoco.mj_step(m, data)
+                if any(warnings[w].number for w in unstable):
+                    self._failures[n] = self._failure(m, data, before)
+                    failed += 1
+                    break
+        if _messages:
+            self._note_warnings()
         self._read_state()
         bounded = np.all(np.abs(self._positions) < DIVERGENCE_BOUND, axis=1) & np.all(
             np.abs(self._velocities) < DIVERGENCE_BOUND, axis=1)
-        return int(np.count_nonzero(self._live & ~bounded))
+        return failed + int(np.count_nonzero(self._live & ~bounded & np.array([f is None for f in self._failures])))
+
+    def _failure(self, m: Any, data: Any, time: float) -> SimulationDiverged:
+        """What MuJoCo's instability warning says: the joint of the DOF (or coordinate) it names, and the time
+        of the step it could not integrate."""
+        mujoco = self.mujoco
+        kind = next(w for w in self._unstable if data.warning[w].number)
+        index = int(data.warning[kind].lastinfo)
+        quantity = {"mjWARN_BADQACC": "acceleration", "mjWARN_BADQVEL": "velocity",
+                    "mjWARN_BADQPOS": "position"}[mujoco.mjtWarning(kind).name]
+        if quantity == "position":
+            joint = int(np.searchsorted(m.jnt_qposadr, index, side="right") - 1)
+        else:
+            joint = int(m.dof_jntid[index]) if 0 <= index < m.nv else -1
+        plant_name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, joint) if joint >= 0 else None
+        dofs = list(self._dof)
+        name = (self.joint_names[dofs.index(index)] if quantity != "position" and index in dofs
+                else plant_name or f"<MuJoCo DOF {index}>")
+        said = next((message for message in _messages if "unstable" in message.lower()), None)
+        _messages.clear()
+        return SimulationDiverged(time, name, quantity, float("nan"), detail=(
+            f"MuJoCo could not integrate the {quantity} ({mujoco.mjtWarning(kind).name}"
+            + (f': "{said}"' if said else "") + "; it reset the state, the run stops here)"))
+
+    def _note_warnings(self) -> None:
+        """MuJoCo's other warnings (a full contact or constraint buffer, a bad inertia) become notes."""
+        for message in _messages:
+            if "unstable" not in message.lower():
+                note = f"{self.source}: MuJoCo warned: {message}"
+                if note not in self.notes:
+                    self.notes.append(note)
+        _messages.clear()
+
+    def failure(self, n: int) -> SimulationDiverged | None:
+        return self._failures[n]
 
     def _read_state(self) -> None:
         for n, data in enumerate(self.datas):

@@ -36,6 +36,9 @@ from ..model import RobotModel
 from ..uncertainty import Uncertainty
 from .backend import PlantBackend
 
+#: Plant steps per control period, at most (10 µs steps at 1 kHz; more is a typo, and a run that never ticks).
+MAX_SUBSTEPS = 10_000
+
 
 def substeps_per_tick(control_period: float, plant_step: float) -> int:
     """How many plant steps make one control period; an error unless a whole number."""
@@ -47,6 +50,10 @@ def substeps_per_tick(control_period: float, plant_step: float) -> int:
     if count < 1 or abs(ratio - count) > 1e-9 * ratio:
         raise ConfigError(f"control_period = {control_period} s is not a whole multiple of "
                           f"plant_step = {plant_step} s (ratio {ratio:.9g})", key="simulation.control_period")
+    if count > MAX_SUBSTEPS:
+        raise ConfigError(f"plant_step = {plant_step:g} s makes {count:.4g} plant steps per control period "
+                          f"(at most {MAX_SUBSTEPS}): a longer plant_step or a shorter control_period",
+                          key="simulation.plant_step")
     return count
 
 

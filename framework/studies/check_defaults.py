@@ -16,7 +16,6 @@ median joint's beside the finite-difference observer's (run as well).
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..config import Config
+from ..json_files import write_json
 from ..metrics import tracking_metrics, velocity_metrics
 from .runner import Job, run_jobs
 from .track import config_for, with_overrides, with_plant
@@ -77,6 +77,5 @@ def check_defaults(robots: Sequence[str], out: Path, duration: float = 5.0, work
             rows[-1]["fd_median_velocity_rms"] = {c: float(np.median(v)) for c, v in fd.items()}
     out.mkdir(parents=True, exist_ok=True)
     name = "check_defaults.json" if mismatch == "none" else f"check_defaults_{mismatch}.json"
-    (out / name).write_text(json.dumps({"mismatch": mismatch, "rows": rows} if mismatch != "none" else rows,
-                                       indent=2) + "\n")
+    write_json(out / name, {"mismatch": mismatch, "rows": rows} if mismatch != "none" else rows)
     return rows

@@ -22,7 +22,6 @@ Choices, stated once here:
 from __future__ import annotations
 
 import dataclasses
-import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -30,6 +29,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..config import Config
+from ..json_files import write_json
 from ..metrics import tracking_metrics, velocity_metrics
 from .runner import Job, run_jobs
 
@@ -96,7 +96,7 @@ def compare(configs: Sequence[Config], out: Path, duration: float | None = None,
             "diverged": str(log.diverged) if log.diverged else None,
         })
     out.mkdir(parents=True, exist_ok=True)
-    (out / "compare.json").write_text(json.dumps(rows, indent=2) + "\n")
+    write_json(out / "compare.json", rows)
     for config in configs:
         _figure([r for r in rows if r["robot"] == config.name], out / f"compare_{config.name}.png")
     return rows

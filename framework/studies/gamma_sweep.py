@@ -7,12 +7,12 @@ each Γ, plus CTC once as the baseline, and writes ``gamma_sweep.json``.
 from __future__ import annotations
 
 import dataclasses
-import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from ..config import load_config
+from ..json_files import write_json
 from ..metrics import tracking_metrics
 from .reproduce import PAPER_CONFIG
 from .runner import Job, run_jobs
@@ -37,5 +37,5 @@ def gamma_sweep(out: Path, gammas: Sequence[float], config_path: Path = PAPER_CO
         rows.append({"gamma": float(gamma), "controller": "proposed", "rms": rms,
                      "ratio_to_ctc": [p / c for p, c in zip(rms, ctc)], "diverged": log.diverged is not None})
     out.mkdir(parents=True, exist_ok=True)
-    (out / "gamma_sweep.json").write_text(json.dumps(rows, indent=2) + "\n")
+    write_json(out / "gamma_sweep.json", rows)
     return rows

@@ -25,7 +25,6 @@ from __future__ import annotations
 import csv
 import dataclasses
 import hashlib
-import json
 import math
 import os
 from collections.abc import Callable, Iterator, Sequence
@@ -35,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import InputError
+from ..json_files import read_json, write_json
 from ..metrics import finite_difference_metrics, tracking_metrics, velocity_metrics
 from ..scenario import Scenario
 from ..simulation import simulate_scenarios
@@ -215,6 +215,8 @@ class _Sweep:
         self.joints = list(Scenario.from_config(study.config(0)).nominal_model.dof_names)
         self.header = _header(study, self.joints)
         self.done = _read_rows(self.csv_path, self.header, study, self.joints)
+        if self.csv_path.is_file():  # only the whole rows stay: a row cut short by a kill is run again
+            _write_sorted(self.csv_path, self.header, self.done, study, self.joints)
         self.keys = {(r["scenario"], r["controller"], r["observer"]) for r in self.done}
         self.tasks = [t for t in tasks_of(study) if not all((i, t[1], t[2]) in self.keys for i in t[0])]
         self.total = study.size * len(study.controllers) * len(study.observers)
@@ -229,7 +231,7 @@ class _Sweep:
         if resume:
             if not meta_path.is_file():
                 raise InputError(f"{out}: nothing to resume (no sweep.json)")
-            meta = json.loads(meta_path.read_text())
+            meta = _read_meta(meta_path)
             study = load_study(meta["study_file"])
             if _fingerprint(study) != meta["fingerprint"]:
                 raise InputError(f"{meta['study_file']} changed since the sweep in {out} started; start a new sweep")
@@ -241,7 +243,7 @@ class _Sweep:
             csv_path.unlink(missing_ok=True)
             meta = {"study_file": str(Path(study_path).resolve()), "fingerprint": _fingerprint(study),
                     "complete": False}
-            meta_path.write_text(json.dumps(meta, indent=2) + "\n")
+            write_json(meta_path, meta)
         return cls(study, out, meta)
 
     def write(self, rows: list[dict[str, Any]]) -> int:
@@ -268,7 +270,7 @@ class _Sweep:
                     grid={k: list(v) for k, v in study.grid.items()},
                     draw={k: list(v) for k, v in study.draw.items()}, n=study.n, seed=study.seed,
                     summary=summary(rows, study, self.joints))
-        self.meta_path.write_text(json.dumps(meta, indent=2) + "\n")
+        write_json(self.meta_path, meta)
         _figure(rows, study, self.joints, self.out / "sweep.png")
         self.rows = rows
         return meta
@@ -279,10 +281,24 @@ def read_rows(out: Path) -> tuple[list[str], list[dict[str, Any]]]:
     meta_path = Path(out) / "sweep.json"
     if not meta_path.is_file():
         raise InputError(f"{out}: not a study's directory (no sweep.json)")
-    meta = json.loads(meta_path.read_text())
+    meta = _read_meta(meta_path)
     study = load_study(meta["study_file"])
     joints = meta.get("joints") or list(Scenario.from_config(study.config(0)).nominal_model.dof_names)
     return joints, _read_rows(Path(out) / "sweep.csv", _header(study, joints), study, joints)
+
+
+def _read_meta(path: Path) -> dict[str, Any]:
+    """A study's sweep.json, refused by name where it is damaged (empty, not JSON, keys missing)."""
+    meta = read_json(path, "study's sweep.json")
+    if not isinstance(meta, dict):
+        raise InputError(f"{path}: the study's sweep.json is damaged (not a JSON object); start again with a new "
+                         "--out")
+    for key in ("study_file", "fingerprint"):
+        if not isinstance(meta.get(key), str):
+            raise InputError(f"{path}: the study's sweep.json is damaged (no '{key}'); start again with a new --out")
+    if not Path(meta["study_file"]).is_file():
+        raise InputError(f"{path}: its study file {meta['study_file']} is gone; start again with a new --out")
+    return meta
 
 
 def _fingerprint(study: Study) -> str:
@@ -310,33 +326,45 @@ def _flat(row: dict[str, Any], study: Study, joints: list[str]) -> list[Any]:
 
 
 def _read_rows(path: Path, header: list[str], study: Study, joints: list[str]) -> list[dict[str, Any]]:
-    """The complete rows of an existing sweep.csv (a last line cut short by a kill is left out)."""
+    """The whole rows of an existing sweep.csv: a row cut short by a kill (even inside a number), or damaged
+    otherwise, is left out, and its task runs again."""
     if not path.is_file():
         return []
-    text = path.read_text()
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a study's sweep.csv (not UTF-8 text); start again with a new --out") from None
     lines = text.splitlines(keepends=True)
     if lines and not lines[-1].endswith("\n"):
         lines = lines[:-1]
     reader = csv.reader(lines)
     if next(reader, None) != header:
-        raise InputError(f"{path}: its header is not this study's; start a new sweep")
+        raise InputError(f"{path}: its header is not this study's; start again with a new --out")
     rows = []
     for values in reader:
         if len(values) != len(header):
             continue
-        record = dict(zip(header, values, strict=True))
-        row: dict[str, Any] = {"scenario": int(record["scenario"]), "controller": record["controller"],
-                               "observer": record["observer"], "limits": record["limits"],
-                               "diverged": record["diverged"]}
-        for column, key, j in _parameter_columns(study, joints):
-            if j is None:
-                row[key] = float(record[column])
-            else:
-                row[key] = (*row.get(key, ()), float(record[column]))
-        for quantity in QUANTITIES:
-            row[quantity] = [float(record[f"{quantity}_{joint}"]) for joint in joints]
-        rows.append(row)
+        try:
+            row = _row(dict(zip(header, values, strict=True)), study, joints)
+        except ValueError:
+            continue
+        if 0 <= row["scenario"] < study.size and row["controller"] in study.controllers \
+                and row["observer"] in study.observers:
+            rows.append(row)
     return rows
+
+
+def _row(record: dict[str, str], study: Study, joints: list[str]) -> dict[str, Any]:
+    row: dict[str, Any] = {"scenario": int(record["scenario"]), "controller": record["controller"],
+                           "observer": record["observer"], "limits": record["limits"], "diverged": record["diverged"]}
+    for column, key, j in _parameter_columns(study, joints):
+        if j is None:
+            row[key] = float(record[column])
+        else:
+            row[key] = (*row.get(key, ()), float(record[column]))
+    for quantity in QUANTITIES:
+        row[quantity] = [float(record[f"{quantity}_{joint}"]) for joint in joints]
+    return row
 
 
 def _write_sorted(path: Path, header: list[str], rows: list[dict[str, Any]], study: Study, joints: list[str]) -> None:
@@ -395,7 +423,7 @@ def _figure(rows: list[dict[str, Any]], study: Study, joints: list[str], path: P
               for point in study.grid_points]
     for j, ax in enumerate(axes[0]):
         data = []
-        for g in range(len(study.grid_points)):
+        for g in range(study.grid_size):
             values = [by[(i, last)][j] / by[(i, first)][j] for i in range(g * study.n, (g + 1) * study.n)
                       if (i, last) in by and (i, first) in by]
             data.append([v for v in values if math.isfinite(v)])

@@ -37,7 +37,6 @@ the worst draws as robot configs that ``track --config`` replays.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -47,8 +46,10 @@ import numpy as np
 
 from ..config import Config, PerturbationSection, to_toml
 from ..exceptions import InputError
+from ..json_files import read_json, write_json
+from ..memory import check_fits
 from .parameter_sweep import read_rows, run_studies
-from .study import Study, write_study
+from .study import Study, check_size, row_bytes, write_study
 from .track import config_for, with_overrides, with_plant
 
 #: The sensing modes: rate [Hz] and encoder (None: ideal).
@@ -91,8 +92,10 @@ def base_config(robot: str, mode: str, settings: Settings) -> Config:
 def study_of(robot: str, mode: str, settings: Settings) -> Study:
     """The study of one robot and mode: the draws as a grid of perturbation seeds."""
     seeds = tuple(float(i) for i in range(settings.draws))
-    return Study(base_config(robot, mode, settings), CONTROLLERS, ("tosm",), {"perturbation.seed": seeds}, {}, 1, 0,
-                 max(1, settings.draws))
+    study = Study(base_config(robot, mode, settings), CONTROLLERS, ("tosm",), {"perturbation.seed": seeds}, {}, 1,
+                  0, max(1, settings.draws))
+    check_size(study)
+    return study
 
 
 def robustness(settings: Settings, out: Path, *, scheduler: str | None = None, resume: bool = False,
@@ -104,6 +107,8 @@ def robustness(settings: Settings, out: Path, *, scheduler: str | None = None, r
             raise InputError(f'unknown sensing mode "{mode}"; valid modes are {list(MODES)}')
     if settings.draws < 1:
         raise InputError(f"--draws must be at least 1, got {settings.draws}")
+    runs = float(settings.draws) * len(settings.robots) * len(settings.modes) * len(CONTROLLERS)
+    check_fits(runs * row_bytes(7), f"the benchmark ({runs:,.0f} runs)", "fewer --draws, robots or modes")
     entries: list[tuple[Path | None, Path, bool]] = []
     for robot in settings.robots:
         for mode in settings.modes:
@@ -113,7 +118,7 @@ def robustness(settings: Settings, out: Path, *, scheduler: str | None = None, r
             else:
                 entries.append((write_study(study_of(robot, mode, settings), folder), folder, False))
     out.mkdir(parents=True, exist_ok=True)
-    (out / "settings.json").write_text(json.dumps(dataclasses.asdict(settings), indent=2) + "\n")
+    write_json(out / "settings.json", dataclasses.asdict(settings))
     run_studies(entries, scheduler=scheduler, show_progress=show_progress, description="robustness")
     return evaluate(settings, out)
 
@@ -123,8 +128,8 @@ def resume_settings(out: Path) -> Settings:
     path = Path(out) / "settings.json"
     if not path.is_file():
         raise InputError(f"{out}: nothing to resume (no settings.json)")
+    values = read_json(path, "benchmark's settings.json")
     try:
-        values = json.loads(path.read_text())
         return Settings(tuple(values["robots"]), int(values["draws"]), tuple(values["modes"]),
                         float(values["duration"]), tuple(values["plant"]))
     except (ValueError, KeyError, TypeError) as err:
@@ -209,7 +214,7 @@ def evaluate(settings: Settings, out: Path) -> dict[str, Any]:
                      for robot in settings.robots},
         "worst": _write_worst(draws, settings, out),
     }
-    (out / "robustness.json").write_text(json.dumps(result, indent=2) + "\n")
+    write_json(out / "robustness.json", result)
     _figure(draws, settings, out / "robustness.png")
     return result
 

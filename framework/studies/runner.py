@@ -7,25 +7,28 @@ meanwhile.
 
 from __future__ import annotations
 
+import contextlib
 import functools
-import json
 import multiprocessing
 import os
 import queue as queue_module
 import signal
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .. import endings
 from ..config import Config
 from ..exceptions import InputError
+from ..json_files import write_json
 from ..log import SimulationLog
 from ..scenario import Scenario
-from ..simulation import run_scenario
+from ..simulation import preflight, run_scenario
 
 
 @dataclass(frozen=True)
@@ -52,22 +55,41 @@ _progress_queue: Any = None
 
 
 def _start_worker(progress_queue: Any) -> None:
-    """A worker ignores Ctrl-C between runs (it has nothing to stop; dying would break the pool)."""
+    """A worker dies with the command that started it, and ignores the stopping signals between runs (it has
+    nothing to stop; dying would break the pool) (framework/endings.py)."""
     global _progress_queue
     _progress_queue = progress_queue
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    endings.die_with_parent()
+    endings.ignore_stopping_signals()
 
 
 def _run_in_worker(job: Job, factory: ScenarioFactory, summarise: Callable[[SimulationLog], object] | None = None
                    ) -> object:
-    """One job; a Ctrl-C during its run ends the run there and returns the finished part."""
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
+    """One job; a stopping signal during its run (its group's, or forwarded by the parent) ends the run there
+    and returns the finished part."""
+    with endings.interruptible_run():
         log = run_scenario(factory(job.config), job.controller, job.observer, progress=_progress_queue.put,
-                                      interruptible=True)
-    finally:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+                           interruptible=True)
     return summarise(log) if summarise is not None else log
+
+
+#: How long a stopped command waits for its workers' finished parts [s] (docs/errors.md: every ending in 3 s).
+STOP_WAIT = 2.0
+
+
+def _stop_workers(pool: ProcessPoolExecutor, futures: Mapping[str, Any]) -> None:
+    """Stop every run where it is: drop the jobs not started, forward the stop to the workers (a signal to the
+    parent alone does not reach them), wait for their finished parts, end the stragglers."""
+    for future in futures.values():
+        future.cancel()
+    processes = list(getattr(pool, "_processes", {}).values())
+    for process in processes:
+        with contextlib.suppress(OSError):
+            os.kill(process.pid, signal.SIGINT)
+    wait(list(futures.values()), timeout=STOP_WAIT)
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
 
 
 def interrupted_runs(logs: Mapping[str, SimulationLog]) -> list[str]:
@@ -114,6 +136,16 @@ def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_confi
     unknown = set(monitors) - {job.label for job in jobs}
     if unknown:
         raise InputError(f"monitors given for runs that are not jobs: {sorted(unknown)}")
+    groups: list[tuple[Config, list[Job]]] = []  # each config's jobs, checked here before any run starts
+    for job in jobs:
+        for config, members in groups:
+            if config == job.config:
+                members.append(job)
+                break
+        else:
+            groups.append((job.config, [job]))
+    for config, members in groups:
+        preflight(factory(config), list(dict.fromkeys((j.controller, j.observer) for j in members)))
     workers = max(1, min(workers or os.cpu_count() or 1, len(jobs)))
     total = sum(_ticks(job.config) for job in jobs)
     bar = tqdm(total=total, desc=description, unit="tick", unit_scale=True, disable=not show_progress,
@@ -155,32 +187,32 @@ def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_confi
             except queue_module.Empty:
                 return
 
-    with ProcessPoolExecutor(max_workers=pool_size, mp_context=context, initializer=_start_worker,
-                             initargs=(progress_queue,)) as pool:
-        futures = {job.label: pool.submit(_run_in_worker, job, factory, summarise) for job in pooled}
-        stopped = False
-        try:
-            for job in here:
-                run_here(job, functools.partial(_update_and_drain, bar, drain))
-            while not all(f.done() for f in futures.values()):
-                try:
-                    bar.update(progress_queue.get(timeout=0.2))
-                except queue_module.Empty:
-                    pass
-        except KeyboardInterrupt:
-            stopped = True
-            for future in futures.values():  # jobs not started yet are dropped
-                future.cancel()
-            wait(list(futures.values()), timeout=10)  # the running ones got the Ctrl-C too: they end at once
-        for label, future in futures.items():
-            if not future.done() or future.cancelled():
-                continue
-            error = future.exception()
-            if error is None:
-                results[label] = future.result()
-            elif not (stopped and isinstance(error, KeyboardInterrupt)):
-                bar.close()
-                raise error  # a run's own error (bad input, a bug): as if it had run here
+    pool = ProcessPoolExecutor(max_workers=pool_size, mp_context=context, initializer=_start_worker,
+                               initargs=(progress_queue,))
+    futures = {job.label: pool.submit(_run_in_worker, job, factory, summarise) for job in pooled}
+    stopped = False
+    try:
+        for job in here:
+            run_here(job, functools.partial(_update_and_drain, bar, drain))
+        while not all(f.done() for f in futures.values()):
+            try:
+                bar.update(progress_queue.get(timeout=0.2))
+            except queue_module.Empty:
+                pass
+    except KeyboardInterrupt:
+        stopped = True
+        _stop_workers(pool, futures)
+    finally:
+        pool.shutdown(wait=not stopped, cancel_futures=True)
+    for label, future in futures.items():
+        if not future.done() or future.cancelled():
+            continue
+        error = future.exception()
+        if error is None:
+            results[label] = future.result()
+        elif not (stopped and isinstance(error, (KeyboardInterrupt, BrokenProcessPool))):
+            bar.close()
+            raise error  # a run's own error (bad input, a bug): as if it had run here
     return finished()
 
 
@@ -217,26 +249,36 @@ def mark_interrupted(metrics: dict, logs: Mapping[str, SimulationLog], labels: S
         metrics.update(interrupted=True, interrupted_runs=cut, runs_not_started=missing)
 
 
-def write_results(out: Path, metrics: dict, logs: Mapping[str, SimulationLog], series: str = "decimated") -> None:
+def series_every(control_period: float, series: str) -> int:
+    """Which n-th tick the written time series keep: ``decimated`` samples them at ``SERIES_RATE`` at most,
+    ``every-tick`` and ``none`` keep every tick (``none`` writes none, but a figure still has them)."""
+    if series not in SERIES:
+        raise InputError(f'series "{series}" is not one of {list(SERIES)}')
+    return max(1, int(round(1.0 / (SERIES_RATE * control_period)))) if series == "decimated" else 1
+
+
+def write_results(out: Path, metrics: dict, logs: Mapping[str, SimulationLog], series: str = "decimated",
+                  every: int | None = None) -> None:
     """Write ``metrics.json`` and one ``LABEL.npz`` time series per run into ``out``.
 
     ``series``: ``decimated`` (default) keeps every n-th row so that the
     series are sampled at ``SERIES_RATE`` at most, ``every-tick`` keeps every
     row, ``none`` writes no series. ``metrics["series"]`` says which.
+    ``every``: the logs are already every ``every``-th tick of the runs (they
+    were decimated where they ran) and are written as they are.
     """
     from ..plots import decimate
 
-    if series not in SERIES:
-        raise InputError(f'series "{series}" is not one of {list(SERIES)}')
     out.mkdir(parents=True, exist_ok=True)
-    every = 1
-    if series == "decimated" and logs:
+    step = 1
+    if every is None and logs:
         log = next(iter(logs.values()))
-        period = float(log.time[1] - log.time[0]) if len(log.time) > 1 else 1.0
-        every = max(1, int(round(1.0 / (SERIES_RATE * period))))
-    metrics["series"] = {"written": series, "every_nth_tick": every}
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        step = series_every(float(log.time[1] - log.time[0]) if len(log.time) > 1 else 1.0, series)
+    elif series not in SERIES:
+        raise InputError(f'series "{series}" is not one of {list(SERIES)}')
+    metrics["series"] = {"written": series, "every_nth_tick": every or step}
+    write_json(out / "metrics.json", metrics)
     if series == "none":
         return
     for label, log in logs.items():
-        (decimate(log, every) if every > 1 else log).save_npz(out / f"{label}.npz")
+        (decimate(log, step) if step > 1 else log).save_npz(out / f"{label}.npz")

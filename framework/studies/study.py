@@ -42,6 +42,7 @@ import numpy as np
 
 from ..config import Config, _toml_value, check, load_config, to_toml
 from ..exceptions import ConfigError
+from ..memory import check_fits
 from ..scenario import CONTROLLERS, OBSERVERS
 
 DISTRIBUTIONS = ("uniform", "log_uniform")
@@ -72,12 +73,32 @@ class Study:
         return [dict(zip(keys, values, strict=True)) for values in itertools.product(*self.grid.values())]
 
     @property
+    def grid_size(self) -> int:
+        """Number of grid points (without building them)."""
+        return math.prod(len(values) for values in self.grid.values())
+
+    def grid_point(self, point: int) -> dict[str, float]:
+        """Grid point ``point`` of :attr:`grid_points` (the first key varying slowest), built alone."""
+        values = {}
+        for key, options in reversed(self.grid.items()):
+            point, digit = divmod(point, len(options))
+            values[key] = options[digit]
+        return dict(reversed(values.items()))
+
+    @property
     def size(self) -> int:
         """Number of scenarios."""
-        return len(self.grid_points) * self.n
+        return self.grid_size * self.n
 
     def draws(self) -> dict[str, np.ndarray]:
-        """key → its n drawn values (n rows of one per joint for a per-joint draw)."""
+        """key → its n drawn values (n rows of one per joint for a per-joint draw), drawn once per study."""
+        cached = self.__dict__.get("_draws")
+        if cached is None:
+            cached = self._draw()
+            self.__dict__["_draws"] = cached  # a frozen dataclass: the draws are derived, not a field
+        return cached
+
+    def _draw(self) -> dict[str, np.ndarray]:
         rng = np.random.default_rng(self.seed)
         values = {}
         for key, (distribution, low, high, per_joint) in self.draw.items():
@@ -98,7 +119,7 @@ class Study:
 
     def parameters(self, index: int) -> dict[str, float | tuple[float, ...]]:
         """Scenario ``index``'s varied keys and their values (a tuple per joint for a per-joint draw)."""
-        point = self.grid_points[index // self.n]
+        point = self.grid_point(index // self.n)
         draws = self.draws()
         drawn: dict[str, float | tuple[float, ...]] = {}
         for key, values in draws.items():
@@ -160,12 +181,28 @@ def load_study(path: str | Path) -> Study:
     if not path.is_file():
         raise ConfigError("study file not found", file=path)
     try:
-        table = tomllib.loads(path.read_text())
+        table = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"not valid TOML ({err})", file=path) from None
+    except UnicodeDecodeError:
+        raise ConfigError("not UTF-8 text (TOML files are UTF-8)", file=path) from None
     if "sweep" not in table:
         raise ConfigError("no [sweep] table: this is a robot config, not a study", file=path)
     sweep = table["sweep"]
+    if not isinstance(sweep, dict):
+        raise ConfigError(f"expected a table, got {sweep!r}", file=path, key="sweep")
+    for name in ("grid", "draw"):
+        if not isinstance(sweep.get(name, {}), dict):
+            raise ConfigError(f"expected a table of keys, got {sweep[name]!r}", file=path, key=f"sweep.{name}")
+    for name in ("controllers", "observers"):
+        if name in sweep and not (isinstance(sweep[name], list) and all(isinstance(x, str) for x in sweep[name])):
+            raise ConfigError(f"expected a list of names, got {sweep[name]!r}", file=path, key=f"sweep.{name}")
+    if not isinstance(sweep.get("base", ""), str):
+        raise ConfigError(f"expected a file name, got {sweep['base']!r}", file=path, key="sweep.base")
+    for name, low in (("n", 1), ("seed", 0), ("batch_size", 1)):
+        value = sweep.get(name, low)
+        if not isinstance(value, int) or isinstance(value, bool) or value < low:
+            raise ConfigError(f"expected a whole number ≥ {low}, got {value!r}", file=path, key=f"sweep.{name}")
     unknown = sorted(set(sweep) - set(SWEEP_KEYS))
     if unknown:
         raise ConfigError(f"unknown key(s) {unknown} in [sweep]; valid keys are {sorted(SWEEP_KEYS)}", file=path,
@@ -190,8 +227,6 @@ def load_study(path: str | Path) -> Study:
     for key, spec in sweep.get("draw", {}).items():
         draw[key] = _parse_draw(spec, path, key)
     n = sweep.get("n", 1)
-    if not isinstance(n, int) or n < 1:
-        raise ConfigError(f"expected a whole number ≥ 1, got {n!r}", file=path, key="sweep.n")
     if not draw and n != 1:
         raise ConfigError(f"must be 1 when the study has no [sweep.draw] (n draws per grid point), got {n}",
                           file=path, key="sweep.n")
@@ -207,6 +242,7 @@ def load_study(path: str | Path) -> Study:
                                       key=f"sweep.draw.{key}")
     study = Study(base, controllers, observers, grid, draw, n, int(sweep.get("seed", 0)),
                   int(sweep.get("batch_size", 16)), path, nv)
+    check_size(study)
     # Every key names a numeric config key (a per-joint one if drawn so), and every value it can take is one
     # the config accepts (a grid's values, a draw's bounds).
     for key in grid:
@@ -217,6 +253,22 @@ def load_study(path: str | Path) -> Study:
             drawn: Any = (bound if isinstance(bound, tuple) else (bound,) * (nv or 1)) if per_joint else bound
             _checked(base, key, drawn, path, f"sweep.draw.{key}")
     return study
+
+
+def row_bytes(joints: int) -> float:
+    """What one row of a study's results holds in memory while the study runs [bytes]: its dictionary and
+    its per-joint lists of floats (2.5 KB for a 7-joint arm, measured with tracemalloc; this rounds up)."""
+    return 1024.0 + 256.0 * joints
+
+
+def check_size(study: Study) -> None:
+    """An InputError before anything is allocated if the study's rows and draws would not fit in memory."""
+    joints = study.nv or 7  # the robot's joints where the study loaded it (per-joint draws), else an arm's
+    rows = float(study.size) * len(study.controllers) * len(study.observers)
+    needed = rows * row_bytes(joints) + 8.0 * study.n * joints * len(study.draw) + 8.0 * study.size * 3
+    check_fits(needed, f"the study {study.path} ({study.grid_size:,} grid points × n = {study.n:,} draws = "
+                       f"{study.size:,} scenarios, {rows:,.0f} runs)",
+               "fewer grid values ([sweep.grid]) or a smaller n, or several studies")
 
 
 def _checked(base: Config, key: str, value: Any, path: Path, where: str) -> None:

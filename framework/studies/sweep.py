@@ -31,7 +31,7 @@ import numpy as np
 from ..config import Config
 from ..exceptions import InputError
 from ..scenario import load_robot
-from .study import Study, write_study
+from .study import Study, check_size, write_study
 
 CONTROLLERS = ("ctc", "proposed")
 
@@ -61,7 +61,9 @@ def monte_carlo_study(config: Config, n: int, seed: int = 0, *, controllers: Seq
         "initial_state.position_error": ("uniform", tuple(float(x) for x in centre - half),
                                          tuple(float(x) for x in centre + half), True),
     }
-    return Study(config, tuple(controllers), (observer,), {}, draw, n, seed, batch_size, None, model.nv)
+    study = Study(config, tuple(controllers), (observer,), {}, draw, n, seed, batch_size, None, model.nv)
+    check_size(study)  # before the draws are made
+    return study
 
 
 def monte_carlo_sweep(config: Config, n: int, out: Path, seed: int = 0, *, controllers: Sequence[str] = CONTROLLERS,

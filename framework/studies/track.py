@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -11,9 +12,10 @@ from typing import Any
 from ..config import Config, RobotSection, check, from_dict, load_config
 from ..controllers import CONTROLLERS
 from ..exceptions import InputError
+from ..log import SimulationLog
 from ..metrics import tracking_metrics, velocity_metrics, window_start
 from ..observers import OBSERVERS
-from ..plots import decimate, torque_figure, tracking_error_figure, velocity_error_figure
+from ..plots import decimate, prepare_figures, torque_figure, tracking_error_figure, velocity_error_figure
 from ..resources import ROBOTS_DIR
 from ..scenario import Scenario, check_names
 from .reproduce import settings_of
@@ -26,6 +28,7 @@ from .runner import (
     limits_of,
     mark_interrupted,
     run_jobs,
+    series_every,
     write_results,
 )
 
@@ -96,6 +99,8 @@ def with_plant(config: Config, engine: str | None = None, model: str | None = No
     if engine is not None:
         check_names([engine], PLANTS, "plant")
         changes["engine"] = engine
+        if engine != "mujoco":  # the command line chose the framework's plant: the MuJoCo plant's keys go
+            changes.update(model=None, joint_map=(), timestep=None, integrator=None)
     if model is not None:
         changes["model"] = str(Path(model).resolve())
         changes.setdefault("engine", "mujoco")
@@ -106,6 +111,15 @@ def with_plant(config: Config, engine: str | None = None, model: str | None = No
     if (model is not None or joint_map is not None) and changes.get("engine", config.plant.engine) != "mujoco":
         raise InputError("--plant-model and --joint-map describe a MuJoCo plant: use them with --plant mujoco")
     return dataclasses.replace(config, plant=dataclasses.replace(config.plant, **changes)) if changes else config
+
+
+def measured(log: SimulationLog, start: float, every: int) -> SimulationLog:
+    """A run's metrics on every tick (``meta``: ``tracking``, ``velocity``, ``ticks``) and its every
+    ``every``-th tick: what a worker sends back (a long 7-DOF run is then 1/10 of the data to move)."""
+    light = decimate(log, every) if every > 1 else log
+    light.meta = dict(log.meta, tracking=tracking_metrics(log, start), velocity=velocity_metrics(log, start),
+                      ticks=len(log.time))
+    return light
 
 
 def live_run(controllers: Sequence[str], observers: Sequence[str]) -> str:
@@ -133,18 +147,22 @@ def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "propo
     check_names(controllers, CONTROLLERS, "controller")
     check_names(observers, OBSERVERS, "observer")
     scenario = Scenario.from_config(config)  # fails early, in this process, on a bad robot or config
-    scenario.build(controllers[0], observers[0])  # the trajectory, the sensor, the blocks
+    scenario.build(controllers[0], observers[0])  # the trajectory, the sensor, the blocks (run_jobs checks the rest)
     jobs = [Job(f"{c}_{o}", config, c, o) for c in controllers for o in observers]
+    start = config.simulation.metrics_start
+    # (with no series written, the figures still get theirs)
+    every = series_every(config.simulation.control_period, "decimated" if series == "none" else series)
+    prepare_figures()  # matplotlib imported now, once, not after a signal asked to stop
+    # Each run's metrics are measured where it ran, on every tick; what comes back is its series as written.
     logs = run_jobs(jobs, workers=workers, show_progress=show_progress, description=f"track {config.name}",
                     monitors={live_run(controllers, observers): monitor} if monitor is not None else None,
-                    keep_interrupted=True)
-    start = config.simulation.metrics_start
-    tracking = {c: tracking_metrics(logs[f"{c}_{observers[0]}"], start) for c in controllers
+                    summarise=functools.partial(measured, start=start, every=every), keep_interrupted=True)
+    tracking = {c: logs[f"{c}_{observers[0]}"].meta["tracking"] for c in controllers
                 if f"{c}_{observers[0]}" in logs}
-    tracking.update({label: tracking_metrics(log, start) for label, log in logs.items()})
-    velocity = {o: velocity_metrics(logs[f"{controllers[-1]}_{o}"], start) for o in observers
+    tracking.update({label: log.meta["tracking"] for label, log in logs.items()})
+    velocity = {o: logs[f"{controllers[-1]}_{o}"].meta["velocity"] for o in observers
                 if f"{controllers[-1]}_{o}" in logs}
-    velocity.update({label: velocity_metrics(log, start) for label, log in logs.items()})
+    velocity.update({label: log.meta["velocity"] for label, log in logs.items()})
     metrics = {
         "robot": config.name,
         "joints": list(scenario.nominal_model.dof_names),
@@ -162,10 +180,10 @@ def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "propo
     }
     if config.controller.torque_limits:
         metrics["saturation"] = {label: {"ticks": log.meta["saturated_ticks"],
-                                         "fraction": [n / len(log.time) for n in log.meta["saturated_ticks"]]}
+                                         "fraction": [n / log.meta["ticks"] for n in log.meta["saturated_ticks"]]}
                                  for label, log in logs.items()}
     mark_interrupted(metrics, logs, [job.label for job in jobs])
-    write_results(out, metrics, logs, series)
+    write_results(out, metrics, logs, series, every)
     every = max(1, max(len(log.time) for log in logs.values()) // 4000)
     light = {label: decimate(log, every) for label, log in logs.items()}
     tracking_error_figure(light, out / "tracking_error.png")
