@@ -16,6 +16,7 @@ from typing import Any
 
 from . import endings
 from .cli_types import names, number, numbers, whole
+from .config import Config
 from .controllers import CONTROLLERS
 from .exceptions import FrameworkError, InputError
 from .observers import OBSERVERS
@@ -23,6 +24,8 @@ from .plants import PLANTS
 
 #: --duration: a run's length [s] (its cost against memory is checked where the run is built).
 DURATION = number(0, strict=True, high=1e12, unit=" [s]")
+#: --plant-timestep: MuJoCo's step [s] (at most a second: no arm's dynamics are resolved by a longer one).
+PLANT_TIMESTEP = number(0, strict=True, high=1.0, unit=" [s]")
 #: --rate at most [Hz] (no robot's control loop runs faster; beyond, the plant step underflows).
 MAX_RATE = 1e6
 #: The most worker processes or threads an option asks for.
@@ -161,11 +164,11 @@ def _gamma_sweep(args: argparse.Namespace) -> int:
 
 
 def _track(args: argparse.Namespace) -> int:
-    from .studies.track import config_for, live_run, track, with_overrides, with_plant
+    from .studies.track import live_run, track, with_overrides, with_plant
 
-    config = with_overrides(config_for(args.robot, args.urdf, args.config), args.duration, args.seed,
+    config = with_overrides(_robot_config(args), args.duration, args.seed,
                             args.torque_limits, args.rate, args.counts_per_rev, args.noise, args.delay)
-    config = with_plant(config, args.plant, args.plant_model, args.joint_map)
+    config = with_plant(config, args.plant, args.plant_model, args.joint_map, args.plant_timestep)
     controllers, observers = args.controller, args.observer
     session = _viewer_session(args, config, f"track {config.name}: {live_run(controllers, observers)}")
     _kernels_ready()
@@ -209,7 +212,7 @@ def _check_defaults(args: argparse.Namespace) -> int:
 
     robots = args.robots or _known_robots()
     rows = check_defaults(robots, Path(args.out), duration=args.duration, workers=args.workers,
-                          mismatch=args.mismatch, plant=(args.plant, args.plant_model, args.joint_map))
+                          mismatch=args.mismatch, plant=_plant_options(args))
     realistic = args.mismatch == "realistic"
     table = []
     for r in rows:
@@ -272,7 +275,7 @@ def _print_study(meta: dict, out: str) -> int:
 def _sweep(args: argparse.Namespace) -> int:
     from .studies.parameter_sweep import run_study
     from .studies.sweep import monte_carlo_sweep
-    from .studies.track import check_names, config_for, with_overrides, with_plant
+    from .studies.track import check_names, with_overrides, with_plant
 
     threads = 1 if args.threads is None else args.threads
     if args.resume is not None or _is_study(args.config):
@@ -284,9 +287,9 @@ def _sweep(args: argparse.Namespace) -> int:
         return _print_study(meta, out)
     if args.n is None:
         raise InputError("--n is needed for a draw over the config's uncertainty (or give a study file)")
-    config = with_overrides(config_for(args.robot, args.urdf, args.config), args.duration, None, None, args.rate,
+    config = with_overrides(_robot_config(args), args.duration, None, None, args.rate,
                             args.counts_per_rev, args.noise, args.delay)
-    config = with_plant(config, args.plant, args.plant_model, args.joint_map)
+    config = with_plant(config, *_plant_options(args))
     controllers = args.controller
     check_names(controllers, CONTROLLERS, "controller")
     check_names([args.observer], OBSERVERS, "observer")
@@ -311,8 +314,7 @@ def _robustness(args: argparse.Namespace) -> int:
         modes = args.modes or list(MODES)
         draws = args.draws if args.draws is not None else (2 if quick else 20)
         duration = args.duration if args.duration is not None else (1.0 if quick else 5.0)
-        settings = Settings(tuple(robots), draws, tuple(modes), duration, (args.plant, args.plant_model,
-                                                                            args.joint_map))
+        settings = Settings(tuple(robots), draws, tuple(modes), duration, _plant_options(args))
         out = Path(args.out)
     _kernels_ready()
     with _resumable(out, "robustness"):
@@ -339,7 +341,7 @@ def _compare(args: argparse.Namespace) -> int:
     from .studies.compare import compare
     from .studies.track import with_plant
 
-    configs = [with_plant(load_config(path), args.plant, args.plant_model, args.joint_map) for path in args.config]
+    configs = [with_plant(load_config(path), *_plant_options(args)) for path in args.config]
     rows = compare(configs, Path(args.out), duration=args.duration, workers=args.workers)
     table = [[r["robot"], f"{r['rate_hz'] // 1000} kHz", r["sensing"], r["observer"], r["controller"],
               _g(max(r["velocity_rms"])), _g(max(r["tracking_rms"]))] for r in rows]
@@ -356,11 +358,12 @@ def _compare(args: argparse.Namespace) -> int:
 
 def _view(args: argparse.Namespace) -> int:
     from .scenario import load_robot
-    from .studies.track import config_for
     from .viz import show_model
 
-    show_model(load_robot(config_for(args.robot, args.urdf, args.config)), zmq_url=args.zmq_url,
-               wait=not args.no_wait, html=args.html)
+    robot = load_robot(_robot_config(args))
+    for note in robot.source.notes:
+        print(f"note: {note}", file=sys.stderr)
+    show_model(robot, zmq_url=args.zmq_url, wait=not args.no_wait, html=args.html)
     return 0
 
 
@@ -398,6 +401,20 @@ def _list_robots(args: argparse.Namespace) -> int:
     return 0
 
 
+def _robot_config(args: argparse.Namespace) -> Config:
+    """The config the command line's robot options name: --robot, --urdf, --mjcf or --config, with --lock
+    and --balance-inertia."""
+    from .studies.track import config_for, with_robot
+
+    config = config_for(args.robot, args.urdf, args.config, args.mjcf)
+    return with_robot(config, args.lock, args.balance_inertia)
+
+
+def _plant_options(args: argparse.Namespace) -> tuple:
+    """--plant, --plant-model, --joint-map and --plant-timestep, in the order with_plant takes them."""
+    return args.plant, args.plant_model, args.joint_map, args.plant_timestep
+
+
 def _add_plant_options(parser: argparse.ArgumentParser) -> None:
     plant = parser.add_argument_group("plant (override the config's [plant])")
     plant.add_argument("--plant", choices=tuple(PLANTS),
@@ -406,6 +423,9 @@ def _add_plant_options(parser: argparse.ArgumentParser) -> None:
                        help="MuJoCo: an MJCF or URDF of the plant, used as it is (default: the robot's URDF)")
     plant.add_argument("--joint-map", metavar="A=B,...",
                        help="MuJoCo: controller joint A is the plant model's joint B")
+    plant.add_argument("--plant-timestep", type=PLANT_TIMESTEP, metavar="SECONDS",
+                       help="MuJoCo: its integration step [s], dividing the control period (default: the config's "
+                            "[plant] timestep; else the plant model's own, or the framework's plant step)")
 
 
 def _add_output_options(parser: argparse.ArgumentParser, default_out: str) -> None:
@@ -417,7 +437,20 @@ def _add_robot_source(parser: argparse.ArgumentParser) -> None:
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--robot", help="example-robot-data name (see list-robots); uses robots/NAME.toml if present")
     source.add_argument("--urdf", help="a URDF file")
+    source.add_argument("--mjcf", help="an MJCF file (MuJoCo's XML); its default plant is MuJoCo on the same file")
     source.add_argument("--config", help="a robot config (TOML)")
+    _add_robot_options(parser)
+
+
+def _add_robot_options(parser: argparse.ArgumentParser) -> None:
+    robot = parser.add_argument_group("robot description (override the config's [robot])")
+    robot.add_argument("--lock", metavar="JOINT[=VALUE],...",
+                       help="hold these joints fixed (at 0, or at VALUE [rad or m]) and remove them from the model, "
+                            "as robot.locked_joints does")
+    robot.add_argument("--balance-inertia", action=argparse.BooleanOptionalAction, default=None,
+                       help="set the principal moments of a link that breaks the triangle inequality to their mean, "
+                            "as MuJoCo's balanceinertia (default: the config's, off: kept as stated, with a note; "
+                            "a MuJoCo plant then refuses an MJCF such a link is in)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -506,8 +539,10 @@ def build_parser() -> argparse.ArgumentParser:
     source = sweep.add_mutually_exclusive_group()
     source.add_argument("--robot", help="example-robot-data name (see list-robots); uses robots/NAME.toml if present")
     source.add_argument("--urdf", help="a URDF file")
+    source.add_argument("--mjcf", help="an MJCF file (MuJoCo's XML)")
     source.add_argument("--config", help="a robot config, or a study file (with a [sweep] table)")
     source.add_argument("--resume", metavar="DIR", help="finish the interrupted study sweep in DIR")
+    _add_robot_options(sweep)
     sweep.add_argument("--scheduler", metavar="local:N|tcp://HOST:PORT",
                        help="study files: run on a Dask LocalCluster of N worker processes, or on the scheduler "
                             "at that address (default: in this process)")

@@ -46,6 +46,12 @@ def _choice(*values: str) -> dict[str, Any]:
     return {"choices": values}
 
 
+def _pairs(values: type) -> dict[str, Any]:
+    """A list of "NAME=VALUE" strings that a TOML table ``{ NAME = VALUE, ... }`` may also give (the values of
+    the table being of type ``values``)."""
+    return {"pairs": values}
+
+
 def _fraction(**meta: Any) -> dict[str, Any]:
     return {"non_negative": True, "below": 1.0, **meta}
 
@@ -70,12 +76,18 @@ INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
 
 @dataclass(frozen=True)
 class RobotSection:
-    """Which robot: a URDF file (relative to the config file) or an example-robot-data name."""
+    """Which robot: a URDF or MJCF file (relative to the config file) or an example-robot-data name."""
 
-    urdf: str | None = None  # the robot's URDF, relative to the config file (give this or example_robot_data)
+    urdf: str | None = None  # the robot's URDF, relative to the config file (give one of urdf, mjcf,
+    # example_robot_data)
+    mjcf: str | None = None  # the robot's MJCF (MuJoCo's XML), relative to the config file; its default plant
+    # is MuJoCo on the same file (docs/robots.md)
     example_robot_data: str | None = None  # an example-robot-data name (python -m framework list-robots)
     package_dirs: tuple[str, ...] = ()  # where package:// mesh paths resolve (the viewer only)
-    locked_joints: tuple[str, ...] = ()  # held at zero and removed (grippers, mimic joints)
+    locked_joints: tuple[str, ...] = field(default=(), metadata=_pairs(float))  # joints held fixed and removed:
+    # "JOINT" (at 0) or "JOINT=VALUE" [rad or m] entries, or a table { JOINT = VALUE }
+    balance_inertia: bool = False  # a link breaking the triangle inequality gets its principal moments' mean
+    # (as MuJoCo's balanceinertia); false: kept as stated, with a note (docs/robots.md)
 
 
 @dataclass(frozen=True)
@@ -252,9 +264,12 @@ class PerturbationSection:
 class PlantSection:
     """The simulated robot's engine: the framework's own (RK4 on Pinocchio) or MuJoCo's."""
 
-    engine: str = field(default="pinocchio", metadata=_choice(*PLANT_ENGINES))  # pinocchio: the framework's RK4
-    model: str | None = None  # mujoco: an MJCF or URDF of the plant (relative to the config); default: the robot's URDF
-    joint_map: tuple[str, ...] = ()  # mujoco: "CONTROLLER_JOINT=PLANT_JOINT" entries for joints named differently
+    engine: str | None = field(default=None, metadata=_choice(*PLANT_ENGINES))  # pinocchio: the framework's RK4;
+    # unset: mujoco for an MJCF robot, else pinocchio
+    model: str | None = None  # mujoco: an MJCF or URDF of the plant, used as it is (relative to the config);
+    # default: the robot's own URDF or MJCF
+    joint_map: tuple[str, ...] = field(default=(), metadata=_pairs(str))  # mujoco: "CONTROLLER_JOINT=PLANT_JOINT"
+    # entries, or a table { CONTROLLER_JOINT = "PLANT_JOINT" }, for joints named differently
     timestep: float | None = field(default=None, metadata=_positive())  # mujoco: its step [s]; default: plant_step
     integrator: str | None = field(default=None, metadata=_choice(*INTEGRATORS))  # mujoco; unset: RK4 (or its own)
 
@@ -323,10 +338,54 @@ def _build(cls: Any, table: Any, file: object, prefix: str, exclude: tuple[str, 
         if dataclasses.is_dataclass(hint):
             values[name] = _build(hint, value, file, key + ".")
             continue
+        if "pairs" in fields[name].metadata and isinstance(value, dict):
+            value = _table_as_pairs(value, fields[name].metadata["pairs"], key, file)
         converted = _coerce(value, hint, key, file)
         _check_value(fields[name].metadata, converted, key, file)
         values[name] = converted
     return cls(**values)
+
+
+def _table_as_pairs(table: dict, values: type, key: str, file: object) -> list[str]:
+    """A TOML table ``{ A = B, ... }`` as the list ``["A=B", ...]`` its key also takes."""
+    if not table:
+        raise ConfigError("an empty table: leave the key out", file=file, key=key)
+    pairs = []
+    for name, value in table.items():
+        ok = isinstance(value, str) if values is str else (isinstance(value, (int, float))
+                                                           and not isinstance(value, bool))
+        if not ok:
+            wanted = "a string" if values is str else "a number"
+            raise ConfigError(f"entry '{name}' must be {wanted}, got {value!r}", file=file, key=key)
+        pairs.append(f"{name}={value!r}" if values is not str else f"{name}={value}")
+    return pairs
+
+
+def pairs(entries: tuple[str, ...], key: str, values: type = str, file: object = None) -> dict[str, Any]:
+    """``"A=B"`` entries (``values`` float: ``"A"`` alone means ``A=0``) as a dict, checked: a ConfigError
+    names the key and the entry that is not of that form, a name given twice, or a value that is not a
+    finite number."""
+    import math
+
+    found: dict[str, Any] = {}
+    for entry in entries:
+        name, sep, value = (part.strip() for part in entry.partition("="))
+        if not name or (values is str and (not sep or not value)):
+            form = '"CONTROLLER_JOINT=PLANT_JOINT"' if values is str else '"JOINT" or "JOINT=VALUE"'
+            raise ConfigError(f"entry {entry!r} is not of the form {form}", file=file, key=key)
+        if name in found:
+            raise ConfigError(f"joint '{name}' is given twice", file=file, key=key)
+        if values is str:
+            found[name] = value
+            continue
+        try:
+            number = float(value) if sep else 0.0
+        except ValueError:
+            number = math.nan
+        if not (math.isfinite(number) and abs(number) <= MAX_MAGNITUDE):
+            raise ConfigError(f"entry {entry!r}: the value must be a finite number [rad or m]", file=file, key=key)
+        found[name] = number
+    return found
 
 
 def _numbers(value: Any) -> list[float]:
@@ -364,6 +423,8 @@ def _check_value(meta: Any, value: Any, key: str, file: object) -> None:
     if "below" in meta and not all(x < meta["below"] for x in numbers):
         low = "0" if meta.get("non_negative") else "-inf"
         raise ConfigError(f"must be in [{low}, {meta['below']:g}), got {_shown(value)}", file=file, key=key)
+    if "pairs" in meta and value:
+        pairs(value, key, meta["pairs"], file)
     choices = meta.get("choices")
     if choices and value is not None and value not in choices:
         raise ConfigError(f'"{value}" is not one of {list(choices)}', file=file, key=key)
@@ -453,6 +514,7 @@ def to_toml(config: Config) -> str:
     resolved = dataclasses.replace(
         config,
         robot=dataclasses.replace(config.robot, urdf=None if config.robot.urdf is None else absolute(config.robot.urdf),
+                                  mjcf=None if config.robot.mjcf is None else absolute(config.robot.mjcf),
                                   package_dirs=tuple(absolute(d) for d in config.robot.package_dirs)),
         trajectory=dataclasses.replace(config.trajectory, file=None if config.trajectory.file is None
                                        else absolute(config.trajectory.file)),
@@ -497,6 +559,15 @@ def _toml_value(value: Any) -> str:
     raise TypeError(f"no TOML form for {value!r}")
 
 
+def plant_of(config: Config) -> PlantSection:
+    """``[plant]`` with its engine decided: as the config states it; unset, MuJoCo for an MJCF robot (on
+    the robot's own file, framework/plants/mujoco.py), else the framework's plant."""
+    section = config.plant
+    if section.engine is not None:
+        return section
+    return dataclasses.replace(section, engine="mujoco" if config.robot.mjcf is not None else "pinocchio")
+
+
 #: The [plant] keys only the MuJoCo plant reads.
 MUJOCO_KEYS = ("model", "joint_map", "timestep", "integrator")
 #: The [trajectory] keys only one kind reads.
@@ -508,10 +579,11 @@ def check_for_robot(config: Config, nv: int) -> None:
     would not read: every per-joint list has ``nv`` entries (used or not); no MuJoCo key on the framework's
     plant; no trajectory key of another kind. A ConfigError names the key."""
     _check_lengths(config, "", nv, config.path)
-    if config.plant.engine != "mujoco":
+    engine = plant_of(config).engine
+    if engine != "mujoco":
         for name in MUJOCO_KEYS:
             if getattr(config.plant, name) not in (None, ()):
-                raise ConfigError(f'is read by the MuJoCo plant only, and [plant] engine is "{config.plant.engine}" '
+                raise ConfigError(f'is read by the MuJoCo plant only, and [plant] engine is "{engine}" '
                                   '(set engine = "mujoco", or --plant mujoco)', file=config.path, key=f"plant.{name}")
     for name, kind in KIND_KEYS.items():
         if getattr(config.trajectory, name) is not None and config.trajectory.kind != kind:

@@ -18,12 +18,20 @@ from .config import Config, _describe
 
 
 def _comments(cls: type) -> dict[str, str]:
-    """Field name → the comment on its line in the class's source."""
-    comments = {}
+    """Field name → the comment on its line in the class's source, and on the comment-only lines right
+    below it (a long meaning continues there)."""
+    comments: dict[str, str] = {}
+    last = None
     for line in inspect.getsource(cls).splitlines():
         match = re.match(r"\s+(\w+):[^#]*#\s*(.*)$", line)
+        more = re.match(r"\s+#\s*(.*)$", line)
         if match:
-            comments[match.group(1)] = match.group(2).strip()
+            last = match.group(1)
+            comments[last] = match.group(2).strip()
+        elif more and last is not None:
+            comments[last] += " " + more.group(1).strip()
+        else:
+            last = None
     return comments
 
 

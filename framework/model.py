@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -27,12 +28,83 @@ MAX_DOF = 128
 
 @dataclass(frozen=True)
 class ModelSource:
-    """Where a model came from, so that viewers can load its visuals."""
+    """Where a model came from (its file, the joints locked, the repairs made), so that the viewer can load its
+    visuals and a MuJoCo plant can be built on the same file.
+
+    Attributes:
+        urdf: The URDF file, or None.
+        package_dirs: Where ``package://`` paths resolve (the viewer only).
+        name: The robot's name.
+        locked_joints: Joints held fixed and removed from the model.
+        locked_positions: Where each of ``locked_joints`` is held [rad or m].
+        mjcf: The MJCF file, or None.
+        balance_inertia: Whether links breaking the triangle inequality were balanced.
+        notes: What loading it did that no error says (a mimic joint locked, an inertia balanced or kept).
+    """
 
     urdf: Path | None = None
     package_dirs: tuple[Path, ...] = ()
     name: str = ""
     locked_joints: tuple[str, ...] = ()
+    locked_positions: tuple[float, ...] = ()
+    mjcf: Path | None = None
+    balance_inertia: bool = False
+    notes: tuple[str, ...] = ()
+
+    @property
+    def file(self) -> Path | None:
+        """The description's file (URDF or MJCF)."""
+        return self.urdf if self.urdf is not None else self.mjcf
+
+    @property
+    def locks(self) -> dict[str, float]:
+        """Each locked joint's position."""
+        positions = self.locked_positions or (0.0,) * len(self.locked_joints)
+        return dict(zip(self.locked_joints, positions, strict=True))
+
+
+def locks_of(entries: tuple[str, ...] | dict[str, float]) -> dict[str, float]:
+    """``("JOINT", "JOINT=VALUE", ...)`` (or a dict) → {joint: position}; a ModelError for a bad entry."""
+    from .config import pairs
+    from .exceptions import ConfigError
+
+    if isinstance(entries, dict):
+        return {str(k): float(v) for k, v in entries.items()}
+    try:
+        return pairs(tuple(entries), "robot.locked_joints", float)
+    except ConfigError as err:
+        raise ModelError(str(err)) from None
+
+
+def lock_joints(model: pin.Model, locks: dict[str, float], where: object, *others: pin.GeometryModel
+                ) -> tuple[pin.Model, list[pin.GeometryModel]]:
+    """``model`` (and its geometry models) with the ``locks`` joints held at their positions and removed.
+
+    Raises ModelError naming the joint that is not in the model, a position outside its limits, or a lock
+    that leaves nothing that moves.
+    """
+    unknown = [name for name in locks if not model.existJointName(name)]
+    if unknown:
+        raise ModelError(f"{where}: locked joint(s) {unknown} not in the model; joints are {list(model.names)[1:]}")
+    ids = [model.getJointId(name) for name in locks]
+    if sum(model.joints[i].nv for i in ids) >= model.nv:
+        raise ModelError(f"{where}: locking {list(locks)} leaves no joint that moves")
+    reference = pin.neutral(model)
+    for name, value in locks.items():
+        joint = model.joints[model.getJointId(name)]
+        if joint.nv != 1:
+            raise ModelError(f"{where}: joint '{name}' has {joint.nv} degrees of freedom; only one-DOF joints lock")
+        if joint.nq == 2:  # a continuous joint: (cos θ, sin θ)
+            reference[joint.idx_q:joint.idx_q + 2] = np.cos(value), np.sin(value)
+            continue
+        lo, hi = model.lowerPositionLimit[joint.idx_q], model.upperPositionLimit[joint.idx_q]
+        if not lo - 1e-9 <= value <= hi + 1e-9:
+            raise ModelError(f"{where}: joint '{name}' locked at {value:g}, outside its limits [{lo:g}, {hi:g}]")
+        reference[joint.idx_q] = value
+    if not others:
+        return pin.buildReducedModel(model, ids, reference), []
+    reduced, geometries = pin.buildReducedModel(model, list(others), ids, reference)
+    return reduced, list(geometries)
 
 
 class RobotModel:
@@ -66,40 +138,114 @@ class RobotModel:
     # -- construction -----------------------------------------------------
     @classmethod
     def from_urdf(
-        cls, path: str | Path, package_dirs: tuple[str | Path, ...] = (), locked_joints: tuple[str, ...] = ()
+        cls, path: str | Path, package_dirs: tuple[str | Path, ...] = (),
+        locked_joints: tuple[str, ...] | dict[str, float] = (), balance_inertia: bool = False,
     ) -> RobotModel:
         """Build the model of a URDF file (meshes are not needed for dynamics).
 
         Args:
             path: The URDF file.
-            package_dirs: Where ``package://`` mesh paths are resolved (viewer only).
-            locked_joints: Joints held at zero and removed from the model (for
-                example a gripper's fingers, or mimic joints).
+            package_dirs: Where ``package://`` mesh paths resolve (viewer only).
+            locked_joints: Joints held fixed and removed from the model (for example a gripper's
+                fingers): ``"JOINT"`` (held at 0) or ``"JOINT=VALUE"`` entries, or a dict.
+            balance_inertia: Set the principal moments of a link that breaks the triangle inequality to
+                their mean (as MuJoCo's ``balanceinertia``); otherwise such a link is kept as stated, with
+                a note.
+
+        A mimic joint (``<mimic>``) and the joint it follows are locked, with a note: the followed joint
+        where ``locked_joints`` holds it (else at 0, or its limit nearest to 0), the mimic joint where its
+        rule puts it (``multiplier × that + offset``) unless ``locked_joints`` holds it too. A mimic pair
+        is one actuator moving two joints; the framework's controllers drive independent joints.
         """
         from .urdf_checks import check_urdf
 
         path = Path(path)
         if not path.is_file():
             raise ModelError(f"URDF file not found: {path}")
-        check_urdf(path, locked_joints)
+        locks = locks_of(locked_joints)
+        document = check_urdf(path, tuple(locks))
+        notes = []
+        for name, (leader, multiplier, offset) in document.mimic.items():
+            held = []
+            if leader not in locks:  # the group's driving joint: at 0, or the limit nearest to it
+                lower, upper = document.ranges.get(leader, (-np.inf, np.inf))
+                locks[leader] = float(np.clip(0.0, lower, upper))
+                held.append(f"'{leader}' at {locks[leader]:g}")
+            if name not in locks:
+                locks[name] = multiplier * locks[leader] + offset
+                held.append(f"'{name}' at {locks[name]:g}")
+            if held:
+                notes.append(f"{path.name}: joint '{name}' mimics '{leader}': locked {' and '.join(held)} (a mimic "
+                             "pair is one actuator moving two joints, which the framework's controllers do not "
+                             "drive; --lock JOINT=VALUE holds them elsewhere)")
         try:
-            model = pin.buildModelFromUrdf(str(path))
+            if balance_inertia and document.triangle:
+                from .urdf_checks import balanced_urdf
+
+                model = pin.buildModelFromXML(balanced_urdf(path, tuple(document.triangle)))
+            else:
+                model = pin.buildModelFromUrdf(str(path))
         except (RuntimeError, ValueError) as err:
             raise ModelError(f"{path}: Pinocchio cannot read this URDF: {err}") from None
-        if locked_joints:
-            unknown = [name for name in locked_joints if not model.existJointName(name)]
-            if unknown:
-                raise ModelError(f"{path}: locked joint(s) {unknown} not in the model; joints are "
-                                 f"{list(model.names)[1:]}")
-            ids = [model.getJointId(name) for name in locked_joints]
-            if sum(model.joints[i].nv for i in ids) >= model.nv:
-                raise ModelError(f"{path}: locking {list(locked_joints)} leaves no joint that moves")
-            model = pin.buildReducedModel(model, ids, pin.neutral(model))
+        notes += _inertia_notes(path.name, document.triangle, balance_inertia, "link")
+        return cls._finish(model, path, locks, notes, ModelSource(
+            path, tuple(Path(p) for p in package_dirs), model.name, tuple(locks), tuple(locks.values()),
+            balance_inertia=balance_inertia, notes=tuple(notes)))
+
+    @classmethod
+    def from_mjcf(cls, path: str | Path, locked_joints: tuple[str, ...] | dict[str, float] = (),
+                  balance_inertia: bool = False) -> RobotModel:
+        """Build the model of an MJCF file (MuJoCo's XML) through Pinocchio, with the damping, friction loss
+        and armature its joints state, and effort limits from its actuators (framework/mjcf.py).
+
+        Args:
+            path: The MJCF file.
+            locked_joints: As for :meth:`from_urdf`.
+            balance_inertia: As for :meth:`from_urdf`; without it, MuJoCo refuses such a body, so the
+                framework's plant runs it (with a note) and the MuJoCo plant needs the option.
+        """
+        from .mjcf import check_mjcf, effort_limits, set_inertias_from, stated_violations
+
+        path = Path(path)
+        locks = locks_of(locked_joints)
+        compiled, coupled = check_mjcf(path, tuple(locks), balance_inertia)  # MuJoCo's checks, the file's names
+        notes = []
+        for label in dict.fromkeys(coupled.values()):
+            joints = [j for j, by in coupled.items() if by == label]
+            for joint in joints:
+                lower, upper = _mjcf_range(compiled, joint)
+                locks[joint] = float(np.clip(0.0, lower, upper))
+            held = " and ".join(f"'{j}' at {locks[j]:g}" for j in joints)
+            notes.append(f"{path.name}: {label} couples joints: locked {held} (coupled joints are one actuator "
+                         "moving several, which the framework's controllers do not drive; --lock JOINT=VALUE holds "
+                         "them elsewhere)")
+        try:
+            model = pin.buildModelFromMJCF(str(path))
+        except (RuntimeError, ValueError) as err:
+            raise ModelError(f"{path}: Pinocchio cannot read this MJCF: {err}") from None
+        set_inertias_from(compiled, model, path)
+        model.effortLimit[:] = effort_limits(compiled, model)
+        model.gravity.linear = np.array(compiled.opt.gravity, dtype=float)  # the file's <option gravity>
+        if balance_inertia:
+            from .mjcf import load_spec
+
+            notes += _inertia_notes(path.name, stated_violations(load_spec(path)), True, "body")
+        return cls._finish(model, path, locks, notes, ModelSource(
+            None, (), model.name or path.stem, tuple(locks), tuple(locks.values()), mjcf=path,
+            balance_inertia=balance_inertia, notes=tuple(notes)))
+
+    @classmethod
+    def _finish(cls, model: pin.Model, path: Path, locks: dict[str, float], notes: list[str],
+                source: ModelSource) -> RobotModel:
+        if locks:
+            try:
+                model, _ = lock_joints(model, locks, path)
+            except ModelError as err:  # say which locks the loader added, if any
+                raise ModelError("; ".join([str(err)] + [n for n in notes if "locked" in n])) from None
         if model.nv > MAX_DOF:
             raise ModelError(f"{path}: {model.nv} degrees of freedom; at most {MAX_DOF} are supported (each model "
-                             "holds Pinocchio's nv³ derivative tensors: 4 GiB at 500; lock joints with "
+                             "holds Pinocchio's nv³ derivative tensors: 4 GiB at 500; lock joints with --lock or "
                              "robot.locked_joints)")
-        source = ModelSource(path, tuple(Path(p) for p in package_dirs), model.name, tuple(locked_joints))
         robot = cls(model, source)
         robot.check_mass_matrix(np.random.default_rng(0))
         return robot
@@ -290,3 +436,29 @@ class RobotModel:
     def copy(self) -> RobotModel:
         """An independent copy (its own Pinocchio model and data)."""
         return RobotModel(self.model.copy(), self.source)
+
+
+def _mjcf_range(compiled: object, joint: str) -> tuple[float, float]:
+    """A joint's range in a compiled MuJoCo model, (-inf, inf) where it is not limited."""
+    import mujoco
+
+    m: Any = compiled
+    j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, joint)
+    if j < 0 or not m.jnt_limited[j]:
+        return -np.inf, np.inf
+    return float(m.jnt_range[j, 0]), float(m.jnt_range[j, 1])
+
+
+def _inertia_notes(file: str, violations: dict[str, np.ndarray], balance: bool, what: str) -> list[str]:
+    """One note per body breaking the triangle inequality: kept as stated, or balanced."""
+    notes = []
+    for name, (a, b, c) in violations.items():
+        broken = f"{what} '{name}' breaks the triangle inequality of principal moments ({a:.6g} + {b:.6g} < {c:.6g})"
+        if balance:
+            notes.append(f"{file}: {broken}: balanced to {(a + b + c) / 3:.6g} each (--balance-inertia)")
+        else:
+            notes.append(f"{file}: {broken}: no rigid body has such moments; the framework's plant simulates it "
+                         "as stated (its mass matrix stays positive definite); --balance-inertia (robot."
+                         "balance_inertia = true) sets them to their mean, as MuJoCo's balanceinertia")
+    return notes
+

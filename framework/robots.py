@@ -9,12 +9,13 @@ same checks apply to every source. Robots whose loader adds a floating base
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 from functools import lru_cache
 from pathlib import Path
 
 from .exceptions import InputError, ModelError
-from .model import ModelSource, RobotModel
+from .model import RobotModel
 
 
 def _loaders() -> dict:
@@ -44,11 +45,13 @@ def example_robot_urdf(name: str) -> tuple[Path, tuple[Path, ...]]:
     return model_path / relative, ((model_path / "../..").resolve(),)
 
 
-def load_example_robot(name: str, locked_joints: tuple[str, ...] = ()) -> RobotModel:
-    """The model of a named example-robot-data robot."""
+def load_example_robot(name: str, locked_joints: tuple[str, ...] | dict[str, float] = (),
+                       balance_inertia: bool = False) -> RobotModel:
+    """The model of a named example-robot-data robot (``locked_joints`` and ``balance_inertia`` as for
+    :meth:`RobotModel.from_urdf`)."""
     urdf, package_dirs = example_robot_urdf(name)
-    robot = RobotModel.from_urdf(urdf, package_dirs, locked_joints)
-    return RobotModel(robot.model, ModelSource(urdf, package_dirs, name, tuple(locked_joints)))
+    robot = RobotModel.from_urdf(urdf, package_dirs, locked_joints, balance_inertia)
+    return RobotModel(robot.model, dataclasses.replace(robot.source, name=name))
 
 
 @lru_cache(maxsize=1)

@@ -26,7 +26,7 @@ import numpy as np
 
 from . import defaults
 from .blocks import Blocks
-from .config import Config, PerturbationSection, PlantSection, check_for_robot, per_joint
+from .config import Config, PerturbationSection, PlantSection, check_for_robot, pairs, per_joint, plant_of
 from .controllers import CONTROLLERS, Controller
 from .exceptions import ConfigError
 from .model import RobotModel
@@ -42,13 +42,19 @@ def load_robot(config: Config) -> RobotModel:
     """The robot a config names, its URDF path taken relative to the config file."""
     section = config.robot
     base = config.path.parent if config.path else Path.cwd()
-    if (section.urdf is None) == (section.example_robot_data is None):
-        raise ConfigError("give exactly one of 'urdf' and 'example_robot_data'", file=config.path, key="robot")
+    if sum(x is not None for x in (section.urdf, section.mjcf, section.example_robot_data)) != 1:
+        raise ConfigError("give exactly one of 'urdf', 'mjcf' and 'example_robot_data'", file=config.path, key="robot")
+    locks = pairs(section.locked_joints, "robot.locked_joints", float, config.path)
     if section.urdf is not None:
         dirs = tuple(base / d for d in section.package_dirs)
-        return RobotModel.from_urdf(base / section.urdf, dirs, section.locked_joints)
-    assert section.example_robot_data is not None  # exactly one of the two, checked above
-    return load_example_robot(section.example_robot_data, section.locked_joints)
+        return RobotModel.from_urdf(base / section.urdf, dirs, locks, section.balance_inertia)
+    if section.mjcf is not None:
+        if section.package_dirs:
+            raise ConfigError("is read for a URDF's package:// paths; an MJCF names its own mesh folder "
+                              "(<compiler meshdir=...>)", file=config.path, key="robot.package_dirs")
+        return RobotModel.from_mjcf(base / section.mjcf, locks, section.balance_inertia)
+    assert section.example_robot_data is not None  # exactly one of the three, checked above
+    return load_example_robot(section.example_robot_data, locks, section.balance_inertia)
 
 
 def check_names(names: Any, valid: Any, what: str) -> None:
@@ -86,7 +92,8 @@ class Scenario:
         model = load_robot(config)
         check_for_robot(config, model.nv)
         section = config.uncertainty
-        if config.plant.model is not None:
+        own_plant = plant_of(config).model is not None
+        if own_plant:
             # A plant model of its own: the synthetic uncertainty describes the framework's plant, so only
             # what the config states explicitly is kept (its None defaults become zero).
             zeros: dict[str, Any] = {f.name: 0.0 for f in dataclasses.fields(section)
@@ -102,9 +109,10 @@ class Scenario:
         true_model = model.with_payload(payload, offset) if payload > 0 else model.copy()
         perturbation = None
         if config.perturbation != PerturbationSection():
-            if config.plant.model is not None:
-                raise ConfigError("perturbs the robot's own model; a plant model of its own ([plant] model) is "
-                                  "used as it is", file=config.path, key="perturbation")
+            if own_plant:
+                raise ConfigError("perturbs the robot's own model; a plant model of its own ([plant] model, or "
+                                  "MuJoCo on an MJCF robot's file) is used as it is (--plant pinocchio runs the "
+                                  "framework's plant)", file=config.path, key="perturbation")
             seed = config.simulation.seed if config.perturbation.seed is None else config.perturbation.seed
             described = Scenario(config, model, model)  # the description's torques and speeds, before the draw
             true_model, perturbation = perturb(true_model, config.perturbation, seed, described.torque_scale,
@@ -241,7 +249,7 @@ class Scenario:
 
     def notes(self) -> list[str]:
         """What a user of this scenario should know that no error says."""
-        notes = []
+        notes = list(self.nominal_model.source.notes)
         if self.config.controller.torque_limits is None and not self.limits_carry_reference:
             limits = self.true_model.effort_limits
             j = int(np.argmax(np.where((limits > 0) & np.isfinite(limits), self.torque_scale / limits, 0.0)))
@@ -253,7 +261,7 @@ class Scenario:
     @property
     def plant(self) -> PlantSection:
         """``[plant]``, its model file (if any) made absolute: relative paths in a config are the config's."""
-        section = self.config.plant
+        section = plant_of(self.config)
         if section.model is None:
             return section
         base = self.config.path.parent if self.config.path else Path.cwd()

@@ -14,19 +14,27 @@ and raise :class:`ModelError`:
   most ``MAX_MAGNITUDE`` in magnitude; an ``<inertial>`` has its ``<mass>``
   and all six ``<inertia>`` moments; masses, effort and velocity limits,
   damping and friction are ≥ 0; a moving joint's axis is a direction (not 0 0 0);
-* then, through yourdfpy: the joint types, limits, the mimic joints, and each
-  inertia's positive semi-definiteness and triangle inequality.
+* then, through yourdfpy: the joint types and limits, and each inertia's
+  positive semi-definiteness.
+
+What the file states and a run can still use is returned, not refused
+(:class:`Document`): its mimic joints (locked where their rule puts them,
+framework/model.py) and the links whose principal moments break the triangle
+inequality (kept as stated with a note, or balanced on request:
+:func:`balanced_urdf`).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .exceptions import ModelError
+from .inertia import breaks_triangle_inequality
 
 SUPPORTED_JOINTS = ("revolute", "continuous", "prismatic", "fixed")
 MOVING = ("revolute", "continuous", "prismatic")
@@ -51,11 +59,26 @@ NON_NEGATIVE = {("mass", "value"), ("limit", "effort"), ("limit", "velocity"), (
                 ("dynamics", "friction")}
 
 
-def check_urdf(path: Path, locked_joints: tuple[str, ...] = ()) -> None:
-    """Raise ModelError naming the element if the URDF is not a fixed-base arm we support.
+@dataclass
+class Document:
+    """What a checked URDF states that the model's loader acts on.
 
-    Joints named in ``locked_joints`` are held at zero before the dynamics
-    are built, so a mimic joint among them is accepted.
+    Attributes:
+        mimic: Each mimic joint: (the joint it follows, multiplier, offset).
+        triangle: Each link breaking the triangle inequality: its principal moments (ascending).
+        ranges: Each revolute or prismatic joint's (lower, upper) limits.
+    """
+
+    mimic: dict[str, tuple[str, float, float]] = field(default_factory=dict)
+    triangle: dict[str, np.ndarray] = field(default_factory=dict)
+    ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
+
+
+def check_urdf(path: Path, locked_joints: tuple[str, ...] = ()) -> Document:
+    """Raise ModelError naming the element if the URDF is not a fixed-base arm we support; return what
+    it states that loading acts on (:class:`Document`).
+
+    ``locked_joints`` are the joints the loader will hold fixed (a locked mimic joint is not reported).
     """
     import xml.etree.ElementTree as ElementTree
 
@@ -75,6 +98,8 @@ def check_urdf(path: Path, locked_joints: tuple[str, ...] = ()) -> None:
     except Exception as err:  # yourdfpy raises lxml, ValueError, KeyError...: all mean "not a URDF"
         raise ModelError(f"{path}: not a readable URDF ({type(err).__name__}: {err})") from None
     robot = urdf.robot
+    document = Document()
+    names = {joint.name for joint in robot.joints}
     moving = []
     for joint in robot.joints:
         if joint.type == "floating":
@@ -84,9 +109,11 @@ def check_urdf(path: Path, locked_joints: tuple[str, ...] = ()) -> None:
             raise ModelError(f"{path}: joint '{joint.name}' has type '{joint.type}'; supported types "
                              f"are {list(SUPPORTED_JOINTS)}")
         if joint.mimic is not None and joint.name not in locked_joints:
-            raise ModelError(f"{path}: joint '{joint.name}' mimics '{joint.mimic.joint}': mimic joints "
-                             "are not supported; lock them with robot.locked_joints in a robot config "
-                             "(robots/panda.toml locks the Panda's fingers)")
+            if joint.mimic.joint not in names:
+                raise ModelError(f"{path}: joint '{joint.name}' mimics '{joint.mimic.joint}', which is not a joint "
+                                 "of the file")
+            document.mimic[joint.name] = (joint.mimic.joint, float(joint.mimic.multiplier or 1.0),
+                                          float(joint.mimic.offset or 0.0))
         if joint.type in ("revolute", "prismatic"):
             limit = joint.limit
             if limit is None or limit.lower is None or limit.upper is None:
@@ -96,6 +123,7 @@ def check_urdf(path: Path, locked_joints: tuple[str, ...] = ()) -> None:
             if limit.lower > limit.upper:
                 raise ModelError(f"{path}: joint '{joint.name}' has lower limit {limit.lower} above its "
                                  f"upper limit {limit.upper}")
+            document.ranges[joint.name] = (float(limit.lower), float(limit.upper))
         if joint.type != "fixed":
             moving.append(joint)
     if not moving:
@@ -105,7 +133,30 @@ def check_urdf(path: Path, locked_joints: tuple[str, ...] = ()) -> None:
     if len(roots) != 1:
         raise ModelError(f"{path}: expected one root link, found {len(roots)}: {roots}")
     for link in robot.links:
-        _check_inertial(path, link)
+        moments = _check_inertial(path, link)
+        if moments is not None:
+            document.triangle[link.name] = moments
+    return document
+
+
+def balanced_urdf(path: Path, links: tuple[str, ...]) -> str:
+    """The URDF's text with each of ``links``' inertia balanced as MuJoCo's ``balanceinertia`` does: its
+    three principal moments set to their mean (the trace kept), so ixx = iyy = izz and no products (the
+    inertia is then the same in every frame, the <inertial>'s rotation included)."""
+    import xml.etree.ElementTree as ElementTree
+
+    root = ElementTree.parse(path).getroot()
+    for link in root.findall("link"):
+        if link.get("name") not in links:
+            continue
+        inertia = link.find("inertial/inertia")
+        assert inertia is not None  # a link with moments has an <inertia> (checked)
+        mean = sum(float(inertia.get(a, "0")) for a in ("ixx", "iyy", "izz")) / 3.0
+        for attribute in ("ixx", "iyy", "izz"):
+            inertia.set(attribute, repr(mean))
+        for attribute in ("ixy", "ixz", "iyz"):
+            inertia.set(attribute, "0")
+    return ElementTree.tostring(root, encoding="unicode")
 
 
 def _check_tree(path: Path, root: Any) -> None:  # root: the <robot> element
@@ -195,17 +246,16 @@ def _check_numbers(path: Path, root: Any) -> None:
                     raise ModelError(f"{path}: {what}: its <inertial> has no <inertia> {' '.join(missing)}")
 
 
-def _check_inertial(path: Path, link: Any) -> None:  # link: a yourdfpy Link
+def _check_inertial(path: Path, link: Any) -> np.ndarray | None:  # link: a yourdfpy Link
+    """A ModelError if the inertia is not positive semi-definite; its principal moments if they break the
+    triangle inequality, else None."""
     inertial = link.inertial
     if inertial is None:
-        return
+        return None
     inertia = np.asarray(inertial.inertia, dtype=float)
     eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
     scale = float(np.max(np.abs(eig))) + 1e-12
     if eig[0] < -1e-6 * scale:  # a relative tolerance for rounding in the file
         raise ModelError(f"{path}: link '{link.name}' has an inertia that is not positive semi-definite "
                          f"(eigenvalues {eig.tolist()})")
-    a, b, c = eig
-    if c > a + b + 1e-6 * scale:
-        raise ModelError(f"{path}: link '{link.name}' violates the triangle inequality of principal "
-                         f"moments ({a:.6g} + {b:.6g} < {c:.6g})")
+    return eig if breaks_triangle_inequality(eig) else None

@@ -81,14 +81,16 @@ CASES = [
     (["track", "--robot", "ur5", "--urdf", "x.urdf"], "not allowed with argument --robot"),
     (["track", "--robot", "ur5", "--controller", "ctc,foo"], 'unknown controller "foo"; valid controllers are'),
     (["track", "--robot", "ur5", "--observer", "tosm,bar"], 'unknown observer "bar"; valid observers are'),
-    (["track", "--robot", "ur5", "--counts-per-rev", "0"], "argument --counts-per-rev: must be a whole number ≥ 1, got '0'"),
-    (["track", "--robot", "ur5", "--noise", "-1"], "argument --noise: must be a finite number ≥ 0 and ≤ 1 [rad], got '-1'"),
+    (["track", "--robot", "ur5", "--counts-per-rev", "0"],
+     "argument --counts-per-rev: must be a whole number ≥ 1, got '0'"),
+    (["track", "--robot", "ur5", "--noise", "-1"],
+     "argument --noise: must be a finite number ≥ 0 and ≤ 1 [rad], got '-1'"),
     (["track", "--robot", "ur5", "--delay", "-2"], "argument --delay: must be a whole number ≥ 0, got '-2'"),
     (["track", "--config", "nosuch.toml"], "nosuch.toml: config file not found"),
     (["track", "--config", ("c.toml", UR5 + "[uncertainty]\nmass_mismatch = 1.5\n")],
      "key 'uncertainty.mass_mismatch': must be in [0, 1), got 1.5"),
     (["track", "--config", ("c.toml", UR5 + 'urdf = "x.urdf"\n')],
-     "key 'robot': give exactly one of 'urdf' and 'example_robot_data'"),
+     "key 'robot': give exactly one of 'urdf', 'mjcf' and 'example_robot_data'"),
     (["track", "--config", ("c.toml", UR5 + 'locked_joints = ["nosuch_joint"]\n')],
      "locked joint(s) ['nosuch_joint'] not in the model"),
     (["track", "--config", ("c.toml", UR5 + '[trajectory]\nkind = "quintic"\n')],
@@ -169,4 +171,5 @@ def test_a_duration_that_is_not_positive_is_refused_by_name(tmp_path, capsys):
 
     for value in ("-1", "0", "inf", "nan", "1e400", "abc"):
         assert main(["track", "--robot", "ur5", "--duration", value, "--out", str(tmp_path)]) == 2
-        assert f"argument --duration: must be a finite number > 0 and ≤ 1e+12 [s], got '{value}'" in capsys.readouterr().err
+        expected = f"argument --duration: must be a finite number > 0 and ≤ 1e+12 [s], got '{value}'"
+        assert expected in capsys.readouterr().err

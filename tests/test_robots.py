@@ -71,10 +71,9 @@ def test_continuous_and_prismatic_joints_track(tmp_path, type1, type2):
 @pytest.mark.parametrize("kwargs,message", [
     ({"type1": "floating"}, "joint 'j1' is floating"),
     ({"type1": "planar"}, "joint 'j1' has type 'planar'"),
-    ({"mimic": '<mimic joint="j2"/>'}, "joint 'j1' mimics 'j2'"),
+    ({"mimic": '<mimic joint="j2"/>'}, "leaves no joint that moves; .*joint 'j1' mimics 'j2': locked"),
     ({"mass": "-1"}, "link 'l1': <mass value=\"-1\">: must be ≥ 0"),
     ({"ixx": "-0.5"}, "link 'l1' has an inertia that is not positive semi-definite"),
-    ({"ixx": "0.001", "izz": "0.5"}, "link 'l1' violates the triangle inequality"),
     ({"type2": "fixed", "type1": "fixed"}, "has no movable joint"),
 ])
 def test_unsupported_or_unphysical_models_name_the_element(tmp_path, kwargs, message):

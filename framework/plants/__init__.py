@@ -24,9 +24,10 @@ def plant_for(section: PlantSection, blocks: Sequence[Any], *, control_period: f
               threads: int = 1, state: Any = None) -> PlantBackend:
     """The backend ``section`` names, for each scenario's blocks (framework/blocks.py). ``state``: the closed
     loop's packed state, which the framework's own plant shares (the MuJoCo plant keeps its own)."""
-    if section.engine not in PLANTS:
-        raise ConfigError(f'plant engine "{section.engine}" is not one of {list(PLANTS)}', key="plant.engine")
-    backend = PLANTS[section.engine]
+    engine = section.engine or "pinocchio"  # unset: framework/config.py's plant_of decides for a config
+    if engine not in PLANTS:
+        raise ConfigError(f'plant engine "{engine}" is not one of {list(PLANTS)}', key="plant.engine")
+    backend = PLANTS[engine]
     return backend.from_blocks(blocks, section, control_period=control_period, plant_step=plant_step,
                                threads=threads, state=state)
 

@@ -2,11 +2,12 @@
 
 Two ways to get a MuJoCo model:
 
-* :meth:`MujocoPlant.from_robot`: the controller's own URDF. Its visual and
-  collision geometry is dropped (dynamics need no meshes, and the plant then
-  has no contacts), locked joints become fixed, its ``<dynamics>`` damping
-  and friction act through the framework's friction term (as in the
-  framework's plant, not twice), and every moving body's
+* :meth:`MujocoPlant.from_robot`: the controller's own URDF or MJCF. Its
+  visual and collision geometry is dropped, or for an MJCF its contacts
+  disabled (the framework's plant has none), locked joints are welded where
+  they are held, its damping and friction (``<dynamics>``; an MJCF's
+  ``damping`` and ``frictionloss``) act through the framework's friction term
+  (as in the framework's plant, not twice), and every moving body's
   mass, centre of mass and inertia are set from the Pinocchio model given
   (the true model, so a payload is included). MuJoCo refuses a moving body
   whose rotational inertia about its centre of mass is zero, as the paper
@@ -132,10 +133,11 @@ class MujocoPlant(PlantBackend):
         self.substeps = round(ratio)
         if self.substeps < 1 or abs(ratio - self.substeps) > 1e-9 * ratio:
             raise InputError(f"{source}: its time step {self.mj_model.opt.timestep} s does not divide the control "
-                             f"period {self.control_period} s (set [plant] timestep)")
+                             f"period {self.control_period} s (set --plant-timestep, or [plant] timestep)")
         if self.substeps > MAX_SUBSTEPS:
             raise InputError(f"{source}: its time step {self.mj_model.opt.timestep:g} s makes {self.substeps} MuJoCo "
-                             f"steps per control period (at most {MAX_SUBSTEPS}; set [plant] timestep)")
+                             f"steps per control period (at most {MAX_SUBSTEPS}; set --plant-timestep, or [plant] "
+                             "timestep)")
         if self.mj_model.nu:
             self.notes.append(f"{source}: its {self.mj_model.nu} actuators are not used; the controller's torques "
                               "act as generalized forces on the joints")
@@ -173,19 +175,30 @@ class MujocoPlant(PlantBackend):
     @classmethod
     def from_robot(cls, true_models: Sequence[RobotModel], controller_model: RobotModel, **options: Any
                    ) -> MujocoPlant:
-        """The plants of the controller's own URDF, each with its true model's inertias (module docstring)."""
+        """The plants of the controller's own URDF or MJCF, each with its true model's inertias (module
+        docstring)."""
         mujoco = _mujoco()
         first = true_models[0]
-        urdf = first.source.urdf if first.source else None
-        if urdf is None:
-            raise InputError("the MuJoCo plant of a robot needs its URDF file")
-        xml = dynamics_only_urdf(Path(urdf), first.source.locked_joints if first.source else ())
+        source = first.source
+        if source.mjcf is not None:
+            from ..mjcf import compile_spec, plant_spec
+
+            spec = plant_spec(Path(source.mjcf), source.locks, True)  # every inertia is set from Pinocchio below
+            spec.compiler.fusestatic = True
+            make, where = (lambda: compile_spec(spec, Path(source.mjcf))), str(source.mjcf)
+        elif source.urdf is not None:
+            xml = dynamics_only_urdf(Path(source.urdf), source.locks)
+            make, where = (lambda: mujoco.MjModel.from_xml_string(xml)), str(source.urdf)
+        else:
+            raise InputError("the MuJoCo plant of a robot needs its URDF or MJCF file")
         mj_models = []
         for true_model in true_models:
             try:
-                mj_model = mujoco.MjModel.from_xml_string(xml)
+                mj_model = make()
             except ValueError as err:
-                raise InputError(f"{urdf}: MuJoCo cannot load it ({err})") from None
+                raise InputError(f"{where}: MuJoCo cannot load it ({err})") from None
+            if source.mjcf is not None:
+                _dynamics_only(mujoco, mj_model)
             set_inertias(mj_model, true_model)
             pin_model = true_model.model
             for j in range(mj_model.njnt):  # the plant's rotor inertia (armature), as the framework's plant has it
@@ -195,26 +208,21 @@ class MujocoPlant(PlantBackend):
                     mj_model.dof_armature[mj_model.jnt_dofadr[j]] = pin_model.armature[joint.idx_v]
             mujoco.mj_setConst(mj_model, mujoco.MjData(mj_model))  # MuJoCo derives the armature's share here
             mj_models.append(mj_model)
-        return cls(mj_models, controller_model, source=str(urdf), **options)
+        return cls(mj_models, controller_model, source=where, **options)
 
     @classmethod
     def from_file(cls, path: str | Path, controller_model: RobotModel, size: int = 1, **options: Any) -> MujocoPlant:
-        """The plants of a MuJoCo model of the user's (MJCF, or a URDF MuJoCo reads), as it is."""
-        mujoco = _mujoco()
+        """The plants of a MuJoCo model of the user's (MJCF, or a URDF MuJoCo reads), as it is: the joints
+        the controller's model locks are welded where it holds them (framework/mjcf.py), and with the
+        robot's ``balance_inertia`` MuJoCo balances the inertias it would refuse."""
+        from ..mjcf import compile_spec, plant_spec
+
         path = Path(path)
         if not path.is_file():
             raise InputError(f"{path}: plant model file not found")
-        try:
-            root = ElementTree.parse(path).getroot().tag
-        except ElementTree.ParseError as err:
-            raise InputError(f"{path}: not an MJCF or URDF file (not valid XML: {err})") from None
-        if root not in ("mujoco", "robot"):
-            raise InputError(f"{path}: not an MJCF or URDF file: the root element is <{root}>, expected "
-                             "<mujoco> or <robot>")
-        try:
-            mj_models = [mujoco.MjModel.from_xml_path(str(path)) for _ in range(size)]
-        except ValueError as err:
-            raise InputError(f"{path}: MuJoCo cannot load it ({err})") from None
+        source = controller_model.source
+        spec = plant_spec(path, source.locks, source.balance_inertia)
+        mj_models = [compile_spec(spec, path) for _ in range(size)]
         return cls(mj_models, controller_model, source=str(path), **options)
 
     def _match_joints(self, joint_map: dict[str, str]) -> None:
@@ -345,9 +353,10 @@ class MujocoPlant(PlantBackend):
         return float(self.datas[0].time)
 
 
-def dynamics_only_urdf(path: str | Path, locked_joints: tuple[str, ...]) -> str:
-    """The URDF's text for MuJoCo: no visual or collision geometry, locked joints fixed, and a placeholder
-    inertial on every link (each moving body's real one is set from Pinocchio after loading)."""
+def dynamics_only_urdf(path: str | Path, locked_joints: tuple[str, ...] | Mapping[str, float]) -> str:
+    """The URDF's text for MuJoCo: no visual or collision geometry, locked joints fixed where they are held
+    (names, held at 0, or a mapping to their positions), and a placeholder inertial on every link (each
+    moving body's real one is set from Pinocchio after loading)."""
     try:
         root = ElementTree.parse(path).getroot()
     except (OSError, ElementTree.ParseError) as err:
@@ -359,8 +368,11 @@ def dynamics_only_urdf(path: str | Path, locked_joints: tuple[str, ...]) -> str:
         inertial = ElementTree.SubElement(link, "inertial")
         ElementTree.SubElement(inertial, "mass", value="1")
         ElementTree.SubElement(inertial, "inertia", ixx="1", iyy="1", izz="1", ixy="0", ixz="0", iyz="0")
+    locks = dict(locked_joints) if isinstance(locked_joints, Mapping) else dict.fromkeys(locked_joints, 0.0)
     for joint in root.iter("joint"):
-        if joint.get("name") in locked_joints:
+        name = joint.get("name", "")
+        if name in locks:
+            _hold_urdf_joint(joint, locks[name])
             joint.set("type", "fixed")
         for child in list(joint):
             if child.tag in ("mimic", "dynamics"):  # <dynamics> reaches the plant as the framework's friction terms
@@ -369,6 +381,42 @@ def dynamics_only_urdf(path: str | Path, locked_joints: tuple[str, ...]) -> str:
     ElementTree.SubElement(mujoco_options, "compiler", fusestatic="true", discardvisual="true")
     text = ElementTree.tostring(root, encoding="unicode")
     return re.sub(r"<\?xml[^>]*\?>", "", text)
+
+
+def _hold_urdf_joint(joint: Any, value: float) -> None:
+    """Fold a joint's position into its <origin>: a revolute joint turned by ``value`` about its axis, a
+    prismatic one moved by ``value`` along it (the joint then becomes fixed)."""
+    if value == 0.0:
+        return
+    import pinocchio as pin
+
+    origin = joint.find("origin")
+    if origin is None:
+        origin = ElementTree.SubElement(joint, "origin")
+    xyz = np.array([float(x) for x in origin.get("xyz", "0 0 0").split()])
+    rotation = pin.rpy.rpyToMatrix(*[float(x) for x in origin.get("rpy", "0 0 0").split()])
+    element = joint.find("axis")
+    axis = np.array([float(x) for x in (element.get("xyz", "1 0 0") if element is not None else "1 0 0").split()])
+    axis = axis / np.linalg.norm(axis)
+    if joint.get("type") == "prismatic":
+        xyz = xyz + rotation @ (axis * value)
+    else:
+        rotation = rotation @ pin.exp3(axis * value)
+    origin.set("xyz", " ".join(repr(float(x)) for x in xyz))
+    origin.set("rpy", " ".join(repr(float(x)) for x in pin.rpy.matrixToRpy(rotation)))
+
+
+def _dynamics_only(mujoco: Any, m: Any) -> None:
+    """An MJCF robot's MuJoCo model as the URDF's is made: no contacts, the joints' damping and friction
+    loss left to the framework's friction terms (as on its own plant, not twice), and no mass on a body
+    welded to a moving one (Pinocchio's joint inertia, set next, already holds it)."""
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    m.dof_damping[:] = 0.0
+    m.dof_frictionloss[:] = 0.0
+    for b in range(1, m.nbody):
+        if m.body_jntnum[b] == 0 and m.body_weldid[b] != 0:
+            m.body_mass[b] = 0.0
+            m.body_inertia[b] = 0.0
 
 
 def set_inertias(mj_model: Any, model: RobotModel) -> None:

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ..config import Config, RobotSection, check, from_dict, load_config
+from ..config import Config, RobotSection, check, from_dict, load_config, plant_of
 from ..controllers import CONTROLLERS
 from ..exceptions import InputError
 from ..log import SimulationLog
@@ -33,11 +33,13 @@ from .runner import (
 )
 
 
-def config_for(robot: str | None = None, urdf: str | None = None, config: str | None = None) -> Config:
-    """The config of a run: a config file, a named robot (its robots/NAME.toml if there is one), or a URDF."""
-    given = [x is not None for x in (robot, urdf, config)]
+def config_for(robot: str | None = None, urdf: str | None = None, config: str | None = None,
+               mjcf: str | None = None) -> Config:
+    """The config of a run: a config file, a named robot (its robots/NAME.toml if there is one), a URDF or
+    an MJCF file."""
+    given = [x is not None for x in (robot, urdf, config, mjcf)]
     if sum(given) != 1:
-        raise InputError("give exactly one of --robot, --urdf and --config")
+        raise InputError("give exactly one of --robot, --urdf, --mjcf and --config")
     if config is not None:
         return load_config(config)
     if robot is not None:
@@ -45,9 +47,30 @@ def config_for(robot: str | None = None, urdf: str | None = None, config: str | 
         if own.is_file():
             return load_config(own)
         return dataclasses.replace(from_dict({}), robot=RobotSection(example_robot_data=robot), name=robot)
-    assert urdf is not None  # exactly one of the three, checked above
-    path = Path(urdf).resolve()
-    return dataclasses.replace(from_dict({}), robot=RobotSection(urdf=str(path)), name=path.stem)
+    path = Path(urdf if urdf is not None else mjcf).resolve()  # type: ignore[arg-type]  # one of the two
+    section = RobotSection(urdf=str(path)) if urdf is not None else RobotSection(mjcf=str(path))
+    return dataclasses.replace(from_dict({}), robot=section, name=path.stem)
+
+
+def with_robot(config: Config, lock: str | None = None, balance_inertia: bool | None = None) -> Config:
+    """The config with the command line's robot options: ``--lock JOINT[=VALUE],...`` (added to the
+    config's ``robot.locked_joints``; a joint given in both takes the command line's value) and
+    ``--balance-inertia`` / ``--no-balance-inertia``."""
+    from ..config import pairs
+
+    changes: dict[str, Any] = {}
+    if lock is not None:
+        given = pairs(tuple(e for e in lock.split(",") if e.strip()), "--lock", float)
+        if not given:
+            raise InputError("--lock: give JOINT or JOINT=VALUE entries, comma-separated")
+        kept = {name: value for name, value in pairs(config.robot.locked_joints, "robot.locked_joints",
+                                                      float, config.path).items() if name not in given}
+        changes["locked_joints"] = tuple(f"{n}={v!r}" for n, v in {**kept, **given}.items())
+    if balance_inertia is not None:
+        changes["balance_inertia"] = balance_inertia
+    if not changes:
+        return config
+    return dataclasses.replace(config, robot=dataclasses.replace(config.robot, **changes))
 
 
 def with_overrides(config: Config, duration: float | None = None, seed: int | None = None,
@@ -90,9 +113,10 @@ def with_overrides(config: Config, duration: float | None = None, seed: int | No
 
 
 def with_plant(config: Config, engine: str | None = None, model: str | None = None,
-               joint_map: str | None = None) -> Config:
+               joint_map: str | None = None, timestep: float | None = None) -> Config:
     """The config with the command line's plant: ``--plant``, ``--plant-model`` (a path as given, made
-    absolute: the config's own ``[plant] model`` is relative to the config file) and ``--joint-map``."""
+    absolute: the config's own ``[plant] model`` is relative to the config file), ``--joint-map`` and
+    ``--plant-timestep`` (MuJoCo's step [s])."""
     from ..plants import PLANTS
 
     changes: dict = {}
@@ -108,9 +132,15 @@ def with_plant(config: Config, engine: str | None = None, model: str | None = No
         from ..plants.mujoco import parse_joint_map
 
         changes["joint_map"] = tuple(f"{a}={b}" for a, b in parse_joint_map(joint_map).items())
-    if (model is not None or joint_map is not None) and changes.get("engine", config.plant.engine) != "mujoco":
-        raise InputError("--plant-model and --joint-map describe a MuJoCo plant: use them with --plant mujoco")
-    return dataclasses.replace(config, plant=dataclasses.replace(config.plant, **changes)) if changes else config
+    if timestep is not None:
+        if not (math.isfinite(timestep) and timestep > 0):
+            raise InputError(f"--plant-timestep must be a positive number of seconds, got {timestep}")
+        changes["timestep"] = float(timestep)
+    mujoco_only = model is not None or joint_map is not None or timestep is not None
+    if mujoco_only and changes.get("engine", plant_of(config).engine) != "mujoco":
+        raise InputError("--plant-model, --joint-map and --plant-timestep describe a MuJoCo plant: use them with "
+                         "--plant mujoco")
+    return check(dataclasses.replace(config, plant=dataclasses.replace(config.plant, **changes))) if changes else config
 
 
 def measured(log: SimulationLog, start: float, every: int) -> SimulationLog:
@@ -174,7 +204,7 @@ def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "propo
         "limits": limits_of(logs),
         "limits_left": limits_left(logs),
         "blocks": blocks_used(logs),
-        "plant": config.plant.engine,
+        "plant": plant_of(config).engine,
         "notes": sorted({note for log in logs.values() for note in log.meta.get("notes", [])}),
         "settings": settings_of(config),
     }

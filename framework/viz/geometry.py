@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ViewerError
-from ..model import RobotModel
+from ..exceptions import ModelError, ViewerError
+from ..model import RobotModel, lock_joints
 
 
 @dataclass
@@ -113,8 +113,10 @@ def load_viewer_models(robot: RobotModel) -> ViewerModels:
             built, or its joints differ from the dynamics model's.
     """
     source = robot.source
+    if source.mjcf is not None:
+        return _mjcf_viewer_models(robot, Path(source.mjcf))
     if source.urdf is None:
-        raise ViewerError(f'robot "{source.name}" was not loaded from a URDF; the viewer needs its visuals')
+        raise ViewerError(f'robot "{source.name}" was not loaded from a URDF or MJCF; the viewer needs its visuals')
     urdf = Path(source.urdf)
     text, missing = _resolved_urdf(urdf, tuple(source.package_dirs))
     try:
@@ -124,11 +126,10 @@ def load_viewer_models(robot: RobotModel) -> ViewerModels:
     except (RuntimeError, ValueError) as err:
         raise ViewerError(f"{urdf}: Pinocchio cannot build the geometry for the viewer: {err}") from None
     if source.locked_joints:
-        unknown = [name for name in source.locked_joints if not model.existJointName(name)]
-        if unknown:
-            raise ViewerError(f"{urdf}: locked joint(s) {unknown} not in the model")
-        ids = [model.getJointId(name) for name in source.locked_joints]
-        model, (visual, collision) = pin.buildReducedModel(model, [visual, collision], ids, pin.neutral(model))
+        try:
+            model, (visual, collision) = lock_joints(model, source.locks, urdf, visual, collision)
+        except ModelError as err:
+            raise ViewerError(str(err)) from None
     names = tuple(model.names[j] for j in range(1, model.njoints) if model.joints[j].nv > 0)
     if model.nq != robot.nq or names != robot.joint_names:
         raise ViewerError(f"{urdf}: the viewer's joints {list(names)} differ from the model's "
@@ -140,3 +141,22 @@ def load_viewer_models(robot: RobotModel) -> ViewerModels:
               "the URDF's folders and ROS_PACKAGE_PATH", file=sys.stderr)
     ghost = collision if collision.ngeoms > 0 else visual
     return ViewerModels(model, visual, ghost, model.nframes - 1, tuple(missing))
+
+
+def _mjcf_viewer_models(robot: RobotModel, mjcf: Path) -> ViewerModels:
+    """The viewer's models of an MJCF robot: Pinocchio's reading of its geoms (MuJoCo compiled the file,
+    so its mesh files are there)."""
+    try:
+        model = pin.buildModelFromMJCF(str(mjcf))
+        visual = pin.buildGeomFromMJCF(model, str(mjcf), pin.GeometryType.VISUAL)
+        collision = pin.buildGeomFromMJCF(model, str(mjcf), pin.GeometryType.COLLISION)
+        if robot.source.locked_joints:
+            model, (visual, collision) = lock_joints(model, robot.source.locks, mjcf, visual, collision)
+    except (RuntimeError, ValueError, ModelError) as err:
+        raise ViewerError(f"{mjcf}: Pinocchio cannot build the geometry for the viewer: {err}") from None
+    names = tuple(model.names[j] for j in range(1, model.njoints) if model.joints[j].nv > 0)
+    if model.nq != robot.nq or names != robot.joint_names:
+        raise ViewerError(f"{mjcf}: the viewer's joints {list(names)} differ from the model's "
+                          f"{list(robot.joint_names)}")
+    ghost = collision if collision.ngeoms > 0 else visual
+    return ViewerModels(model, visual, ghost, model.nframes - 1, ())
