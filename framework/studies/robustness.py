@@ -73,7 +73,7 @@ class Settings:
     draws: int = 20
     modes: tuple[str, ...] = tuple(MODES)
     duration: float = 5.0
-    plant: tuple[str | None, str | None, str | None] = (None, None, None)
+    plant: tuple[str | None, str | None, str | None, float | None] = (None, None, None, None)  # with_plant's
 
 
 def base_config(robot: str, mode: str, settings: Settings) -> Config:
