@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
-from .conftest import PAPER_CONFIG, ROOT
+from .conftest import ROOT
 
 
 def framework(*arguments, cwd=None, timeout=300):
@@ -145,18 +144,6 @@ def test_gamma_sweep_writes_one_row_per_value(tmp_path):
     rows = json.loads((tmp_path / "gamma_sweep.json").read_text())
     gammas = [row["gamma"] for row in rows if row["controller"] == "proposed"]
     assert gammas == [20.0, 100.0]
-
-
-@pytest.mark.slow
-def test_a_first_run_after_installing_says_it_compiles(tmp_path):
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
-    result = subprocess.run([sys.executable, "-m", "framework", "track", "--config", PAPER_CONFIG, "--duration",
-                             "0.001", "--controller", "ctc", "--out", tmp_path / "out"], capture_output=True,
-                            text=True, env=env, timeout=600)
-    assert result.returncode == 0, result.stderr
-    assert result.stderr.count("compiling the simulation kernels") == 1
-    again = subprocess.run(result.args, capture_output=True, text=True, env=env, timeout=600)
-    assert "compiling" not in again.stderr
 
 
 @pytest.mark.slow

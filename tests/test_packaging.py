@@ -33,7 +33,8 @@ def installed(tmp_path_factory):
 
 
 def _run(installed, *arguments):
-    env = {**os.environ, "PYTHONPATH": str(installed / "site")}
+    # A numba cache of its own: the installed copy's first run is a first run after installing.
+    env = {**os.environ, "PYTHONPATH": str(installed / "site"), "NUMBA_CACHE_DIR": str(installed / "cache")}
     return subprocess.run([sys.executable, *arguments], cwd=installed, env=env, capture_output=True, text=True,
                           timeout=600)
 
@@ -47,17 +48,18 @@ def test_the_installed_package_is_the_wheel_and_carries_the_data(installed):
     assert "'paper_2dof.toml'" in names and "'ur5.toml'" in names and "'panda.toml'" in names
 
 
-def test_reproduce_runs_from_another_directory(installed):
+def test_the_first_run_compiles_once_and_says_so_then_the_jobs_run_from_another_directory(installed):
+    """The installed package's first run compiles the kernels and says so, once; the next runs do not (the
+    cache is kept); reproduce and track by name find their configs inside the package."""
     result = _run(installed, "-m", "framework", "reproduce", "--duration", "0.02", "--out", "out")
     assert result.returncode == 0, result.stderr
+    assert result.stderr.count("compiling the simulation kernels") == 1
     metrics = json.loads((installed / "out" / "metrics.json").read_text())
     assert metrics["settings"]["path"].startswith(str(installed / "site"))
-
-
-def test_track_by_name_uses_the_robots_own_config(installed):
     result = _run(installed, "-m", "framework", "track", "--robot", "ur5", "--duration", "0.01", "--controller",
                   "ctc", "--out", "ur5")
     assert result.returncode == 0, result.stderr
+    assert "compiling" not in result.stderr
     settings = json.loads((installed / "ur5" / "metrics.json").read_text())["settings"]
     assert settings["path"].endswith("framework/data/robots/ur5.toml")
     result = _run(installed, "-m", "framework", "list-robots")
