@@ -90,7 +90,7 @@ def _kernels_ready() -> None:
     from .warm_up import compiled, warm_up
 
     if not compiled():
-        print("compiling the simulation kernels (once after installing, about 10 s)...", file=sys.stderr,
+        print("compiling the simulation kernels (once after installing, 10–30 s)...", file=sys.stderr,
               flush=True)
         warm_up()
 
