@@ -216,7 +216,8 @@ def effort_limits(m: Any, model: Any) -> np.ndarray:
 
 def plant_spec(path: Path, locks: dict[str, float], balance_inertia: bool) -> Any:
     """The file's MjSpec for a MuJoCo plant: each of ``locks`` (joints of the file) welded where it is held,
-    and the actuators, sensors, equality constraints and tendons of the locked joints removed."""
+    and the actuators, sensors, equality constraints and tendons of the locked joints removed, and the
+    keyframes (they list every joint; a run starts from its own initial state)."""
     mujoco = mujoco_module()
     spec = load_spec(path, ("mujoco", "robot"))
     spec.compiler.balanceinertia = bool(balance_inertia)
@@ -244,6 +245,8 @@ def plant_spec(path: Path, locks: dict[str, float], balance_inertia: bool) -> An
     for tendon in list(spec.tendons):
         if tendon.name in removed_tendons:
             spec.delete(tendon)
+    for key in list(spec.keys):  # a keyframe lists every joint's position: the plant starts from the run's state
+        spec.delete(key)
     for joint_name, value in locks.items():
         joint = spec.joint(joint_name)
         if value != 0.0:

@@ -1,6 +1,7 @@
 <!-- A 3-DOF arm with a two-finger gripper, written as MuJoCo models are published: joint damping,
      friction loss and armature from <default>, masses from the geoms, motors with control ranges, and
-     fingers coupled by an equality constraint and driven through a tendon. The framework's controllers
+     fingers coupled by an equality constraint and driven through a tendon, a position
+     servo with a force range on the first joint, a keyframe. The framework's controllers
      drive independent joints, so the coupled fingers are locked (at 0 unless told otherwise); see
      docs/robots.md for the command. -->
 <mujoco model="mjcf_arm">
@@ -49,9 +50,13 @@
     <joint joint1="finger_left" joint2="finger_right" polycoef="0 1 0 0 0"/>
   </equality>
   <actuator>
-    <motor name="shoulder_yaw" joint="shoulder_yaw" ctrlrange="-40 40"/>
+    <general name="shoulder_yaw" joint="shoulder_yaw" biastype="affine" gainprm="400" biasprm="0 -400 -40"
+             ctrlrange="-2.9 2.9" forcerange="-40 40"/>
     <motor name="shoulder_pitch" joint="shoulder_pitch" ctrlrange="-40 40"/>
     <motor name="elbow" joint="elbow" ctrlrange="-20 20"/>
     <position name="gripper" tendon="grip" kp="100" ctrlrange="0 0.04" forcerange="-20 20"/>
   </actuator>
+  <keyframe>
+    <key name="home" qpos="0 0.6 -1.2 0.02 0.02" ctrl="0 0 0 0.02"/>
+  </keyframe>
 </mujoco>
