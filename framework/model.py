@@ -201,8 +201,12 @@ class RobotModel:
         Args:
             path: The MJCF file.
             locked_joints: As for :meth:`from_urdf`.
-            balance_inertia: As for :meth:`from_urdf`; without it, MuJoCo refuses such a body, so the
-                framework's plant runs it (with a note) and the MuJoCo plant needs the option.
+            balance_inertia: As for :meth:`from_urdf`; without it, a body whose stated inertia breaks the
+                triangle inequality is refused, naming the option (MuJoCo, which reads the file first,
+                refuses to compile it).
+
+        Coupled joints (a joint equality constraint, a fixed tendon) are locked with a note, at 0 or the
+        limit nearest to it, as :meth:`from_urdf` locks mimic joints.
         """
         from .mjcf import check_mjcf, effort_limits, set_inertias_from, stated_violations
 

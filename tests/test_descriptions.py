@@ -275,6 +275,23 @@ def test_balancing_is_mujocos_balanceinertia():
     assert any("breaks the triangle inequality" in note for note in as_stated.source.notes)
 
 
+def test_an_mjcf_body_no_body_can_be_is_refused_naming_the_option_and_balanced_with_it(tmp_path):
+    """MuJoCo refuses an MJCF body whose stated inertia breaks the triangle inequality: so does the framework,
+    naming --balance-inertia; with it, the body's moments are their mean in Pinocchio's model, as MuJoCo's."""
+    path = tmp_path / "m.xml"
+    body = '<inertial pos="0.15 0 0" mass="1" diaginertia="0.00306 0.0236 0.0269"/>'
+    path.write_text(MJCF_TEMPLATE.format(joint="", body="", world="", tail="").replace(
+        '<geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03" mass="1"/><site name="s2"',
+        body + '<geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03" mass="1"/><site name="s2"'))
+    with pytest.raises(ModelError, match=r"body 'b2' \(0.00306 \+ 0.0236 < 0.0269\).*--balance-inertia"):
+        RobotModel.from_mjcf(path)
+    robot = RobotModel.from_mjcf(path, balance_inertia=True)
+    inertia = robot.model.inertias[robot.model.getJointId("j2")]
+    np.testing.assert_allclose(np.linalg.eigvalsh(inertia.inertia), (0.00306 + 0.0236 + 0.0269) / 3, rtol=1e-9)
+    assert any("body 'b2' breaks the triangle inequality" in note and "balanced" in note
+               for note in robot.source.notes)
+
+
 # -- the plant's options --------------------------------------------------------------------------------
 
 def test_a_joint_map_table_is_the_joint_map_list():
