@@ -1,22 +1,25 @@
 """An MJCF file (MuJoCo's XML) as the robot description: checked by MuJoCo's compiler, read by Pinocchio.
 
-The controller's model is Pinocchio's reading of the file
-(``buildModelFromMJCF``): the bodies' masses and inertias (stated, or computed
-from the geoms as MuJoCo computes them), the joints' ranges, and their
-``damping``, ``frictionloss`` and ``armature``. The effort limits are what the
-file's actuators can deliver (:func:`effort_limits`); an MJCF states no
-velocity limits. The default plant is MuJoCo on the same file
-(framework/plants/mujoco.py, with :func:`plant_spec`).
+The controller's model is Pinocchio's reading of the file's kinematics
+(``buildModelFromMJCF``: the joints, their ranges, ``damping``,
+``frictionloss`` and ``armature``), with every body's mass, centre of mass
+and inertia as MuJoCo compiled them (:func:`set_inertias_from`: Pinocchio's
+own reading of geoms gives no mass to a geom that takes no part in contacts).
+The effort limits are what the file's actuators can deliver
+(:func:`effort_limits`); an MJCF states no velocity limits. The default plant
+is MuJoCo on the same file (framework/plants/mujoco.py, with
+:func:`plant_spec`).
 
-What the file states and the framework's plant cannot simulate is refused
-by name (:func:`check_mjcf`), unless it touches locked joints only: joint
-springs (``stiffness``), a non-zero ``ref``, gravity compensation
-(``gravcomp``), equality constraints between bodies, spatial tendons, and
-free or ball joints. Joints coupled to each other (a joint equality
-constraint, a fixed tendon: a gripper's fingers, as published models write
-them) are locked, with a note, as a URDF's mimic joints are
-(framework/model.py). Contacts are the one thing left to MuJoCo: the framework's
-plant has none (a tracking run that touches nothing does not differ).
+What the file states and no plant here simulates is refused by name
+(:func:`check_mjcf`): free and ball joints, equality constraints between
+bodies, spatial tendons, gravity compensation (``gravcomp``), and on a joint
+that is not locked a spring (``stiffness``) or a non-zero ``ref``; a body
+whose stated inertia breaks the triangle inequality unless balanced. Joints
+coupled to each other (a joint equality constraint, a fixed tendon: a
+gripper's fingers, as published models write them) are locked, with a note,
+as a URDF's mimic joints are (framework/model.py). Contacts are left to a
+plant that runs the file as written (``--plant-model``); the robot's own
+MuJoCo plant has none, as the framework's has none.
 """
 
 from __future__ import annotations
