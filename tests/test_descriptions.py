@@ -92,6 +92,34 @@ def test_pinocchio_and_mujoco_read_an_mjcf_alike(locks):
         assert np.max(np.abs(bias - robot.nonlinear_effects(q, v))) <= 1e-12 * (1 + np.max(np.abs(bias)))
 
 
+#: Joints placed off their bodies' origins, about tilted axes, in tilted bodies.
+OFFSET_JOINTS = """<mujoco model="offsets"><compiler angle="radian"/><worldbody>
+  <body name="b1" pos="0 0 0.1" quat="0.9 0.1 0.2 0.3"><joint name="j1" type="hinge" axis="0 1 0" pos="0.05 0.02 0"/>
+    <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03" mass="1"/>
+    <body name="b2" pos="0.3 0 0" quat="0.8 0.3 0 0.1"><joint name="j2" type="hinge" axis="1 1 0" pos="0.1 0 0.03"/>
+      <geom type="box" pos="0.1 0.02 0" size="0.1 0.02 0.03" mass="2"/></body></body></worldbody></mujoco>"""
+
+
+@pytest.mark.parametrize("file,locks", [("offsets", {}), ("arm", {"finger_left": 0.03, "finger_right": 0.0})])
+def test_the_mujoco_plant_of_an_mjcf_robot_has_its_models_dynamics(tmp_path, file, locks):
+    """The robot's own MuJoCo plant (its inertias set from Pinocchio's model, each in its body's frame: a joint
+    off its body's origin is not at the body's frame) has Pinocchio's M(q) and bias forces, to rounding."""
+    from framework.plants.mujoco import MujocoPlant
+
+    path = MJCF_ARM
+    if file == "offsets":
+        path = tmp_path / "offsets.xml"
+        path.write_text(OFFSET_JOINTS)
+    robot = RobotModel.from_mjcf(path, locks)
+    m = MujocoPlant.from_robot([robot], robot, control_period=1e-3, timestep=1e-4).mj_models[0]
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        q, v = robot.random_configuration(rng), rng.normal(size=robot.nv)
+        mass, bias = _mujoco_matrices(m, q, v)
+        assert np.max(np.abs(mass - robot.mass_matrix(q))) <= 1e-10 * np.max(np.abs(mass))
+        assert np.max(np.abs(bias - robot.nonlinear_effects(q, v))) <= 1e-10 * (1 + np.max(np.abs(bias)))
+
+
 def test_a_locked_position_moves_the_links_it_carries():
     """The lock's value is used: a finger held open changes M(q), on both readings."""
     q = np.array([0.3, 0.4, -0.5])

@@ -421,15 +421,25 @@ def _dynamics_only(mujoco: Any, m: Any) -> None:
 
 def set_inertias(mj_model: Any, model: RobotModel) -> None:
     """Each moving body's mass, centre of mass and inertia from the Pinocchio model's joint of the same name
-    (the body MuJoCo fused from the links rigidly attached to that joint's child, in its frame)."""
+    (the body MuJoCo fused from the links rigidly attached to that joint's child), in the body's frame: a
+    URDF's joint frame is its child link's; an MJCF joint placed off its body's origin (``pos``) has its
+    frame there, and Pinocchio's frame of the body says where the body is."""
+    import pinocchio as pin
+
     mujoco = _mujoco()
     pin_model = model.model
     for j in range(mj_model.njnt):
         name = mujoco.mj_id2name(mj_model, mujoco.mjtObj.mjOBJ_JOINT, j)
         if not pin_model.existJointName(name):
             continue
-        inertia = pin_model.inertias[pin_model.getJointId(name)]
+        joint = pin_model.getJointId(name)
+        inertia = pin_model.inertias[joint]
         body = mj_model.jnt_bodyid[j]
+        body_name = mujoco.mj_id2name(mj_model, mujoco.mjtObj.mjOBJ_BODY, body)
+        if body_name and pin_model.existFrame(body_name, pin.FrameType.BODY):
+            frame = pin_model.frames[pin_model.getFrameId(body_name, pin.FrameType.BODY)]
+            if frame.parentJoint == joint and not frame.placement.isIdentity():
+                inertia = frame.placement.actInv(inertia)
         moments, axes = np.linalg.eigh(np.asarray(inertia.inertia))
         if np.linalg.det(axes) < 0:
             axes[:, 0] = -axes[:, 0]
