@@ -36,7 +36,7 @@ DAMPING, FRICTION_LOSS, INERTIA_SCALE = 1.0, 0.5, 1.15  # [N·m·s/rad], [N·m],
 def main() -> None:
     robot = load_example_robot("ur5")
     heavier = robot.with_scaled_inertias(np.full(robot.model.njoints - 1, INERTIA_SCALE))
-    model = mujoco.MjModel.from_xml_string(dynamics_only_urdf(robot.source.urdf, ()))
+    model = mujoco.MjModel.from_xml_string(dynamics_only_urdf(robot.source.urdf, {}))
     set_inertias(model, heavier)
     model.dof_armature[:] = ARMATURE
     model.dof_damping[:] = DAMPING

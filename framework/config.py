@@ -371,8 +371,8 @@ def pairs(entries: tuple[str, ...], key: str, values: type = str, file: object =
     for entry in entries:
         name, sep, value = (part.strip() for part in entry.partition("="))
         if not name or (values is str and (not sep or not value)):
-            form = '"CONTROLLER_JOINT=PLANT_JOINT"' if values is str else '"JOINT" or "JOINT=VALUE"'
-            raise ConfigError(f"entry {entry!r} is not of the form {form}", file=file, key=key)
+            form = "CONTROLLER_JOINT=PLANT_JOINT" if values is str else "JOINT or JOINT=VALUE"
+            raise ConfigError(f"entry {entry!r} is not of the form the key takes; expected {form}", file=file, key=key)
         if name in found:
             raise ConfigError(f"joint '{name}' is given twice", file=file, key=key)
         if values is str:

@@ -24,23 +24,20 @@ MuJoCo plant has none, as the framework's has none.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from . import mujoco_import
 from .exceptions import ModelError
 from .inertia import breaks_triangle_inequality
 
 
 def mujoco_module() -> Any:
-    """The mujoco package, or an InputError saying how to install it."""
-    try:
-        import mujoco
-    except ImportError:
-        raise ModelError("an MJCF robot needs the mujoco package: pip install 'onn-tosm-framework[mujoco]' "
-                         "(or pip install mujoco)") from None
-    return mujoco
+    """The mujoco package, or an InputError saying how to install it (framework/mujoco_import.py)."""
+    return mujoco_import.mujoco_module("an MJCF robot")
 
 
 def load_spec(path: Path, roots: tuple[str, ...] = ("mujoco",)) -> Any:
@@ -78,13 +75,33 @@ def compile_spec(spec: Any, path: Path) -> Any:
         raise ModelError(f"{path}: MuJoCo cannot compile it ({str(err).strip()}){hint}") from None
 
 
-def check_mjcf(path: Path, locked: tuple[str, ...] = (), balance_inertia: bool = False
-               ) -> tuple[Any, dict[str, str]]:
+@dataclass(frozen=True)
+class CheckedMjcf:
+    """What :func:`check_mjcf` found in a file that the model's loader acts on.
+
+    Attributes:
+        model: MuJoCo's compiled model of the file (its inertias balanced where asked).
+        coupled: Each joint an equality constraint or a fixed tendon couples (and no lock holds): what couples it.
+        balanced: Each body whose stated inertia MuJoCo balanced: its principal moments as stated.
+    """
+
+    model: Any
+    coupled: dict[str, str]
+    balanced: dict[str, np.ndarray]
+
+    def joint_range(self, joint: str) -> tuple[float, float]:
+        """A joint's range, (-inf, inf) where it is not limited."""
+        m, mujoco = self.model, mujoco_module()
+        j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, joint)
+        if j < 0 or not m.jnt_limited[j]:
+            return -np.inf, np.inf
+        return float(m.jnt_range[j, 0]), float(m.jnt_range[j, 1])
+
+
+def check_mjcf(path: Path, locked: tuple[str, ...] = (), balance_inertia: bool = False) -> CheckedMjcf:
     """Raise ModelError naming the element if the MJCF states what the framework's plant cannot simulate
     (module docstring), or a body's stated inertia that MuJoCo would refuse (unless ``balance_inertia``:
-    MuJoCo then balances it); return MuJoCo's compiled model of it and the joints that an equality constraint
-    or a fixed tendon couples and ``locked`` does not lock, each with what couples it (the model's loader
-    locks them)."""
+    MuJoCo then balances it); return what the loader acts on (:class:`CheckedMjcf`)."""
     mujoco = mujoco_module()
     spec = load_spec(path)
     stated = stated_violations(spec)
@@ -136,7 +153,7 @@ def check_mjcf(path: Path, locked: tuple[str, ...] = (), balance_inertia: bool =
                              "tendons")
         if len(joints) > 1:
             coupled.update({j: coupled.get(j, label) for j in sorted(joints - set(locked))})
-    return m, coupled
+    return CheckedMjcf(m, coupled, stated)
 
 
 def stated_violations(spec: Any) -> dict[str, np.ndarray]:
@@ -219,8 +236,8 @@ def effort_limits(m: Any, model: Any) -> np.ndarray:
 
 def plant_spec(path: Path, locks: dict[str, float], balance_inertia: bool) -> Any:
     """The file's MjSpec for a MuJoCo plant: each of ``locks`` (joints of the file) welded where it is held,
-    and the actuators, sensors, equality constraints and tendons of the locked joints removed, and the
-    keyframes (they list every joint; a run starts from its own initial state)."""
+    and the actuators, sensors, equality constraints, tendons and keyframes that name them removed (a
+    keyframe lists every joint; a run starts from its own initial state)."""
     mujoco = mujoco_module()
     spec = load_spec(path, ("mujoco", "robot"))
     spec.compiler.balanceinertia = bool(balance_inertia)
@@ -233,14 +250,14 @@ def plant_spec(path: Path, locks: dict[str, float], balance_inertia: bool) -> An
     probe.compiler.fusestatic = False
     m = compile_spec(probe, path)
     name = _namer(mujoco, m)
-    removed_tendons = {name("TENDON", t) for t in range(m.ntendon)
-                       if (_tendon_joints(mujoco, m, t, name) or set()) <= set(locks)
-                       and _tendon_joints(mujoco, m, t, name)}
+    tendons = {name("TENDON", t): _tendon_joints(mujoco, m, t, name) for t in range(m.ntendon)}
+    removed_tendons = {tendon for tendon, joints in tendons.items() if joints and joints <= set(locks)}
+    gone = set(locks) | removed_tendons  # what an actuator or a sensor may name
     for actuator in list(spec.actuators):
-        if actuator.target in locks or actuator.target in removed_tendons:
+        if actuator.target in gone:
             spec.delete(actuator)
     for sensor in list(spec.sensors):
-        if getattr(sensor, "objname", None) in locks or getattr(sensor, "objname", None) in removed_tendons:
+        if getattr(sensor, "objname", None) in gone:
             spec.delete(sensor)
     for equality in list(spec.equalities):
         if equality.name1 in locks or equality.name2 in locks:

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -208,17 +207,16 @@ class RobotModel:
         Coupled joints (a joint equality constraint, a fixed tendon) are locked with a note, at 0 or the
         limit nearest to it, as :meth:`from_urdf` locks mimic joints.
         """
-        from .mjcf import check_mjcf, effort_limits, set_inertias_from, stated_violations
+        from .mjcf import check_mjcf, effort_limits, set_inertias_from
 
         path = Path(path)
         locks = locks_of(locked_joints)
-        compiled, coupled = check_mjcf(path, tuple(locks), balance_inertia)  # MuJoCo's checks, the file's names
+        checked = check_mjcf(path, tuple(locks), balance_inertia)  # MuJoCo's checks, in the file's names
         notes = []
-        for label in dict.fromkeys(coupled.values()):
-            joints = [j for j, by in coupled.items() if by == label]
+        for label in dict.fromkeys(checked.coupled.values()):
+            joints = [j for j, by in checked.coupled.items() if by == label]
             for joint in joints:
-                lower, upper = _mjcf_range(compiled, joint)
-                locks[joint] = float(np.clip(0.0, lower, upper))
+                locks[joint] = float(np.clip(0.0, *checked.joint_range(joint)))
             held = " and ".join(f"'{j}' at {locks[j]:g}" for j in joints)
             notes.append(f"{path.name}: {label} couples joints: locked {held} (coupled joints are one actuator "
                          "moving several, which the framework's controllers do not drive; --lock JOINT=VALUE holds "
@@ -227,13 +225,10 @@ class RobotModel:
             model = pin.buildModelFromMJCF(str(path))
         except (RuntimeError, ValueError) as err:
             raise ModelError(f"{path}: Pinocchio cannot read this MJCF: {err}") from None
-        set_inertias_from(compiled, model, path)
-        model.effortLimit[:] = effort_limits(compiled, model)
-        model.gravity.linear = np.array(compiled.opt.gravity, dtype=float)  # the file's <option gravity>
-        if balance_inertia:
-            from .mjcf import load_spec
-
-            notes += _inertia_notes(path.name, stated_violations(load_spec(path)), True, "body")
+        set_inertias_from(checked.model, model, path)
+        model.effortLimit[:] = effort_limits(checked.model, model)
+        model.gravity.linear = np.array(checked.model.opt.gravity, dtype=float)  # the file's <option gravity>
+        notes += _inertia_notes(path.name, checked.balanced, True, "body")
         return cls._finish(model, path, locks, notes, ModelSource(
             None, (), model.name or path.stem, tuple(locks), tuple(locks.values()), mjcf=path,
             balance_inertia=balance_inertia, notes=tuple(notes)))
@@ -440,17 +435,6 @@ class RobotModel:
     def copy(self) -> RobotModel:
         """An independent copy (its own Pinocchio model and data)."""
         return RobotModel(self.model.copy(), self.source)
-
-
-def _mjcf_range(compiled: object, joint: str) -> tuple[float, float]:
-    """A joint's range in a compiled MuJoCo model, (-inf, inf) where it is not limited."""
-    import mujoco
-
-    m: Any = compiled
-    j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, joint)
-    if j < 0 or not m.jnt_limited[j]:
-        return -np.inf, np.inf
-    return float(m.jnt_range[j, 0]), float(m.jnt_range[j, 1])
 
 
 def _inertia_notes(file: str, violations: dict[str, np.ndarray], balance: bool, what: str) -> list[str]:

@@ -172,14 +172,16 @@ class Uncertainty:
                                    lambda: defaults.FRICTION_FRACTION * scenario.torque_scale)
         drawn = scenario.perturbation  # framework/perturbation.py: the damping and friction drawn for this plant
         # The description's own damping and friction (URDF <dynamics>, MJCF damping and frictionloss) are the
-        # plant's: a term here on the framework's plant and on MuJoCo's plant of the URDF (which drops them);
-        # a plant model of its own states its own (counted once, there).
-        described = 0.0 if scenario.plant.model is not None else 1.0
-        viscous = viscous + described * np.asarray(model.model.damping, dtype=float)
+        # plant's: a term here on the framework's plant and on MuJoCo's plant of the description (which drops
+        # them); a plant model of its own states its own (counted once, there).
+        described = scenario.plant.model is None
+        if described:
+            viscous = viscous + np.asarray(model.model.damping, dtype=float)
         viscous = viscous + per_joint(section.damping, "uncertainty.damping")
         if drawn is not None:
             viscous = viscous + drawn.damping
-        coulomb = coulomb + described * np.asarray(model.model.friction, dtype=float)
+        if described:
+            coulomb = coulomb + np.asarray(model.model.friction, dtype=float)
         if np.any(viscous != 0) or np.any(coulomb != 0):
             terms.append(ViscousCoulombFriction(viscous, coulomb, section.coulomb_smoothing))
         load = load_scale * given_or(section.load_disturbance, "uncertainty.load_disturbance",

@@ -128,10 +128,6 @@ def check_urdf(path: Path, locked_joints: tuple[str, ...] = ()) -> Document:
             moving.append(joint)
     if not moving:
         raise ModelError(f"{path}: the robot '{robot.name}' has no movable joint")
-    children = {joint.child for joint in robot.joints}
-    roots = [link.name for link in robot.links if link.name not in children]
-    if len(roots) != 1:
-        raise ModelError(f"{path}: expected one root link, found {len(roots)}: {roots}")
     for link in robot.links:
         moments = _check_inertial(path, link)
         if moments is not None:
@@ -159,30 +155,31 @@ def balanced_urdf(path: Path, links: tuple[str, ...]) -> str:
     return ElementTree.tostring(root, encoding="unicode")
 
 
+def _names(path: Path, elements: list[Any], tag: str) -> set[str]:
+    """The names of the <link> or <joint> elements; a ModelError for one without a name or a name given twice."""
+    names: set[str] = set()
+    for i, element in enumerate(elements):
+        name = element.get("name")
+        if not name:
+            raise ModelError(f"{path}: <{tag}> number {i + 1} has no name")
+        if name in names:
+            raise ModelError(f"{path}: two {tag}s are named '{name}'")
+        names.add(name)
+    return names
+
+
 def _check_tree(path: Path, root: Any) -> None:  # root: the <robot> element
     """Names, parents and children, one root, no cycle, not too many joints (module docstring)."""
     links, joints = root.findall("link"), root.findall("joint")
     if len(joints) > MAX_JOINTS:
         raise ModelError(f"{path}: {len(joints)} joints; at most {MAX_JOINTS} are supported (the largest robots "
                          "have about a hundred)")
-    names: set[str] = set()
-    for i, link in enumerate(links):
-        name = link.get("name")
-        if not name:
-            raise ModelError(f"{path}: <link> number {i + 1} has no name")
-        if name in names:
-            raise ModelError(f"{path}: two links are named '{name}'")
-        names.add(name)
+    names = _names(path, links, "link")
+    _names(path, joints, "joint")
     parent_of: dict[str, str] = {}
     children: dict[str, list[str]] = {}
-    joint_names: set[str] = set()
-    for i, joint in enumerate(joints):
+    for joint in joints:
         name = joint.get("name")
-        if not name:
-            raise ModelError(f"{path}: <joint> number {i + 1} has no name")
-        if name in joint_names:
-            raise ModelError(f"{path}: two joints are named '{name}'")
-        joint_names.add(name)
         if not joint.get("type"):
             raise ModelError(f"{path}: joint '{name}' has no type")
         ends = {}

@@ -35,11 +35,12 @@ from typing import Any
 
 import numpy as np
 
-from ..config import PlantSection
+from ..config import PlantSection, pairs
 from ..exceptions import DIVERGENCE_BOUND, InputError, SimulationDiverged
 from ..kernels.uncertainty import disturbance
 from ..layout import GF, SF, State
 from ..model import RobotModel
+from ..mujoco_import import MESSAGES, mujoco_module
 from ..uncertainty import Uncertainty
 from .backend import PlantBackend
 from .rigid_body import MAX_SUBSTEPS
@@ -54,40 +55,8 @@ INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
 #: initial one and goes on): each ends the run as a divergence. The others become notes.
 UNSTABLE = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS")
 
-#: MuJoCo's warning messages since the last step (its own handler would write them to a MUJOCO_LOG.TXT in
-#: the working directory and to the terminal; the framework reports them instead).
-_messages: list[str] = []
-
-
-def _collect_warning(message: str) -> None:
-    if len(_messages) < 100:
-        _messages.append(str(message).strip())
-
-
 def _mujoco() -> Any:
-    try:
-        import mujoco
-    except ImportError:
-        raise InputError("the MuJoCo plant needs the mujoco package: pip install 'onn-tosm-framework[mujoco]' "
-                         "(or pip install mujoco)") from None
-    if mujoco.get_mju_user_warning() is None:  # MuJoCo's warnings reach the framework, not a file
-        mujoco.set_mju_user_warning(_collect_warning)
-    return mujoco
-
-
-def parse_joint_map(text: str | Mapping[str, str] | None) -> dict[str, str]:
-    """``"a=b,c=d"`` (or a mapping) → {controller joint: plant joint}; an InputError for a malformed entry."""
-    if text is None:
-        return {}
-    if isinstance(text, Mapping):
-        return {str(k): str(v) for k, v in text.items()}
-    pairs = {}
-    for entry in filter(None, (e.strip() for e in text.split(","))):
-        name, sep, target = entry.partition("=")
-        if not sep or not name.strip() or not target.strip():
-            raise InputError(f'joint map entry "{entry}": expected CONTROLLER_JOINT=PLANT_JOINT')
-        pairs[name.strip()] = target.strip()
-    return pairs
+    return mujoco_module("the MuJoCo plant")
 
 
 class MujocoPlant(PlantBackend):
@@ -153,6 +122,9 @@ class MujocoPlant(PlantBackend):
         self._velocities = np.zeros((self.size, model.nv))
         self._live = np.ones(self.size, dtype=bool)
         self._unstable = [int(getattr(mujoco.mjtWarning, name)) for name in UNSTABLE]
+        # Each scenario's counters of those warnings, held (live views of its data): read after every MuJoCo
+        # step, where indexing data.warning anew would cost half a UR5 step.
+        self._counters = [tuple(data.warning[w] for w in self._unstable) for data in self.datas]
         self._failures: list[SimulationDiverged | None] = [None] * self.size
 
     # -- construction ------------------------------------------------------------------
@@ -164,8 +136,8 @@ class MujocoPlant(PlantBackend):
         is (an absolute path, framework/scenario.py), or the robot's own URDF with each scenario's true model,
         and their uncertainty terms."""
         layout = blocks[0].plant_model  # the joints the controller's torques act on (every model's, by name)
-        options: dict[str, Any] = dict(control_period=control_period, joint_map=parse_joint_map(
-            ",".join(section.joint_map)), uncertainties=[b.uncertainty for b in blocks])
+        options: dict[str, Any] = dict(control_period=control_period, joint_map=pairs(
+            section.joint_map, "plant.joint_map"), uncertainties=[b.uncertainty for b in blocks])
         if section.model is not None:
             return cls.from_file(section.model, layout, size=len(blocks), timestep=section.timestep,
                                  integrator=section.integrator, **options)
@@ -258,7 +230,7 @@ class MujocoPlant(PlantBackend):
         mujoco, neutral = self.mujoco, self.model.neutral()
         self._live[:] = True
         self._failures = [None] * self.size
-        _messages.clear()
+        MESSAGES.clear()
         for n, (m, data) in enumerate(zip(self.mj_models, self.datas, strict=True)):
             mujoco.mj_resetData(m, data)
             data.qpos[self._qpos] = self.model.difference(neutral, np.asarray(positions[n], dtype=float))
@@ -267,12 +239,13 @@ class MujocoPlant(PlantBackend):
         self._read_state()
 
     def step(self, torques: np.ndarray) -> int:
-        mujoco, unstable = self.mujoco, self._unstable
+        mujoco = self.mujoco
         failed = 0
         for n, (m, data) in enumerate(zip(self.mj_models, self.datas, strict=True)):
             if not self._live[n]:
                 continue
-            applied, warnings = data.qfrc_applied, data.warning
+            applied = data.qfrc_applied
+            bad_acceleration, bad_velocity, bad_position = self._counters[n]
             for _ in range(self.substeps):
                 if self._terms is None:
                     applied[self._dof] = torques[n]
@@ -280,16 +253,19 @@ class MujocoPlant(PlantBackend):
                     applied[self._dof] = self._minus_terms(n, data, torques[n])
                 before = data.time
                 mujoco.mj_step(m, data)
-                if any(warnings[w].number for w in unstable):
+                if bad_acceleration.number or bad_velocity.number or bad_position.number:
                     self._failures[n] = self._failure(m, data, before)
                     failed += 1
                     break
-        if _messages:
+        if MESSAGES:
             self._note_warnings()
         self._read_state()
         bounded = np.all(np.abs(self._positions) < DIVERGENCE_BOUND, axis=1) & np.all(
             np.abs(self._velocities) < DIVERGENCE_BOUND, axis=1)
-        return failed + int(np.count_nonzero(self._live & ~bounded & np.array([f is None for f in self._failures])))
+        unbounded = self._live & ~bounded
+        if failed:  # a scenario MuJoCo reset counts once, as failed
+            unbounded &= np.array([f is None for f in self._failures])
+        return failed + int(np.count_nonzero(unbounded))
 
     def _failure(self, m: Any, data: Any, time: float) -> SimulationDiverged:
         """What MuJoCo's instability warning says: the joint of the DOF (or coordinate) it names, and the time
@@ -307,20 +283,20 @@ class MujocoPlant(PlantBackend):
         dofs = list(self._dof)
         name = (self.joint_names[dofs.index(index)] if quantity != "position" and index in dofs
                 else plant_name or f"<MuJoCo DOF {index}>")
-        said = next((message for message in _messages if "unstable" in message.lower()), None)
-        _messages.clear()
+        said = next((message for message in MESSAGES if "unstable" in message.lower()), None)
+        MESSAGES.clear()
         return SimulationDiverged(time, name, quantity, float("nan"), detail=(
             f"MuJoCo could not integrate the {quantity} ({mujoco.mjtWarning(kind).name}"
             + (f': "{said}"' if said else "") + "; it reset the state, the run stops here)"))
 
     def _note_warnings(self) -> None:
         """MuJoCo's other warnings (a full contact or constraint buffer, a bad inertia) become notes."""
-        for message in _messages:
+        for message in MESSAGES:
             if "unstable" not in message.lower():
                 note = f"{self.source}: MuJoCo warned: {message}"
                 if note not in self.notes:
                     self.notes.append(note)
-        _messages.clear()
+        MESSAGES.clear()
 
     def failure(self, n: int) -> SimulationDiverged | None:
         return self._failures[n]
@@ -353,10 +329,10 @@ class MujocoPlant(PlantBackend):
         return float(self.datas[0].time)
 
 
-def dynamics_only_urdf(path: str | Path, locked_joints: tuple[str, ...] | Mapping[str, float]) -> str:
-    """The URDF's text for MuJoCo: no visual or collision geometry, locked joints fixed where they are held
-    (names, held at 0, or a mapping to their positions), and a placeholder inertial on every link (each
-    moving body's real one is set from Pinocchio after loading)."""
+def dynamics_only_urdf(path: str | Path, locks: Mapping[str, float]) -> str:
+    """The URDF's text for MuJoCo: no visual or collision geometry, the ``locks`` joints fixed where they are
+    held, and a placeholder inertial on every link (each moving body's real one is set from Pinocchio after
+    loading)."""
     try:
         root = ElementTree.parse(path).getroot()
     except (OSError, ElementTree.ParseError) as err:
@@ -368,7 +344,6 @@ def dynamics_only_urdf(path: str | Path, locked_joints: tuple[str, ...] | Mappin
         inertial = ElementTree.SubElement(link, "inertial")
         ElementTree.SubElement(inertial, "mass", value="1")
         ElementTree.SubElement(inertial, "inertia", ixx="1", iyy="1", izz="1", ixy="0", ixz="0", iyz="0")
-    locks = dict(locked_joints) if isinstance(locked_joints, Mapping) else dict.fromkeys(locked_joints, 0.0)
     for joint in root.iter("joint"):
         name = joint.get("name", "")
         if name in locks:

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ..config import Config, RobotSection, check, from_dict, load_config, plant_of
+from ..config import Config, RobotSection, check, from_dict, load_config, pairs, plant_of
 from ..controllers import CONTROLLERS
 from ..exceptions import InputError
 from ..log import SimulationLog
@@ -47,7 +47,9 @@ def config_for(robot: str | None = None, urdf: str | None = None, config: str | 
         if own.is_file():
             return load_config(own)
         return dataclasses.replace(from_dict({}), robot=RobotSection(example_robot_data=robot), name=robot)
-    path = Path(urdf if urdf is not None else mjcf).resolve()  # type: ignore[arg-type]  # one of the two
+    file = urdf if urdf is not None else mjcf
+    assert file is not None  # exactly one of the four, checked above
+    path = Path(file).resolve()
     section = RobotSection(urdf=str(path)) if urdf is not None else RobotSection(mjcf=str(path))
     return dataclasses.replace(from_dict({}), robot=section, name=path.stem)
 
@@ -56,8 +58,6 @@ def with_robot(config: Config, lock: str | None = None, balance_inertia: bool | 
     """The config with the command line's robot options: ``--lock JOINT[=VALUE],...`` (added to the
     config's ``robot.locked_joints``; a joint given in both takes the command line's value) and
     ``--balance-inertia`` / ``--no-balance-inertia``."""
-    from ..config import pairs
-
     changes: dict[str, Any] = {}
     if lock is not None:
         given = pairs(tuple(e for e in lock.split(",") if e.strip()), "--lock", float)
@@ -129,12 +129,9 @@ def with_plant(config: Config, engine: str | None = None, model: str | None = No
         changes["model"] = str(Path(model).resolve())
         changes.setdefault("engine", "mujoco")
     if joint_map is not None:
-        from ..plants.mujoco import parse_joint_map
-
-        changes["joint_map"] = tuple(f"{a}={b}" for a, b in parse_joint_map(joint_map).items())
-    if timestep is not None:
-        if not (math.isfinite(timestep) and timestep > 0):
-            raise InputError(f"--plant-timestep must be a positive number of seconds, got {timestep}")
+        entries = tuple(e.strip() for e in joint_map.split(",") if e.strip())
+        changes["joint_map"] = tuple(f"{a}={b}" for a, b in pairs(entries, "--joint-map").items())
+    if timestep is not None:  # checked with the rest of [plant] below
         changes["timestep"] = float(timestep)
     mujoco_only = model is not None or joint_map is not None or timestep is not None
     if mujoco_only and changes.get("engine", plant_of(config).engine) != "mujoco":
