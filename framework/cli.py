@@ -164,17 +164,20 @@ def _gamma_sweep(args: argparse.Namespace) -> int:
 
 
 def _track(args: argparse.Namespace) -> int:
-    from .studies.track import live_run, track, with_overrides, with_plant
+    from .studies.track import as_described, live_run, track, with_overrides, with_plant
 
     config = with_overrides(_robot_config(args), args.duration, args.seed,
                             args.torque_limits, args.rate, args.counts_per_rev, args.noise, args.delay)
     config = with_plant(config, args.plant, args.plant_model, args.joint_map, args.plant_timestep)
+    if args.as_described:
+        config = as_described(config)
     controllers, observers = args.controller, args.observer
     session = _viewer_session(args, config, f"track {config.name}: {live_run(controllers, observers)}")
     _kernels_ready()
     try:
         metrics = track(config, Path(args.out), controllers, observers, workers=args.workers,
-                        monitor=session.monitor if session else None, series=args.series)
+                        monitor=session.monitor if session else None, series=args.series,
+                        announce=lambda line: print(line, file=sys.stderr))
     finally:
         if session:
             session.close()
@@ -188,18 +191,28 @@ def _track(args: argparse.Namespace) -> int:
             if label in metrics["diverged"]:  # its numbers are not results: see the error below
                 rows.append([f"{c} + {o}", "DIVERGED (see below)"] + ["—"] * len(joints))
                 continue
-            rows.append([f"{c} + {o}", "tracking rms [rad]"] + [_g(x) for x in metrics["tracking"][label]["rms"]])
+            tracking = metrics["tracking"][label]
+            rows.append([f"{c} + {o}", "tracking rms [rad]"] + [_g(x) for x in tracking["rms"]])
+            if label in metrics["does_not_follow"]:
+                rows.append([f"{c} + {o}", "follows the reference"]
+                            + ["yes" if f else "NO" for f in tracking["follows"]])
             rows.append([f"{c} + {o}", "velocity rms [rad/s]"]
                         + [_g(x, ".3g") for x in metrics["velocity"][label]["rms"]])
-            if "saturation" in metrics:
-                rows.append([f"{c} + {o}", "saturated [% ticks]"]
-                            + [_g(100 * x) for x in metrics["saturation"][label]["fraction"]])
+            saturation = metrics.get("saturation", {}).get(label)
+            if saturation and any(saturation["ticks"]):
+                rows.append([f"{c} + {o}", "saturated [% ticks]"] + [_g(100 * x) for x in saturation["fraction"]])
             limits = metrics["limits"][label]
             for name, key in (("peak |q̇| / limit", "peak_velocity_ratio"), ("peak |τ| / limit", "peak_torque_ratio")):
                 rows.append([f"{c} + {o}", name] + [_g(x) for x in limits[key]])
             if label in metrics["limits_left"]:
                 rows.append([f"{c} + {o}", "LEFT THE LIMITS"] + ["see below"] * len(joints))
     print(_format_table(["run", f"metric (t ≥ {metrics['metrics_from_s']:g} s)"] + list(joints), rows))
+    for label, lagging in metrics["does_not_follow"].items():
+        tracking = metrics["tracking"][label]
+        ratios = [tracking["rms"][joints.index(n)] / tracking["reference_rms"][joints.index(n)] for n in lagging]
+        listed = ", ".join(f"'{n}' ({r:.2g} ×)" for n, r in zip(lagging, ratios))
+        print(f"note: {label.replace('_', ' + ', 1)}: {listed} do{'es' if len(lagging) == 1 else ''} not follow the "
+              "reference (tracking RMS at or above the reference's own RMS motion, ratio in brackets)", file=sys.stderr)
     for note in metrics["notes"]:
         print(f"note: {note}", file=sys.stderr)
     print(f"wrote {args.out}/metrics.json, tracking_error.png, velocity_error.png, torque.png"
@@ -498,6 +511,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help=f"{_choices(OBSERVERS)}; or several comma-separated (default: %(default)s)")
     track.add_argument("--duration", type=DURATION, help="run length [s] (default: the config's, 10 s)")
     track.add_argument("--seed", type=whole(0), help="seed of the uncertainty draw (default: the config's, 0)")
+    track.add_argument("--as-described", action="store_true",
+                       help="simulate the description as it is: no payload, friction, load, armature or mass "
+                            "mismatch (the run's header says what the plant has otherwise)")
     _add_sensing_options(track)
     _add_plant_options(track)
     _add_output_options(track, "results/track")

@@ -140,6 +140,7 @@ class ControllerSection:
     kp: PerJoint = field(default=225.0, metadata=_positive())  # K_e [1/s²] (ω_n = 15 rad/s)
     kd: PerJoint = field(default=30.0, metadata=_positive())  # K_v [1/s] (critically damped)
     torque_limits: bool | None = None  # saturate τ at the URDF's effort limits; unset: where they carry the reference
+    dissipation_gain: float = field(default=15.0, metadata=_positive())  # λ of q̇_r = q̇_d + λ e [1/s]
 
 
 @dataclass(frozen=True)
@@ -224,6 +225,8 @@ class UncertaintySection:
     stiction_band: float = field(default=1e-3, metadata=_positive())  # |q̇| below which a joint sticks [rad/s]
     friction_scale: float = field(default=1.0, metadata=_non_negative())  # × position, viscous and Coulomb friction
     load_scale: float = field(default=1.0, metadata=_non_negative())  # × the velocity sine and the load amplitudes
+    # × the description's own damping and friction, in the plant (0: none, 2: twice)
+    described_dissipation: PerJoint = field(default=1.0, metadata=_non_negative())
 
 
 @dataclass(frozen=True)
@@ -258,6 +261,7 @@ class PerturbationSection:
     armature: float = field(default=0.0, metadata=_spread(100.0))  # r: U(0, r) × the drive's torque / 100 rad/s²
     damping: float = field(default=0.0, metadata=_spread(10.0))  # r: U(0, r) × torque used / peak speed
     friction: float = field(default=0.0, metadata=_spread(10.0))  # r: Karnopp, U(0, r) × the torque used
+    dissipation: float = field(default=0.0, metadata=_spread(1.0))  # r: described damping, friction × U(1 ± r)
 
 
 @dataclass(frozen=True)

@@ -104,15 +104,21 @@ def torque_scale(model: RobotModel, trajectory: Trajectory, duration: float) -> 
 
 
 def uncertainty_bound(true_model: RobotModel, nominal_model: RobotModel, uncertainty: Any,
-                      trajectory: Trajectory, duration: float, safety: float = 3.0, floor: float = 1.0) -> np.ndarray:
+                      trajectory: Trajectory, duration: float, safety: float = 3.0, floor: float = 1.0,
+                      compensation: Any = None) -> np.ndarray:
     """L per joint: ``safety`` × max |φ̇| along the reference, tracked perfectly [rad/s³].
 
-    ``uncertainty``: the plant's terms (framework/uncertainty.py: its ``torque`` along a motion).
-    With q = q_d and q̇ = q̇_d, the controller's torque is RNEA_nominal(q_d, q̇_d, q̈_d)
-    and φ = ABA_true(q_d, q̇_d, τ − d) − q̈_d; φ̇ by finite differences.
+    ``uncertainty``: the plant's terms (framework/uncertainty.py: its ``torque`` along a motion);
+    ``compensation``: the controller's compensation of the described dissipation
+    (framework/controllers/dissipation.py), or None. With q = q_d and q̇ = q̇_d, the controller's torque is
+    τ = RNEA_nominal(q_d, q̇_d, q̈_d) + c(q̇_d), of which the observer's model expects RNEA's part to
+    accelerate the arm (it takes c to be dissipated), so φ = ABA_true(q_d, q̇_d, τ − d) − q̈_d; φ̇ by finite
+    differences.
     """
     t, q, v, a = sample_reference(true_model, trajectory, duration, 4000)
     d = uncertainty.torque(t, q, v)
+    if compensation is not None:
+        d = d - compensation.at(v)
     phi = np.empty_like(v)
     for k in range(len(t)):
         tau = nominal_model.inverse_dynamics(q[k], v[k], a[k])
@@ -155,3 +161,32 @@ def motion_bound(trajectory: Trajectory, duration: float, kp: np.ndarray, kd: np
     transient = np.abs((kd * kd - kp) * error_rate + kd * kp * error)
     bound = LEVANT_SAFETY * (jerk + transient) + uncertainty_rate
     return np.full_like(bound, np.max(bound))
+
+
+
+def joint_envelope(model: RobotModel, trajectory: Trajectory, duration: float, samples: int = 1000) -> Any:
+    """What bounds each joint's compensation of its described dissipation (framework/controllers/dissipation.py):
+    min_t 1 / (M(q_d)⁻¹)_jj over 50 points of the reference (under computed torque a torque error Δτ_j
+    accelerates joint j by (M⁻¹)_jj Δτ_j), the reference's peak |q̇_d| and |q̈_d|, how far it stays from the
+    position limits (the fallback half-range where a joint has none) and the velocity limits (fallbacks where
+    none is stated)."""
+    from .controllers.dissipation import JointEnvelope
+
+    _, q, v, a = sample_reference(model, trajectory, duration, samples)
+    stride = max(1, samples // 50)
+    largest = np.max(np.array([np.diag(model.mass_matrix_inverse(x)) for x in q[::stride]]), axis=0)
+    _, _, speed = joint_ranges(model)
+    lower, upper = model.position_limits
+    room = np.empty(model.nv)
+    pm = model.model
+    for j in range(1, pm.njoints):
+        joint = pm.joints[j]
+        if joint.nv == 0:
+            continue
+        iq, iv = joint.idx_q, joint.idx_v
+        lo, hi = lower[iq], upper[iq]
+        if joint.nq == joint.nv and np.isfinite(lo) and np.isfinite(hi) and lo < hi:
+            room[iv] = max(min(np.min(q[:, iq] - lo), np.min(hi - q[:, iq])), 0.0)
+        else:
+            room[iv] = FALLBACK_HALF_RANGE[model.dof_kinds[iv]]
+    return JointEnvelope(1.0 / largest, np.max(np.abs(v), axis=0), np.max(np.abs(a), axis=0), room, speed)

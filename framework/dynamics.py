@@ -31,13 +31,15 @@ class Dynamics:
     Args:
         models: One model per scenario (the same object, or equal models, share one pool).
         threads: OpenMP threads of the parallel calls.
+        pooled: Whether equal models may share one pool (False: one call per scenario on its own model, whose
+            parameters the caller may change between calls).
     """
 
-    def __init__(self, models: Sequence[RobotModel], threads: int = 1):
+    def __init__(self, models: Sequence[RobotModel], threads: int = 1, pooled: bool = True):
         self.models = [m.model for m in models]
         self.threads = max(1, int(threads))
         first = self.models[0]
-        self.shared = all(m is first or m == first for m in self.models)
+        self.shared = pooled and all(m is first or m == first for m in self.models)
         self.pool = pin.ModelPool(first, self.threads) if self.shared and len(self.models) > 1 else None
         self.datas = [m.createData() for m in self.models]
 

@@ -26,10 +26,29 @@ def rms(x: np.ndarray) -> np.ndarray:
     return np.sqrt(np.mean(np.square(x), axis=0))
 
 
-def tracking_metrics(log: SimulationLog, start: float) -> dict[str, list[float]]:
-    """RMS and max of |q_d ⊖ q| per joint [rad] over t ≥ ``start`` [s]."""
-    error = log.tracking_error[_after(log, start)]
-    return {"rms": rms(error).tolist(), "max": np.max(np.abs(error), axis=0).tolist()}
+def tracking_metrics(log: SimulationLog, start: float) -> dict[str, list]:
+    """Over t ≥ ``start`` [s], per joint: RMS and max of |q_d ⊖ q| [rad or m]; ``reference_rms``, the
+    reference's own RMS motion about its mean there (:func:`reference_motion`); and ``follows``, whether the
+    tracking RMS is below it (a joint whose error is as large as its motion does not follow the reference)."""
+    window = _after(log, start)
+    error = log.tracking_error[window]
+    tracking = rms(error)
+    motion = reference_motion(log, start)
+    return {"rms": tracking.tolist(), "max": np.max(np.abs(error), axis=0).tolist(),
+            "reference_rms": motion.tolist(), "follows": [bool(e < m) for e, m in zip(tracking, motion)]}
+
+
+def reference_motion(log: SimulationLog, start: float) -> np.ndarray:
+    """The reference's RMS motion about its mean over t ≥ ``start`` [s], per joint [rad or m]: the RMS of
+    θ_d − mean θ_d, θ_d the integral of q̇_d (trapezoidal over the log's ticks; continuous joints included)."""
+    window = _after(log, start)
+    velocity = log.reference_velocity[window]
+    if len(velocity) < 2:
+        return np.zeros(velocity.shape[1])
+    dt = np.diff(log.time[window])[:, None]
+    theta = np.concatenate([np.zeros((1, velocity.shape[1])), np.cumsum(0.5 * (velocity[1:] + velocity[:-1]) * dt,
+                                                                         axis=0)])
+    return rms(theta - np.mean(theta, axis=0))
 
 
 def chattering(error: np.ndarray) -> np.ndarray:

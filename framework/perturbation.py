@@ -73,6 +73,7 @@ class Perturbation:
         armature: Rotor inertia added at each joint [kg·m² or kg].
         damping: Viscous damping added at each joint [N·m·s/rad or N·s/m].
         friction: Dry friction (Karnopp) added at each joint [N·m or N].
+        dissipation: The factor on each joint's described damping and friction.
     """
 
     mass_factors: np.ndarray
@@ -80,6 +81,7 @@ class Perturbation:
     armature: np.ndarray
     damping: np.ndarray
     friction: np.ndarray
+    dissipation: np.ndarray
 
 
 def drive_torque(model: RobotModel, reference_torque: np.ndarray) -> np.ndarray:
@@ -115,6 +117,7 @@ def perturb(model: RobotModel, section: Any, seed: int, reference_torque: np.nda
     moment_draws = rng.uniform(1 - section.inertia, 1 + section.inertia, (bodies, 3))
     tool_draw = rng.uniform(-1.0, 1.0)
     armature_draws, damping_draws, friction_draws = rng.uniform(0.0, 1.0, (3, model.nv))
+    dissipation = rng.uniform(1.0 - section.dissipation, 1.0 + section.dissipation, model.nv)
     for body in range(1, pin_model.njoints):
         inertia = pin_model.inertias[body]
         mass = inertia.mass
@@ -147,4 +150,5 @@ def perturb(model: RobotModel, section: Any, seed: int, reference_torque: np.nda
     used = used_torque(model, reference_torque)
     damping = section.damping * damping_draws * used / np.asarray(peak_velocity, dtype=float)
     pin_model.armature[:] = pin_model.armature + armature
-    return drawn, Perturbation(mass_factors, tool_mass, armature, damping, section.friction * friction_draws * used)
+    return drawn, Perturbation(mass_factors, tool_mass, armature, damping, section.friction * friction_draws * used,
+                               dissipation)

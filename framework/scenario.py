@@ -28,6 +28,7 @@ from . import defaults
 from .blocks import Blocks
 from .config import Config, PerturbationSection, PlantSection, check_for_robot, pairs, per_joint, plant_of
 from .controllers import CONTROLLERS, Controller
+from .controllers.dissipation import DissipationCompensation, JointEnvelope, compensation
 from .exceptions import ConfigError
 from .model import RobotModel
 from .observers import OBSERVERS, Observer
@@ -79,6 +80,8 @@ class Scenario:
     true_model: RobotModel
     nominal_model: RobotModel
     perturbation: Perturbation | None = None
+    payload: float = 0.0  # [kg] at the last link, in the plant only
+    mass_mismatch: float = 0.0  # δ: the controller's masses and inertias × U(1 − δ, 1 + δ)
 
     @classmethod
     def from_config(cls, config: Config) -> Scenario:
@@ -123,7 +126,7 @@ class Scenario:
         nominal = model.with_scaled_inertias(factors) if delta > 0 else model.copy()
         armature = np.array(per_joint(section.armature, model.nv, "uncertainty.armature", config.path))
         true_model.model.armature[:] = true_model.model.armature + armature  # the plant's rotors, not the model's
-        return cls(config, true_model, nominal, perturbation)
+        return cls(config, true_model, nominal, perturbation, float(payload), float(delta))
 
     def per_joint(self, value: Any, key: str) -> np.ndarray:
         """A scalar or per-joint config value (or a derived array) as an array of nv entries."""
@@ -189,6 +192,13 @@ class Scenario:
         return defaults.peak_velocity(self.trajectory, self.config.simulation.duration)
 
     @cached_property
+    def envelope(self) -> JointEnvelope:
+        """What bounds each joint's compensation of the described dissipation (controllers/dissipation.py): the
+        controller's model's least effective inertia along the reference, the reference's peak velocity and
+        acceleration, its room to the position limits, the velocity limits."""
+        return defaults.joint_envelope(self.nominal_model, self.trajectory, self.config.simulation.duration)
+
+    @cached_property
     def uncertainty(self) -> Uncertainty:
         """The forces only the plant knows (Uncertainty.from_config)."""
         return Uncertainty.from_config(self)
@@ -200,7 +210,17 @@ class Scenario:
         if bound is not None:
             return np.full(self.nominal_model.nv, bound)
         return defaults.uncertainty_bound(self.true_model, self.nominal_model, self.uncertainty,
-                                          self.trajectory, self.config.simulation.duration)
+                                          self.trajectory, self.config.simulation.duration,
+                                          compensation=self.compensation)
+
+    @cached_property
+    def compensation(self) -> DissipationCompensation:
+        """The controllers' compensation of the described damping and friction (controllers/dissipation.py)."""
+        section = self.config.controller
+        model = self.nominal_model.model
+        return compensation(model.damping, model.friction, self.per_joint(section.kp, "controller.kp"),
+                            self.per_joint(section.kd, "controller.kd"), self.envelope, section.dissipation_gain,
+                            self.config.simulation.control_period)
 
     @cached_property
     def motion_bound(self) -> np.ndarray:
@@ -246,6 +266,28 @@ class Scenario:
         limits = self.true_model.effort_limits
         stated = (limits > 0) & np.isfinite(limits)
         return bool(np.all(self.torque_scale[stated] <= limits[stated]))
+
+    def uncertainty_summary(self) -> str:
+        """What the plant has that the controller's model does not, in a line (a run's header)."""
+        parts = []
+        if self.payload > 0:
+            parts.append(f"a payload of {self.payload:.3g} kg at the last link")
+        parts += self.uncertainty.labels
+        armature = np.asarray(self.true_model.model.armature) - np.asarray(self.nominal_model.model.armature)
+        if np.any(np.abs(armature) > 0):
+            parts.append(f"rotor inertia up to {np.max(armature):.3g} kg·m²")
+        if self.mass_mismatch > 0:
+            parts.append(f"masses and inertias that the controller's model has off by up to ±{self.mass_mismatch:.0%}")
+        if self.perturbation is not None:
+            parts.append("link inertias, a tool and drive terms drawn around the description ([perturbation])")
+        model = self.nominal_model.model
+        stated = np.any(np.asarray(model.damping) != 0) or np.any(np.asarray(model.friction) != 0)
+        share = self.per_joint(self.config.uncertainty.described_dissipation, "uncertainty.described_dissipation")
+        if stated and self.plant.model is None and np.any(share != 1.0):
+            parts.append(f"the description's damping and friction × {', '.join(f'{x:g}' for x in np.unique(share))}")
+        if not parts:
+            return "the plant is the description as it is"
+        return "the plant has " + ", ".join(parts) + " (--as-described: none)"
 
     def notes(self) -> list[str]:
         """What a user of this scenario should know that no error says."""

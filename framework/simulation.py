@@ -181,7 +181,8 @@ class Simulation:
     @property
     def fusable(self) -> bool:
         """Whether the tick can run fused: the framework's plant on the loop's state, every block on its kernel."""
-        return self.shared and isinstance(self.plant, RigidBodyPlant) and not self.python
+        return (self.shared and isinstance(self.plant, RigidBodyPlant) and not self.plant.implicit
+                and not self.python)
 
     # Overflow and NaN are caught as a divergence that names the joint; numpy's warnings would only add noise.
     @np.errstate(over="ignore", invalid="ignore")

@@ -130,15 +130,17 @@ class Uncertainty:
     Args:
         terms: The terms to add, at most one of each kind.
         nv: Number of degrees of freedom.
+        labels: What of them the description does not state, in words (a run's header).
     """
 
-    def __init__(self, terms: Sequence[UncertaintyTerm], nv: int):
+    def __init__(self, terms: Sequence[UncertaintyTerm], nv: int, labels: Sequence[str] = ()):
         kinds = [type(term) for term in terms]
         repeated = sorted({k.__name__ for k in kinds if kinds.count(k) > 1})
         if repeated:
             raise InputError(f"uncertainty terms {repeated} are given more than once; add their coefficients")
         self.terms = tuple(terms)
         self.nv = nv
+        self.labels = tuple(labels)
 
     @classmethod
     def from_config(cls, scenario: Any) -> Uncertainty:
@@ -151,6 +153,7 @@ class Uncertainty:
         section, model, path = scenario.config.uncertainty, scenario.true_model, scenario.config.path
         per_joint = scenario.per_joint
         terms: list[UncertaintyTerm] = []
+        labels: list[str] = []  # the terms the description does not state, in words
 
         def given_or(value: Any, key: str, default: Callable[[], np.ndarray]) -> np.ndarray:
             return per_joint(value, key) if value is not None else default()
@@ -162,37 +165,49 @@ class Uncertainty:
                 raise ConfigError("position_friction needs every joint's configuration to be its angle "
                                   "(no continuous joints)", file=path, key="uncertainty.position_friction")
             terms.append(PositionQuadraticFriction(friction))
+            labels.append("position-dependent friction")
         amplitude = load_scale * per_joint(section.velocity_sine_amplitude, "uncertainty.velocity_sine_amplitude")
         if np.any(amplitude != 0):
             frequency = per_joint(section.velocity_sine_frequency, "uncertainty.velocity_sine_frequency")
             terms.append(VelocitySineDisturbance(amplitude, frequency))
+            labels.append("a velocity sine disturbance")
         viscous = scale * given_or(section.viscous_friction, "uncertainty.viscous_friction", lambda: (
             defaults.FRICTION_FRACTION * scenario.torque_scale / scenario.peak_velocity))
         coulomb = scale * given_or(section.coulomb_friction, "uncertainty.coulomb_friction",
                                    lambda: defaults.FRICTION_FRACTION * scenario.torque_scale)
+        extra_damping = per_joint(section.damping, "uncertainty.damping")
         drawn = scenario.perturbation  # framework/perturbation.py: the damping and friction drawn for this plant
+        synthetic = bool(np.any(viscous != 0) or np.any(coulomb != 0) or np.any(extra_damping != 0)
+                         or (drawn is not None and np.any(drawn.damping != 0)))
         # The description's own damping and friction (URDF <dynamics>, MJCF damping and frictionloss) are the
         # plant's: a term here on the framework's plant and on MuJoCo's plant of the description (which drops
         # them); a plant model of its own states its own (counted once, there).
         described = scenario.plant.model is None
+        share = per_joint(section.described_dissipation, "uncertainty.described_dissipation")
+        if drawn is not None:
+            share = share * drawn.dissipation
         if described:
-            viscous = viscous + np.asarray(model.model.damping, dtype=float)
-        viscous = viscous + per_joint(section.damping, "uncertainty.damping")
+            viscous = viscous + share * np.asarray(model.model.damping, dtype=float)
+        viscous = viscous + extra_damping
         if drawn is not None:
             viscous = viscous + drawn.damping
         if described:
-            coulomb = coulomb + np.asarray(model.model.friction, dtype=float)
+            coulomb = coulomb + share * np.asarray(model.model.friction, dtype=float)
         if np.any(viscous != 0) or np.any(coulomb != 0):
             terms.append(ViscousCoulombFriction(viscous, coulomb, section.coulomb_smoothing))
+            if synthetic:
+                labels.append("viscous and Coulomb friction")
         load = load_scale * given_or(section.load_disturbance, "uncertainty.load_disturbance",
                                              lambda: defaults.LOAD_FRACTION * scenario.torque_scale)
         if np.any(load != 0):
             phase = np.linspace(0, np.pi, model.nv, endpoint=False)
             terms.append(LoadDisturbance(load, section.load_disturbance_frequency, phase))
+            labels.append("a load disturbance")
         dry = per_joint(section.dry_friction, "uncertainty.dry_friction") + (0.0 if drawn is None else drawn.friction)
         if np.any(dry != 0):
             terms.append(DryFriction(dry, section.stiction_band))
-        return cls(terms, model.nv)
+            labels.append("dry friction (stiction)")
+        return cls(terms, model.nv, tuple(labels))
 
     def write(self, state: State, n: int) -> None:
         """Every term's parameters into scenario row n."""

@@ -297,21 +297,37 @@ def test_stuck_and_spike_faults(paper_model):
     assert out[6][1] == -0.2 and I[GF.FAULTY, 0] == 3
 
 
-def test_the_models_own_joint_friction_is_added_to_the_torque_and_taken_from_what_aba_sees(paper_model):
-    """τ = RNEA + b x̂2 + F tanh(x̂2 / ε) where the URDF states damping b and friction F; TAU_NET = τ − that."""
+def test_the_described_dissipation_is_compensated_at_the_reference_velocity_never_at_the_estimate(paper_model):
+    """c = b q̇_r + F tanh(q̇_r / ε), q̇_r = θ q̇_d + λ (q_d ⊖ y), is added to RNEA's torque and taken out of what
+    the observer's ABA sees (TAU_NET); another velocity estimate leaves it as it is, to the bit."""
+    rng = np.random.default_rng(11)
     state = state_for(paper_model)
-    T, P, I, J = state.T, state.P, state.I, state.J
-    T[SF.X2, 0], T[SF.DAMPING, 0], T[SF.FRICTION, 0], T[SF.LIMIT, 0] = [0.3, -0.02], [2.0, 0.5], [1.0, 0.8], 1e9
-    P[SF.MODEL_SMOOTHING, 0], I[GF.JOINT_FRICTION, 0] = 0.01, 1
+    C, T, I = state.C, state.T, state.I
+    y, qd, vd, ad = rng.normal(size=(4, 2))
+    C[SF.Y, 0], T[SF.X2, 0], T[SF.LIMIT, 0] = y, [0.3, -0.02], 1e9
+    T[SF.KP, 0], T[SF.KD, 0] = 225.0, 30.0
+    b, F, lam, eps, share = [2.0, 0.5], [1.0, 0.8], [15.0, 4.0], [0.01, 0.2], [1.0, 0.6]
+    T[SF.DAMPING, 0], T[SF.FRICTION, 0], T[SF.DISSIPATION_GAIN, 0] = b, F, lam
+    T[SF.FRICTION_SMOOTHING, 0], T[SF.DISSIPATION_SHARE, 0], I[GF.JOINT_FRICTION, 0] = eps, share, 1
+    R = np.array([[qd, vd, ad]])
+    dummy = np.zeros((1, 1, 1))
     rnea = np.array([1.5, -0.7])
-    controllers.torque(*state.arrays, rnea)
-    friction = np.array([2.0, 0.5]) * [0.3, -0.02] + np.array([1.0, 0.8]) * np.tanh(np.array([0.3, -0.02]) / 0.01)
-    np.testing.assert_allclose(T[SF.TAU, 0], rnea + friction, rtol=1e-14)
-    np.testing.assert_allclose(T[SF.TAU_NET, 0], rnea, rtol=1e-14)
-    assert np.array_equal(J[GF.SATURATED, 0], [0, 0])
+
+    def compensated():
+        controllers.front(*state.arrays, R, 0, np.zeros((1, 1), np.int64), np.zeros((1, 1, 1, 1)), dummy, dummy)
+        controllers.torque(*state.arrays, rnea)
+        return T[SF.TAU, 0].copy(), T[SF.TAU_NET, 0].copy()
+
+    tau, net = compensated()
+    reference = np.array(share) * vd + np.array(lam) * (qd - y)
+    c = np.array(b) * reference + np.array(F) * np.tanh(reference / np.array(eps))
+    np.testing.assert_allclose(tau, rnea + c, rtol=1e-14)
+    np.testing.assert_allclose(net, rnea, rtol=1e-14)
+    T[SF.X2, 0] = [-40.0, 12.0]  # a wild estimate: the compensation does not see it
+    assert np.array_equal(compensated()[0], tau)
     I[GF.JOINT_FRICTION, 0] = 0  # a URDF that states none: RNEA's torque, unchanged
-    controllers.torque(*state.arrays, rnea)
-    assert np.array_equal(T[SF.TAU, 0], rnea) and np.array_equal(T[SF.TAU_NET, 0], rnea)
+    tau, net = compensated()
+    assert np.array_equal(tau, rnea) and np.array_equal(net, rnea)
 
 
 @pytest.mark.parametrize("inputs,order", [(2, 3), (3, 3), (3, 1), (1, 4)])

@@ -3,9 +3,12 @@
 Before RNEA (``front``): e = q_d ⊖ y, ė = q̇_d − x̂2, a_ref = q̈_d + K_v ė + K_e e
 (− ẑ for CTC + ẑ), s = ė + Γ e, the network's inputs (e, ė[, q̇_d]) per joint
 scaled by (2x − (a + b)) / (b − a) and clipped to [−1, 1], its output and
-learning, and a_ref + f_ONN for the acceleration output. After RNEA
-(``torque``): τ = RNEA(y, x̂2, a_ref) (+ f_ONN for the torque output), then
-saturated to ±limit, the saturated ticks counted per joint.
+learning, and a_ref + f_ONN for the acceleration output; where the model
+states joint damping b and friction F, their compensation at the reference
+velocity q̇_r = θ q̇_d + λ e, c = b q̇_r + F tanh(q̇_r / ε) (framework/
+controllers/dissipation.py says why). After RNEA (``torque``): τ = RNEA(y, x̂2, a_ref)
++ c (+ f_ONN for the torque output), then saturated to ±limit, the saturated
+ticks counted per joint; and τ − c, the torque the observer's ABA sees.
 """
 
 from __future__ import annotations
@@ -18,14 +21,14 @@ from .lie import difference
 from .onn import NO_NETWORK, nodes, output_and_learning
 
 #: The controllers' fields (framework/layout.py). State: τ, held over the period. Scratch: a_ref (+ f),
-#: f_ONN, s = ė + Γ e, τ minus the model's joint friction, the network's inputs scaled onto [-1, 1].
+#: f_ONN, s = ė + Γ e, τ minus the compensation c, c itself, the network's inputs scaled onto [-1, 1].
 #: Parameters: the inputs' ranges (a + b, b - a), the gains, the torque limit, the model's joint damping b and
-#: friction F and its smoothing, dt η and dt σ. Integers: the network's kind, inputs per joint and flags; the
-#: saturated ticks per joint.
+#: friction F, the compensation's λ, ε and θ per joint, dt η and dt σ. Integers: the network's kind, inputs per
+#: joint and flags; the saturated ticks per joint.
 FLOAT_FIELDS = (("state", "TAU"),
-                ("scratch", "ACMD OUT SLIDE TAU_NET UNIT0 UNIT1 UNIT2"),
-                ("parameter", "SUM0 SUM1 SUM2 SPAN0 SPAN1 SPAN2 KP KD GAMMA LIMIT DAMPING FRICTION MODEL_SMOOTHING "
-                              "LEARNING LEAK"))
+                ("scratch", "ACMD OUT SLIDE TAU_NET DISSIPATION UNIT0 UNIT1 UNIT2"),
+                ("parameter", "SUM0 SUM1 SUM2 SPAN0 SPAN1 SPAN2 KP KD GAMMA LIMIT DAMPING FRICTION DISSIPATION_GAIN "
+                              "FRICTION_SMOOTHING DISSIPATION_SHARE LEARNING LEAK"))
 INTEGER_FIELDS = (("parameter", "NETWORK INPUTS ACCELERATION_OUTPUT SUBTRACT_Z TENSOR JOINT_FRICTION"),
                   ("state", "SATURATED"))
 
@@ -40,8 +43,12 @@ def front(S, G, R, k, indices, table, psi, W):
             continue
         m, network = G[GF.INPUTS, n, 0], G[GF.NETWORK, n, 0]
         subtract_z = G[GF.SUBTRACT_Z, n, 0] != 0
+        known = G[GF.JOINT_FRICTION, n, 0] != 0
         for j in range(nv):
             e = difference(G, n, j, S[SF.Y, n], R[k, 0])
+            if known:
+                reference = S[SF.DISSIPATION_SHARE, n, j] * R[k, 1, j] + S[SF.DISSIPATION_GAIN, n, j] * e
+                S[SF.DISSIPATION, n, j] = joint_friction(S, n, j, reference)
             ed = R[k, 1, j] - S[SF.X2, n, j]
             a = R[k, 2, j] + S[SF.KD, n, j] * ed + S[SF.KP, n, j] * e
             if subtract_z:
@@ -65,16 +72,16 @@ def front(S, G, R, k, indices, table, psi, W):
 
 
 @kernel
-def joint_friction(S, n, j):
-    """The model's own joint damping and friction at the velocity estimate: b x̂2 + F tanh(x̂2 / ε)."""
-    v = S[SF.X2, n, j]
-    return S[SF.DAMPING, n, j] * v + S[SF.FRICTION, n, j] * math.tanh(v / S[SF.MODEL_SMOOTHING, n, 0])
+def joint_friction(S, n, j, v):
+    """The model's own joint damping and friction of joint j at the velocity v: b v + F tanh(v / ε)."""
+    return S[SF.DAMPING, n, j] * v + S[SF.FRICTION, n, j] * math.tanh(v / S[SF.FRICTION_SMOOTHING, n, j])
 
 
 @kernel
 def torque(S, G, rnea):
-    """τ from the RNEA result (flat, n nv + j), plus the model's joint damping and friction, plus f_ONN for
-    the torque output, saturated and counted; and τ − the joint friction, the torque ABA sees (TAU_NET)."""
+    """τ from the RNEA result (flat, n nv + j), plus the compensation of the model's joint damping and friction
+    (``front``'s), plus f_ONN for the torque output, saturated and counted; and τ − the compensation, the torque
+    the observer's ABA sees (TAU_NET)."""
     nv = G.shape[2]
     for n in range(S.shape[1]):
         if G[GF.STOPPED, n, 0] != 0:
@@ -82,7 +89,7 @@ def torque(S, G, rnea):
         add_output = G[GF.NETWORK, n, 0] != NO_NETWORK and G[GF.ACCELERATION_OUTPUT, n, 0] == 0
         known = G[GF.JOINT_FRICTION, n, 0] != 0
         for j in range(nv):
-            friction = joint_friction(S, n, j) if known else 0.0
+            friction = S[SF.DISSIPATION, n, j] if known else 0.0
             tau = rnea[n * nv + j] + friction
             if add_output:
                 tau = tau + S[SF.OUT, n, j]

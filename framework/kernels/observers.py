@@ -27,7 +27,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..layout import GF, SF
-from .controllers import joint_friction
 from .jit import kernel
 from .lie import difference, integrate, sign_of
 
@@ -212,7 +211,6 @@ def sliding_mode_step(S, G, f):
         kind = G[GF.OBSERVER, n, 0]
         second_order = kind == SOSM
         third = SF.X3 if kind == LEVANT else SF.Z
-        known = G[GF.JOINT_FRICTION, n, 0] != 0
         adaptive = G[GF.ADAPTIVE, n, 0] != 0
         # A controller that feeds ẑ back (CTC + ẑ) would close a loop through the twin's ẑ = q̈̂ − f, f being
         # the prediction for a torque formed from that ẑ: the twin is for observers whose ẑ is not fed back.
@@ -225,8 +223,6 @@ def sliding_mode_step(S, G, f):
             else:
                 bank_step(S, G, n, j, SF.X1, SF.X2, third, SF.K1, SF.GAIN_SCALE, f[n * nv + j], second_order,
                           adaptive)
-            if known:  # the next internal step's ABA sees τ minus the joint friction at the new x̂2
-                S[SF.TAU_NET, n, j] = S[SF.TAU, n, j] - joint_friction(S, n, j)
 
 
 @kernel

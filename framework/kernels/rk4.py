@@ -10,6 +10,16 @@ With τ held over a step of length h (framework/plants/pinocchio.py states the m
 
 with f = ABA(q, v, τ − d(t, q, v)). Each kernel works on every live scenario
 row; ``a`` is the ABA result, scenario n's acceleration at a[n nv : (n+1) nv].
+
+Where the joints' dissipation is stiff for the step (framework/plants/rigid_body.py
+decides), the plant takes semi-implicit Euler steps instead, the dissipation
+linearised implicitly, as MuJoCo's implicit integrators take joint damping:
+
+    (M(q) + h D) a = τ − d(t, q, v) − H(q, v),   v ← v + h a,   q ← q ⊕ h v
+
+D = diag(∂d_j/∂q̇_j) ≥ 0 at the step's start (``implicit_begin`` writes h D, which
+the plant adds to the model's armature for that step's ABA); ``implicit_end``
+takes a.
 """
 
 from __future__ import annotations
@@ -18,11 +28,13 @@ from ..exceptions import DIVERGENCE_BOUND
 from ..layout import GF, SF
 from .jit import kernel
 from .lie import integrate
-from .uncertainty import disturbance
+from .uncertainty import dissipation_slope, disturbance
 
 #: The plant's fields (framework/layout.py): q and q̇; the RK4 stage's q, q̇ and τ − d, the stage accelerations
 #: and velocities; the step.
-FLOAT_FIELDS = (("state", "Q V"), ("scratch", "QS VS TE A1 A2 A3 V2 V3 V4"), ("parameter", "PLANT_STEP"))
+#: (Implicit steps: h D, the dissipation's slope times the step, added to the armature.)
+FLOAT_FIELDS = (("state", "Q V"), ("scratch", "QS VS TE A1 A2 A3 V2 V3 V4 STIFF_ARMATURE"),
+                ("parameter", "PLANT_STEP"))
 
 BOUND = DIVERGENCE_BOUND
 
@@ -90,4 +102,44 @@ def rk4_last_stage(S, G, a, t):
     """The fourth stage of a step that another step follows in the same tick: combine, then begin at t."""
     unbounded = rk4_combine(S, G, a)
     rk4_begin(S, G, t)
+    return unbounded
+
+
+@kernel
+def implicit_begin(S, G, t, h):
+    """A semi-implicit step of length h at time t: the stage state is the state, its τ − d, and h D (module
+    docstring) in STIFF_ARMATURE."""
+    for n in range(S.shape[1]):
+        if G[GF.STOPPED, n, 0] != 0:
+            continue
+        for i in range(S.shape[2]):
+            S[SF.QS, n, i] = S[SF.Q, n, i]
+        for j in range(G.shape[2]):
+            S[SF.VS, n, j] = S[SF.V, n, j]
+        disturbance(S, G, n, t)
+        for j in range(G.shape[2]):
+            S[SF.STIFF_ARMATURE, n, j] = h * dissipation_slope(S, G, n, j)
+
+
+@kernel
+def implicit_end(S, G, a, h):
+    """The step's acceleration a (from ABA with the armature plus h D): v ← v + h a, q ← q ⊕ h v. Returns the
+    number of live scenarios whose state left |x| < BOUND (or is NaN), as ``rk4_combine``."""
+    nv = G.shape[2]
+    unbounded = 0
+    for n in range(S.shape[1]):
+        if G[GF.STOPPED, n, 0] != 0:
+            continue
+        bounded = True
+        for j in range(nv):
+            v = S[SF.V, n, j] + h * a[n * nv + j]
+            S[SF.V, n, j] = v
+            integrate(G, n, j, S[SF.Q, n], h * v, S[SF.Q, n])
+            if not -BOUND < v < BOUND:
+                bounded = False
+        for i in range(S.shape[2]):
+            if not -BOUND < S[SF.Q, n, i] < BOUND:
+                bounded = False
+        if not bounded:
+            unbounded += 1
     return unbounded

@@ -54,3 +54,22 @@ def disturbance_rows(S, G, times):
         disturbance(S, G, n, times[n])
         for j in range(G.shape[2]):
             S[SF.TE, n, j] = -S[SF.TE, n, j]
+
+
+@kernel
+def dissipation_slope(S, G, n, j):
+    """∂d_j/∂q̇_j at the stage state, the velocity-dependent terms only, at least 0 [N·m·s/rad]: the viscous b,
+    the smoothed Coulomb F_c / (ε cosh²(q̇/ε)) and the velocity sine's A ω cos(ω q̇) where positive (the dry
+    friction's stick band is a constraint, not a slope: none)."""
+    v = S[SF.VS, n, j]
+    slope = 0.0
+    if G[GF.HAS_SINE, n, 0] != 0:
+        slope = S[SF.SINE_AMPLITUDE, n, j] * S[SF.SINE_FREQUENCY, n, j] * np.cos(S[SF.SINE_FREQUENCY, n, j] * v)
+    if G[GF.HAS_FRICTION, n, 0] != 0:
+        smoothing = S[SF.SMOOTHING, n, 0]
+        slope = slope + S[SF.VISCOUS, n, j]
+        x = abs(v) / smoothing
+        if x < 40.0:  # beyond, cosh² overflows and the slope is below 10⁻³⁴ F_c / ε
+            c = math.cosh(x)
+            slope = slope + S[SF.COULOMB, n, j] / (smoothing * c * c)
+    return max(slope, 0.0)

@@ -43,7 +43,7 @@ from ..model import RobotModel
 from ..mujoco_import import MESSAGES, mujoco_module
 from ..uncertainty import Uncertainty
 from .backend import PlantBackend
-from .rigid_body import MAX_SUBSTEPS
+from .rigid_body import MAX_SUBSTEPS, STIFF_LIMIT, dissipation_stiffness
 
 #: The least principal moment of inertia of a moving body given to MuJoCo [kg·m²] (module docstring).
 INERTIA_FLOOR = 1e-10
@@ -72,6 +72,10 @@ class MujocoPlant(PlantBackend):
         uncertainties: Per scenario, extra generalized forces opposing the actuators (the framework's terms),
             or None.
         source: The file the models came from, for messages.
+        implicit_dissipation: Give MuJoCo the terms' viscous damping (``dof_damping``) and Coulomb friction
+            (``dof_frictionloss``, its dry friction, with a time constant of two steps) instead of applying them
+            as forces, for its implicit integrator to take (``from_blocks`` decides, where they are stiff for
+            the step).
     """
 
     name = "mujoco"
@@ -80,7 +84,7 @@ class MujocoPlant(PlantBackend):
     def __init__(self, mj_models: Sequence[Any], model: RobotModel, *, control_period: float,
                  joint_map: Mapping[str, str] | None = None, timestep: float | None = None,
                  integrator: str | None = None, uncertainties: Sequence[Uncertainty] | None = None,
-                 source: str = "the MuJoCo model"):
+                 source: str = "the MuJoCo model", implicit_dissipation: bool = False):
         mujoco = _mujoco()
         self.mujoco, self.mj_models, self.model = mujoco, list(mj_models), model
         self.size = len(self.mj_models)
@@ -118,6 +122,15 @@ class MujocoPlant(PlantBackend):
             self._terms.J[GF.IQ] = np.arange(model.nv)  # the quadratic friction's angle column
             for n, uncertainty in enumerate(uncertainties or ()):
                 uncertainty.write(self._terms, n)
+            if implicit_dissipation:
+                T = self._terms.T
+                for n, m in enumerate(self.mj_models):
+                    m.dof_damping[self._dof] += T[SF.VISCOUS, n]
+                    m.dof_frictionloss[self._dof] += T[SF.COULOMB, n]
+                    # MuJoCo's friction loss is a soft constraint; at its default time constant (20 ms) a light
+                    # joint slides at twice its speed under it. Two steps, the stiffest MuJoCo takes, make it dry.
+                    m.dof_solref[self._dof] = (2.0 * m.opt.timestep, 1.0)
+                T[SF.VISCOUS], T[SF.COULOMB] = 0.0, 0.0
         self._positions = np.zeros((self.size, model.nq))
         self._velocities = np.zeros((self.size, model.nv))
         self._live = np.ones(self.size, dtype=bool)
@@ -141,8 +154,26 @@ class MujocoPlant(PlantBackend):
         if section.model is not None:
             return cls.from_file(section.model, layout, size=len(blocks), timestep=section.timestep,
                                  integrator=section.integrator, **options)
-        return cls.from_robot([b.plant_model for b in blocks], layout, timestep=section.timestep or plant_step,
-                              integrator=section.integrator or "RK4", **options)
+        timestep = section.timestep or plant_step
+        integrator, implicit = section.integrator or "RK4", False
+        if section.integrator is None and options["uncertainties"]:
+            terms = State(len(blocks), layout.nq, layout.nv)
+            for n, block in enumerate(blocks):
+                block.uncertainty.write(terms, n)
+            stiffness = [dissipation_stiffness(b.plant_model, terms, n, timestep) for n, b in enumerate(blocks)]
+            worst, joint = max(stiffness)
+            if worst > STIFF_LIMIT:
+                integrator, implicit = "implicitfast", True
+                options["notes"] = [
+                    f"the MuJoCo plant takes the joints' damping and friction as its own (dof_damping, and "
+                    f"frictionloss: dry friction) with its implicitfast integrator: at its step of {timestep:g} s "
+                    f"their decay rate on joint '{layout.dof_names[joint]}' is {worst / timestep:.3g} 1/s, beyond "
+                    "what RK4 takes (h λ ≲ 2.8)"]
+        notes = options.pop("notes", [])
+        plant = cls.from_robot([b.plant_model for b in blocks], layout, timestep=timestep, integrator=integrator,
+                               implicit_dissipation=implicit, **options)
+        plant.notes += notes
+        return plant
 
     @classmethod
     def from_robot(cls, true_models: Sequence[RobotModel], controller_model: RobotModel, **options: Any

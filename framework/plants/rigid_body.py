@@ -16,6 +16,17 @@ with ⊕, so continuous joints stay on their circle), τ held over each step
 in lockstep, one ``pin.abaInParallel`` per stage where they share a model
 (framework/dynamics.py). Kernels: framework/kernels/rk4.py (the stages between
 the ABA calls) and framework/kernels/uncertainty.py (d).
+
+RK4 is stable only while h λ ≲ 2.8 for every decay rate λ of the ODE. A
+joint's dissipation (its damping b, and the slope F_c / ε of its smoothed
+friction at rest) on a light link can decay faster than that: an Allegro
+fingertip's b / M is 10⁶ 1/s, a Z1 wrist's friction slope / M 10⁵ 1/s. Where
+h λ_max(D^½ M⁻¹ D^½) > ``STIFF_LIMIT`` at any of a few configurations (D the
+joints' dissipation slopes at rest), the plant takes ``IMPLICIT_SPLIT``
+semi-implicit Euler steps of h / ``IMPLICIT_SPLIT`` instead of each RK4 step
+(as many ABA calls), the dissipation taken implicitly as MuJoCo takes joint
+damping: (M + h D) a = τ − d − H, v ← v + h a, q ← q ⊕ h v
+(framework/kernels/rk4.py), stable however stiff, first order; a note says so.
 """
 
 from __future__ import annotations
@@ -38,6 +49,12 @@ from .backend import PlantBackend
 
 #: Plant steps per control period, at most (10 µs steps at 1 kHz; more is a typo, and a run that never ticks).
 MAX_SUBSTEPS = 10_000
+#: h λ above which the plant integrates the dissipation implicitly (module docstring; RK4's own limit is 2.79).
+STIFF_LIMIT = 1.0
+#: Semi-implicit steps per RK4 step they replace (the same number of ABA calls).
+IMPLICIT_SPLIT = 4
+#: Configurations at which the stiffness is checked: the neutral one and this many drawn within the limits.
+STIFFNESS_SAMPLES = 16
 
 
 def substeps_per_tick(control_period: float, plant_step: float) -> int:
@@ -55,6 +72,30 @@ def substeps_per_tick(control_period: float, plant_step: float) -> int:
                           f"(at most {MAX_SUBSTEPS}): a longer plant_step or a shorter control_period",
                           key="simulation.plant_step")
     return count
+
+
+def dissipation_stiffness(model: RobotModel, state: State, n: int, plant_step: float) -> tuple[float, int]:
+    """h λ_max(D^½ M(q)⁻¹ D^½), the largest over the neutral configuration and ``STIFFNESS_SAMPLES`` drawn within
+    the limits (seeded), D the slopes of scenario n's dissipation at rest (its uncertainty terms, written in
+    ``state``); and the joint of the largest (M⁻¹)_jj D_j there."""
+    from ..kernels.uncertainty import dissipation_slope
+
+    saved = state.T[SF.VS, n].copy()
+    state.T[SF.VS, n] = 0.0
+    S, G = state.arrays
+    slopes = np.array([dissipation_slope(S, G, n, j) for j in range(model.nv)])
+    state.T[SF.VS, n] = saved
+    if not np.any(slopes > 0):
+        return 0.0, 0
+    rng = np.random.default_rng(0)
+    root = np.sqrt(slopes)
+    worst, joint = 0.0, 0
+    for q in [model.neutral()] + [model.random_configuration(rng) for _ in range(STIFFNESS_SAMPLES)]:
+        inverse = model.mass_matrix_inverse(q)
+        largest = float(np.max(np.linalg.eigvalsh(root[:, None] * inverse * root[None, :])))
+        if largest > worst:
+            worst, joint = largest, int(np.argmax(np.diag(inverse) * slopes))
+    return plant_step * worst, joint
 
 
 class RigidBodyPlant(PlantBackend):
@@ -92,7 +133,25 @@ class RigidBodyPlant(PlantBackend):
             uncertainty.write(self.state, n)
         S, G = self.state.arrays
         C, T = self.state.C, self.state.T
-        self.aba = Dynamics(self.models, threads).forward(C[SF.QS], T[SF.VS], T[SF.TE])
+        stiffness = [dissipation_stiffness(model, self.state, n, plant_step) for n, model in enumerate(models)]
+        n_stiff = int(np.argmax([x[0] for x in stiffness]))
+        self.implicit = stiffness[n_stiff][0] > STIFF_LIMIT
+        if self.implicit:
+            worst, joint = stiffness[n_stiff]
+            self.notes.append(
+                f"the framework's plant integrates the joints' damping and friction implicitly: at plant_step = "
+                f"{plant_step:g} s their decay rate on joint '{first.dof_names[joint]}' is {worst / plant_step:.3g} "
+                f"1/s (h λ = {worst:.3g}, where RK4 needs ≲ 2.8): semi-implicit Euler steps of "
+                f"{plant_step / IMPLICIT_SPLIT:g} s, first order (a plant_step of "
+                f"{STIFF_LIMIT * plant_step / worst:.2g} s or less keeps RK4)")
+            # Each scenario on a model of its own, whose armature each step sets (kernels/rk4.py: implicit_begin).
+            self._own = [RobotModel(m.model.copy(), m.source) for m in models]
+            self._armature = [np.array(m.model.armature) for m in self._own]
+            self.aba = Dynamics(self._own, threads, pooled=False).forward(C[SF.QS], T[SF.VS], T[SF.TE])
+            self._implicit_begin = entry_point(rk4_kernels.implicit_begin, S, G, 0.0, 1.0)
+            self._implicit_end = entry_point(rk4_kernels.implicit_end, S, G, np.zeros(self.size * first.nv), 1.0)
+        else:
+            self.aba = Dynamics(self.models, threads).forward(C[SF.QS], T[SF.VS], T[SF.TE])
         a = self.aba()
         self._begin = entry_point(rk4_kernels.rk4_begin, S, G, 0.0)
         self.stage = entry_point(rk4_kernels.rk4_stage, S, G, a, 0, 0.0)
@@ -116,6 +175,8 @@ class RigidBodyPlant(PlantBackend):
 
     def step(self, torques: np.ndarray) -> int:
         self.state.T[SF.TAU] = torques  # (a copy onto itself where the loop shares the state)
+        if self.implicit:
+            return self._implicit_steps()
         self._begin(*self.state.arrays, self._time)
         t = self.early_steps(self._time)
         aba, stage, h = self.aba, self.stage, self.plant_step
@@ -143,6 +204,23 @@ class RigidBodyPlant(PlantBackend):
             stage(S, G, aba(), 2, t)
             last(S, G, aba(), t)  # bounds checked after the tick's last step
         return t
+
+    def _implicit_steps(self) -> int:
+        """One control period of semi-implicit steps (module docstring); the number of scenarios that left the
+        bound in its last step."""
+        S, G = self.state.arrays
+        stiff = self.state.T[SF.STIFF_ARMATURE]
+        h = self.plant_step / IMPLICIT_SPLIT
+        t = self._time
+        unbounded = 0
+        for _ in range(self.substeps * IMPLICIT_SPLIT):
+            self._implicit_begin(S, G, t, h)
+            for n, model in enumerate(self._own):
+                model.model.armature[:] = self._armature[n] + stiff[n]
+            unbounded = int(self._implicit_end(S, G, self.aba(), h))
+            t = t + h
+        self._time = t
+        return unbounded
 
     def set_time(self, t: float) -> None:
         """The plant's clock after a step taken by the closed loop's fused tick (framework/simulation.py)."""

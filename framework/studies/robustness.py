@@ -18,8 +18,8 @@ interrupted benchmark.
 
 What it checks, per draw (a pair of runs, CTC and proposed, on one plant):
 
-* *no harm*: the proposed controller's run does not diverge or leave the
-  robot's limits (framework/limits.py) unless CTC's does too;
+* *sound*: neither run diverges or leaves the robot's limits
+  (framework/limits.py);
 * *every joint*: proposed ≤ ``EVERY_JOINT`` × CTC in tracking RMS on every joint;
 * *median joint*: the median over the joints of proposed / CTC ≤ ``MEDIAN_JOINT``;
 * per run (both controllers): *velocity*: the TOSM observer's velocity RMS
@@ -27,8 +27,7 @@ What it checks, per draw (a pair of runs, CTC and proposed, on one plant):
   at most the finite difference's error on the run's own samples.
 
 The ratio checks count the draws where CTC's run stayed sound (a draw where
-CTC diverges or leaves the limits has no baseline; the proposed run there
-counts for no harm only). ``TARGETS`` are the shares to reach.
+CTC diverges or leaves the limits has no baseline; it fails *sound*). ``TARGETS`` are the shares to reach.
 ``robustness.json`` holds the pass rates per arm, per mode and overall,
 ``robustness.png`` the per-joint proposed / CTC distribution, and ``worst/``
 the worst draws as robot configs that ``track --config`` replays.
@@ -56,10 +55,10 @@ from .track import config_for, with_overrides, with_plant
 MODES = {"ideal-10k": (10000.0, None), "quantised-1k": (1000.0, 2 ** 16), "quantised-500": (500.0, 2 ** 16)}
 #: The plants drawn around each robot's description (framework/perturbation.py states each range).
 PERTURBATION = PerturbationSection(mass=0.2, com=0.2, inertia=0.3, tool_mass=0.05, armature=1.0, damping=0.1,
-                                   friction=0.05)
+                                   friction=0.05, dissipation=1.0)
 #: What each check asks (module docstring) and the share of draws or runs that must pass it.
 EVERY_JOINT, MEDIAN_JOINT, VELOCITY_BOUND = 1.05, 0.5, 0.02
-TARGETS = {"no_harm": 1.0, "every_joint": 0.95, "median_joint": 0.90, "velocity": 0.95, "beats_fd": 1.0}
+TARGETS = {"sound": 1.0, "every_joint": 0.95, "median_joint": 0.90, "velocity": 0.95, "beats_fd": 1.0}
 CONTROLLERS = ("ctc", "proposed")
 #: The worst draws written as configs.
 WORST = 10
@@ -153,7 +152,7 @@ def _sound(row: dict) -> bool:
 
 def _checks(ctc: dict, proposed: dict) -> dict[str, Any]:
     """The checks of one draw (module docstring): None where a check does not apply."""
-    result: dict[str, Any] = {"no_harm": _sound(proposed) or not _sound(ctc)}
+    result: dict[str, Any] = {"sound": _sound(proposed) and _sound(ctc)}
     if _sound(ctc) and _sound(proposed):
         ratio = np.array(proposed["tracking_rms"]) / np.maximum(np.array(ctc["tracking_rms"]), 1e-300)
         result.update(ratio=ratio.tolist(), every_joint=bool(np.all(ratio <= EVERY_JOINT)),
@@ -176,7 +175,7 @@ def _rate(values: Sequence[bool | None]) -> float | None:
 
 def _rates(checks: list[dict]) -> dict[str, Any]:
     """The share of draws (or runs) passing each check, and the counts."""
-    rates: dict[str, Any] = {name: _rate([c[name] for c in checks]) for name in ("no_harm", "every_joint",
+    rates: dict[str, Any] = {name: _rate([c[name] for c in checks]) for name in ("sound", "every_joint",
                                                                                  "median_joint")}
     rates["velocity"] = _rate([c[f"velocity_{n}"] for c in checks for n in CONTROLLERS])
     rates["beats_fd"] = _rate([c[f"beats_fd_{n}"] for c in checks for n in CONTROLLERS])
@@ -220,8 +219,9 @@ def evaluate(settings: Settings, out: Path) -> dict[str, Any]:
 
 
 def _badness(draw: dict) -> float:
-    """How bad a draw is for the proposed controller: a failure first, then its worst joint's ratio."""
-    if not draw["no_harm"]:
+    """How bad a draw is: a run that diverged or left the limits first, then the proposed controller's worst
+    joint's ratio to CTC."""
+    if not draw["sound"]:
         return math.inf
     if draw["ratio"] is None:
         return 0.0
@@ -244,7 +244,8 @@ def _write_worst(draws: list[dict], settings: Settings, out: Path) -> list[dict]
         (folder / name).write_text(header + to_toml(dataclasses.replace(config, name=name[:-5])))
         worst_ratio = None if draw["ratio"] is None else float(max(draw["ratio"]))
         listed.append({"config": f"worst/{name}", "robot": draw["robot"], "mode": draw["mode"],
-                       "seed": int(draw["seed"]), "no_harm": draw["no_harm"], "worst_joint_ratio": worst_ratio,
+                       "seed": int(draw["seed"]), "sound": draw["sound"], "worst_joint_ratio": worst_ratio,
+                       "ctc_limits": draw["ctc"]["limits"], "ctc_diverged": draw["ctc"]["diverged"],
                        "proposed_limits": draw["proposed"]["limits"],
                        "proposed_diverged": draw["proposed"]["diverged"]})
     return listed

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -149,6 +149,30 @@ def measured(log: SimulationLog, start: float, every: int) -> SimulationLog:
     return light
 
 
+def not_following(logs: dict[str, SimulationLog], joints: Sequence[str]) -> dict[str, list[str]]:
+    """Label → the joints whose tracking RMS is at or above their reference's own RMS motion, for each run with
+    such a joint (metrics.tracking_metrics: ``follows``); a run that diverged is reported as that."""
+    found = {}
+    for label, log in logs.items():
+        if log.diverged:
+            continue
+        names = [name for name, follows in zip(joints, log.meta["tracking"]["follows"]) if not follows]
+        if names:
+            found[label] = names
+    return found
+
+
+def as_described(config: Config) -> Config:
+    """The config with none of the synthetic uncertainty: the plant is the description as it is (no payload,
+    friction, load, armature or mass mismatch; the description's own damping and friction as stated)."""
+    section = config.uncertainty
+    zero: dict[str, Any] = {name: 0.0 for name in ("position_friction", "velocity_sine_amplitude", "viscous_friction",
+                                   "coulomb_friction", "load_disturbance", "payload_mass", "mass_mismatch",
+                                   "armature", "damping", "dry_friction")}
+    return check(dataclasses.replace(config, uncertainty=dataclasses.replace(section, described_dissipation=1.0,
+                                                                              **zero)))
+
+
 def live_run(controllers: Sequence[str], observers: Sequence[str]) -> str:
     """The run a monitor watches: the proposed controller if it runs, else the first, with the first observer."""
     controller = "proposed" if "proposed" in controllers else controllers[0]
@@ -157,7 +181,8 @@ def live_run(controllers: Sequence[str], observers: Sequence[str]) -> str:
 
 def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "proposed"),
           observers: Sequence[str] = ("tosm",), workers: int | None = None,
-          show_progress: bool = True, monitor: Monitor | None = None, series: str = "decimated") -> dict:
+          show_progress: bool = True, monitor: Monitor | None = None, series: str = "decimated",
+          announce: Callable[[str], None] | None = None) -> dict:
     """Run every controller with every observer; write metrics.json, plots and time series.
 
     metrics.json follows the reproduction's schema: ``tracking`` has one entry
@@ -167,7 +192,8 @@ def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "propo
 
     ``monitor`` (a live viewer) watches the run :func:`live_run` names, which
     then runs in this process while the others run in workers. ``series``:
-    which rows of the time series to write (``write_results``). A Ctrl-C ends
+    which rows of the time series to write (``write_results``). ``announce`` is given the run's header line
+    (the plant, and what it has that the controller's model does not) before the runs start. A Ctrl-C ends
     the runs where they are: what they finished is written,
     ``metrics["interrupted"]`` set.
     """
@@ -175,6 +201,8 @@ def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "propo
     check_names(observers, OBSERVERS, "observer")
     scenario = Scenario.from_config(config)  # fails early, in this process, on a bad robot or config
     scenario.build(controllers[0], observers[0])  # the trajectory, the sensor, the blocks (run_jobs checks the rest)
+    if announce is not None:
+        announce(f"{config.name} on the {plant_of(config).engine} plant: {scenario.uncertainty_summary()}")
     jobs = [Job(f"{c}_{o}", config, c, o) for c in controllers for o in observers]
     start = config.simulation.metrics_start
     # (with no series written, the figures still get theirs)
@@ -202,13 +230,16 @@ def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "propo
         "limits_left": limits_left(logs),
         "blocks": blocks_used(logs),
         "plant": plant_of(config).engine,
+        "does_not_follow": not_following(logs, scenario.nominal_model.dof_names),
+        "uncertainty": scenario.uncertainty_summary(),
         "notes": sorted({note for log in logs.values() for note in log.meta.get("notes", [])}),
         "settings": settings_of(config),
     }
-    if config.controller.torque_limits:
-        metrics["saturation"] = {label: {"ticks": log.meta["saturated_ticks"],
-                                         "fraction": [n / log.meta["ticks"] for n in log.meta["saturated_ticks"]]}
-                                 for label, log in logs.items()}
+    saturated = {label: {"ticks": log.meta["saturated_ticks"],
+                         "fraction": [n / log.meta["ticks"] for n in log.meta["saturated_ticks"]]}
+                 for label, log in logs.items() if "saturated_ticks" in log.meta}
+    if saturated:  # the torque was limited at the effort limits: how often each joint was held there
+        metrics["saturation"] = saturated
     mark_interrupted(metrics, logs, [job.label for job in jobs])
     write_results(out, metrics, logs, series, every)
     every = max(1, max(len(log.time) for log in logs.values()) // 4000)
