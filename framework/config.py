@@ -275,7 +275,9 @@ class PlantSection:
     joint_map: tuple[str, ...] = field(default=(), metadata=_pairs(str))  # mujoco: "CONTROLLER_JOINT=PLANT_JOINT"
     # entries, or a table { CONTROLLER_JOINT = "PLANT_JOINT" }, for joints named differently
     timestep: float | None = field(default=None, metadata=_positive())  # mujoco: its step [s]; default: plant_step
-    integrator: str | None = field(default=None, metadata=_choice(*INTEGRATORS))  # mujoco; unset: RK4 (or its own)
+    # mujoco: any; pinocchio: RK4 or implicitfast (its dissipation implicit); unset: RK4 (or the model's own), and
+    # implicitfast on the framework's plant where the joints' dissipation is stiff for the step
+    integrator: str | None = field(default=None, metadata=_choice(*INTEGRATORS))
 
 
 @dataclass(frozen=True)
@@ -572,8 +574,9 @@ def plant_of(config: Config) -> PlantSection:
     return dataclasses.replace(section, engine="mujoco" if config.robot.mjcf is not None else "pinocchio")
 
 
-#: The [plant] keys only the MuJoCo plant reads.
-MUJOCO_KEYS = ("model", "joint_map", "timestep", "integrator")
+#: The [plant] keys only the MuJoCo plant reads, and the integrators the framework's plant has.
+MUJOCO_KEYS = ("model", "joint_map", "timestep")
+PLANT_INTEGRATORS = ("RK4", "implicitfast")
 #: The [trajectory] keys only one kind reads.
 KIND_KEYS = {"file": "csv", "via_points": "quintic"}
 
@@ -589,6 +592,10 @@ def check_for_robot(config: Config, nv: int) -> None:
             if getattr(config.plant, name) not in (None, ()):
                 raise ConfigError(f'is read by the MuJoCo plant only, and [plant] engine is "{engine}" '
                                   '(set engine = "mujoco", or --plant mujoco)', file=config.path, key=f"plant.{name}")
+        integrator = config.plant.integrator
+        if integrator is not None and integrator not in PLANT_INTEGRATORS:
+            raise ConfigError(f'"{integrator}" is MuJoCo\'s; the framework\'s plant integrates with one of '
+                              f'{list(PLANT_INTEGRATORS)}', file=config.path, key="plant.integrator")
     for name, kind in KIND_KEYS.items():
         if getattr(config.trajectory, name) is not None and config.trajectory.kind != kind:
             raise ConfigError(f'is read only with kind = "{kind}", and trajectory.kind is "{config.trajectory.kind}"',

@@ -208,7 +208,9 @@ class Simulation:
         first = sampler.read(None if self.shared else plant.positions())
         estimate = [b.initial_velocity if loop.reads_true_state else b.observer_velocity for b in blocks]
         loop.reset(first if self.size > 1 else first[0], np.array(estimate) if self.size > 1 else estimate[0])
-        self.L = np.full((7, self.ticks, self.size, model.nq), np.nan)  # framework/layout.py's LOG_* rows
+        # framework/layout.py's LOG_* rows; every row a scenario logs is written before it is read (_logs keeps a
+        # scenario's rows up to its last tick)
+        self.L = np.empty((7, self.ticks, self.size, model.nq))
         self.diverged: list[SimulationDiverged | None] = [None] * self.size
         self.last_tick = np.full(self.size, self.ticks - 1)
         interrupted = False

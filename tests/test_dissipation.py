@@ -134,7 +134,7 @@ STIFF_DAMPING, TORQUE, INERTIA = 4.0e3, 0.5, 0.2  # b h / M = 2 at h = 1e-4: RK4
 
 def test_a_stiff_joint_is_integrated_implicitly_and_matches_its_discrete_closed_form(tmp_path):
     """b / M = 2·10⁴ 1/s at plant_step = 10⁻⁴ s: the framework's plant takes semi-implicit steps (a note says so),
-    which from rest under a constant torque give v_k = τ/b (1 − (1 + h b/M)^−k) exactly (h = plant_step / 4);
+    which from rest under a constant torque give v_k = τ/b (1 − (1 + h b/M)^−k) exactly (h = plant_step);
     and the velocity settles at τ / b, where RK4 at that step would oscillate or diverge."""
     path = tmp_path / "spinner.urdf"
     path.write_text(SPINNER)
@@ -143,12 +143,12 @@ def test_a_stiff_joint_is_integrated_implicitly_and_matches_its_discrete_closed_
     plant = RigidBodyPlant([model], [Uncertainty([term], 1)], control_period=1e-3, plant_step=1e-4)
     assert plant.implicit and "implicitly" in plant.notes[0]
     plant.reset(np.zeros((1, 1)), np.zeros((1, 1)))
-    h = 1e-4 / 4
+    h = 1e-4
     velocities = []
     for _ in range(20):
         plant.step(np.array([[TORQUE]]))
         velocities.append(plant.velocities()[0, 0])
-    k = 40 * np.arange(1, 21)
+    k = 10 * np.arange(1, 21)
     exact = TORQUE / STIFF_DAMPING * (1 - (1 + h * STIFF_DAMPING / INERTIA) ** -k.astype(float))
     np.testing.assert_allclose(velocities, exact, rtol=1e-12)
     assert velocities[-1] == pytest.approx(TORQUE / STIFF_DAMPING, rel=1e-9)

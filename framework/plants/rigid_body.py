@@ -22,11 +22,11 @@ joint's dissipation (its damping b, and the slope F_c / ε of its smoothed
 friction at rest) on a light link can decay faster than that: an Allegro
 fingertip's b / M is 10⁶ 1/s, a Z1 wrist's friction slope / M 10⁵ 1/s. Where
 h λ_max(D^½ M⁻¹ D^½) > ``STIFF_LIMIT`` at any of a few configurations (D the
-joints' dissipation slopes at rest), the plant takes ``IMPLICIT_SPLIT``
-semi-implicit Euler steps of h / ``IMPLICIT_SPLIT`` instead of each RK4 step
-(as many ABA calls), the dissipation taken implicitly as MuJoCo takes joint
-damping: (M + h D) a = τ − d − H, v ← v + h a, q ← q ⊕ h v
-(framework/kernels/rk4.py), stable however stiff, first order; a note says so.
+joints' dissipation slopes at rest), the plant takes semi-implicit Euler
+steps of h instead (one ABA call each, a quarter of RK4's), the dissipation
+taken implicitly as MuJoCo's own integrators take joint damping:
+(M + h D) a = τ − d − H, v ← v + h a, q ← q ⊕ h v (framework/kernels/rk4.py),
+stable however stiff, first order; a note says so.
 """
 
 from __future__ import annotations
@@ -51,8 +51,6 @@ from .backend import PlantBackend
 MAX_SUBSTEPS = 10_000
 #: h λ above which the plant integrates the dissipation implicitly (module docstring; RK4's own limit is 2.79).
 STIFF_LIMIT = 1.0
-#: Semi-implicit steps per RK4 step they replace (the same number of ABA calls).
-IMPLICIT_SPLIT = 4
 #: Configurations at which the stiffness is checked: the neutral one and this many drawn within the limits.
 STIFFNESS_SAMPLES = 16
 
@@ -109,13 +107,16 @@ class RigidBodyPlant(PlantBackend):
         threads: OpenMP threads of the parallel ABA calls.
         state: A packed state to share (the closed loop's own, framework/simulation.py), or None for one of
             its own.
+        integrator: ``RK4``, ``implicitfast`` (semi-implicit Euler, the dissipation implicit), or None: RK4
+            unless the dissipation is stiff for the step (module docstring).
     """
 
     name = "pinocchio"
     summary = "the framework's RK4 on Pinocchio"
 
     def __init__(self, models: Sequence[RobotModel], uncertainties: Sequence[Uncertainty], *,
-                 control_period: float, plant_step: float, threads: int = 1, state: State | None = None):
+                 control_period: float, plant_step: float, threads: int = 1, state: State | None = None,
+                 integrator: str | None = None):
         first = models[0]
         self.models, self.size = list(models), len(models)
         self.joint_names = first.dof_names
@@ -135,18 +136,26 @@ class RigidBodyPlant(PlantBackend):
         C, T = self.state.C, self.state.T
         stiffness = [dissipation_stiffness(model, self.state, n, plant_step) for n, model in enumerate(models)]
         n_stiff = int(np.argmax([x[0] for x in stiffness]))
-        self.implicit = stiffness[n_stiff][0] > STIFF_LIMIT
-        if self.implicit:
-            worst, joint = stiffness[n_stiff]
+        worst, joint = stiffness[n_stiff]
+        if integrator not in (None, "RK4", "implicitfast"):
+            raise ConfigError(f'the framework\'s plant integrates with RK4 or implicitfast, not "{integrator}"',
+                              key="plant.integrator")
+        self.implicit = integrator == "implicitfast" or (integrator is None and worst > STIFF_LIMIT)
+        if integrator == "RK4" and worst > STIFF_LIMIT:
+            self.notes.append(f"RK4 as asked, though at plant_step = {plant_step:g} s the joints' dissipation on "
+                              f"joint '{first.dof_names[joint]}' decays at h λ = {worst:.3g} (RK4 needs ≲ 2.8)")
+        if self.implicit and integrator is None:
             self.notes.append(
                 f"the framework's plant integrates the joints' damping and friction implicitly: at plant_step = "
                 f"{plant_step:g} s their decay rate on joint '{first.dof_names[joint]}' is {worst / plant_step:.3g} "
-                f"1/s (h λ = {worst:.3g}, where RK4 needs ≲ 2.8): semi-implicit Euler steps of "
-                f"{plant_step / IMPLICIT_SPLIT:g} s, first order (a plant_step of "
+                f"1/s (h λ = {worst:.3g}, where RK4 needs ≲ 2.8): semi-implicit Euler steps, first order "
+                f"(a plant_step of "
                 f"{STIFF_LIMIT * plant_step / worst:.2g} s or less keeps RK4)")
+        if self.implicit:
             # Each scenario on a model of its own, whose armature each step sets (kernels/rk4.py: implicit_begin).
             self._own = [RobotModel(m.model.copy(), m.source) for m in models]
-            self._armature = [np.array(m.model.armature) for m in self._own]
+            self._armature = [np.array(m.model.armature) for m in self._own]  # the model's own, kept
+            self._views = [m.model.armature for m in self._own]  # views of Pinocchio's vectors, written in place
             self.aba = Dynamics(self._own, threads, pooled=False).forward(C[SF.QS], T[SF.VS], T[SF.TE])
             self._implicit_begin = entry_point(rk4_kernels.implicit_begin, S, G, 0.0, 1.0)
             self._implicit_end = entry_point(rk4_kernels.implicit_end, S, G, np.zeros(self.size * first.nv), 1.0)
@@ -164,7 +173,7 @@ class RigidBodyPlant(PlantBackend):
                     plant_step: float, threads: int = 1, state: State | None = None) -> RigidBodyPlant:
         """The plant of each scenario's blocks (framework/blocks.py): its true model and uncertainty."""
         return cls([b.plant_model for b in blocks], [b.uncertainty for b in blocks], control_period=control_period,
-                   plant_step=plant_step, threads=threads, state=state)
+                   plant_step=plant_step, threads=threads, state=state, integrator=section.integrator)
 
     # -- the backend interface ------------------------------------------------------------
 
@@ -210,13 +219,13 @@ class RigidBodyPlant(PlantBackend):
         bound in its last step."""
         S, G = self.state.arrays
         stiff = self.state.T[SF.STIFF_ARMATURE]
-        h = self.plant_step / IMPLICIT_SPLIT
+        h = self.plant_step
         t = self._time
         unbounded = 0
-        for _ in range(self.substeps * IMPLICIT_SPLIT):
+        for _ in range(self.substeps):
             self._implicit_begin(S, G, t, h)
-            for n, model in enumerate(self._own):
-                model.model.armature[:] = self._armature[n] + stiff[n]
+            for n, view in enumerate(self._views):
+                np.add(self._armature[n], stiff[n], out=view)
             unbounded = int(self._implicit_end(S, G, self.aba(), h))
             t = t + h
         self._time = t

@@ -74,6 +74,12 @@ def run_task(study: Study, task: Task, threads: int = 1) -> list[dict[str, Any]]
     return rows
 
 
+def _cost(study: Study, task: Task, nv: int) -> float:
+    """A task's work, roughly: scenarios × joints × (plant steps + control ticks) of its runs."""
+    sim = study.base.simulation
+    return len(task[0]) * nv * (sim.duration / sim.plant_step + sim.duration / sim.control_period)
+
+
 def tasks_of(study: Study) -> list[Task]:
     """Every task of a study: batches of consecutive scenarios, per controller and observer."""
     batches = [tuple(range(i, min(i + study.batch_size, study.size))) for i in range(0, study.size, study.batch_size)]
@@ -184,6 +190,8 @@ def run_studies(entries: Sequence[tuple[Path | None, Path, bool]], *, scheduler:
 
     sweeps = [_Sweep.open(path, Path(out), resume) for path, out, resume in entries]
     items = [(i, sweep.study, task) for i, sweep in enumerate(sweeps) for task in sweep.tasks]
+    # The longest tasks first (a cluster's last minutes are then spent on short ones, not on one long one alone).
+    items.sort(key=lambda item: -_cost(item[1], item[2], len(sweeps[item[0]].joints)))
     total = sum(sweep.total for sweep in sweeps)
     own_backend = backend is None
     backend = backend_for(scheduler, threads) if backend is None else backend

@@ -43,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config import Config, PerturbationSection, to_toml
+from ..config import Config, PerturbationSection, plant_of, to_toml
 from ..exceptions import InputError
 from ..json_files import read_json, write_json
 from ..memory import check_fits
@@ -56,6 +56,14 @@ MODES = {"ideal-10k": (10000.0, None), "quantised-1k": (1000.0, 2 ** 16), "quant
 #: The plants drawn around each robot's description (framework/perturbation.py states each range).
 PERTURBATION = PerturbationSection(mass=0.2, com=0.2, inertia=0.3, tool_mass=0.05, armature=1.0, damping=0.1,
                                    friction=0.05, dissipation=1.0)
+#: The framework's plant integrates the drawn plants as MuJoCo's implicitfast does (semi-implicit Euler, the
+#: dissipation implicit): a perturbed plant is a model of its own, one Pinocchio call per draw and stage, and
+#: one call per step instead of RK4's four is what lets every arm's benchmark end in minutes. Its worst draws
+#: replay on the same plant (worst/*.toml); with [plant] integrator = "RK4" they replay on RK4.
+PLANT_INTEGRATOR = "implicitfast"
+#: The plant's step in the modes slower than 2 kHz [s] (at 10 kHz: the control period): two steps a millisecond,
+#: four times finer than MuJoCo's default.
+QUANTISED_PLANT_STEP = 5e-4
 #: What each check asks (module docstring) and the share of draws or runs that must pass it.
 EVERY_JOINT, MEDIAN_JOINT, VELOCITY_BOUND = 1.05, 0.5, 0.02
 TARGETS = {"sound": 1.0, "every_joint": 0.95, "median_joint": 0.90, "velocity": 0.95, "beats_fd": 1.0}
@@ -81,11 +89,17 @@ def base_config(robot: str, mode: str, settings: Settings) -> Config:
     config = config_for(robot=robot)
     config = with_overrides(config, settings.duration, None, None, rate, counts,
                             None if counts is None else 0.25 * 2 * math.pi / counts)
+    if rate < 1.0 / QUANTISED_PLANT_STEP:
+        config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation,
+                                                                            plant_step=QUANTISED_PLANT_STEP))
     if counts is None:
         config = dataclasses.replace(config, sensor=dataclasses.replace(config.sensor, counts_per_revolution=None,
                                                                         noise=0.0))
     config = dataclasses.replace(config, perturbation=PERTURBATION, name=f"{robot}-{mode}")
-    return with_plant(config, *settings.plant)
+    config = with_plant(config, *settings.plant)
+    if plant_of(config).engine == "pinocchio" and config.plant.integrator is None:
+        config = dataclasses.replace(config, plant=dataclasses.replace(config.plant, integrator=PLANT_INTEGRATOR))
+    return config
 
 
 def study_of(robot: str, mode: str, settings: Settings) -> Study:
