@@ -99,8 +99,7 @@ def sample_reference(model: RobotModel, trajectory: Trajectory, duration: float,
 def torque_scale(model: RobotModel, trajectory: Trajectory, duration: float) -> np.ndarray:
     """max_t |RNEA(q_d, q̇_d, q̈_d)| per joint [N·m or N], at least 1e-3."""
     _, q, v, a = sample_reference(model, trajectory, duration, 1000)
-    torques = np.array([model.inverse_dynamics(*state) for state in zip(q, v, a)])
-    return np.maximum(np.max(np.abs(torques), axis=0), 1e-3)
+    return np.maximum(np.max(np.abs(model.inverse_dynamics_rows(q, v, a)), axis=0), 1e-3)
 
 
 def uncertainty_bound(true_model: RobotModel, nominal_model: RobotModel, uncertainty: Any,
@@ -119,10 +118,8 @@ def uncertainty_bound(true_model: RobotModel, nominal_model: RobotModel, uncerta
     d = uncertainty.torque(t, q, v)
     if compensation is not None:
         d = d - compensation.at(v)
-    phi = np.empty_like(v)
-    for k in range(len(t)):
-        tau = nominal_model.inverse_dynamics(q[k], v[k], a[k])
-        phi[k] = true_model.forward_dynamics(q[k], v[k], tau - d[k]) - a[k]
+    tau = nominal_model.inverse_dynamics_rows(q, v, a)
+    phi = true_model.forward_dynamics_rows(q, v, tau - d) - a
     rate = np.abs(np.diff(phi, axis=0)) / np.diff(t)[:, None]
     return np.maximum(safety * np.max(rate, axis=0), floor)
 

@@ -376,6 +376,21 @@ class RobotModel:
         """
         return pin.aba(self.model, self.data, q, v, tau, pin.Convention.WORLD).copy()
 
+    def inverse_dynamics_rows(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """:meth:`inverse_dynamics` of each row of q (T, nq), v, a (T, nv), in one call (``rneaInParallel``: the
+        same numbers as the single calls) (T, nv)."""
+        out = np.empty(v.shape)
+        pin.rneaInParallel(1, pin.ModelPool(self.model, 1), np.ascontiguousarray(q).T, np.ascontiguousarray(v).T,
+                           np.ascontiguousarray(a).T, out.T)
+        return out
+
+    def forward_dynamics_rows(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """:meth:`forward_dynamics` of each row, in one call (``abaInParallel``, WORLD: the same numbers) (T, nv)."""
+        out = np.empty(v.shape)
+        pin.abaInParallel(1, pin.ModelPool(self.model, 1), np.ascontiguousarray(q).T, np.ascontiguousarray(v).T,
+                          np.ascontiguousarray(tau).T, out.T)
+        return out
+
     def mass_matrix_inverse(self, q: np.ndarray) -> np.ndarray:
         """M(q)⁻¹ by Pinocchio's dedicated algorithm, symmetrised."""
         upper = np.triu(pin.computeMinverse(self.model, self.data, q))

@@ -222,8 +222,8 @@ class Uncertainty:
 
         times, q, v = np.atleast_1d(times), np.atleast_2d(q), np.atleast_2d(v)
         state = State(len(times), q.shape[1], self.nv)
-        for n in range(len(times)):
-            self.write(state, n)
+        self.write(state, 0)
+        state.S[:, 1:], state.G[:, 1:] = state.S[:, :1], state.G[:, :1]  # every row the same terms
         state.J[GF.IQ] = np.arange(self.nv)  # IQ: the quadratic friction's angle column (vector-space joints)
         state.C[SF.QS], state.T[SF.VS] = q, v
         disturbance_rows(*state.arrays, np.ascontiguousarray(times, dtype=float))

@@ -181,11 +181,12 @@ def run_study(study_path: Path | None, out: Path, *, scheduler: str | None = Non
 
 def run_studies(entries: Sequence[tuple[Path | None, Path, bool]], *, scheduler: str | None = None,
                 show_progress: bool = True, on_rows: Callable[[int], None] | None = None,
-                backend: Backend | None = None, threads: int = 1, description: str | None = None
-                ) -> list[dict[str, Any]]:
+                backend: Backend | None = None, threads: int = 1, description: str | None = None,
+                figures: bool = True) -> list[dict[str, Any]]:
     """Run several studies on one backend, their tasks together (so a cluster stays busy from the first to the
     last): each entry (study file, output directory, resume) as :func:`run_study` runs one, rows streamed to
-    its own ``sweep.csv``. Returns each study's ``sweep.json``, in the order of ``entries``."""
+    its own ``sweep.csv``. Returns each study's ``sweep.json``, in the order of ``entries``. ``figures``: draw each
+    study's ``sweep.png`` (a caller that draws its own figure of them all leaves them out)."""
     from tqdm import tqdm
 
     sweeps = [_Sweep.open(path, Path(out), resume) for path, out, resume in entries]
@@ -211,7 +212,7 @@ def run_studies(entries: Sequence[tuple[Path | None, Path, bool]], *, scheduler:
             sweep.stream.close()
         if own_backend:
             backend.close()
-    return [sweep.finish(backend) for sweep in sweeps]
+    return [sweep.finish(backend, figure=figures) for sweep in sweeps]
 
 
 class _Sweep:
@@ -264,8 +265,9 @@ class _Sweep:
         self.done.extend(new)
         return len(new)
 
-    def finish(self, backend: Backend) -> dict[str, Any]:
-        """sweep.csv in scenario order, sweep.json complete with the summary, sweep.png; returns the meta."""
+    def finish(self, backend: Backend, figure: bool = True) -> dict[str, Any]:
+        """sweep.csv in scenario order, sweep.json complete with the summary, sweep.png (if ``figure``); returns
+        the meta."""
         study, meta = self.study, self.meta
         rows = sorted(self.done, key=lambda r: (r["scenario"], study.controllers.index(r["controller"]),
                                                 study.observers.index(r["observer"])))
@@ -279,7 +281,8 @@ class _Sweep:
                     draw={k: list(v) for k, v in study.draw.items()}, n=study.n, seed=study.seed,
                     summary=summary(rows, study, self.joints))
         write_json(self.meta_path, meta)
-        _figure(rows, study, self.joints, self.out / "sweep.png")
+        if figure:
+            _figure(rows, study, self.joints, self.out / "sweep.png")
         self.rows = rows
         return meta
 

@@ -132,7 +132,8 @@ def robustness(settings: Settings, out: Path, *, scheduler: str | None = None, r
                 entries.append((write_study(study_of(robot, mode, settings), folder), folder, False))
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "settings.json", dataclasses.asdict(settings))
-    run_studies(entries, scheduler=scheduler, show_progress=show_progress, description="robustness")
+    # robustness.png draws every study's ratios: the studies' own figures (16 s for a 23-joint arm) are left out
+    run_studies(entries, scheduler=scheduler, show_progress=show_progress, description="robustness", figures=False)
     return evaluate(settings, out)
 
 
