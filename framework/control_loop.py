@@ -41,7 +41,7 @@ from .kernels import controllers as controller_kernels
 from .kernels import observers as observer_kernels
 from .kernels import tick as tick_kernels
 from .kernels.jit import entry_point
-from .layout import GF, SF, State
+from .layout import GF, PF, SF, State
 from .model import RobotModel
 from .observers import Estimate, Observer
 from .packing import check_batch, controller_model, network_arrays, uses_kernel
@@ -102,18 +102,19 @@ class ControlLoop:
         self.shared = state is not None
         self.state = state = state if state is not None else State(self.size, model.nq, model.nv)
         # The blocks' parameters, written once: a reset zeroes the state and leaves them be.
+        params = state.params
         for n in range(self.size):
-            write_joints(state, n, model)  # the joint layout and the period: the closed loop's own parameters
-            state.P[SF.CONTROL_PERIOD, n] = control_period
+            write_joints(params, n, model)  # the joint layout and the period: the closed loop's own parameters
+            params.P[PF.CONTROL_PERIOD, n] = control_period
             if not self.python_observer:
-                observers[n].write(state, n, control_period)
+                observers[n].write(params, n, control_period)
             if not self.python_controller:
-                controllers[n].write(state, n, control_period)
+                controllers[n].write(params, n, control_period)
             limit = limits[n]
-            state.T[SF.LIMIT, n] = np.inf if limit is None else np.asarray(limit, dtype=float)
+            params.T[PF.LIMIT, n] = np.inf if limit is None else np.asarray(limit, dtype=float)
         weights, psi, table, indices = network_arrays(controllers, model.nv)
         self.network = (indices, table, psi, weights)  # in the kernels' order
-        S, G = state.arrays
+        S, G, P, K = state.arrays
         C, T = state.C, state.T
         self.internal_steps = 0 if self.python_observer else observer.internal_steps
         zero = np.zeros(self.size * model.nv)
@@ -129,15 +130,16 @@ class ControlLoop:
         self._table = reference  # the whole run's reference rows, or None: sampled in blocks from the trajectory
         self._row = np.zeros((1, 3, model.nq))
         # The kernels' entry points: the observer's internal step, the controller's front (errors, network).
-        self.observe = entry_point(observer_kernels.sliding_mode_step, S, G, zero)
-        self.front = entry_point(controller_kernels.front, S, G, self._row, 0, *self.network)
-        self._torque = entry_point(controller_kernels.torque, S, G, zero)
+        self.observe = entry_point(observer_kernels.sliding_mode_step, S, G, P, K, zero)
+        self.front = entry_point(controller_kernels.front, S, G, P, K, self._row, 0, *self.network)
+        self._torque = entry_point(controller_kernels.torque, S, G, P, K, zero)
         self._early_steps = range(max(self.internal_steps - 1, 0))
         # The fast path's bindings (step), its measurement checked to be a contiguous float array first: a
         # compiled entry point checks no type.
         self._q_shape = (model.nq,) if self.size == 1 else (self.size, model.nq)
-        take = entry_point(tick_kernels.take_sample, S, G, zero, np.zeros(self._q_shape), self._row, 0, *self.network)
-        self._fast: tuple[Any, ...] = (S, G, self.observer_aba, take, self.rnea, self._torque, T[SF.TAU, 0],
+        take = entry_point(tick_kernels.take_sample, S, G, P, K, zero, np.zeros(self._q_shape), self._row, 0,
+                           *self.network)
+        self._fast: tuple[Any, ...] = (S, G, P, K, self.observer_aba, take, self.rnea, self._torque, T[SF.TAU, 0],
                                        self.network)
         self._ticks = -1  # reset() has not been called
         self._block_start = 0
@@ -245,12 +247,12 @@ class ControlLoop:
                 and type(position) is np.ndarray and position.shape == self._q_shape
                 and position.dtype is FLOAT and position.flags.c_contiguous):
             # The usual call: the config's reference at k · control_period, an array measurement.
-            S, G, aba, take, rnea, torque, tau, network = self._fast
+            S, G, P, K, aba, take, rnea, torque, tau, network = self._fast
             for _ in self._early_steps:
-                self.observe(S, G, aba())
-            bad = take(S, G, aba(), position, self._block, k - block, *network)
+                self.observe(S, G, P, K, aba())
+            bad = take(S, G, P, K, aba(), position, self._block, k - block, *network)
             if bad < 0:
-                torque(S, G, rnea())
+                torque(S, G, P, K, rnea())
                 self._ticks = k + 1
                 return tau.copy() if self.size == 1 else self.state.T[SF.TAU]
         return self._step_checked(position, t, reference)
@@ -261,7 +263,7 @@ class ControlLoop:
         written in Python)."""
         if self._ticks < 0:
             raise InputError("call reset(q0) before the first step")
-        S, G = self.state.arrays
+        S, G, P, K = self.state.arrays
         q = self._checked(position, self.model.nq, "position")
         R, row = self._reference(t, reference)
         if self.python_observer:
@@ -269,16 +271,16 @@ class ControlLoop:
         elif self._ticks == 0:  # the sample at t = 0: the observer starts on it
             C = self.state.C
             C[SF.Y] = C[SF.X1] = C[SF.SAMPLE] = q
-            self.front(S, G, R, row, *self.network)
+            self.front(S, G, P, K, R, row, *self.network)
         else:
             for _ in self._early_steps:
-                self.observe(S, G, self.observer_aba())
-            tick_kernels.take_sample(S, G, self.observer_aba(), np.ascontiguousarray(q), R, row, *self.network)
+                self.observe(S, G, P, K, self.observer_aba())
+            tick_kernels.take_sample(S, G, P, K, self.observer_aba(), np.ascontiguousarray(q), R, row, *self.network)
         if self.python_controller:
-            self._torque(S, G, self._python_torque(R, row))
+            self._torque(S, G, P, K, self._python_torque(R, row))
         else:
             assert self.rnea is not None
-            self._torque(S, G, self.rnea())
+            self._torque(S, G, P, K, self.rnea())
         self._ticks += 1
         return S[SF.TAU, 0, :self.model.nv].copy() if self.size == 1 else self.state.T[SF.TAU]
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import pinocchio as pin
 
 from .exceptions import BatchError
-from .layout import GF, SF, State
+from .layout import KF, PF, Rows
 from .model import RobotModel
 
 #: Joints the kernels integrate: vector spaces (⊕ is +) and continuous joints (SO(2)).
@@ -30,9 +30,9 @@ def joint_layout(model: RobotModel) -> list[tuple[int, int, bool]]:
     return [(joint.idx_q, joint.idx_v, joint.shortname() in CONTINUOUS_JOINTS) for joint in joints]
 
 
-def write_joints(state: State, n: int, model: RobotModel) -> None:
+def write_joints(params: Rows, n: int, model: RobotModel) -> None:
     """The joint layout (each degree of freedom's configuration column, continuous or not) and the neutral
-    configuration of ``model`` into scenario row n."""
+    configuration of ``model`` into scenario row n of the parameters."""
     for idx_q, idx_v, continuous in joint_layout(model):
-        state.J[GF.IQ, n, idx_v], state.J[GF.CIRCLE, n, idx_v] = idx_q, continuous
-    state.C[SF.NEUTRAL, n] = pin.neutral(model.model)
+        params.J[KF.IQ, n, idx_v], params.J[KF.CIRCLE, n, idx_v] = idx_q, continuous
+    params.C[PF.NEUTRAL, n] = pin.neutral(model.model)

@@ -1,36 +1,41 @@
-"""The closed loop's packed state: named fields in two arrays with a leading scenario axis.
+"""The closed loop's packed state: named fields in arrays with a leading scenario axis, parameters apart.
 
-Everything a tick reads and writes lives in two arrays, in the spirit of
+Everything a tick reads and writes lives in four arrays, in the spirit of
 MuJoCo's ``mjModel`` / ``mjData``; a kernel takes them and little else:
 
-* ``S``, float, (fields, N, nq): one row of nq entries per field and
-  scenario. Configuration fields (y, x̂1, q, ...) use all nq entries,
-  tangent fields (q̇, τ, gains, ...) the first nv, scalar fields (time
-  steps, fault times, ...) the first;
-* ``G``, int64, (fields, N, nv): per degree of freedom integers (the joint
-  layout, saturation counts) and, in their first entry, per scenario
-  integers and flags (kinds, counts, STOPPED).
+* ``S`` and ``G``, what evolves (``mjData``): float state and scratch, (fields,
+  N, nq), and integer state, (fields, N, nv);
+* ``P`` and ``K``, the parameters (``mjModel``): floats (fields, N, nq) and
+  integers (fields, N, nv), written once by the blocks (their ``write``) and
+  handed to the kernels read-only (numba refuses to compile a write to them).
 
-Field-major order makes ``S[Q]`` an (N, nq) C-contiguous matrix, which is
-the column-per-scenario matrix ``pin.abaInParallel`` reads, and ``S[Q, 0]``
+In the float arrays, configuration fields (y, x̂1, q, ...) use all nq
+entries, tangent fields (q̇, τ, gains, ...) the first nv, scalar fields (time
+steps, fault times, ...) the first; in the integer arrays, per degree of
+freedom integers (the joint layout, saturation counts) use all nv entries,
+per scenario integers and flags (kinds, counts, STOPPED) the first.
+
+Field-major order makes ``S[SF.Q]`` an (N, nq) C-contiguous matrix, which is
+the column-per-scenario matrix ``pin.abaInParallel`` reads, and ``S[SF.Q, 0]``
 the vector ``pin.aba`` reads for N = 1. A single run is N = 1.
 
 Each kernel module declares the fields its block owns, next to its kernels,
 as ``FLOAT_FIELDS`` and ``INTEGER_FIELDS``: (role, names) pairs in order,
 the role one of
 
-* ``parameter``: written once by the block (its ``write``), read by the kernels, never changed by them;
-* ``state``: what evolves during a run; :meth:`State.clear` zeroes it (a reset), and the kernels start
-  from zero (an observer's first step after a reset sets up its own initial values);
-* ``scratch``: the values a tick passes between its kernels; zeroed with the state.
+* ``parameter``: in P or K, written by the block, read by the kernels;
+* ``state``: in S or G, what evolves during a run; :meth:`State.clear` zeroes it (a reset), and the kernels
+  start from zero (an observer's first step after a reset sets up its own initial values);
+* ``scratch``: in S or G, the values a tick passes between its kernels; zeroed with the state.
 
 This module only concatenates the declarations, in the order of
-``KERNEL_MODULES``, into the named tuples ``SF`` and ``GF``, whose
-attributes numba reads as compile-time constants (``S[SF.Q, n, i]``). The
+``KERNEL_MODULES``, into the named tuples ``SF`` and ``GF`` (state and scratch)
+and ``PF`` and ``KF`` (parameters), whose attributes numba reads as
+compile-time constants (``S[SF.Q, n, i]``, ``P[PF.KP, n, j]``). The
 declarations are read from the kernel modules' source as literals, so this
 module imports none of them (the kernels import it). Python code reads the
 rows through the views of :class:`State` (``state.T[SF.V, n]`` is scenario
-n's q̇, nv wide).
+n's q̇, nv wide; ``state.params.T[PF.KP, n]`` its K_e).
 """
 
 from __future__ import annotations
@@ -59,52 +64,69 @@ def _declarations(module: str) -> dict[str, tuple[tuple[str, str], ...]]:
     return found
 
 
-def _concatenate(kind: str, group: str) -> tuple[Any, dict[str, tuple[int, ...]], dict[str, str]]:
-    """The named tuple of every module's ``kind`` fields, the indices of each role, and each field's owner."""
+def _concatenate(kind: str, group: str, parameters: bool) -> tuple[Any, dict[str, str]]:
+    """The named tuple of every module's ``kind`` fields of the parameter role (``parameters``) or of the others
+    (state and scratch), and each field's owner."""
     names: list[str] = []
-    roles: dict[str, list[int]] = {role: [] for role in ROLES}
     owners: dict[str, str] = {}
     for module in KERNEL_MODULES:
         for role, listed in _declarations(module)[kind]:
             if role not in ROLES:
                 raise ValueError(f"framework/kernels/{module}.py: role {role!r} is not one of {ROLES}")
+            if (role == "parameter") != parameters:
+                continue
             for name in listed.split():
-                if name in owners:
-                    raise ValueError(f"field {name} declared by both {owners[name]} and {module}")
+                if name in owners or name in _ALL:
+                    raise ValueError(f"field {name} declared twice (by {owners.get(name) or _ALL[name]} and "
+                                     f"{module})")
                 owners[name] = module
-                roles[role].append(len(names))
                 names.append(name)
-    return namedtuple(group, names)(*range(len(names))), {r: tuple(i) for r, i in roles.items()}, owners
+    _ALL.update(owners)
+    return namedtuple(group, names)(*range(len(names))), owners
 
 
-#: The float fields (configurations nq wide, tangent vectors nv wide, scalars 1 wide).
-SF, FLOAT_ROLES, FLOAT_OWNERS = _concatenate("FLOAT_FIELDS", "Float")
-#: The integer fields (per degree of freedom nv wide, per scenario 1 wide).
-GF, INTEGER_ROLES, INTEGER_OWNERS = _concatenate("INTEGER_FIELDS", "Integer")
+_ALL: dict[str, str] = {}  # every field's owner, across the four groups (a name is declared once)
+#: The state and scratch fields: floats (configurations nq wide, tangent vectors nv wide, scalars 1 wide) and
+#: integers (per degree of freedom nv wide, per scenario 1 wide).
+SF, FLOAT_OWNERS = _concatenate("FLOAT_FIELDS", "State", False)
+GF, INTEGER_OWNERS = _concatenate("INTEGER_FIELDS", "IntegerState", False)
+#: The parameter fields, floats and integers, read-only in the kernels.
+PF, PARAMETER_OWNERS = _concatenate("FLOAT_FIELDS", "Parameter", True)
+KF, FLAG_OWNERS = _concatenate("INTEGER_FIELDS", "IntegerParameter", True)
 
 # Rows of the log block L, (7, ticks, N, nq), in SimulationLog's order; tangent series in the first nv columns.
 LOG_Q, LOG_V, LOG_Y, LOG_X2, LOG_Z, LOG_TAU, LOG_E = range(7)
 
 
 
-def _evolving(fields: Any, roles: dict[str, tuple[int, ...]], owners: dict[str, str], module: str) -> np.ndarray:
-    """The indices of ``module``'s state and scratch fields."""
-    rows = set(roles["state"] + roles["scratch"])
-    return np.array([i for i, name in enumerate(fields._fields) if i in rows and owners[name] == module],
-                    dtype=np.int64)
+def _owned(fields: Any, owners: dict[str, str], module: str) -> np.ndarray:
+    """The indices of ``module``'s fields in ``fields``."""
+    return np.array([i for i, name in enumerate(fields._fields) if owners[name] == module], dtype=np.int64)
 
 
-_EVOLVING = {module: (_evolving(SF, FLOAT_ROLES, FLOAT_OWNERS, module), _evolving(GF, INTEGER_ROLES, INTEGER_OWNERS,
-                                                                                    module))
+_EVOLVING = {module: (_owned(SF, FLOAT_OWNERS, module), _owned(GF, INTEGER_OWNERS, module))
              for module in KERNEL_MODULES}
 
 
-class State:
-    """The two arrays of N scenarios of one joint layout (nq, nv), zero-filled.
+class Rows:
+    """A float array (fields, N, nq) and an integer array (fields, N, nv) of N scenarios, zero-filled.
 
-    Views for Python code, indexed by the same fields: ``C`` (fields, N, nq)
-    and ``T`` (fields, N, nv) of ``S``, ``P`` (fields, N) its scalars; ``J``
-    (fields, N, nv) is ``G`` itself and ``I`` (fields, N) its scalars.
+    Views for Python code, indexed by the fields: ``C`` (fields, N, nq) and ``T`` (fields, N, nv) of the floats
+    ``S``, ``P`` (fields, N) their scalars; ``J`` (fields, N, nv) is the integers ``G`` themselves and ``I``
+    (fields, N) their scalars.
+    """
+
+    def __init__(self, floats: int, integers: int, size: int, nq: int, nv: int):
+        self.size, self.nq, self.nv = size, nq, nv
+        self.S = np.zeros((floats, size, nq))
+        self.G = np.zeros((integers, size, nv), dtype=np.int64)
+        self.C, self.T, self.P = self.S, self.S[:, :, :nv], self.S[:, :, 0]
+        self.J, self.I = self.G, self.G[:, :, 0]
+
+
+class State(Rows):
+    """What N scenarios of one joint layout (nq, nv) evolve (S, G: fields SF, GF), and their parameters
+    (``params``, a :class:`Rows` of fields PF, KF), zero-filled.
 
     Args:
         size: Number of scenarios N ≥ 1.
@@ -113,16 +135,15 @@ class State:
     """
 
     def __init__(self, size: int, nq: int, nv: int):
-        self.size, self.nq, self.nv = size, nq, nv
-        self.S = np.zeros((len(SF), size, nq))
-        self.G = np.zeros((len(GF), size, nv), dtype=np.int64)
-        self.C, self.T, self.P = self.S, self.S[:, :, :nv], self.S[:, :, 0]
-        self.J, self.I = self.G, self.G[:, :, 0]
+        super().__init__(len(SF), len(GF), size, nq, nv)
+        self.params = Rows(len(PF), len(KF), size, nq, nv)
+        self._P, self._K = self.params.S.view(), self.params.G.view()
+        self._P.flags.writeable = self._K.flags.writeable = False  # what the kernels get: theirs to read only
 
     @property
-    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """(S, G), in the order the kernels take them."""
-        return self.S, self.G
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(S, G, P, K), in the order the kernels take them; P and K read-only views of the parameters."""
+        return self.S, self.G, self._P, self._K
 
     def clear(self, *modules: str) -> None:
         """Zero the state and scratch fields of every scenario that the kernel ``modules`` own (a reset of their

@@ -27,7 +27,7 @@ import numpy as np
 from .exceptions import ConfigError
 from .joints import write_joints
 from .kernels import sensor as sensor_kernels
-from .layout import GF, SF, State
+from .layout import GF, KF, PF, SF, Rows, State
 from .model import RobotModel
 
 #: Noise is drawn this many samples at a time (a long run need not hold all of it).
@@ -105,16 +105,16 @@ class PositionSensor:
         """Whether any joint's reading is noisy."""
         return bool(np.any(self.noise > 0))
 
-    def write(self, state: State, n: int) -> None:
-        """The sensor's settings into scenario row n of the packed state."""
-        T, P, I = state.T, state.P, state.I
-        T[SF.RESOLUTION, n], T[SF.NOISE, n], T[SF.SPIKE, n] = self.resolution, self.noise, self.spike
-        I[GF.SHAPED, n], I[GF.HAS_NOISE, n], I[GF.DELAY, n] = self.shapes_reading, self.has_noise, self.delay
+    def write(self, params: Rows, n: int) -> None:
+        """The sensor's settings into scenario row n of the packed state's parameters."""
+        T, P, I = params.T, params.P, params.I
+        T[PF.RESOLUTION, n], T[PF.NOISE, n], T[PF.SPIKE, n] = self.resolution, self.noise, self.spike
+        I[KF.SHAPED, n], I[KF.HAS_NOISE, n], I[KF.DELAY, n] = self.shapes_reading, self.has_noise, self.delay
         if self.stuck_start is not None:
-            I[GF.HAS_STUCK, n], P[SF.STUCK_START, n] = 1, self.stuck_start
-            P[SF.STUCK_END, n] = self.stuck_start + self.stuck_duration
+            I[KF.HAS_STUCK, n], P[PF.STUCK_START, n] = 1, self.stuck_start
+            P[PF.STUCK_END, n] = self.stuck_start + self.stuck_duration
         if self.spike_time is not None:
-            I[GF.HAS_SPIKE, n], P[SF.SPIKE_TIME, n] = 1, self.spike_time
+            I[KF.HAS_SPIKE, n], P[PF.SPIKE_TIME, n] = 1, self.spike_time
 
 
 class Sampler:
@@ -138,9 +138,9 @@ class Sampler:
         self.state = state if state is not None else State(self.size, model.nq, model.nv)
         for n, sensor in enumerate(self.sensors):
             if not self.shared:
-                write_joints(self.state, n, model)
-                self.state.P[SF.CONTROL_PERIOD, n] = control_period
-            sensor.write(self.state, n)
+                write_joints(self.state.params, n, model)
+                self.state.params.P[PF.CONTROL_PERIOD, n] = control_period
+            sensor.write(self.state.params, n)
         self.ideal = all(sensor.is_ideal for sensor in self.sensors)
         self.noisy = any(sensor.has_noise for sensor in self.sensors)
         self.readings = np.zeros((self.size, max(sensor.delay for sensor in self.sensors) + 1, model.nq))

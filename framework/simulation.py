@@ -229,7 +229,7 @@ class Simulation:
     def _ticks(self, progress: Progress | None, monitor: Monitor | None) -> None:
         """The tick as the module docstring writes it, for any plant backend."""
         loop, plant, sampler, R, L = self.loop, self.plant, self.sampler, self.R, self.L
-        S, G = loop.state.arrays
+        S, G, P, K = loop.state.arrays
         samples = sampler.state.S[SF.SAMPLE]
         y = samples if self.size > 1 else samples[0]  # the reading's rows, in place: the loop's fast path
         report_every = max(1, self.ticks // 200)
@@ -239,7 +239,7 @@ class Simulation:
                 if loop.reads_true_state and not self.shared:
                     loop.set_true_velocity(plant.velocities())
                 tau = loop.step(y)
-                tick_kernels.record(S, G, L, k, R, plant.positions(), plant.velocities())
+                tick_kernels.record(S, G, P, K, L, k, R, plant.positions(), plant.velocities())
                 if monitor is not None:
                     monitor(self.times[k], plant.positions()[0].copy(), self.reference_q[k])
                 unbounded = plant.step(tau if self.size > 1 else tau.reshape(1, -1))
@@ -258,22 +258,22 @@ class Simulation:
         sampled observers and the controller's front for tick k+1. Bit for bit :meth:`_ticks`'s numbers."""
         loop, plant, sampler, R, L = self.loop, self.plant, self.sampler, self.R, self.L
         assert isinstance(plant, RigidBodyPlant)
-        S, G = loop.state.arrays
+        S, G, P, K = loop.state.arrays
         indices, table, psi, weights = network = loop.network
         readings, noise, ideal = sampler.readings, sampler.noise, sampler.ideal
         rnea, observer_aba, observe = loop.rnea, loop.observer_aba, loop.observe
         plant_aba, stage = plant.aba, plant.stage
         assert rnea is not None
         a = plant_aba()
-        apply_torque = entry_point(tick_kernels.apply_torque, S, G, a, L, 0, R, 0.0)
-        observe_and_stage = entry_point(tick_kernels.observe_and_stage, S, G, a, a, 0.0)
-        finish_tick = entry_point(tick_kernels.finish_tick, S, G, readings, noise, 0, 0, R, 0, *network)
+        apply_torque = entry_point(tick_kernels.apply_torque, S, G, P, K, a, L, 0, R, 0.0)
+        observe_and_stage = entry_point(tick_kernels.observe_and_stage, S, G, P, K, a, a, 0.0)
+        finish_tick = entry_point(tick_kernels.finish_tick, S, G, P, K, readings, noise, 0, 0, R, 0, *network)
         if ideal:
-            end_tick = entry_point(tick_kernels.end_tick_ideal, S, G, a, R, 0, *network)
+            end_tick = entry_point(tick_kernels.end_tick_ideal, S, G, P, K, a, R, 0, *network)
         else:
-            end_sampled = entry_point(tick_kernels.end_tick, S, G, a, readings, noise, 0, 0, R, 0, *network)
+            end_sampled = entry_point(tick_kernels.end_tick, S, G, P, K, a, readings, noise, 0, 0, R, 0, *network)
         # Tick 0's sample is in (run); the controller's front for it, as loop.step's first call forms it.
-        loop.front(S, G, R, 0, *network)
+        loop.front(S, G, P, K, R, 0, *network)
         report_every = max(1, self.ticks // 200)
         sliding_mode = loop.internal_steps > 0
         early_observer_steps = range(max(loop.internal_steps - 1, 0))
@@ -286,7 +286,7 @@ class Simulation:
         k = 0
         try:
             for k in range(self.ticks):
-                apply_torque(S, G, rnea(), L, k, R, t)
+                apply_torque(S, G, P, K, rnea(), L, k, R, t)
                 if monitor is not None:
                     monitor(self.times[k], q_first.copy(), self.reference_q[k])
                 if early_plant_steps is not None:
@@ -295,27 +295,27 @@ class Simulation:
                 t = t + h
                 if sliding_mode:  # the observer reads y_k, x̂ and τ_k only: it steps before the plant's last step
                     for _ in early_observer_steps:
-                        observe(S, G, observer_aba())
-                    observe_and_stage(S, G, observer_aba(), plant_aba(), t_half)
+                        observe(S, G, P, K, observer_aba())
+                    observe_and_stage(S, G, P, K, observer_aba(), plant_aba(), t_half)
                 else:
-                    stage(S, G, plant_aba(), 0, t_half)
-                stage(S, G, plant_aba(), 1, t_half)
-                stage(S, G, plant_aba(), 2, t)
+                    stage(S, G, P, K, plant_aba(), 0, t_half)
+                stage(S, G, P, K, plant_aba(), 1, t_half)
+                stage(S, G, P, K, plant_aba(), 2, t)
                 i = k + 1  # the sample of tick k + 1 (the first, tick 0's, was taken in run)
                 if ideal:
-                    unbounded = end_tick(S, G, plant_aba(), R, i, indices, table, psi, weights)
+                    unbounded = end_tick(S, G, P, K, plant_aba(), R, i, indices, table, psi, weights)
                 else:
                     row = i % NOISE_BLOCK
                     if row == 0 and noisy:
                         sampler.draw_noise()
-                    unbounded = end_sampled(S, G, plant_aba(), readings, noise, i, row, R, i, indices, table, psi,
+                    unbounded = end_sampled(S, G, P, K, plant_aba(), readings, noise, i, row, R, i, indices, table, psi,
                                             weights)
                 if unbounded:
                     plant.set_time(t)
                     if not self._report_divergence(k):
                         break
                     sample, row = (-1, 0) if ideal else (i, i % NOISE_BLOCK)
-                    finish_tick(S, G, readings, noise, sample, row, R, i, indices, table, psi, weights)
+                    finish_tick(S, G, P, K, readings, noise, sample, row, R, i, indices, table, psi, weights)
                 if progress is not None and (k + 1) % report_every == 0:
                     progress(report_every)
         except KeyboardInterrupt:

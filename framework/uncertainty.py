@@ -17,13 +17,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .exceptions import ConfigError, InputError
-from .layout import GF, SF, State
+from .layout import KF, PF, Rows, State
 
 
 class UncertaintyTerm:
     """One generalised force unknown to the controller; ``write`` puts its parameters in a state row."""
 
-    def write(self, state: State, n: int) -> None:
+    def write(self, params: Rows, n: int) -> None:
         """Write this term's parameters into scenario row n (and raise its flag)."""
         raise InputError(f"uncertainty term {type(self).__name__} has no kernel: give it one in "
                          f"framework/kernels/uncertainty.py (docs/architecture.md says how)")
@@ -40,8 +40,8 @@ class PositionQuadraticFriction(UncertaintyTerm):
     def __init__(self, coefficients: ArrayLike):
         self.coefficients = np.asarray(coefficients, dtype=float)
 
-    def write(self, state: State, n: int) -> None:
-        state.T[SF.QUADRATIC, n], state.I[GF.HAS_QUADRATIC, n] = self.coefficients, 1
+    def write(self, params: Rows, n: int) -> None:
+        params.T[PF.QUADRATIC, n], params.I[KF.HAS_QUADRATIC, n] = self.coefficients, 1
 
 
 class VelocitySineDisturbance(UncertaintyTerm):
@@ -56,9 +56,9 @@ class VelocitySineDisturbance(UncertaintyTerm):
         self.amplitude = np.asarray(amplitude, dtype=float)
         self.frequency = np.asarray(frequency, dtype=float)
 
-    def write(self, state: State, n: int) -> None:
-        state.T[SF.SINE_AMPLITUDE, n], state.T[SF.SINE_FREQUENCY, n] = self.amplitude, self.frequency
-        state.I[GF.HAS_SINE, n] = 1
+    def write(self, params: Rows, n: int) -> None:
+        params.T[PF.SINE_AMPLITUDE, n], params.T[PF.SINE_FREQUENCY, n] = self.amplitude, self.frequency
+        params.I[KF.HAS_SINE, n] = 1
 
 
 class ViscousCoulombFriction(UncertaintyTerm):
@@ -78,9 +78,9 @@ class ViscousCoulombFriction(UncertaintyTerm):
         self.coulomb = np.asarray(coulomb, dtype=float)
         self.smoothing = float(smoothing)
 
-    def write(self, state: State, n: int) -> None:
-        state.T[SF.VISCOUS, n], state.T[SF.COULOMB, n] = self.viscous, self.coulomb
-        state.P[SF.SMOOTHING, n], state.I[GF.HAS_FRICTION, n] = self.smoothing, 1
+    def write(self, params: Rows, n: int) -> None:
+        params.T[PF.VISCOUS, n], params.T[PF.COULOMB, n] = self.viscous, self.coulomb
+        params.P[PF.SMOOTHING, n], params.I[KF.HAS_FRICTION, n] = self.smoothing, 1
 
 
 class LoadDisturbance(UncertaintyTerm):
@@ -97,9 +97,9 @@ class LoadDisturbance(UncertaintyTerm):
         self.angular_frequency = float(angular_frequency)
         self.phase = np.asarray(phase, dtype=float)
 
-    def write(self, state: State, n: int) -> None:
-        state.T[SF.LOAD_AMPLITUDE, n], state.T[SF.LOAD_PHASE, n] = self.amplitude, self.phase
-        state.P[SF.LOAD_FREQUENCY, n], state.I[GF.HAS_LOAD, n] = self.angular_frequency, 1
+    def write(self, params: Rows, n: int) -> None:
+        params.T[PF.LOAD_AMPLITUDE, n], params.T[PF.LOAD_PHASE, n] = self.amplitude, self.phase
+        params.P[PF.LOAD_FREQUENCY, n], params.I[KF.HAS_LOAD, n] = self.angular_frequency, 1
 
 
 class DryFriction(UncertaintyTerm):
@@ -120,8 +120,8 @@ class DryFriction(UncertaintyTerm):
         self.limit = np.asarray(limit, dtype=float)
         self.band = float(band)
 
-    def write(self, state: State, n: int) -> None:
-        state.T[SF.DRY, n], state.P[SF.STICTION_BAND, n], state.I[GF.HAS_DRY, n] = self.limit, self.band, 1
+    def write(self, params: Rows, n: int) -> None:
+        params.T[PF.DRY, n], params.P[PF.STICTION_BAND, n], params.I[KF.HAS_DRY, n] = self.limit, self.band, 1
 
 
 class Uncertainty:
@@ -209,22 +209,23 @@ class Uncertainty:
             labels.append("dry friction (stiction)")
         return cls(terms, model.nv, tuple(labels))
 
-    def write(self, state: State, n: int) -> None:
+    def write(self, params: Rows, n: int) -> None:
         """Every term's parameters into scenario row n."""
         for term in self.terms:
-            term.write(state, n)
+            term.write(params, n)
 
     def torque(self, times: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """d at each sample of a motion, (samples, nv) [N·m or N], for rows of ``times``, q (samples, nq)
         and v (samples, nv): the plant's own kernel, one state row per sample."""
         from .kernels.uncertainty import disturbance_rows
-        from .layout import GF, SF
+        from .layout import SF
 
         times, q, v = np.atleast_1d(times), np.atleast_2d(q), np.atleast_2d(v)
         state = State(len(times), q.shape[1], self.nv)
-        self.write(state, 0)
-        state.S[:, 1:], state.G[:, 1:] = state.S[:, :1], state.G[:, :1]  # every row the same terms
-        state.J[GF.IQ] = np.arange(self.nv)  # IQ: the quadratic friction's angle column (vector-space joints)
+        params = state.params
+        self.write(params, 0)
+        params.S[:, 1:], params.G[:, 1:] = params.S[:, :1], params.G[:, :1]  # every row the same terms
+        params.J[KF.IQ] = np.arange(self.nv)  # IQ: the quadratic friction's angle column (vector-space joints)
         state.C[SF.QS], state.T[SF.VS] = q, v
         disturbance_rows(*state.arrays, np.ascontiguousarray(times, dtype=float))
         return state.T[SF.TE].copy()

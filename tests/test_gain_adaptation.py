@@ -16,7 +16,7 @@ from framework.config import from_dict
 from framework.control_loop import ControlLoop
 from framework.kernels import observers
 from framework.kernels.observers import TAYLOR, TOSM
-from framework.layout import GF, SF
+from framework.layout import GF, KF, PF, SF
 from framework.metrics import tracking_metrics, velocity_metrics
 from framework.plants import RigidBodyPlant
 from framework.scenario import Scenario
@@ -30,18 +30,25 @@ from .utils import SPINNER, state_for
 # -- kernels -------------------------------------------------------------------------
 
 
+def _adapt(state, j, e1, h, second_order=False):
+    """The observer's gains at joint j of scenario 0 and ρ's update (kernel ``adapted_gains``)."""
+    return observers.adapted_gains(state.S, state.arrays[2], 0, j, e1, h, second_order, PF.K1, SF.GAIN_SCALE,
+                                   SF.SCALE_BASE, PF.SCALE_MIN, PF.SCALE_MAX)
+
+
 @pytest.mark.parametrize("second_order", [False, True])
 def test_adapted_gains_follow_the_scale_and_the_scale_follows_its_law(paper_model, second_order):
     state = state_for(paper_model)
-    T, P = state.T, state.P
+    params = state.params
+    T = state.T
     h, up, down = 1e-3, 1000.0, 1.0
-    T[SF.K1, 0], T[SF.K2, 0], T[SF.K3, 0] = [2.0, 3.0], [20.0, 30.0], [50.0, 60.0]
-    T[SF.ACCURACY, 0] = 1e-4
-    T[SF.SCALE_MIN, 0], T[SF.SCALE_MAX, 0] = 1e-3, 1.5
-    P[SF.ADAPT_UP, 0], P[SF.ADAPT_DOWN, 0], P[SF.ADAPT_EPISODE, 0] = up, down, 1e9
+    params.T[PF.K1, 0], params.T[PF.K2, 0], params.T[PF.K3, 0] = [2.0, 3.0], [20.0, 30.0], [50.0, 60.0]
+    params.T[PF.ACCURACY, 0] = 1e-4
+    params.T[PF.SCALE_MIN, 0], params.T[PF.SCALE_MAX, 0] = 1e-3, 1.5
+    params.P[PF.ADAPT_UP, 0], params.P[PF.ADAPT_DOWN, 0], params.P[PF.ADAPT_EPISODE, 0] = up, down, 1e9
     for rho, e1 in [(0.25, 1e-3), (0.25, 1e-6), (1.2, 1e-2), (1.1e-3, 0.0)]:
         T[SF.GAIN_SCALE, 0], T[SF.SCALE_BASE, 0] = rho, 0.0
-        k1, k2, k3 = observers.adapted_gains(state.S, 0, 1, e1, h, second_order, SF.K1, SF.GAIN_SCALE)
+        k1, k2, k3 = _adapt(state, 1, e1, h, second_order)
         if second_order:
             expected = (3.0 * np.sqrt(rho), 30.0 * rho, 0.0)
             discrete = observers.DISCRETE_ACCURACY * expected[1] * h * h
@@ -58,34 +65,39 @@ def test_the_scale_grows_by_the_episode_factor_at_most_while_the_error_stays_hig
     the accuracy, ρ stops at ADAPT_EPISODE times where it started, or at 1 (L = L₀) if that is more; once
     |e1| is back below, it decays and a new excursion may grow again."""
     state = state_for(paper_model)
-    T, P = state.T, state.P
+    params = state.params
+    T = state.T
     h = 1e-3
-    T[SF.K1, 0], T[SF.K2, 0], T[SF.K3, 0], T[SF.ACCURACY, 0] = 2.0, 2.12, 1.1, 1e-4
-    T[SF.SCALE_MIN, 0], T[SF.SCALE_MAX, 0] = 1e-6, 1e6
-    P[SF.ADAPT_UP, 0], P[SF.ADAPT_DOWN, 0], P[SF.ADAPT_EPISODE, 0] = 1000.0, 1.0, 30.0
+    params.T[PF.K1, 0], params.T[PF.K2, 0], params.T[PF.K3, 0], params.T[PF.ACCURACY, 0] = 2.0, 2.12, 1.1, 1e-4
+    params.T[PF.SCALE_MIN, 0], params.T[PF.SCALE_MAX, 0] = 1e-6, 1e6
+    params.P[PF.ADAPT_UP, 0], params.P[PF.ADAPT_DOWN, 0], params.P[PF.ADAPT_EPISODE, 0] = 1000.0, 1.0, 30.0
     for start, cap in ((0.1, 3.0), (0.01, 1.0)):  # 30 × the start, or L₀
         T[SF.GAIN_SCALE, 0], T[SF.SCALE_BASE, 0] = start, 0.0
         for _ in range(50):  # 50 ms above: without the cap ρ would grow 2⁵⁰-fold
-            observers.adapted_gains(state.S, 0, 0, 1.0, h, False, SF.K1, SF.GAIN_SCALE)
+            _adapt(state, 0, 1.0, h)
         assert T[SF.GAIN_SCALE, 0, 0] == pytest.approx(cap, rel=1e-12) and T[SF.SCALE_BASE, 0, 0] == start
-    observers.adapted_gains(state.S, 0, 0, 0.0, h, False, SF.K1, SF.GAIN_SCALE)  # back below: the excursion ends
+    _adapt(state, 0, 0.0, h)  # back below: the excursion ends
     assert T[SF.SCALE_BASE, 0, 0] == 0.0 and T[SF.GAIN_SCALE, 0, 0] == pytest.approx(1 - h, rel=1e-12)
-    observers.adapted_gains(state.S, 0, 0, 1.0, h, False, SF.K1, SF.GAIN_SCALE)
+    _adapt(state, 0, 1.0, h)
     assert T[SF.GAIN_SCALE, 0, 0] == pytest.approx((1 - h) * 2, rel=1e-12)
 
 
 def _twin_state(paper_model, scale_model, scale_free):
     state = state_for(paper_model)
-    C, T, P, I, J = state.C, state.T, state.P, state.I, state.J
-    I[GF.OBSERVER, 0], I[GF.DISCRETISATION, 0], I[GF.ADAPTIVE, 0], I[GF.TWIN, 0] = TOSM, TAYLOR, 1, 1
-    I[GF.INTERNAL_STEPS, 0] = 1
-    P[SF.OBSERVER_STEP, 0] = 1e-3
+    params = state.params
+    C, T, J = state.C, state.T, state.J
+    I = params.I
+    I[KF.OBSERVER, 0], I[KF.DISCRETISATION, 0], I[KF.ADAPTIVE, 0], I[KF.TWIN, 0] = TOSM, TAYLOR, 1, 1
+    params.I[KF.INTERNAL_STEPS, 0] = 1
+    params.P[PF.OBSERVER_STEP, 0] = 1e-3
     C[SF.Y, 0], C[SF.X1, 0], T[SF.X2, 0], T[SF.Z, 0] = [0.1, 0.2], [0.1, 0.2], [0.5, -0.5], [1.0, 2.0]
-    for gains in (SF.K1, SF.KF1):
-        T[gains, 0], T[gains + 1, 0], T[gains + 2, 0] = 2.0, 2.12, 1.1
-    P[SF.ADAPT_EPISODE, 0] = 1e9
-    for scale, value in ((SF.GAIN_SCALE, scale_model), (SF.GAIN_SCALE_F, scale_free)):  # ρ's start, bounds
-        T[scale + 4, 0], T[scale + 1, 0], T[scale + 2, 0] = value, 0.0, 1e9
+    gain = params.T
+    for gains in (PF.K1, PF.KF1):
+        gain[gains, 0], gain[gains + 1, 0], gain[gains + 2, 0] = 2.0, 2.12, 1.1
+    params.P[PF.ADAPT_EPISODE, 0] = 1e9
+    for (start, low, high), value in (((PF.SCALE_START, PF.SCALE_MIN, PF.SCALE_MAX), scale_model),
+                                      ((PF.SCALE_START_F, PF.SCALE_MIN_F, PF.SCALE_MAX_F), scale_free)):
+        gain[start, 0], gain[low, 0], gain[high, 0] = value, 0.0, 1e9  # ρ's start and bounds
     J[GF.MODEL_FREE, 0] = 0
     return state
 

@@ -9,7 +9,7 @@ import pytest
 from framework.kernels import controllers, lie, observers, onn, rk4, sensor
 from framework.kernels.observers import EULER, FINITE_DIFFERENCE, LEVANT, TAYLOR, TOSM
 from framework.kernels.onn import PER_JOINT, SINGLE
-from framework.layout import GF, SF
+from framework.layout import GF, KF, PF, SF
 from framework.onn import ChebyshevBasis
 from framework.uncertainty import (
     LoadDisturbance,
@@ -56,8 +56,9 @@ def test_each_uncertainty_term_equals_its_formula(paper_model):
 def _rk4_kernel(model, q, v, tau, h, steps):
     """``steps`` RK4 steps of the plant's kernels, with pin.aba between them, as the loop calls them."""
     state = state_for(model)
-    C, T, P = state.C, state.T, state.P
-    C[SF.Q, 0], T[SF.V, 0], T[SF.TAU, 0], P[SF.PLANT_STEP, 0] = q, v, tau, h
+    params = state.params
+    C, T = state.C, state.T
+    C[SF.Q, 0], T[SF.V, 0], T[SF.TAU, 0], params.P[PF.PLANT_STEP, 0] = q, v, tau, h
     data = model.model.createData()
 
     def aba():
@@ -110,11 +111,12 @@ def test_implicit_error_solves_its_equation(square_root):
 
 def _one_observer_step(model, kind, scheme, y, x1, x2, z, f, k, h):
     state = state_for(model)
-    C, T, P, I = state.C, state.T, state.P, state.I
+    params = state.params
+    C, T = state.C, state.T
     C[SF.Y, 0], C[SF.X1, 0], T[SF.X2, 0], T[SF.Z, 0] = y, x1, x2, z
-    T[SF.K1, 0], T[SF.K2, 0], T[SF.K3, 0] = k
-    I[GF.OBSERVER, 0], I[GF.DISCRETISATION, 0], P[SF.OBSERVER_STEP, 0] = kind, scheme, h
-    I[GF.INTERNAL_STEPS, 0] = 1
+    params.T[PF.K1, 0], params.T[PF.K2, 0], params.T[PF.K3, 0] = k
+    params.I[KF.OBSERVER, 0], params.I[KF.DISCRETISATION, 0], params.P[PF.OBSERVER_STEP, 0] = kind, scheme, h
+    params.I[KF.INTERNAL_STEPS, 0] = 1
     observers.sliding_mode_step(*state.arrays, f)
     return C[SF.X1, 0].copy(), T[SF.X2, 0].copy(), T[SF.Z, 0].copy()
 
@@ -143,10 +145,11 @@ def test_levant_differentiator_is_exact_on_a_cubic_after_convergence(paper_model
     L, h = 20.0, 1e-4
     k = (np.full(2, 2 * L ** (1 / 3)), np.full(2, 2.12 * L ** (2 / 3)), np.full(2, 1.1 * L))
     state = state_for(paper_model)
-    C, T, P, I = state.C, state.T, state.P, state.I
-    T[SF.K1, 0], T[SF.K2, 0], T[SF.K3, 0] = k
-    I[GF.OBSERVER, 0], I[GF.DISCRETISATION, 0], P[SF.OBSERVER_STEP, 0] = LEVANT, TAYLOR, h
-    I[GF.INTERNAL_STEPS, 0] = 1
+    params = state.params
+    C, T = state.C, state.T
+    params.T[PF.K1, 0], params.T[PF.K2, 0], params.T[PF.K3, 0] = k
+    params.I[KF.OBSERVER, 0], params.I[KF.DISCRETISATION, 0], params.P[PF.OBSERVER_STEP, 0] = LEVANT, TAYLOR, h
+    params.I[KF.INTERNAL_STEPS, 0] = 1
     zero = np.zeros(2)
     for step in range(int(round(3.0 / h))):
         t = step * h
@@ -160,8 +163,9 @@ def test_levant_differentiator_is_exact_on_a_cubic_after_convergence(paper_model
 
 def test_finite_difference_step_equals_its_equations(paper_model):
     state = state_for(paper_model)
-    C, T, P, I = state.C, state.T, state.P, state.I
-    I[GF.OBSERVER, 0], P[SF.CONTROL_PERIOD, 0], P[SF.FD_ALPHA, 0] = FINITE_DIFFERENCE, 1e-3, 0.25
+    params = state.params
+    C, T = state.C, state.T
+    params.I[KF.OBSERVER, 0], params.P[PF.CONTROL_PERIOD, 0], params.P[PF.FD_ALPHA, 0] = FINITE_DIFFERENCE, 1e-3, 0.25
     C[SF.X1, 0], C[SF.SAMPLE, 0], T[SF.X2, 0] = [0.1, 0.2], [0.1005, 0.1990], [0.3, -0.1]
     observers.sampled_step(*state.arrays)
     raw = (np.array([0.1005, 0.1990]) - [0.1, 0.2]) / 1e-3
@@ -180,9 +184,10 @@ def test_network_nodes_output_and_learning_equal_their_closed_forms(basis, struc
     single = structure == SINGLE
     b = ChebyshevBasis(basis, m * nv if single else m, order)
     state = state_for_size(nv)
-    T, P, I = state.T, state.P, state.I
-    I[GF.INPUTS, 0], I[GF.NETWORK, 0], T[SF.LEARNING, 0] = m, structure, 1e-3 * 0.5
-    P[SF.LEAK, 0] = 1e-3 * leakage
+    params = state.params
+    T = state.T
+    params.I[KF.INPUTS, 0], params.I[KF.NETWORK, 0], params.T[PF.LEARNING, 0] = m, structure, 1e-3 * 0.5
+    params.P[PF.LEAK, 0] = 1e-3 * leakage
     keep = 1.0 - 1e-3 * leakage
     x = rng.uniform(-1, 1, (nv, m))
     T[SF.UNIT0, 0], T[SF.UNIT1, 0] = x[:, 0], x[:, 1]
@@ -193,8 +198,8 @@ def test_network_nodes_output_and_learning_equal_their_closed_forms(basis, struc
     W0 = rng.normal(size=(b.size, nv) if single else (nv, b.size))
     W = W0[None].copy()
     indices = np.ascontiguousarray(b.indices, dtype=np.int64)
-    onn.nodes(state.S, state.G, 0, indices, table, psi)
-    onn.output_and_learning(state.S, state.G, 0, psi, W)
+    onn.nodes(state.S, state.arrays[3], 0, indices, table, psi)
+    onn.output_and_learning(state.S, *state.arrays[2:], 0, psi, W)
     closed = np.cos(np.arange(order + 1)[:, None, None] * np.arccos(x.reshape(groups, inputs))[None])  # T_i(x)
     expected_psi = np.array([[np.prod([closed[a[c], g, c] for c in range(inputs)]) for g in range(groups)]
                              for a in b.indices])
@@ -218,10 +223,13 @@ def state_for_size(nv: int):
 def test_controller_front_and_torque_equal_the_ctc_law_with_saturation(paper_model):
     rng = np.random.default_rng(6)
     state = state_for(paper_model)
+    params = state.params
     C, T, J = state.C, state.T, state.J
     y, x2, qd, vd, ad = rng.normal(size=(5, 2))
     C[SF.Y, 0], C[SF.Q, 0], T[SF.X2, 0] = y, y, x2
-    T[SF.KP, 0], T[SF.KD, 0], T[SF.GAMMA, 0], T[SF.LIMIT, 0] = [20.0, 30.0], [100.0, 90.0], [5.0, 5.0], [1.0, 1e9]
+    gains = params.T
+    gains[PF.KP, 0], gains[PF.KD, 0] = [20.0, 30.0], [100.0, 90.0]
+    gains[PF.GAMMA, 0], gains[PF.LIMIT, 0] = [5.0, 5.0], [1.0, 1e9]
     R = np.array([[qd, vd, ad]])
     dummy = np.zeros((1, 1, 1))
     controllers.front(*state.arrays, R, 0, np.zeros((1, 1), np.int64), np.zeros((1, 1, 1, 1)), dummy, dummy)
@@ -236,9 +244,11 @@ def test_controller_front_and_torque_equal_the_ctc_law_with_saturation(paper_mod
 
 def test_network_inputs_far_outside_their_range_are_clipped(paper_model):
     state = state_for(paper_model)
-    T, I = state.T, state.I
-    T[SF.SUM0, 0], T[SF.SUM1, 0], T[SF.SPAN0, 0], T[SF.SPAN1, 0] = 0.0, 0.0, 2.0, 2.0  # [-1, 1]
-    I[GF.INPUTS, 0] = 2
+    params = state.params
+    T = state.T
+    ranges = params.T
+    ranges[PF.SUM0, 0], ranges[PF.SUM1, 0], ranges[PF.SPAN0, 0], ranges[PF.SPAN1, 0] = 0.0, 0.0, 2.0, 2.0  # [-1, 1]
+    params.I[KF.INPUTS, 0] = 2
     R = np.array([[[1e6, -1e6], [1e6, -1e6], [0.0, 0.0]]])
     dummy = np.zeros((1, 1, 1))
     controllers.front(*state.arrays, R, 0, np.zeros((1, 1), np.int64), np.zeros((1, 1, 1, 1)), dummy, dummy)
@@ -249,9 +259,10 @@ def test_network_inputs_far_outside_their_range_are_clipped(paper_model):
 
 def _sensor(model, delay=0, resolution=0.0, noise=0.0):
     state = state_for(model)
-    T, P, I = state.T, state.P, state.I
-    T[SF.RESOLUTION, 0], T[SF.NOISE, 0], I[GF.DELAY, 0], P[SF.CONTROL_PERIOD, 0] = resolution, noise, delay, 1.0
-    I[GF.SHAPED, 0], I[GF.HAS_NOISE, 0] = resolution > 0 or noise > 0, noise > 0
+    params = state.params
+    params.T[PF.RESOLUTION, 0], params.T[PF.NOISE, 0] = resolution, noise
+    params.I[KF.DELAY, 0], params.P[PF.CONTROL_PERIOD, 0] = delay, 1.0
+    params.I[KF.SHAPED, 0], params.I[KF.HAS_NOISE, 0] = resolution > 0 or noise > 0, noise > 0
     return state, np.zeros((1, delay + 1, model.nq))
 
 
@@ -285,9 +296,10 @@ def test_noise_adds_sigma_times_the_draw(paper_model):
 
 def test_stuck_and_spike_faults(paper_model):
     state, readings = _sensor(paper_model)
-    P, I = state.P, state.I
-    I[GF.HAS_STUCK, 0], P[SF.STUCK_START, 0], P[SF.STUCK_END, 0] = 1, 2.0, 4.0
-    I[GF.HAS_SPIKE, 0], P[SF.SPIKE_TIME, 0], state.T[SF.SPIKE, 0] = 1, 6.0, [0.1, -0.2]
+    params = state.params
+    I = state.I
+    params.I[KF.HAS_STUCK, 0], params.P[PF.STUCK_START, 0], params.P[PF.STUCK_END, 0] = 1, 2.0, 4.0
+    params.I[KF.HAS_SPIKE, 0], params.P[PF.SPIKE_TIME, 0], params.T[PF.SPIKE, 0] = 1, 6.0, [0.1, -0.2]
     out = []
     for i in range(8):
         state.C[SF.Q, 0] = [float(i), 0.0]
@@ -302,13 +314,15 @@ def test_the_described_dissipation_is_compensated_at_the_reference_velocity_neve
     the observer's ABA sees (TAU_NET); another velocity estimate leaves it as it is, to the bit."""
     rng = np.random.default_rng(11)
     state = state_for(paper_model)
-    C, T, I = state.C, state.T, state.I
+    params = state.params
+    C, T = state.C, state.T
     y, qd, vd, ad = rng.normal(size=(4, 2))
-    C[SF.Y, 0], T[SF.X2, 0], T[SF.LIMIT, 0] = y, [0.3, -0.02], 1e9
-    T[SF.KP, 0], T[SF.KD, 0] = 225.0, 30.0
+    C[SF.Y, 0], T[SF.X2, 0], params.T[PF.LIMIT, 0] = y, [0.3, -0.02], 1e9
+    params.T[PF.KP, 0], params.T[PF.KD, 0] = 225.0, 30.0
     b, F, lam, eps, share = [2.0, 0.5], [1.0, 0.8], [15.0, 4.0], [0.01, 0.2], [1.0, 0.6]
-    T[SF.DAMPING, 0], T[SF.FRICTION, 0], T[SF.DISSIPATION_GAIN, 0] = b, F, lam
-    T[SF.FRICTION_SMOOTHING, 0], T[SF.DISSIPATION_SHARE, 0], I[GF.JOINT_FRICTION, 0] = eps, share, 1
+    params.T[PF.DAMPING, 0], params.T[PF.FRICTION, 0], params.T[PF.DISSIPATION_GAIN, 0] = b, F, lam
+    params.T[PF.FRICTION_SMOOTHING, 0], params.T[PF.DISSIPATION_SHARE, 0] = eps, share
+    params.I[KF.JOINT_FRICTION, 0] = 1
     R = np.array([[qd, vd, ad]])
     dummy = np.zeros((1, 1, 1))
     rnea = np.array([1.5, -0.7])
@@ -325,7 +339,7 @@ def test_the_described_dissipation_is_compensated_at_the_reference_velocity_neve
     np.testing.assert_allclose(net, rnea, rtol=1e-14)
     T[SF.X2, 0] = [-40.0, 12.0]  # a wild estimate: the compensation does not see it
     assert np.array_equal(compensated()[0], tau)
-    I[GF.JOINT_FRICTION, 0] = 0  # a URDF that states none: RNEA's torque, unchanged
+    params.I[KF.JOINT_FRICTION, 0] = 0  # a URDF that states none: RNEA's torque, unchanged
     tau, net = compensated()
     assert np.array_equal(tau, rnea) and np.array_equal(net, rnea)
 
@@ -338,12 +352,13 @@ def test_the_tensor_basis_fast_path_equals_the_gather_bit_for_bit(inputs, order)
     results = []
     for tensor in (0, 1):
         state = state_for_size(nv)
-        state.I[GF.INPUTS, 0], state.I[GF.NETWORK, 0], state.I[GF.TENSOR, 0] = inputs, PER_JOINT, tensor
+        params = state.params
+        params.I[KF.INPUTS, 0], params.I[KF.NETWORK, 0], params.I[KF.TENSOR, 0] = inputs, PER_JOINT, tensor
         x = np.random.default_rng(11).uniform(-1, 1, (nv, inputs))
         for c in range(inputs):
             state.T[SF.UNIT0 + c, 0] = x[:, c]
         table, psi = np.zeros((1, order + 1, nv, inputs)), np.zeros((1, nv, b.size))
-        onn.nodes(state.S, state.G, 0, np.ascontiguousarray(b.indices, dtype=np.int64), table, psi)
+        onn.nodes(state.S, state.arrays[3], 0, np.ascontiguousarray(b.indices, dtype=np.int64), table, psi)
         results.append(psi.copy())
     assert np.array_equal(results[0], results[1]) and np.all(results[0][0, :, 0] == 1.0)  # T_0 ⋯ T_0 = 1
 
@@ -355,9 +370,10 @@ def test_weights_stay_bounded_with_inputs_a_million_times_their_range(structure,
     nv, m, order = 2, 2, 3
     b = ChebyshevBasis(basis, m * nv if structure == SINGLE else m, order)
     state = state_for_size(nv)
-    T, I = state.T, state.I
-    I[GF.INPUTS, 0], I[GF.NETWORK, 0], I[GF.TENSOR, 0] = m, structure, basis == "tensor"
-    T[SF.SPAN0, 0], T[SF.SPAN1, 0], T[SF.LEARNING, 0] = 2.0, 2.0, 1e-3 * 0.5  # inputs from [-1, 1]
+    params = state.params
+    T = state.T
+    params.I[KF.INPUTS, 0], params.I[KF.NETWORK, 0], params.I[KF.TENSOR, 0] = m, structure, basis == "tensor"
+    params.T[PF.SPAN0, 0], params.T[PF.SPAN1, 0], params.T[PF.LEARNING, 0] = 2.0, 2.0, 1e-3 * 0.5  # inputs from [-1, 1]
     groups, inputs = (1, m * nv) if structure == SINGLE else (nv, m)
     table, psi = np.zeros((1, order + 1, groups, inputs)), np.zeros((1, groups, b.size))
     W = np.zeros((1, b.size, nv) if structure == SINGLE else (1, nv, b.size))
@@ -367,8 +383,29 @@ def test_weights_stay_bounded_with_inputs_a_million_times_their_range(structure,
         x = rng.normal(scale=1e6, size=(nv, m))
         T[SF.UNIT0, 0], T[SF.UNIT1, 0] = np.clip(x[:, 0], -1, 1), np.clip(x[:, 1], -1, 1)
         T[SF.SLIDE, 0] = [1.0, -1.0]
-        onn.nodes(state.S, state.G, 0, indices, table, psi)
-        onn.output_and_learning(state.S, state.G, 0, psi, W)
+        onn.nodes(state.S, state.arrays[3], 0, indices, table, psi)
+        onn.output_and_learning(state.S, *state.arrays[2:], 0, psi, W)
         bound += 5e-4 * 1.0
         assert np.all(np.isfinite(T[SF.OUT, 0]))
     assert np.all(np.abs(psi) <= 1.0 + 1e-12) and np.max(np.abs(W)) <= bound
+
+
+def test_the_kernels_get_the_parameters_read_only():
+    """P and K, what the blocks write once, reach the kernels as read-only views of the same memory: numba
+    refuses to compile a kernel that writes them."""
+    import numba
+
+    from framework.layout import State
+
+    state = State(1, 2, 2)
+    S, G, P, K = state.arrays
+    assert S.flags.writeable and G.flags.writeable and not P.flags.writeable and not K.flags.writeable
+    state.params.T[PF.KP, 0] = [3.0, 4.0]
+    assert list(P[PF.KP, 0, :2]) == [3.0, 4.0]
+
+    @numba.njit
+    def writes(P):
+        P[0, 0, 0] = 1.0
+
+    with pytest.raises(numba.core.errors.TypingError):
+        writes(P)

@@ -11,7 +11,7 @@ from numpy.polynomial import chebyshev
 
 from framework.exceptions import ConfigError
 from framework.kernels import onn
-from framework.layout import GF, SF, State
+from framework.layout import KF, SF, State
 from framework.onn import ChebyshevBasis, multi_indices, node_count
 
 
@@ -19,9 +19,10 @@ def _nodes(basis: ChebyshevBasis, x: np.ndarray) -> np.ndarray:
     """Ψ(x) of a single network over the inputs x ∈ [−1, 1]^m, by the network's kernel."""
     m = len(x)
     state = State(1, m, m)  # one input per "joint": input j of the single network is T[UNIT0, 0, j]
-    state.T[SF.UNIT0, 0], state.I[GF.INPUTS, 0] = x, 1
+    params = state.params
+    state.T[SF.UNIT0, 0], params.I[KF.INPUTS, 0] = x, 1
     table, psi = np.zeros((1, basis.order + 1, 1, m)), np.zeros((1, 1, basis.size))
-    onn.nodes(state.S, state.G, 0, np.ascontiguousarray(basis.indices, dtype=np.int64), table, psi)
+    onn.nodes(state.S, state.arrays[3], 0, np.ascontiguousarray(basis.indices, dtype=np.int64), table, psi)
     return psi[0, 0]
 
 

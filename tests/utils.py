@@ -13,7 +13,7 @@ def state_for(model: RobotModel, size: int = 1) -> State:
     """A zero state of ``size`` scenarios with ``model``'s joint layout and neutral configuration."""
     state = State(size, model.nq, model.nv)
     for n in range(size):
-        write_joints(state, n, model)
+        write_joints(state.params, n, model)
     return state
 
 

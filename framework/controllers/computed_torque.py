@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..exceptions import ConfigError
-from ..layout import GF, SF, State
+from ..layout import KF, PF, Rows
 from ..model import RobotModel
 from .controller import Controller
 from .dissipation import JointEnvelope, compensation
@@ -58,12 +58,12 @@ class ComputedTorqueController(Controller):
         return cls(scenario.nominal_model, scenario.per_joint(section.kp, "controller.kp"),
                    scenario.per_joint(section.kd, "controller.kd"), section.dissipation_gain, scenario.envelope)
 
-    def write(self, state: State, n: int, control_period: float) -> None:
-        T = state.T
-        T[SF.KP, n], T[SF.KD, n] = self.kp, self.kd
+    def write(self, params: Rows, n: int, control_period: float) -> None:
+        T = params.T
+        T[PF.KP, n], T[PF.KD, n] = self.kp, self.kd
         c = compensation(self.model.model.damping, self.model.model.friction, self.kp, self.kd, self.envelope,
                          self.dissipation_gain, control_period)
-        T[SF.DAMPING, n], T[SF.FRICTION, n] = c.damping, c.friction
-        T[SF.DISSIPATION_GAIN, n], T[SF.FRICTION_SMOOTHING, n], T[SF.DISSIPATION_SHARE, n] = (
+        T[PF.DAMPING, n], T[PF.FRICTION, n] = c.damping, c.friction
+        T[PF.DISSIPATION_GAIN, n], T[PF.FRICTION_SMOOTHING, n], T[PF.DISSIPATION_SHARE, n] = (
             c.gain, c.smoothing, c.share)
-        state.I[GF.JOINT_FRICTION, n] = c.active
+        params.I[KF.JOINT_FRICTION, n] = c.active

@@ -18,7 +18,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..layout import State
+from ..layout import Rows
 from ..observers.observer import Estimate
 
 
@@ -41,8 +41,8 @@ class Controller:
         """The controller a scenario's config describes (framework/scenario.py: its models, reference and config)."""
         raise NotImplementedError(f"{cls.__name__} is built with its constructor, not from a config")
 
-    def write(self, state: State, n: int, control_period: float) -> None:
-        """Write the controller's parameters into scenario row n of the packed state (built-in controllers)."""
+    def write(self, params: Rows, n: int, control_period: float) -> None:
+        """Write the controller's parameters into scenario row n of the parameters (built-in controllers)."""
         raise NotImplementedError(f"{type(self).__name__} has neither a kernel nor a Python step")
 
     def reset(self) -> None:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..layout import GF, State
+from ..layout import KF, Rows
 from .computed_torque import ComputedTorqueController
 from .controller import Controller
 
@@ -35,6 +35,6 @@ class ObserverCompensatedController(Controller):
         """CTC of ``[controller]`` with the observer's ẑ subtracted."""
         return cls(ComputedTorqueController.from_config(scenario))
 
-    def write(self, state: State, n: int, control_period: float) -> None:
-        self.computed_torque.write(state, n, control_period)
-        state.I[GF.SUBTRACT_Z, n] = 1
+    def write(self, params: Rows, n: int, control_period: float) -> None:
+        self.computed_torque.write(params, n, control_period)
+        params.I[KF.SUBTRACT_Z, n] = 1

@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike
 
 from ..exceptions import ConfigError
 from ..kernels.onn import PER_JOINT, SINGLE
-from ..layout import GF, SF, State
+from ..layout import KF, PF, Rows
 from ..onn import OrthogonalNeuralNetwork, PerJointNetworks, network_from_config
 from .computed_torque import ComputedTorqueController
 from .controller import Controller
@@ -71,16 +71,16 @@ class OnnCompensatedController(Controller):
                    scenario.per_joint(onn.sliding_gain, "onn.sliding_gain"), output=onn.output,
                    reference_velocity_input=onn.reference_velocity_input)
 
-    def write(self, state: State, n: int, control_period: float) -> None:
-        self.computed_torque.write(state, n, control_period)
-        network, m, T = self.network, self.inputs_per_joint, state.T
+    def write(self, params: Rows, n: int, control_period: float) -> None:
+        self.computed_torque.write(params, n, control_period)
+        network, m, T = self.network, self.inputs_per_joint, params.T
         lower = np.asarray(network.input_lower, dtype=float).reshape(-1, m)  # (nv, m): interleaved by joint
         upper = np.asarray(network.input_upper, dtype=float).reshape(-1, m)
         for c in range(m):
-            T[SF.SUM0 + c, n], T[SF.SPAN0 + c, n] = lower[:, c] + upper[:, c], upper[:, c] - lower[:, c]
-        T[SF.GAMMA, n] = self.sliding_gain
-        state.I[GF.NETWORK, n] = PER_JOINT if isinstance(network, PerJointNetworks) else SINGLE
-        state.I[GF.INPUTS, n], state.I[GF.ACCELERATION_OUTPUT, n] = m, self.output == "acceleration"
-        state.I[GF.TENSOR, n] = network.basis.name == "tensor"  # the kernel's gather-free path
-        T[SF.LEARNING, n] = control_period * network.learning_rate  # dt η per joint
-        state.P[SF.LEAK, n] = control_period * network.leakage
+            T[PF.SUM0 + c, n], T[PF.SPAN0 + c, n] = lower[:, c] + upper[:, c], upper[:, c] - lower[:, c]
+        T[PF.GAMMA, n] = self.sliding_gain
+        params.I[KF.NETWORK, n] = PER_JOINT if isinstance(network, PerJointNetworks) else SINGLE
+        params.I[KF.INPUTS, n], params.I[KF.ACCELERATION_OUTPUT, n] = m, self.output == "acceleration"
+        params.I[KF.TENSOR, n] = network.basis.name == "tensor"  # the kernel's gather-free path
+        T[PF.LEARNING, n] = control_period * network.learning_rate  # dt η per joint
+        params.P[PF.LEAK, n] = control_period * network.leakage

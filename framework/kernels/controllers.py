@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 
-from ..layout import GF, SF
+from ..layout import GF, KF, PF, SF
 from .jit import kernel
 from .lie import difference
 from .onn import NO_NETWORK, nodes, output_and_learning
@@ -34,51 +34,51 @@ INTEGER_FIELDS = (("parameter", "NETWORK INPUTS ACCELERATION_OUTPUT SUBTRACT_Z T
 
 
 @kernel
-def front(S, G, R, k, indices, table, psi, W):
+def front(S, G, P, K, R, k, indices, table, psi, W):
     """Every live scenario's controller up to its RNEA call, for tick k of the reference R (k, 3, nq):
     q_d, and q̇_d, q̈_d in the first nv columns."""
     nv = G.shape[2]
     for n in range(S.shape[1]):
         if G[GF.STOPPED, n, 0] != 0:
             continue
-        m, network = G[GF.INPUTS, n, 0], G[GF.NETWORK, n, 0]
-        subtract_z = G[GF.SUBTRACT_Z, n, 0] != 0
-        known = G[GF.JOINT_FRICTION, n, 0] != 0
+        m, network = K[KF.INPUTS, n, 0], K[KF.NETWORK, n, 0]
+        subtract_z = K[KF.SUBTRACT_Z, n, 0] != 0
+        known = K[KF.JOINT_FRICTION, n, 0] != 0
         for j in range(nv):
-            e = difference(G, n, j, S[SF.Y, n], R[k, 0])
+            e = difference(K, n, j, S[SF.Y, n], R[k, 0])
             if known:
-                reference = S[SF.DISSIPATION_SHARE, n, j] * R[k, 1, j] + S[SF.DISSIPATION_GAIN, n, j] * e
-                S[SF.DISSIPATION, n, j] = joint_friction(S, n, j, reference)
+                reference = P[PF.DISSIPATION_SHARE, n, j] * R[k, 1, j] + P[PF.DISSIPATION_GAIN, n, j] * e
+                S[SF.DISSIPATION, n, j] = joint_friction(P, n, j, reference)
             ed = R[k, 1, j] - S[SF.X2, n, j]
-            a = R[k, 2, j] + S[SF.KD, n, j] * ed + S[SF.KP, n, j] * e
+            a = R[k, 2, j] + P[PF.KD, n, j] * ed + P[PF.KP, n, j] * e
             if subtract_z:
                 a = a - S[SF.Z, n, j]
             S[SF.ACMD, n, j] = a
-            S[SF.SLIDE, n, j] = ed + S[SF.GAMMA, n, j] * e
+            S[SF.SLIDE, n, j] = ed + P[PF.GAMMA, n, j] * e
             for c in range(m):
                 x = e if c == 0 else (ed if c == 1 else R[k, 1, j])
-                u = (2.0 * x - S[SF.SUM0 + c, n, j]) / S[SF.SPAN0 + c, n, j]
+                u = (2.0 * x - P[PF.SUM0 + c, n, j]) / P[PF.SPAN0 + c, n, j]
                 if u < -1.0:
                     u = -1.0
                 if u > 1.0:
                     u = 1.0
                 S[SF.UNIT0 + c, n, j] = u
         if network != NO_NETWORK:
-            nodes(S, G, n, indices, table, psi)
-            output_and_learning(S, G, n, psi, W)
-            if G[GF.ACCELERATION_OUTPUT, n, 0] != 0:
+            nodes(S, K, n, indices, table, psi)
+            output_and_learning(S, P, K, n, psi, W)
+            if K[KF.ACCELERATION_OUTPUT, n, 0] != 0:
                 for j in range(nv):
                     S[SF.ACMD, n, j] = S[SF.ACMD, n, j] + S[SF.OUT, n, j]
 
 
 @kernel
-def joint_friction(S, n, j, v):
+def joint_friction(P, n, j, v):
     """The model's own joint damping and friction of joint j at the velocity v: b v + F tanh(v / ε)."""
-    return S[SF.DAMPING, n, j] * v + S[SF.FRICTION, n, j] * math.tanh(v / S[SF.FRICTION_SMOOTHING, n, j])
+    return P[PF.DAMPING, n, j] * v + P[PF.FRICTION, n, j] * math.tanh(v / P[PF.FRICTION_SMOOTHING, n, j])
 
 
 @kernel
-def torque(S, G, rnea):
+def torque(S, G, P, K, rnea):
     """τ from the RNEA result (flat, n nv + j), plus the compensation of the model's joint damping and friction
     (``front``'s), plus f_ONN for the torque output, saturated and counted; and τ − the compensation, the torque
     the observer's ABA sees (TAU_NET)."""
@@ -86,14 +86,14 @@ def torque(S, G, rnea):
     for n in range(S.shape[1]):
         if G[GF.STOPPED, n, 0] != 0:
             continue
-        add_output = G[GF.NETWORK, n, 0] != NO_NETWORK and G[GF.ACCELERATION_OUTPUT, n, 0] == 0
-        known = G[GF.JOINT_FRICTION, n, 0] != 0
+        add_output = K[KF.NETWORK, n, 0] != NO_NETWORK and K[KF.ACCELERATION_OUTPUT, n, 0] == 0
+        known = K[KF.JOINT_FRICTION, n, 0] != 0
         for j in range(nv):
             friction = S[SF.DISSIPATION, n, j] if known else 0.0
             tau = rnea[n * nv + j] + friction
             if add_output:
                 tau = tau + S[SF.OUT, n, j]
-            bound = S[SF.LIMIT, n, j]
+            bound = P[PF.LIMIT, n, j]
             if abs(tau) > bound:
                 G[GF.SATURATED, n, j] += 1
                 tau = bound if tau > bound else -bound

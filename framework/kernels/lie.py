@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..layout import GF
+from ..layout import KF
 from .jit import kernel
 
 #: The fields of the joint layout (framework/layout.py concatenates every kernel module's): (role, names).
@@ -57,19 +57,19 @@ def so2_difference(c0, s0, c1, s1):
 
 
 @kernel
-def difference(G, n, j, q0, q1):
-    """(q1 ⊖ q0) on degree of freedom j of scenario n (q0, q1: configurations)."""
-    i = G[GF.IQ, n, j]
-    if G[GF.CIRCLE, n, j] != 0:
+def difference(K, n, j, q0, q1):
+    """(q1 ⊖ q0) on degree of freedom j of scenario n (q0, q1: configurations; K: the joint layout)."""
+    i = K[KF.IQ, n, j]
+    if K[KF.CIRCLE, n, j] != 0:
         return so2_difference(q0[i], q0[i + 1], q1[i], q1[i + 1])
     return q1[i] - q0[i]
 
 
 @kernel
-def integrate(G, n, j, q, dv, out):
-    """out ← q ⊕ dv on degree of freedom j of scenario n (out may be q)."""
-    i = G[GF.IQ, n, j]
-    if G[GF.CIRCLE, n, j] != 0:
+def integrate(K, n, j, q, dv, out):
+    """out ← q ⊕ dv on degree of freedom j of scenario n (out may be q; K: the joint layout)."""
+    i = K[KF.IQ, n, j]
+    if K[KF.CIRCLE, n, j] != 0:
         c, s = so2_integrate(q[i], q[i + 1], dv)
         out[i] = c
         out[i + 1] = s

@@ -8,17 +8,17 @@ j m + c); per-joint networks have nv groups of m inputs. Node i of group g is
 
 from __future__ import annotations
 
-from ..layout import GF, SF
+from ..layout import KF, PF, SF
 from .jit import kernel
 
-#: The values of G[NETWORK]: no network, one over every joint's inputs, one per joint.
+#: The values of K[NETWORK]: no network, one over every joint's inputs, one per joint.
 NO_NETWORK, SINGLE, PER_JOINT = range(3)
 
 
 @kernel
-def nodes(S, G, n, indices, table, psi):
+def nodes(S, K, n, indices, table, psi):
     """Ψ of scenario n into psi[n] (groups, nodes), through table[n] (orders, groups, inputs)."""
-    m = G[GF.INPUTS, n, 0]
+    m = K[KF.INPUTS, n, 0]
     tab, ps = table[n], psi[n]
     orders, groups, inputs = tab.shape[0], tab.shape[1], tab.shape[2]
     for g in range(groups):
@@ -30,7 +30,7 @@ def nodes(S, G, n, indices, table, psi):
                 tab[1, g, c] = x
             for o in range(1, orders - 1):
                 tab[o + 1, g, c] = 2.0 * x * tab[o, g, c] - tab[o - 1, g, c]
-    if G[GF.TENSOR, n, 0] != 0:  # every order combination: successive outer products, no index gathers
+    if K[KF.TENSOR, n, 0] != 0:  # every order combination: successive outer products, no index gathers
         for g in range(groups):
             row = ps[g]
             for k in range(orders):
@@ -53,24 +53,24 @@ def nodes(S, G, n, indices, table, psi):
 
 
 @kernel
-def output_and_learning(S, G, n, psi, W):
+def output_and_learning(S, P, K, n, psi, W):
     """f_ONN (S[OUT]) from the weights before the update, then W ← (1 − dt σ) W + dt η Ψ sᵀ (eq. 22-23;
-    σ = S[LEAK] / dt, the leakage, 0 in the paper).
+    σ = P[LEAK] / dt, the leakage, 0 in the paper).
 
     Single network: W[n] is (nodes, nv), f_j = Σ_i Ψ_i W[i, j]. Per-joint networks: W[n] is (nv, nodes),
     f_j = Σ_i W[j, i] Ψ[j, i]. Sums run in node order.
     """
-    nv = G.shape[2]
+    nv = K.shape[2]
     ps, w = psi[n], W[n]
-    keep = 1.0 - S[SF.LEAK, n, 0]
-    if G[GF.NETWORK, n, 0] == PER_JOINT:
+    keep = 1.0 - P[PF.LEAK, n, 0]
+    if K[KF.NETWORK, n, 0] == PER_JOINT:
         for j in range(nv):
             weights, nodes_j = w[j], ps[j]
             total = weights[0] * nodes_j[0]
             for i in range(1, weights.shape[0]):
                 total = total + weights[i] * nodes_j[i]
             S[SF.OUT, n, j] = total
-            s, rate = S[SF.SLIDE, n, j], S[SF.LEARNING, n, j]
+            s, rate = S[SF.SLIDE, n, j], P[PF.LEARNING, n, j]
             for i in range(weights.shape[0]):
                 weights[i] = keep * weights[i] + rate * (s * nodes_j[i])
     else:
@@ -84,4 +84,4 @@ def output_and_learning(S, G, n, psi, W):
             p = single[i]
             row = w[i]
             for j in range(nv):
-                row[j] = keep * row[j] + S[SF.LEARNING, n, j] * (p * S[SF.SLIDE, n, j])
+                row[j] = keep * row[j] + P[PF.LEARNING, n, j] * (p * S[SF.SLIDE, n, j])

@@ -25,7 +25,7 @@ takes a.
 from __future__ import annotations
 
 from ..exceptions import DIVERGENCE_BOUND
-from ..layout import GF, SF
+from ..layout import GF, PF, SF
 from .jit import kernel
 from .lie import integrate
 from .uncertainty import dissipation_slope, disturbance
@@ -40,7 +40,7 @@ BOUND = DIVERGENCE_BOUND
 
 
 @kernel
-def rk4_begin(S, G, t):
+def rk4_begin(S, G, P, K, t):
     """Stage 1 at time t: the stage state is the state itself, and its τ − d."""
     for n in range(S.shape[1]):
         if G[GF.STOPPED, n, 0] != 0:
@@ -49,11 +49,11 @@ def rk4_begin(S, G, t):
             S[SF.QS, n, i] = S[SF.Q, n, i]
         for j in range(G.shape[2]):
             S[SF.VS, n, j] = S[SF.V, n, j]
-        disturbance(S, G, n, t)
+        disturbance(S, G, P, K, n, t)
 
 
 @kernel
-def rk4_stage(S, G, a, stage, t):
+def rk4_stage(S, G, P, K, a, stage, t):
     """Take stage ``stage``'s (0, 1, 2) acceleration a and form the next stage's state, at time t."""
     nv = G.shape[2]
     acceleration, velocity = SF.A1 + stage, SF.V2 + stage
@@ -61,18 +61,18 @@ def rk4_stage(S, G, a, stage, t):
     for n in range(S.shape[1]):
         if G[GF.STOPPED, n, 0] != 0:
             continue
-        dt = S[SF.PLANT_STEP, n, 0]
+        dt = P[PF.PLANT_STEP, n, 0]
         h = dt if stage == 2 else 0.5 * dt
         for j in range(nv):
             S[acceleration, n, j] = a[n * nv + j]
             S[velocity, n, j] = S[SF.V, n, j] + h * a[n * nv + j]
-            integrate(G, n, j, S[SF.Q, n], h * S[previous, n, j], S[SF.QS, n])
+            integrate(K, n, j, S[SF.Q, n], h * S[previous, n, j], S[SF.QS, n])
             S[SF.VS, n, j] = S[velocity, n, j]
-        disturbance(S, G, n, t)
+        disturbance(S, G, P, K, n, t)
 
 
 @kernel
-def rk4_combine(S, G, a):
+def rk4_combine(S, G, P, K, a):
     """The fourth stage's acceleration a and the new state. Returns the number of live scenarios whose
     state left |x| < BOUND (or is NaN); they are the caller's to report (their STOPPED is left clear)."""
     nv = G.shape[2]
@@ -80,11 +80,11 @@ def rk4_combine(S, G, a):
     for n in range(S.shape[1]):
         if G[GF.STOPPED, n, 0] != 0:
             continue
-        sixth = S[SF.PLANT_STEP, n, 0] / 6.0
+        sixth = P[PF.PLANT_STEP, n, 0] / 6.0
         bounded = True
         for j in range(nv):
             step = sixth * (S[SF.V, n, j] + 2.0 * (S[SF.V2, n, j] + S[SF.V3, n, j]) + S[SF.V4, n, j])
-            integrate(G, n, j, S[SF.Q, n], step, S[SF.Q, n])
+            integrate(K, n, j, S[SF.Q, n], step, S[SF.Q, n])
             v = S[SF.V, n, j] + sixth * (S[SF.A1, n, j] + 2.0 * (S[SF.A2, n, j] + S[SF.A3, n, j]) + a[n * nv + j])
             S[SF.V, n, j] = v
             if not -BOUND < v < BOUND:
@@ -98,15 +98,15 @@ def rk4_combine(S, G, a):
 
 
 @kernel
-def rk4_last_stage(S, G, a, t):
+def rk4_last_stage(S, G, P, K, a, t):
     """The fourth stage of a step that another step follows in the same tick: combine, then begin at t."""
-    unbounded = rk4_combine(S, G, a)
-    rk4_begin(S, G, t)
+    unbounded = rk4_combine(S, G, P, K, a)
+    rk4_begin(S, G, P, K, t)
     return unbounded
 
 
 @kernel
-def implicit_begin(S, G, t, h):
+def implicit_begin(S, G, P, K, t, h):
     """A semi-implicit step of length h at time t: the stage state is the state, its τ − d, and h D (module
     docstring) in STIFF_ARMATURE."""
     for n in range(S.shape[1]):
@@ -116,13 +116,13 @@ def implicit_begin(S, G, t, h):
             S[SF.QS, n, i] = S[SF.Q, n, i]
         for j in range(G.shape[2]):
             S[SF.VS, n, j] = S[SF.V, n, j]
-        disturbance(S, G, n, t)
+        disturbance(S, G, P, K, n, t)
         for j in range(G.shape[2]):
-            S[SF.STIFF_ARMATURE, n, j] = h * dissipation_slope(S, G, n, j)
+            S[SF.STIFF_ARMATURE, n, j] = h * dissipation_slope(S, G, P, K, n, j)
 
 
 @kernel
-def implicit_end(S, G, a, h):
+def implicit_end(S, G, P, K, a, h):
     """The step's acceleration a (from ABA with the armature plus h D): v ← v + h a, q ← q ⊕ h v. Returns the
     number of live scenarios whose state left |x| < BOUND (or is NaN), as ``rk4_combine``."""
     nv = G.shape[2]
@@ -134,7 +134,7 @@ def implicit_end(S, G, a, h):
         for j in range(nv):
             v = S[SF.V, n, j] + h * a[n * nv + j]
             S[SF.V, n, j] = v
-            integrate(G, n, j, S[SF.Q, n], h * v, S[SF.Q, n])
+            integrate(K, n, j, S[SF.Q, n], h * v, S[SF.Q, n])
             if not -BOUND < v < BOUND:
                 bounded = False
         for i in range(S.shape[2]):

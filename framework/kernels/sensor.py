@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..layout import GF, SF
+from ..layout import GF, KF, PF, SF
 from .jit import kernel
 from .lie import difference, integrate
 
@@ -25,29 +25,29 @@ INTEGER_FIELDS = (("parameter", "SHAPED HAS_NOISE DELAY HAS_STUCK HAS_SPIKE"),
 
 
 @kernel
-def sample(S, G, readings, noise, i, row):
+def sample(S, G, P, K, readings, noise, i, row):
     """Sample i of every live scenario; noise[n, row] holds its draws (readings: (N, ring, nq))."""
     for n in range(S.shape[1]):
         if G[GF.STOPPED, n, 0] != 0:
             continue
-        delay = G[GF.DELAY, n, 0]
-        t = i * S[SF.CONTROL_PERIOD, n, 0]
+        delay = K[KF.DELAY, n, 0]
+        t = i * P[PF.CONTROL_PERIOD, n, 0]
         slot = i % (delay + 1)
-        if G[GF.SHAPED, n, 0] != 0:
-            noisy = G[GF.HAS_NOISE, n, 0] != 0
+        if K[KF.SHAPED, n, 0] != 0:
+            noisy = K[KF.HAS_NOISE, n, 0] != 0
             for j in range(G.shape[2]):
-                theta = difference(G, n, j, S[SF.NEUTRAL, n], S[SF.Q, n])
-                step = S[SF.RESOLUTION, n, j]
+                theta = difference(K, n, j, P[PF.NEUTRAL, n], S[SF.Q, n])
+                step = P[PF.RESOLUTION, n, j]
                 if step > 0:
                     theta = np.rint(theta / step) * step
                 if noisy:
-                    theta = theta + S[SF.NOISE, n, j] * noise[n, row, j]
-                integrate(G, n, j, S[SF.NEUTRAL, n], theta, readings[n, slot])
+                    theta = theta + P[PF.NOISE, n, j] * noise[n, row, j]
+                integrate(K, n, j, P[PF.NEUTRAL, n], theta, readings[n, slot])
         else:
             for c in range(S.shape[2]):
                 readings[n, slot, c] = S[SF.Q, n, c]
         oldest = readings[n, max(0, i - delay) % (delay + 1)]
-        if G[GF.HAS_STUCK, n, 0] != 0 and S[SF.STUCK_START, n, 0] <= t < S[SF.STUCK_END, n, 0]:
+        if K[KF.HAS_STUCK, n, 0] != 0 and P[PF.STUCK_START, n, 0] <= t < P[PF.STUCK_END, n, 0]:
             if G[GF.FROZEN_VALID, n, 0] == 0:
                 for c in range(S.shape[2]):
                     S[SF.FROZEN, n, c] = oldest[c]
@@ -57,13 +57,13 @@ def sample(S, G, readings, noise, i, row):
                 S[SF.SAMPLE, n, c] = S[SF.FROZEN, n, c]
             continue
         G[GF.FROZEN_VALID, n, 0] = 0
-        if G[GF.HAS_SPIKE, n, 0] != 0 and G[GF.SPIKE_DONE, n, 0] == 0 and t >= S[SF.SPIKE_TIME, n, 0]:
+        if K[KF.HAS_SPIKE, n, 0] != 0 and G[GF.SPIKE_DONE, n, 0] == 0 and t >= P[PF.SPIKE_TIME, n, 0]:
             G[GF.SPIKE_DONE, n, 0] = 1
             G[GF.FAULTY, n, 0] += 1
             for c in range(S.shape[2]):
                 S[SF.SAMPLE, n, c] = oldest[c]
             for j in range(G.shape[2]):
-                integrate(G, n, j, oldest, S[SF.SPIKE, n, j], S[SF.SAMPLE, n])
+                integrate(K, n, j, oldest, P[PF.SPIKE, n, j], S[SF.SAMPLE, n])
             continue
         for c in range(S.shape[2]):
             S[SF.SAMPLE, n, c] = oldest[c]

@@ -33,7 +33,7 @@ INTEGER_FIELDS = (("state", "STOPPED"),)
 
 
 @kernel
-def record(S, G, L, k, R, q, v):
+def record(S, G, P, K, L, k, R, q, v):
     """Log row k of every live scenario: the plant's q and q̇ (rows of q, v), the sample y_k, the estimate
     x̂2 and ẑ, τ_k, and the tracking error q_d ⊖ q (q_d: row k of the reference R)."""
     for n in range(S.shape[1]):
@@ -44,69 +44,69 @@ def record(S, G, L, k, R, q, v):
             L[LOG_X2, k, n, j] = S[SF.X2, n, j]
             L[LOG_Z, k, n, j] = S[SF.Z, n, j]
             L[LOG_TAU, k, n, j] = S[SF.TAU, n, j]
-            L[LOG_E, k, n, j] = difference(G, n, j, q[n], R[k, 0])
+            L[LOG_E, k, n, j] = difference(K, n, j, q[n], R[k, 0])
         for i in range(S.shape[2]):
             L[LOG_Q, k, n, i] = q[n, i]
             L[LOG_Y, k, n, i] = S[SF.Y, n, i]
 
 
 @kernel
-def apply_torque(S, G, rnea, L, k, R, t):
+def apply_torque(S, G, P, K, rnea, L, k, R, t):
     """τ_k (controllers.torque), log row k of every live scenario, and the first RK4 stage at time t."""
-    torque(S, G, rnea)
-    record(S, G, L, k, R, S[SF.Q], S[SF.V])
-    rk4_begin(S, G, t)
+    torque(S, G, P, K, rnea)
+    record(S, G, P, K, L, k, R, S[SF.Q], S[SF.V])
+    rk4_begin(S, G, P, K, t)
 
 
 @kernel
-def observe_and_stage(S, G, f, a, t):
+def observe_and_stage(S, G, P, K, f, a, t):
     """The sliding-mode observer's last internal step, then the plant's first RK4 stage (disjoint fields)."""
-    sliding_mode_step(S, G, f)
-    rk4_stage(S, G, a, 0, t)
+    sliding_mode_step(S, G, P, K, f)
+    rk4_stage(S, G, P, K, a, 0, t)
 
 
 @kernel
-def finish_tick(S, G, readings, noise, i, row, R, k, indices, table, psi, W):
+def finish_tick(S, G, P, K, readings, noise, i, row, R, k, indices, table, psi, W):
     """Sample i (the new tick's; i < 0: every scenario's sensor is ideal, the sample is q itself) into
     S[SAMPLE], the sampled observers, y ← the sample, and the controller's front for tick k (none after the
     last tick)."""
     if i >= 0:
-        sample(S, G, readings, noise, i, row)
+        sample(S, G, P, K, readings, noise, i, row)
     else:
         for n in range(S.shape[1]):
             for c in range(S.shape[2]):
                 S[SF.SAMPLE, n, c] = S[SF.Q, n, c]
-    sampled_step(S, G)
+    sampled_step(S, G, P, K)
     for n in range(S.shape[1]):
         if G[GF.STOPPED, n, 0] != 0:
             continue
         for c in range(S.shape[2]):
             S[SF.Y, n, c] = S[SF.SAMPLE, n, c]
     if k < R.shape[0]:
-        front(S, G, R, k, indices, table, psi, W)
+        front(S, G, P, K, R, k, indices, table, psi, W)
 
 
 @kernel
-def end_tick(S, G, a, readings, noise, i, row, R, k, indices, table, psi, W):
+def end_tick(S, G, P, K, a, readings, noise, i, row, R, k, indices, table, psi, W):
     """The tick's last RK4 combination; if every live scenario stayed bounded, finish_tick. Returns the
     number of scenarios that did not (then finish_tick is the caller's, once it has reported them)."""
-    unbounded = rk4_combine(S, G, a)
+    unbounded = rk4_combine(S, G, P, K, a)
     if unbounded == 0:
-        finish_tick(S, G, readings, noise, i, row, R, k, indices, table, psi, W)
+        finish_tick(S, G, P, K, readings, noise, i, row, R, k, indices, table, psi, W)
     return unbounded
 
 
 @kernel
-def end_tick_ideal(S, G, a, R, k, indices, table, psi, W):
+def end_tick_ideal(S, G, P, K, a, R, k, indices, table, psi, W):
     """end_tick where every scenario's sensor is ideal (fewer arguments: this call is on every tick)."""
-    unbounded = rk4_combine(S, G, a)
+    unbounded = rk4_combine(S, G, P, K, a)
     if unbounded == 0:
-        finish_tick(S, G, W, W, -1, 0, R, k, indices, table, psi, W)
+        finish_tick(S, G, P, K, W, W, -1, 0, R, k, indices, table, psi, W)
     return unbounded
 
 
 @kernel
-def take_sample(S, G, f, q, R, k, indices, table, psi, W):
+def take_sample(S, G, P, K, f, q, R, k, indices, table, psi, W):
     """The controller side's update for new measurements q (one row of nq per scenario, or one configuration
     where N = 1): the sliding-mode observer's last internal step (f: its ABA), then q as the sample, the sampled
     observers, y ← q, and the controller's front for row k of R. Returns n nq + i for the first entry i of a
@@ -119,17 +119,17 @@ def take_sample(S, G, f, q, R, k, indices, table, psi, W):
         for i in range(width):
             if not (rows[n, i] - rows[n, i] == 0.0):  # NaN and ±inf
                 return n * width + i
-    sliding_mode_step(S, G, f)
+    sliding_mode_step(S, G, P, K, f)
     for n in range(size):
         if G[GF.STOPPED, n, 0] != 0:
             continue
         for c in range(width):
             S[SF.SAMPLE, n, c] = rows[n, c]
-    sampled_step(S, G)
+    sampled_step(S, G, P, K)
     for n in range(size):
         if G[GF.STOPPED, n, 0] != 0:
             continue
         for c in range(width):
             S[SF.Y, n, c] = rows[n, c]
-    front(S, G, R, k, indices, table, psi, W)
+    front(S, G, P, K, R, k, indices, table, psi, W)
     return -1

@@ -13,7 +13,7 @@ from typing import Any
 
 from ..exceptions import ConfigError
 from ..kernels.observers import FINITE_DIFFERENCE
-from ..layout import GF, SF, State
+from ..layout import KF, PF, Rows
 from ..model import RobotModel
 from .observer import Observer
 
@@ -34,9 +34,9 @@ class FiniteDifferenceObserver(Observer):
         self.model = model
         self.time_constant = 0.0 if math.isinf(cutoff_frequency) else 1.0 / (2.0 * math.pi * cutoff_frequency)
 
-    def write(self, state: State, n: int, control_period: float) -> None:
-        state.I[GF.OBSERVER, n] = FINITE_DIFFERENCE
-        state.P[SF.FD_ALPHA, n] = control_period / (self.time_constant + control_period)
+    def write(self, params: Rows, n: int, control_period: float) -> None:
+        params.I[KF.OBSERVER, n] = FINITE_DIFFERENCE
+        params.P[PF.FD_ALPHA, n] = control_period / (self.time_constant + control_period)
 
     @classmethod
     def from_config(cls, scenario: Any) -> FiniteDifferenceObserver:

@@ -21,7 +21,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..layout import State
+from ..layout import Rows
 
 
 class Estimate(NamedTuple):
@@ -55,8 +55,8 @@ class Observer:
         """The observer a scenario's config describes (framework/scenario.py: its models, reference and config)."""
         raise NotImplementedError(f"{cls.__name__} is built with its constructor, not from a config")
 
-    def write(self, state: State, n: int, control_period: float) -> None:
-        """Write the observer's parameters into scenario row n of the packed state (built-in observers)."""
+    def write(self, params: Rows, n: int, control_period: float) -> None:
+        """Write the observer's parameters into scenario row n of the parameters (built-in observers)."""
         raise NotImplementedError(f"{type(self).__name__} has neither a kernel nor a Python update")
 
     def reset(self, position: np.ndarray, velocity: np.ndarray) -> Estimate:

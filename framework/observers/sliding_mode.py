@@ -43,7 +43,7 @@ from numpy.typing import ArrayLike
 
 from ..exceptions import ConfigError
 from ..kernels.observers import DISCRETISATION_NAMES, TOSM
-from ..layout import GF, SF, State
+from ..layout import KF, PF, Rows
 from ..model import RobotModel
 from .adaptation import GainAdaptation, balanced_gains
 from .observer import Observer
@@ -111,30 +111,32 @@ class SlidingModeObserver(Observer):
             self.adaptation = GainAdaptation(bound, scenario.sensor().accuracy, twin)
         return self
 
-    def write(self, state: State, n: int, control_period: float) -> None:
-        I, P, T = state.I, state.P, state.T
-        I[GF.OBSERVER, n], I[GF.INTERNAL_STEPS, n] = self.kind, self.internal_steps
-        I[GF.USES_MODEL, n] = self.uses_model
-        I[GF.DISCRETISATION, n] = DISCRETISATION_NAMES.index(self.discretisation)
-        P[SF.OBSERVER_STEP, n] = control_period / self.internal_steps
-        T[SF.K1, n], T[SF.K2, n] = self.k1, self.k2
-        T[SF.K3, n] = getattr(self, "k3", 0.0)
+    def write(self, params: Rows, n: int, control_period: float) -> None:
+        I, P, T = params.I, params.P, params.T
+        I[KF.OBSERVER, n], I[KF.INTERNAL_STEPS, n] = self.kind, self.internal_steps
+        I[KF.USES_MODEL, n] = self.uses_model
+        I[KF.DISCRETISATION, n] = DISCRETISATION_NAMES.index(self.discretisation)
+        P[PF.OBSERVER_STEP, n] = control_period / self.internal_steps
+        T[PF.K1, n], T[PF.K2, n] = self.k1, self.k2
+        T[PF.K3, n] = getattr(self, "k3", 0.0)
         adaptation = self.adaptation
-        I[GF.ADAPTIVE, n] = adaptation is not None
+        I[KF.ADAPTIVE, n] = adaptation is not None
         if adaptation is None:
             return
         nv = self.model.nv
-        T[SF.ACCURACY, n] = adaptation.accuracy
-        P[SF.ADAPT_UP, n], P[SF.ADAPT_DOWN, n] = adaptation.rate_up, adaptation.rate_down
-        P[SF.ADAPT_EPISODE, n] = adaptation.episode_growth
-        rows = [(SF.GAIN_SCALE, np.broadcast_to(np.asarray(adaptation.bound, dtype=float), (nv,)))]
+        T[PF.ACCURACY, n] = adaptation.accuracy
+        P[PF.ADAPT_UP, n], P[PF.ADAPT_DOWN, n] = adaptation.rate_up, adaptation.rate_down
+        P[PF.ADAPT_EPISODE, n] = adaptation.episode_growth
+        # ρ's bounds and start (ρ itself is the kernel's), the observer's and, with a twin, the twin's
+        rows = [((PF.SCALE_MIN, PF.SCALE_MAX, PF.SCALE_START),
+                 np.broadcast_to(np.asarray(adaptation.bound, dtype=float), (nv,)))]
         twin_bound = adaptation.twin_bound if self.kind == TOSM else None  # the twin is the TOSM observer's
-        I[GF.TWIN, n] = twin_bound is not None
+        I[KF.TWIN, n] = twin_bound is not None
         if twin_bound is not None:
             twin_bound = np.broadcast_to(np.asarray(twin_bound, dtype=float), (nv,))
-            T[SF.KF1, n], T[SF.KF2, n], T[SF.KF3, n] = balanced_gains(twin_bound)
-            rows.append((SF.GAIN_SCALE_F, twin_bound))
-        for row, size in rows:  # ρ's bounds and its start, in the fields that follow it (ρ is the kernel's)
+            T[PF.KF1, n], T[PF.KF2, n], T[PF.KF3, n] = balanced_gains(twin_bound)
+            rows.append(((PF.SCALE_MIN_F, PF.SCALE_MAX_F, PF.SCALE_START_F), twin_bound))
+        for (lowest, highest, start), size in rows:
             low, high = adaptation.bound_min / size, adaptation.bound_max / size
-            T[row + 1, n], T[row + 2, n] = low, high
-            T[row + 4, n] = np.clip(adaptation.initial_fraction, low, high)
+            T[lowest, n], T[highest, n] = low, high
+            T[start, n] = np.clip(adaptation.initial_fraction, low, high)

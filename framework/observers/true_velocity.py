@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from ..kernels.observers import TRUE_VELOCITY
-from ..layout import GF, State
+from ..layout import KF, Rows
 from ..model import RobotModel
 from .observer import Observer
 
@@ -28,5 +28,5 @@ class TrueVelocity(Observer):
         """The pass-through of the scenario's plant velocity."""
         return cls(scenario.nominal_model)
 
-    def write(self, state: State, n: int, control_period: float) -> None:
-        state.I[GF.OBSERVER, n] = TRUE_VELOCITY
+    def write(self, params: Rows, n: int, control_period: float) -> None:
+        params.I[KF.OBSERVER, n] = TRUE_VELOCITY

@@ -38,7 +38,7 @@ import numpy as np
 from ..config import PlantSection, pairs
 from ..exceptions import DIVERGENCE_BOUND, InputError, SimulationDiverged
 from ..kernels.uncertainty import disturbance
-from ..layout import GF, SF, State
+from ..layout import KF, PF, SF, State
 from ..model import RobotModel
 from ..mujoco_import import MESSAGES, mujoco_module
 from ..uncertainty import Uncertainty
@@ -119,18 +119,18 @@ class MujocoPlant(PlantBackend):
         self._terms: State | None = None
         if terms:
             self._terms = State(self.size, model.nq, model.nv)
-            self._terms.J[GF.IQ] = np.arange(model.nv)  # the quadratic friction's angle column
+            self._terms.params.J[KF.IQ] = np.arange(model.nv)  # the quadratic friction's angle column
             for n, uncertainty in enumerate(uncertainties or ()):
-                uncertainty.write(self._terms, n)
+                uncertainty.write(self._terms.params, n)
             if implicit_dissipation:
-                T = self._terms.T
+                T = self._terms.params.T
                 for n, m in enumerate(self.mj_models):
-                    m.dof_damping[self._dof] += T[SF.VISCOUS, n]
-                    m.dof_frictionloss[self._dof] += T[SF.COULOMB, n]
+                    m.dof_damping[self._dof] += T[PF.VISCOUS, n]
+                    m.dof_frictionloss[self._dof] += T[PF.COULOMB, n]
                     # MuJoCo's friction loss is a soft constraint; at its default time constant (20 ms) a light
                     # joint slides at twice its speed under it. Two steps, the stiffest MuJoCo takes, make it dry.
                     m.dof_solref[self._dof] = (2.0 * m.opt.timestep, 1.0)
-                T[SF.VISCOUS], T[SF.COULOMB] = 0.0, 0.0
+                T[PF.VISCOUS], T[PF.COULOMB] = 0.0, 0.0
         self._positions = np.zeros((self.size, model.nq))
         self._velocities = np.zeros((self.size, model.nv))
         self._live = np.ones(self.size, dtype=bool)
@@ -159,7 +159,7 @@ class MujocoPlant(PlantBackend):
         if section.integrator is None and options["uncertainties"]:
             terms = State(len(blocks), layout.nq, layout.nv)
             for n, block in enumerate(blocks):
-                block.uncertainty.write(terms, n)
+                block.uncertainty.write(terms.params, n)
             stiffness = [dissipation_stiffness(b.plant_model, terms, n, timestep) for n, b in enumerate(blocks)]
             worst, joint = max(stiffness)
             if worst > STIFF_LIMIT:

@@ -42,7 +42,7 @@ from ..exceptions import ConfigError
 from ..joints import joint_layout, write_joints
 from ..kernels import rk4 as rk4_kernels
 from ..kernels.jit import entry_point
-from ..layout import GF, SF, State
+from ..layout import GF, PF, SF, State
 from ..model import RobotModel
 from ..uncertainty import Uncertainty
 from .backend import PlantBackend
@@ -80,8 +80,8 @@ def dissipation_stiffness(model: RobotModel, state: State, n: int, plant_step: f
 
     saved = state.T[SF.VS, n].copy()
     state.T[SF.VS, n] = 0.0
-    S, G = state.arrays
-    slopes = np.array([dissipation_slope(S, G, n, j) for j in range(model.nv)])
+    S, G, P, K = state.arrays
+    slopes = np.array([dissipation_slope(S, G, P, K, n, j) for j in range(model.nv)])
     state.T[SF.VS, n] = saved
     if not np.any(slopes > 0):
         return 0.0, 0
@@ -128,11 +128,11 @@ class RigidBodyPlant(PlantBackend):
         self.state = state if state is not None else State(self.size, first.nq, first.nv)
         for n, (model, uncertainty) in enumerate(zip(models, uncertainties, strict=True)):
             if not self.shared:
-                write_joints(self.state, n, model)
-                self.state.P[SF.CONTROL_PERIOD, n] = control_period
-            self.state.P[SF.PLANT_STEP, n] = plant_step
-            uncertainty.write(self.state, n)
-        S, G = self.state.arrays
+                write_joints(self.state.params, n, model)
+                self.state.params.P[PF.CONTROL_PERIOD, n] = control_period
+            self.state.params.P[PF.PLANT_STEP, n] = plant_step
+            uncertainty.write(self.state.params, n)
+        S, G, P, K = self.state.arrays
         C, T = self.state.C, self.state.T
         stiffness = [dissipation_stiffness(model, self.state, n, plant_step) for n, model in enumerate(models)]
         n_stiff = int(np.argmax([x[0] for x in stiffness]))
@@ -157,15 +157,15 @@ class RigidBodyPlant(PlantBackend):
             self._armature = [np.array(m.model.armature) for m in self._own]  # the model's own, kept
             self._views = [m.model.armature for m in self._own]  # views of Pinocchio's vectors, written in place
             self.aba = Dynamics(self._own, threads, pooled=False).forward(C[SF.QS], T[SF.VS], T[SF.TE])
-            self._implicit_begin = entry_point(rk4_kernels.implicit_begin, S, G, 0.0, 1.0)
-            self._implicit_end = entry_point(rk4_kernels.implicit_end, S, G, np.zeros(self.size * first.nv), 1.0)
+            self._implicit_begin = entry_point(rk4_kernels.implicit_begin, S, G, P, K, 0.0, 1.0)
+            self._implicit_end = entry_point(rk4_kernels.implicit_end, S, G, P, K, np.zeros(self.size * first.nv), 1.0)
         else:
             self.aba = Dynamics(self.models, threads).forward(C[SF.QS], T[SF.VS], T[SF.TE])
         a = self.aba()
-        self._begin = entry_point(rk4_kernels.rk4_begin, S, G, 0.0)
-        self.stage = entry_point(rk4_kernels.rk4_stage, S, G, a, 0, 0.0)
-        self._last_of_step = entry_point(rk4_kernels.rk4_last_stage, S, G, a, 0.0)
-        self._combine = entry_point(rk4_kernels.rk4_combine, S, G, a)
+        self._begin = entry_point(rk4_kernels.rk4_begin, S, G, P, K, 0.0)
+        self.stage = entry_point(rk4_kernels.rk4_stage, S, G, P, K, a, 0, 0.0)
+        self._last_of_step = entry_point(rk4_kernels.rk4_last_stage, S, G, P, K, a, 0.0)
+        self._combine = entry_point(rk4_kernels.rk4_combine, S, G, P, K, a)
         self._time = 0.0
 
     @classmethod
@@ -189,44 +189,44 @@ class RigidBodyPlant(PlantBackend):
         self._begin(*self.state.arrays, self._time)
         t = self.early_steps(self._time)
         aba, stage, h = self.aba, self.stage, self.plant_step
-        S, G = self.state.arrays
+        S, G, P, K = self.state.arrays
         t_half, t = t + 0.5 * h, t + h
-        stage(S, G, aba(), 0, t_half)
-        stage(S, G, aba(), 1, t_half)
-        stage(S, G, aba(), 2, t)
+        stage(S, G, P, K, aba(), 0, t_half)
+        stage(S, G, P, K, aba(), 1, t_half)
+        stage(S, G, P, K, aba(), 2, t)
         self._time = t
-        return int(self._combine(S, G, aba()))
+        return int(self._combine(S, G, P, K, aba()))
 
     def early_steps(self, t: float) -> float:
         """The RK4 steps of a control period before its last one, from time t [s] (each ends with the next
         one's first stage, at its time; the first begins where ``step`` began it): the first ``substeps − 1``
         steps. Returns the time reached. The closed loop's fused tick (framework/simulation.py) calls them
         and then takes the last step's stages itself."""
-        S, G = self.state.arrays
+        S, G, P, K = self.state.arrays
         aba, stage, last = self.aba, self.stage, self._last_of_step
         h = self.plant_step
         for _ in range(self.substeps - 1):  # stages at t, t + h/2, t + h/2, t + h
             t_half = t + 0.5 * h
             t = t + h
-            stage(S, G, aba(), 0, t_half)
-            stage(S, G, aba(), 1, t_half)
-            stage(S, G, aba(), 2, t)
-            last(S, G, aba(), t)  # bounds checked after the tick's last step
+            stage(S, G, P, K, aba(), 0, t_half)
+            stage(S, G, P, K, aba(), 1, t_half)
+            stage(S, G, P, K, aba(), 2, t)
+            last(S, G, P, K, aba(), t)  # bounds checked after the tick's last step
         return t
 
     def _implicit_steps(self) -> int:
         """One control period of semi-implicit steps (module docstring); the number of scenarios that left the
         bound in its last step."""
-        S, G = self.state.arrays
+        S, G, P, K = self.state.arrays
         stiff = self.state.T[SF.STIFF_ARMATURE]
         h = self.plant_step
         t = self._time
         unbounded = 0
         for _ in range(self.substeps):
-            self._implicit_begin(S, G, t, h)
+            self._implicit_begin(S, G, P, K, t, h)
             for n, view in enumerate(self._views):
                 np.add(self._armature[n], stiff[n], out=view)
-            unbounded = int(self._implicit_end(S, G, self.aba(), h))
+            unbounded = int(self._implicit_end(S, G, P, K, self.aba(), h))
             t = t + h
         self._time = t
         return unbounded
