@@ -240,49 +240,40 @@ class ControlLoop:
         Returns:
             τ (nv; N × nv for N scenarios), a view valid until the next call where N > 1.
         """
-        k = self._ticks
-        block = self._block_start
-        if (t is None and reference is None and k > 0 and not (self.python_observer or self.python_controller)
-                and block <= k < block + len(self._block)
+        k, block = self._ticks, self._block_start
+        if (t is None and reference is None and k > 0 and block <= k < block + len(self._block)
                 and type(position) is np.ndarray and position.shape == self._q_shape
                 and position.dtype is FLOAT and position.flags.c_contiguous):
             # The usual call: the config's reference at k · control_period, an array measurement.
-            S, G, P, K, aba, take, rnea, torque, tau, network = self._fast
-            for _ in self._early_steps:
-                self.observe(S, G, P, K, aba())
-            bad = take(S, G, P, K, aba(), position, self._block, k - block, *network)
-            if bad < 0:
-                torque(S, G, P, K, rnea())
-                self._ticks = k + 1
-                return tau.copy() if self.size == 1 else self.state.T[SF.TAU]
-        return self._step_checked(position, t, reference)
-
-    def _step_checked(self, position: Sequence[float] | np.ndarray, t: float | None,
-                      reference: ReferencePoint | None) -> np.ndarray:
-        """:meth:`step` with every input checked (a first call, an explicit time or reference, a list, a block
-        written in Python)."""
-        if self._ticks < 0:
+            return self._tick(position, self._block, k - block)
+        if k < 0:
             raise InputError("call reset(q0) before the first step")
-        S, G, P, K = self.state.arrays
-        q = self._checked(position, self.model.nq, "position")
-        R, row = self._reference(t, reference)
+        q = np.ascontiguousarray(self._checked(position, self.model.nq, "position"))
+        return self._tick(q, *self._reference(t, reference))
+
+    def _tick(self, q: np.ndarray, R: np.ndarray, row: int) -> np.ndarray:
+        """The controller side of one tick, in its order: the observer's internal steps from the last sample and
+        the torque held since (one ABA each on the model), the sample q taken in (the sampled observers, y ← q,
+        the controller's front for row ``row`` of the reference rows R), the controller's torque (one RNEA),
+        saturated. Returns τ."""
+        S, G, P, K, aba, take, rnea, torque, tau, network = self._fast
         if self.python_observer:
             self._python_observe(q, R, row)
         elif self._ticks == 0:  # the sample at t = 0: the observer starts on it
             C = self.state.C
             C[SF.Y] = C[SF.X1] = C[SF.SAMPLE] = q
-            self.front(S, G, P, K, R, row, *self.network)
+            self.front(S, G, P, K, R, row, *network)
         else:
             for _ in self._early_steps:
-                self.observe(S, G, P, K, self.observer_aba())
-            tick_kernels.take_sample(S, G, P, K, self.observer_aba(), np.ascontiguousarray(q), R, row, *self.network)
+                self.observe(S, G, P, K, aba())
+            if take(S, G, P, K, aba(), q, R, row, *network) >= 0:
+                self._checked(q, self.model.nq, "position")  # names the joint whose reading is not finite
         if self.python_controller:
-            self._torque(S, G, P, K, self._python_torque(R, row))
+            torque(S, G, P, K, self._python_torque(R, row))
         else:
-            assert self.rnea is not None
-            self._torque(S, G, P, K, self.rnea())
+            torque(S, G, P, K, rnea())
         self._ticks += 1
-        return S[SF.TAU, 0, :self.model.nv].copy() if self.size == 1 else self.state.T[SF.TAU]
+        return tau.copy() if self.size == 1 else self.state.T[SF.TAU]
 
     def _python_observe(self, q: np.ndarray, R: np.ndarray, row: int) -> None:
         """The slot of an observer written in Python (N = 1): reset on the first sample, then updated with each

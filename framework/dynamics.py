@@ -2,7 +2,7 @@
 
 For one scenario, ``pin.aba`` / ``pin.rnea``. For N scenarios of one model, a
 ``pin.ModelPool`` and ``pin.abaInParallel`` / ``pin.rneaInParallel``, which
-compute the same numbers as the single calls, bit for bit (tests/test_engine.py
+compute the same numbers as the single calls, bit for bit (tests/test_batches.py
 checks it). For scenarios whose models differ (a payload or a mass
 mismatch per scenario), one call per scenario. ABA is taken in Pinocchio's
 WORLD convention, the one ``abaInParallel`` uses.

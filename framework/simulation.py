@@ -1,26 +1,28 @@
 """The closed loop: a plant backend × a ControlLoop × a sensor, one tick at a time, for N ≥ 1 scenarios.
 
 One tick k, at time t_k = k · control_period, for every scenario, is written
-once, in :meth:`Simulation.run`:
+once, in :meth:`Simulation._ticks`, as four phases:
 
-1. ``tau = loop.step(y)``: the controller side (framework/control_loop.py):
-   the observer's step from y_{k−1} and τ_{k−1} (one ABA per internal step,
-   none for the model-free observers), the sample y_k taken in, the
-   controller's torque τ_k (one RNEA), saturated;
-2. the tick is logged (``kernels.tick.record``);
-3. ``plant.step(tau)``: the plant side (framework/plants/), τ_k held for one
-   control period: the framework's RK4 on Pinocchio or MuJoCo, as the
-   config's ``[plant] engine`` says (``plants.plant_for``: the one place the
-   plant is chosen);
-4. ``y = sampler.read(...)``: the sensor's sample y_{k+1} (framework/sensor.py).
+1. ``control``: the controller side (framework/control_loop.py): the
+   observer's internal steps from y_{k−1} and τ_{k−1} (one ABA each, none for
+   the model-free observers), the sample y_k taken in, the controller's
+   torque τ_k (one RNEA), saturated;
+2. ``record``: log row k (``kernels.tick.record``);
+3. ``advance``: the plant side (framework/plants/), τ_k held for one control
+   period: the framework's RK4 on Pinocchio or MuJoCo, as the config's
+   ``[plant] engine`` says (``plants.plant_for``: the one place the plant is
+   chosen); a scenario that left the bound is reported and stops;
+4. ``sense``: the sensor's sample y_{k+1} (framework/sensor.py).
 
-Where the plant is the framework's own, the three share one packed state
-(framework/layout.py) and the tick runs fused: the same kernels in the same
-order, with the calls between the Pinocchio calls merged (kernels/tick.py),
-which is a third of a tick's cost on a small arm (docs/performance.md).
-tests/test_engine.py checks that the fused tick gives the unfused loop's
-numbers bit for bit. A single run is a batch of one, so a scenario gives the
-same numbers alone or in a batch.
+Two classes run the phases. :class:`_LoopTick`, on any plant: the
+ControlLoop's ``step``, the record kernel, the backend's ``step``, the
+sampler's ``read``. :class:`_FusedTick`, where the plant is the framework's own
+on the loop's packed state (framework/layout.py) and every block runs on its
+kernel: the same kernels in the same order, the calls between the Pinocchio
+calls merged (kernels/tick.py), which is a third of a tick's cost on a small
+arm (docs/performance.md). tests/test_batches.py checks that the fused tick
+gives the other's numbers bit for bit. A single run is a batch of one, so a
+scenario gives the same numbers alone or in a batch.
 """
 
 from __future__ import annotations
@@ -215,10 +217,7 @@ class Simulation:
         self.last_tick = np.full(self.size, self.ticks - 1)
         interrupted = False
         try:
-            if fused and self.fusable:
-                self._fused_ticks(progress, monitor)
-            else:
-                self._ticks(progress, monitor)
+            self._ticks(_FusedTick(self) if fused and self.fusable else _LoopTick(self), progress, monitor)
         except _Interrupted as stop:
             if not interruptible:
                 raise KeyboardInterrupt from None
@@ -226,103 +225,24 @@ class Simulation:
             np.minimum(self.last_tick, stop.tick - 1, out=self.last_tick)  # tick k may be half done
         return self._logs(interrupted)
 
-    def _ticks(self, progress: Progress | None, monitor: Monitor | None) -> None:
-        """The tick as the module docstring writes it, for any plant backend."""
-        loop, plant, sampler, R, L = self.loop, self.plant, self.sampler, self.R, self.L
-        S, G, P, K = loop.state.arrays
-        samples = sampler.state.S[SF.SAMPLE]
-        y = samples if self.size > 1 else samples[0]  # the reading's rows, in place: the loop's fast path
+    def _ticks(self, tick: _Tick, progress: Progress | None, monitor: Monitor | None) -> None:
+        """Every tick k, in the order the module docstring writes it, whatever runs its phases (``tick``)."""
         report_every = max(1, self.ticks // 200)
         k = 0
         try:
             for k in range(self.ticks):
-                if loop.reads_true_state and not self.shared:
-                    loop.set_true_velocity(plant.velocities())
-                tau = loop.step(y)
-                tick_kernels.record(S, G, P, K, L, k, R, plant.positions(), plant.velocities())
+                tick.control(k)  # the observer's steps, the sample y_k taken in, τ_k = the controller's, saturated
+                tick.record(k)  # log row k
                 if monitor is not None:
-                    monitor(self.times[k], plant.positions()[0].copy(), self.reference_q[k])
-                unbounded = plant.step(tau if self.size > 1 else tau.reshape(1, -1))
+                    monitor(self.times[k], tick.first_position(), self.reference_q[k])
+                unbounded = tick.advance(k)  # the plant holds τ_k for one control period
                 if unbounded and not self._report_divergence(k):
                     break
-                sampler.read(None if self.shared else plant.positions())
+                tick.sense(k + 1, unbounded)  # the sensor's sample y_{k+1}
                 if progress is not None and (k + 1) % report_every == 0:
                     progress(report_every)
         except KeyboardInterrupt:
             raise _Interrupted(k) from None
-
-    def _fused_ticks(self, progress: Progress | None, monitor: Monitor | None) -> None:
-        """:meth:`_ticks` on the framework's plant, the calls between the Pinocchio calls fused
-        (kernels/tick.py): τ_k, the log row and the plant's first stage in one call; the observer's last step
-        with the first stage of the plant's last step; the plant's last combination with the sample, the
-        sampled observers and the controller's front for tick k+1. Bit for bit :meth:`_ticks`'s numbers."""
-        loop, plant, sampler, R, L = self.loop, self.plant, self.sampler, self.R, self.L
-        assert isinstance(plant, RigidBodyPlant)
-        S, G, P, K = loop.state.arrays
-        indices, table, psi, weights = network = loop.network
-        readings, noise, ideal = sampler.readings, sampler.noise, sampler.ideal
-        rnea, observer_aba, observe = loop.rnea, loop.observer_aba, loop.observe
-        plant_aba, stage = plant.aba, plant.stage
-        assert rnea is not None
-        a = plant_aba()
-        apply_torque = entry_point(tick_kernels.apply_torque, S, G, P, K, a, L, 0, R, 0.0)
-        observe_and_stage = entry_point(tick_kernels.observe_and_stage, S, G, P, K, a, a, 0.0)
-        finish_tick = entry_point(tick_kernels.finish_tick, S, G, P, K, readings, noise, 0, 0, R, 0, *network)
-        if ideal:
-            end_tick = entry_point(tick_kernels.end_tick_ideal, S, G, P, K, a, R, 0, *network)
-        else:
-            end_sampled = entry_point(tick_kernels.end_tick, S, G, P, K, a, readings, noise, 0, 0, R, 0, *network)
-        # Tick 0's sample is in (run); the controller's front for it, as loop.step's first call forms it.
-        loop.front(S, G, P, K, R, 0, *network)
-        report_every = max(1, self.ticks // 200)
-        sliding_mode = loop.internal_steps > 0
-        early_observer_steps = range(max(loop.internal_steps - 1, 0))
-        early_plant_steps = plant.early_steps if plant.substeps > 1 else None
-        h = plant.plant_step
-        half = 0.5 * h
-        noisy = sampler.noisy
-        q_first = S[SF.Q, 0]
-        t = plant.time  # the plant's clock, kept here and handed back to it (set_time) where anyone reads it
-        k = 0
-        try:
-            for k in range(self.ticks):
-                apply_torque(S, G, P, K, rnea(), L, k, R, t)
-                if monitor is not None:
-                    monitor(self.times[k], q_first.copy(), self.reference_q[k])
-                if early_plant_steps is not None:
-                    t = early_plant_steps(t)
-                t_half = t + half
-                t = t + h
-                if sliding_mode:  # the observer reads y_k, x̂ and τ_k only: it steps before the plant's last step
-                    for _ in early_observer_steps:
-                        observe(S, G, P, K, observer_aba())
-                    observe_and_stage(S, G, P, K, observer_aba(), plant_aba(), t_half)
-                else:
-                    stage(S, G, P, K, plant_aba(), 0, t_half)
-                stage(S, G, P, K, plant_aba(), 1, t_half)
-                stage(S, G, P, K, plant_aba(), 2, t)
-                i = k + 1  # the sample of tick k + 1 (the first, tick 0's, was taken in run)
-                if ideal:
-                    unbounded = end_tick(S, G, P, K, plant_aba(), R, i, indices, table, psi, weights)
-                else:
-                    row = i % NOISE_BLOCK
-                    if row == 0 and noisy:
-                        sampler.draw_noise()
-                    unbounded = end_sampled(S, G, P, K, plant_aba(), readings, noise, i, row, R, i, indices, table, psi,
-                                            weights)
-                if unbounded:
-                    plant.set_time(t)
-                    if not self._report_divergence(k):
-                        break
-                    sample, row = (-1, 0) if ideal else (i, i % NOISE_BLOCK)
-                    finish_tick(S, G, P, K, readings, noise, sample, row, R, i, indices, table, psi, weights)
-                if progress is not None and (k + 1) % report_every == 0:
-                    progress(report_every)
-        except KeyboardInterrupt:
-            raise _Interrupted(k) from None
-        finally:
-            plant.set_time(t)
-            sampler.samples = k + 2
 
     def _report_divergence(self, k: int) -> bool:
         """Stop each live scenario whose plant failed at tick k (its state left the bound, or the backend says
@@ -374,6 +294,130 @@ class Simulation:
                 log.meta["interrupted"] = True
             logs.append(log)
         return logs
+
+
+class _Tick:
+    """The phases of one tick k of a :class:`Simulation`, in its order (``Simulation._ticks`` calls them)."""
+
+    def control(self, k: int) -> None:
+        """The controller side: the observer's internal steps from y_{k−1} and τ_{k−1}, the sample y_k taken in,
+        τ_k, saturated."""
+
+    def record(self, k: int) -> None:
+        """Log row k."""
+
+    def advance(self, k: int) -> int:
+        """The plant holds τ_k for one control period; the number of scenarios whose state left the bound."""
+        raise NotImplementedError
+
+    def sense(self, i: int, unbounded: int) -> None:
+        """The sensor's sample i (y_{k+1}), after an ``advance`` that left ``unbounded`` scenarios (reported)."""
+
+    def first_position(self) -> np.ndarray:
+        """The first scenario's true configuration now (a copy), for a monitor."""
+        raise NotImplementedError
+
+
+class _LoopTick(_Tick):
+    """The tick on any plant backend: the ControlLoop's step (framework/control_loop.py), the log row, the
+    backend's step over one control period, the sampler's reading."""
+
+    def __init__(self, sim: Simulation):
+        self.loop, self.plant, self.sampler = sim.loop, sim.plant, sim.sampler
+        self.R, self.L, self.size, self.shared = sim.R, sim.L, sim.size, sim.shared
+        self.arrays = sim.loop.state.arrays
+        samples = sim.sampler.state.S[SF.SAMPLE]
+        self.y = samples if self.size > 1 else samples[0]  # the reading's rows, in place: the loop's fast path
+        self.true_velocity = sim.loop.reads_true_state and not sim.shared
+        self.tau = np.zeros(0)
+
+    def control(self, k: int) -> None:
+        if self.true_velocity:
+            self.loop.set_true_velocity(self.plant.velocities())
+        self.tau = self.loop.step(self.y)
+
+    def record(self, k: int) -> None:
+        tick_kernels.record(*self.arrays, self.L, k, self.R, self.plant.positions(), self.plant.velocities())
+
+    def advance(self, k: int) -> int:
+        return self.plant.step(self.tau if self.size > 1 else self.tau.reshape(1, -1))
+
+    def sense(self, i: int, unbounded: int) -> None:
+        self.sampler.read(None if self.shared else self.plant.positions())
+
+    def first_position(self) -> np.ndarray:
+        return self.plant.positions()[0].copy()
+
+
+class _FusedTick(_Tick):
+    """The tick on the framework's plant sharing the loop's state, every block on its kernel: the same kernels in
+    the same order, the calls between the Pinocchio calls merged (kernels/tick.py). ``control``: τ_k from the
+    RNEA result, log row k and the plant's first RK4 stage in one call (so ``record`` has nothing left to do);
+    ``advance``: the plant's period (``RigidBodyPlant.period``) with the observer's internal steps beside the
+    first stage of its last step, and its last combination with sample k+1, the sampled observers and the
+    controller's front for tick k+1; ``sense``: that sample, where the combination left it to be taken after a
+    divergence was reported. Bit for bit :class:`_LoopTick`'s numbers (tests/test_batches.py)."""
+
+    def __init__(self, sim: Simulation):
+        loop, plant, sampler = sim.loop, sim.plant, sim.sampler
+        assert isinstance(plant, RigidBodyPlant) and loop.rnea is not None
+        self.loop, self.plant, self.sampler, self.R, self.L = loop, plant, sampler, sim.R, sim.L
+        S, G, P, K = self.arrays = loop.state.arrays
+        self.network = network = loop.network
+        self.readings, self.noise = sampler.readings, sampler.noise
+        self.ideal, self.noisy = sampler.ideal, sampler.noisy
+        self.rnea, self.observer_aba, self.observe = loop.rnea, loop.observer_aba, loop.observe
+        a = plant.aba()
+        R, L = sim.R, sim.L
+        self._apply_torque = entry_point(tick_kernels.apply_torque, S, G, P, K, a, L, 0, R, 0.0)
+        self._observe_and_stage = entry_point(tick_kernels.observe_and_stage, S, G, P, K, a, a, 0.0)
+        self._finish = entry_point(tick_kernels.finish_tick, S, G, P, K, self.readings, self.noise, 0, 0, R, 0,
+                                   *network)
+        if self.ideal:
+            self._end = entry_point(tick_kernels.end_tick_ideal, S, G, P, K, a, R, 0, *network)
+        else:
+            self._end = entry_point(tick_kernels.end_tick, S, G, P, K, a, self.readings, self.noise, 0, 0, R, 0,
+                                    *network)
+        self.early_observer_steps = range(max(loop.internal_steps - 1, 0))
+        self.first_stage = self._observer_beside_stage if loop.internal_steps > 0 else None
+        self.q_first = S[SF.Q, 0]
+        self.k = 0
+        loop.front(S, G, P, K, R, 0, *network)  # tick 0's sample is in (run): its front, as loop.step's first forms it
+
+    def control(self, k: int) -> None:
+        self.k = k
+        self._apply_torque(*self.arrays, self.rnea(), self.L, k, self.R, self.plant.time)
+
+    def advance(self, k: int) -> int:
+        return self.plant.period(self.first_stage, self._combine_and_sample)
+
+    def _observer_beside_stage(self, a: np.ndarray, t: float) -> None:
+        """The observer reads y_k, x̂ and τ_k only: its internal steps run before the plant's last step."""
+        arrays = self.arrays
+        for _ in self.early_observer_steps:
+            self.observe(*arrays, self.observer_aba())
+        self._observe_and_stage(*arrays, self.observer_aba(), a, t)
+
+    def _combine_and_sample(self, a: np.ndarray) -> int:
+        """The period's last combination and, if every scenario stayed bounded, sample k+1 and the next front."""
+        i = self.k + 1
+        self.sampler.samples = i + 1
+        indices, table, psi, weights = self.network
+        if self.ideal:
+            return int(self._end(*self.arrays, a, self.R, i, indices, table, psi, weights))
+        row = i % NOISE_BLOCK
+        if row == 0 and self.noisy:
+            self.sampler.draw_noise()
+        return int(self._end(*self.arrays, a, self.readings, self.noise, i, row, self.R, i, indices, table, psi,
+                             weights))
+
+    def sense(self, i: int, unbounded: int) -> None:
+        if unbounded:  # the combination left the sample to be taken once the divergence was reported
+            sample, row = (-1, 0) if self.ideal else (i, i % NOISE_BLOCK)
+            self._finish(*self.arrays, self.readings, self.noise, sample, row, self.R, i, *self.network)
+
+    def first_position(self) -> np.ndarray:
+        return self.q_first.copy()
 
 
 class _Interrupted(Exception):

@@ -1,6 +1,6 @@
 """The plant's classical RK4 step on the configuration manifold, split at its four ABA calls.
 
-With τ held over a step of length h (framework/plants/pinocchio.py states the method):
+With τ held over a step of length h (framework/plants/rigid_body.py states the method):
 
     a_1 = f(t, q, v),               v_2 = v + h/2 a_1,  q_2 = q ⊕ h/2 v
     a_2 = f(t + h/2, q_2, v_2),     v_3 = v + h/2 a_2,  q_3 = q ⊕ h/2 v_2

@@ -2,8 +2,8 @@
 fused entry points of the framework's own plant.
 
 The controller side (framework/control_loop.py) takes a new sample in with ``take_sample`` (the
-sliding-mode observer's last internal step, the sample, the sampled observers, y ← the sample, the
-controller's front) and forms τ with ``controllers.torque``; a tick's log row is ``record``.
+sliding-mode observer's last internal step, then the sample ``take_in``: the sampled observers, y ← the
+sample, the controller's front) and forms τ with ``controllers.torque``; a tick's log row is ``record``.
 
 Where the plant is the framework's RK4 on the same packed state (framework/simulation.py), one tick k
 calls the same arithmetic fused across the blocks, fewer calls between the Pinocchio calls:
@@ -12,8 +12,8 @@ calls the same arithmetic fused across the blocks, fewer calls between the Pinoc
 2. the plant's RK4 stages (``rk4.rk4_stage``; ``observe_and_stage`` fuses the sliding-mode observer's
    step, which reads only y_k, x̂ and τ_k, with the plant's first stage of the tick's last step);
 3. ``end_tick`` (``end_tick_ideal`` when no scenario's sensor shapes its reading): the new state and its
-   bound check, then ``finish_tick``: the sample y_k+1, the finite-difference or true-velocity observer,
-   y ← y_k+1, and the controller's front for tick k+1.
+   bound check, then ``finish_tick``: the sample y_k+1, taken in as ``take_sample`` takes it (``take_in``:
+   the sampled observers, y ← y_k+1, the controller's front for tick k+1).
 """
 
 from __future__ import annotations
@@ -66,16 +66,9 @@ def observe_and_stage(S, G, P, K, f, a, t):
 
 
 @kernel
-def finish_tick(S, G, P, K, readings, noise, i, row, R, k, indices, table, psi, W):
-    """Sample i (the new tick's; i < 0: every scenario's sensor is ideal, the sample is q itself) into
-    S[SAMPLE], the sampled observers, y ← the sample, and the controller's front for tick k (none after the
-    last tick)."""
-    if i >= 0:
-        sample(S, G, P, K, readings, noise, i, row)
-    else:
-        for n in range(S.shape[1]):
-            for c in range(S.shape[2]):
-                S[SF.SAMPLE, n, c] = S[SF.Q, n, c]
+def take_in(S, G, P, K, R, k, indices, table, psi, W):
+    """The new sample in S[SAMPLE] taken in: the sampled observers, y ← the sample, and the controller's front
+    for row k of the reference R (none past its last row)."""
     sampled_step(S, G, P, K)
     for n in range(S.shape[1]):
         if G[GF.STOPPED, n, 0] != 0:
@@ -84,6 +77,19 @@ def finish_tick(S, G, P, K, readings, noise, i, row, R, k, indices, table, psi, 
             S[SF.Y, n, c] = S[SF.SAMPLE, n, c]
     if k < R.shape[0]:
         front(S, G, P, K, R, k, indices, table, psi, W)
+
+
+@kernel
+def finish_tick(S, G, P, K, readings, noise, i, row, R, k, indices, table, psi, W):
+    """Sample i (the new tick's; i < 0: every scenario's sensor is ideal, the sample is q itself) into
+    S[SAMPLE], then taken in (``take_in``) with the front for tick k."""
+    if i >= 0:
+        sample(S, G, P, K, readings, noise, i, row)
+    else:
+        for n in range(S.shape[1]):
+            for c in range(S.shape[2]):
+                S[SF.SAMPLE, n, c] = S[SF.Q, n, c]
+    take_in(S, G, P, K, R, k, indices, table, psi, W)
 
 
 @kernel
@@ -125,11 +131,5 @@ def take_sample(S, G, P, K, f, q, R, k, indices, table, psi, W):
             continue
         for c in range(width):
             S[SF.SAMPLE, n, c] = rows[n, c]
-    sampled_step(S, G, P, K)
-    for n in range(size):
-        if G[GF.STOPPED, n, 0] != 0:
-            continue
-        for c in range(width):
-            S[SF.Y, n, c] = rows[n, c]
-    front(S, G, P, K, R, k, indices, table, psi, W)
+    take_in(S, G, P, K, R, k, indices, table, psi, W)
     return -1

@@ -31,7 +31,7 @@ stable however stiff, first order; a note says so.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -187,32 +187,37 @@ class RigidBodyPlant(PlantBackend):
         if self.implicit:
             return self._implicit_steps()
         self._begin(*self.state.arrays, self._time)
-        t = self.early_steps(self._time)
-        aba, stage, h = self.aba, self.stage, self.plant_step
-        S, G, P, K = self.state.arrays
-        t_half, t = t + 0.5 * h, t + h
-        stage(S, G, P, K, aba(), 0, t_half)
-        stage(S, G, P, K, aba(), 1, t_half)
-        stage(S, G, P, K, aba(), 2, t)
-        self._time = t
-        return int(self._combine(S, G, P, K, aba()))
+        return self.period()
 
-    def early_steps(self, t: float) -> float:
-        """The RK4 steps of a control period before its last one, from time t [s] (each ends with the next
-        one's first stage, at its time; the first begins where ``step`` began it): the first ``substeps − 1``
-        steps. Returns the time reached. The closed loop's fused tick (framework/simulation.py) calls them
-        and then takes the last step's stages itself."""
+    def period(self, first_stage: Callable[[np.ndarray, float], None] | None = None,
+               last_combination: Callable[[np.ndarray], int] | None = None) -> int:
+        """The RK4 steps of one control period, its first begun (the stage-1 state and τ − d at the period's
+        start: ``rk4_begin``), each step's four stages as the module docstring writes them; returns the number
+        of scenarios whose state left the bound at its end (checked after the last step only).
+
+        The closed loop's fused tick (framework/simulation.py) hands in what it runs beside the last step:
+        ``first_stage(a, t)``, the last step's first stage from the acceleration a at its time t (with the
+        observer's internal steps, which read only y_k, x̂ and τ_k), and ``last_combination(a)``, the last
+        combination (with the next sample taken in). Unset: the plant's own ``rk4_stage`` and ``rk4_combine``."""
         S, G, P, K = self.state.arrays
-        aba, stage, last = self.aba, self.stage, self._last_of_step
-        h = self.plant_step
-        for _ in range(self.substeps - 1):  # stages at t, t + h/2, t + h/2, t + h
+        aba, stage, h = self.aba, self.stage, self.plant_step
+        t = self._time
+        last = self.substeps - 1
+        for step in range(self.substeps):  # stages at t, t + h/2, t + h/2, t + h
             t_half = t + 0.5 * h
             t = t + h
-            stage(S, G, P, K, aba(), 0, t_half)
+            if step == last and first_stage is not None:
+                first_stage(aba(), t_half)
+            else:
+                stage(S, G, P, K, aba(), 0, t_half)
             stage(S, G, P, K, aba(), 1, t_half)
             stage(S, G, P, K, aba(), 2, t)
-            last(S, G, P, K, aba(), t)  # bounds checked after the tick's last step
-        return t
+            if step < last:
+                self._last_of_step(S, G, P, K, aba(), t)  # combine, and begin the next step
+        self._time = t
+        if last_combination is not None:
+            return last_combination(aba())
+        return int(self._combine(S, G, P, K, aba()))
 
     def _implicit_steps(self) -> int:
         """One control period of semi-implicit steps (module docstring); the number of scenarios that left the
@@ -230,10 +235,6 @@ class RigidBodyPlant(PlantBackend):
             t = t + h
         self._time = t
         return unbounded
-
-    def set_time(self, t: float) -> None:
-        """The plant's clock after a step taken by the closed loop's fused tick (framework/simulation.py)."""
-        self._time = t
 
     def positions(self) -> np.ndarray:
         return self.state.C[SF.Q]
