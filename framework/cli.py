@@ -70,11 +70,6 @@ def _exit_code(metrics: dict, out: str) -> int:
     return 3 if metrics["diverged"] or metrics.get("limits_left") else 0
 
 
-def _choices(registry: dict) -> str:
-    """A registry's names with what each is, for a help text."""
-    return "; ".join(f"{name} ({cls.summary})" for name, cls in registry.items())
-
-
 def _add_series_option(parser: argparse.ArgumentParser) -> None:
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--every-tick", dest="series", action="store_const", const="every-tick", default="decimated",
@@ -431,7 +426,7 @@ def _plant_options(args: argparse.Namespace) -> tuple:
 def _add_plant_options(parser: argparse.ArgumentParser) -> None:
     plant = parser.add_argument_group("plant (override the config's [plant])")
     plant.add_argument("--plant", choices=tuple(PLANTS),
-                       help=f"the simulated robot: {_choices(PLANTS)} (default: the config's, pinocchio)")
+                       help=f"the simulated robot: {PLANTS.choices()} (default: the config's, {PLANTS.defaults()[0]})")
     plant.add_argument("--plant-model", metavar="FILE",
                        help="MuJoCo: an MJCF or URDF of the plant, used as it is (default: the robot's URDF)")
     plant.add_argument("--joint-map", metavar="A=B,...",
@@ -501,14 +496,14 @@ def build_parser() -> argparse.ArgumentParser:
                     "controller with the TOSM observer, under the robot-scaled default uncertainty) and "
                     "write metrics.json, plots and time series.")
     _add_robot_source(track)
-    track.add_argument("--controller", type=names, default="ctc,proposed",
-                       help=f"{_choices(CONTROLLERS)}; or several comma-separated (default: %(default)s)")
+    track.add_argument("--controller", type=names, default=",".join(CONTROLLERS.defaults()),
+                       help=f"{CONTROLLERS.choices()}; or several comma-separated (default: %(default)s)")
     track.add_argument("--torque-limits", action=argparse.BooleanOptionalAction, default=None,
                        help="saturate the torque at the URDF's effort limits and report how often (default: the "
                             "config's, on); --no-torque-limits: command any torque (the limit is then checked: "
                             "framework/limits.py)")
-    track.add_argument("--observer", type=names, default="tosm",
-                       help=f"{_choices(OBSERVERS)}; or several comma-separated (default: %(default)s)")
+    track.add_argument("--observer", type=names, default=",".join(OBSERVERS.defaults()),
+                       help=f"{OBSERVERS.choices()}; or several comma-separated (default: %(default)s)")
     track.add_argument("--duration", type=DURATION, help="run length [s] (default: the config's, 10 s)")
     track.add_argument("--seed", type=whole(0), help="seed of the uncertainty draw (default: the config's, 0)")
     track.add_argument("--as-described", action="store_true",
@@ -567,9 +562,9 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--duration", type=DURATION, help="run length [s] (default: the config's)")
     sweep.add_argument("--threads", type=whole(1, MAX_PROCESSES),
                        help="OpenMP threads of the batched calls (default: 1)")
-    sweep.add_argument("--controller", type=names, default="ctc,proposed",
+    sweep.add_argument("--controller", type=names, default=",".join(CONTROLLERS.defaults()),
                        help="controllers to compare, comma-separated; ratios are last / first (default: %(default)s)")
-    sweep.add_argument("--observer", default="tosm",
+    sweep.add_argument("--observer", default=OBSERVERS.defaults()[0],
                        help=f"the observer feeding them: one of {', '.join(OBSERVERS)} (default: %(default)s)")
     _add_sensing_options(sweep)
     _add_plant_options(sweep)

@@ -20,39 +20,40 @@ from pathlib import Path
 from typing import Any, Union
 
 from .exceptions import DIVERGENCE_BOUND, ConfigError
+from .registry import BY_TABLE, REGISTRIES
 
 PerJoint = float | tuple[float, ...]
 
 
-def _positive(**meta: Any) -> dict[str, Any]:
+def positive(**meta: Any) -> dict[str, Any]:
     return {"positive": True, **meta}
 
 
-def _non_negative(**meta: Any) -> dict[str, Any]:
+def non_negative(**meta: Any) -> dict[str, Any]:
     return {"non_negative": True, **meta}
 
 
-def _state(**meta: Any) -> dict[str, Any]:
+def state_value(**meta: Any) -> dict[str, Any]:
     """A state at t = 0: within the divergence bound (a state beyond it has diverged before the first tick)."""
     return {"magnitude": STATE_BOUND, **meta}
 
 
-def _spread(at_most: float) -> dict[str, Any]:
+def spread(at_most: float) -> dict[str, Any]:
     """A perturbation's range r: ≥ 0, and at most ``at_most`` (beyond it, no plant of the description)."""
     return {"non_negative": True, "at_most": at_most}
 
 
-def _choice(*values: str) -> dict[str, Any]:
+def choice(*values: str) -> dict[str, Any]:
     return {"choices": values}
 
 
-def _pairs(values: type) -> dict[str, Any]:
+def pairs_of(values: type) -> dict[str, Any]:
     """A list of "NAME=VALUE" strings that a TOML table ``{ NAME = VALUE, ... }`` may also give (the values of
     the table being of type ``values``)."""
     return {"pairs": values}
 
 
-def _fraction(**meta: Any) -> dict[str, Any]:
+def fraction(**meta: Any) -> dict[str, Any]:
     return {"non_negative": True, "below": 1.0, **meta}
 
 
@@ -69,8 +70,6 @@ TRAJECTORY_KINDS = ("auto", "sinusoid", "quintic", "csv")
 STRUCTURES = ("single", "per-joint")
 OUTPUTS = ("torque", "acceleration")
 BASES = ("diagonal", "tensor", "total-degree")
-DISCRETISATIONS = ("taylor", "euler", "semi-implicit")
-PLANT_ENGINES = ("pinocchio", "mujoco")
 INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
 
 
@@ -84,7 +83,7 @@ class RobotSection:
     # is MuJoCo on the same file (docs/robots.md)
     example_robot_data: str | None = None  # an example-robot-data name (python -m framework list-robots)
     package_dirs: tuple[str, ...] = ()  # where package:// mesh paths resolve (the viewer only)
-    locked_joints: tuple[str, ...] = field(default=(), metadata=_pairs(float))  # joints held fixed and removed:
+    locked_joints: tuple[str, ...] = field(default=(), metadata=pairs_of(float))  # joints held fixed and removed:
     # "JOINT" (at 0) or "JOINT=VALUE" [rad or m] entries, or a table { JOINT = VALUE }
     balance_inertia: bool = False  # a link breaking the triangle inequality gets its principal moments' mean
     # (as MuJoCo's balanceinertia); false: kept as stated, with a note (docs/robots.md)
@@ -94,20 +93,20 @@ class RobotSection:
 class SimulationSection:
     """Time discretisation and run length."""
 
-    duration: float = field(default=10.0, metadata=_positive())  # [s]
-    plant_step: float = field(default=1e-4, metadata=_positive())  # RK4 step [s]
-    control_period: float = field(default=1e-4, metadata=_positive())  # sampling = control [s]
-    metrics_start: float = field(default=1.0, metadata=_non_negative())  # metrics use t ≥ this [s]
-    seed: int = field(default=0, metadata=_non_negative())  # seeds the mass-mismatch draw and the sensor noise
+    duration: float = field(default=10.0, metadata=positive())  # [s]
+    plant_step: float = field(default=1e-4, metadata=positive())  # RK4 step [s]
+    control_period: float = field(default=1e-4, metadata=positive())  # sampling = control [s]
+    metrics_start: float = field(default=1.0, metadata=non_negative())  # metrics use t ≥ this [s]
+    seed: int = field(default=0, metadata=non_negative())  # seeds the mass-mismatch draw and the sensor noise
 
 
 @dataclass(frozen=True)
 class InitialStateSection:
     """State at t = 0, relative to the reference."""
 
-    position_error: PerJoint = field(default=0.0, metadata=_state())  # q(0) = q_d(0) ⊕ this [rad or m]
-    velocity: PerJoint = field(default=0.0, metadata=_state())  # q̇(0) [rad/s or m/s]
-    observer_velocity: PerJoint = field(default=0.0, metadata=_state())  # estimate [rad/s]; x̂1(0) = y(0), ẑ(0) = 0
+    position_error: PerJoint = field(default=0.0, metadata=state_value())  # q(0) = q_d(0) ⊕ this [rad or m]
+    velocity: PerJoint = field(default=0.0, metadata=state_value())  # q̇(0) [rad/s or m/s]
+    observer_velocity: PerJoint = field(default=0.0, metadata=state_value())  # estimate [rad/s]; x̂1(0) = y(0), ẑ(0) = 0
 
 
 @dataclass(frozen=True)
@@ -122,81 +121,106 @@ class TrajectorySection:
     Every kind is checked against the URDF's position limits.
     """
 
-    kind: str = field(default="auto", metadata=_choice(*TRAJECTORY_KINDS))  # auto: derived from the joint limits
+    kind: str = field(default="auto", metadata=choice(*TRAJECTORY_KINDS))  # auto: derived from the joint limits
     amplitude: PerJoint | None = None  # [rad or m]
     angular_frequency: PerJoint | None = None  # ω [rad/s]
     phase: PerJoint = 0.0  # [rad]
     offset: PerJoint = 0.0  # [rad or m]
-    ramp_time: float = field(default=0.0, metadata=_non_negative())  # [s]
+    ramp_time: float = field(default=0.0, metadata=non_negative())  # [s]
     via_points: tuple[tuple[float, ...], ...] | None = None  # one row per point [rad or m]
-    segment_time: float = field(default=2.0, metadata=_positive())  # [s]
+    segment_time: float = field(default=2.0, metadata=positive())  # [s]
     file: str | None = None  # CSV of θ(t), relative to the config file
 
 
-@dataclass(frozen=True)
-class ControllerSection:
-    """Computed-torque gains."""
+class BlockTables:
+    """A section that also holds the tables of the blocks registered under it (framework/registry.py): the
+    observers' under ``[observers]``, the controllers' own under ``[controller]``. ``blocks`` keeps the tables a
+    config gives, (key, section) sorted by key, without those equal to their defaults; an attribute of a block's
+    key reads its table (``config.observers.tosm``), its default where the config gives none."""
 
-    kp: PerJoint = field(default=225.0, metadata=_positive())  # K_e [1/s²] (ω_n = 15 rad/s)
-    kd: PerJoint = field(default=30.0, metadata=_positive())  # K_v [1/s] (critically damped)
+    TABLE = ""
+    blocks: tuple[tuple[str, Any], ...]
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("_"):
+            raise AttributeError(name)
+        for key, section in object.__getattribute__(self, "blocks"):
+            if key == name:
+                return section
+        sections = block_sections(type(self))
+        if name in sections:
+            return sections[name]()
+        raise AttributeError(f"[{self.TABLE}] has no key or table '{name}'")
+
+
+def block_sections(cls: type) -> dict[str, type]:
+    """Key → section class of the blocks registered under a :class:`BlockTables` section (none for others)."""
+    table = getattr(cls, "TABLE", "")
+    return BY_TABLE[table].sections() if table in BY_TABLE else {}
+
+
+def children(section: Any) -> list[tuple[str, Any]]:
+    """A section's keys and tables with their values: its fields, then (for a :class:`BlockTables`) every
+    registered block's table, given or default, in key order."""
+    found = [(f.name, getattr(section, f.name)) for f in dataclasses.fields(section)
+             if f.name not in ("path", "blocks")]
+    if isinstance(section, BlockTables):
+        found += [(key, getattr(section, key)) for key in sorted(block_sections(type(section)))]
+    return found
+
+
+def with_child(section: Any, name: str, value: Any) -> Any:
+    """``section`` with its key or block table ``name`` set to ``value``."""
+    if isinstance(section, BlockTables) and name in block_sections(type(section)):
+        tables = _blocks({**dict(section.blocks), name: value}, type(section))
+        return dataclasses.replace(section, blocks=tables)  # type: ignore[type-var]  # a dataclass subclass
+    return dataclasses.replace(section, **{name: value})
+
+
+def _blocks(tables: dict[str, Any], cls: type) -> tuple[tuple[str, Any], ...]:
+    """The ``blocks`` of a :class:`BlockTables` section: the tables that differ from their defaults, by key."""
+    defaults = block_sections(cls)
+    return tuple(sorted((key, value) for key, value in tables.items() if value != defaults[key]()))
+
+
+@dataclass(frozen=True)
+class ControllerSection(BlockTables):
+    """Computed-torque gains (and the tables of the controllers that have settings of their own)."""
+
+    TABLE = "controller"
+
+    kp: PerJoint = field(default=225.0, metadata=positive())  # K_e [1/s²] (ω_n = 15 rad/s)
+    kd: PerJoint = field(default=30.0, metadata=positive())  # K_v [1/s] (critically damped)
     torque_limits: bool | None = None  # saturate τ at the URDF's effort limits; unset: where they carry the reference
-    dissipation_gain: float = field(default=15.0, metadata=_positive())  # λ of q̇_r = q̇_d + λ e [1/s]
+    dissipation_gain: float = field(default=15.0, metadata=positive())  # λ of q̇_r = q̇_d + λ e [1/s]
+    blocks: tuple[tuple[str, Any], ...] = field(default=(), repr=False)  # the controllers' own tables
 
 
 @dataclass(frozen=True)
 class OnnSection:
     """The Chebyshev ONN of the proposed controller."""
 
-    structure: str = field(default="per-joint", metadata=_choice(*STRUCTURES))  # single: one net (the paper)
-    output: str = field(default="acceleration", metadata=_choice(*OUTPUTS))  # torque (eq. 15) or added to a_ref
-    basis: str = field(default="tensor", metadata=_choice(*BASES))  # diagonal: the paper's (eq. 13)
-    order: int = field(default=3, metadata=_positive())  # highest Chebyshev order n (paper: 10)
-    learning_rate: PerJoint = field(default=10.0, metadata=_positive())  # η (paper: 0.5 with torque output)
-    leakage: float = field(default=5.0, metadata=_non_negative())  # σ in W' = η s Ψ − σ W [1/s] (paper: 0)
-    sliding_gain: PerJoint = field(default=15.0, metadata=_positive())  # Γ [1/s] (docs/robots.md: the n-DOF defaults)
-    error_range: float = field(default=1.0, metadata=_positive())  # e scaled from [−r, r] [rad]
-    error_rate_range: float = field(default=1.0, metadata=_positive())  # ė from [−r, r] [rad/s]
+    structure: str = field(default="per-joint", metadata=choice(*STRUCTURES))  # single: one net (the paper)
+    output: str = field(default="acceleration", metadata=choice(*OUTPUTS))  # torque (eq. 15) or added to a_ref
+    basis: str = field(default="tensor", metadata=choice(*BASES))  # diagonal: the paper's (eq. 13)
+    order: int = field(default=3, metadata=positive())  # highest Chebyshev order n (paper: 10)
+    learning_rate: PerJoint = field(default=10.0, metadata=positive())  # η (paper: 0.5 with torque output)
+    leakage: float = field(default=5.0, metadata=non_negative())  # σ in W' = η s Ψ − σ W [1/s] (paper: 0)
+    sliding_gain: PerJoint = field(default=15.0, metadata=positive())  # Γ [1/s] (docs/robots.md: the n-DOF defaults)
+    error_range: float = field(default=1.0, metadata=positive())  # e scaled from [−r, r] [rad]
+    error_rate_range: float = field(default=1.0, metadata=positive())  # ė from [−r, r] [rad/s]
     reference_velocity_input: bool = True  # also feed q̇_d,j (scaled by its peak along the reference)
 
 
 @dataclass(frozen=True)
-class TosmSection:
-    """TOSM observer gains (docs/paper.md: the reading of eq. 5); unset: derived from the bound L."""
+class ObserversSection(BlockTables):
+    """What the observers share, and each observer's own table ([observers.tosm] ...)."""
 
-    k1: PerJoint | None = field(default=None, metadata=_positive())  # on |e1|^(2/3) [rad^(1/3)/s]; unset: 2 L^(1/3)
-    k2: PerJoint | None = field(default=None, metadata=_positive())  # on |e1|^(1/3) [rad^(2/3)/s²]; unset: 2.12 L^⅔
-    k3: PerJoint | None = field(default=None, metadata=_positive())  # on sign(e1) [rad/s³]; unset: 1.1 L
-    discretisation: str = field(default="taylor", metadata=_choice(*DISCRETISATIONS))  # observers/sliding_mode.py
-    substeps: int = field(default=1, metadata=_positive(at_most=MAX_SUBSTEPS))  # internal steps per sample
-
-
-@dataclass(frozen=True)
-class SosmSection:
-    """SOSM (super-twisting) observer gains (docs/paper.md); unset: derived from the bound L."""
-
-    k1: PerJoint | None = field(default=None, metadata=_positive())  # on |e1|^(1/2) [rad^(1/2)/s]; unset: 1.5 √L
-    k2: PerJoint | None = field(default=None, metadata=_positive())  # on sign(e1) [rad/s²]; unset: 1.1 L
-    discretisation: str = field(default="taylor", metadata=_choice(*DISCRETISATIONS))  # observers/sliding_mode.py
-    substeps: int = field(default=1, metadata=_positive(at_most=MAX_SUBSTEPS))  # internal steps per sample
-
-
-@dataclass(frozen=True)
-class FiniteDifferenceSection:
-    """Finite-difference baseline."""
-
-    cutoff_frequency: float = field(default=50.0, metadata=_positive(allow_inf=True))  # low-pass f_c [Hz]; inf: none
-
-
-@dataclass(frozen=True)
-class ObserversSection:
-    """Gains of every observer."""
-
-    uncertainty_bound: float | None = field(default=None, metadata=_positive())  # L [rad/s³]; unset: 3 max |φ̇|
+    TABLE = "observers"
+    uncertainty_bound: float | None = field(default=None, metadata=positive())  # L [rad/s³]; unset: 3 max |φ̇|
     adaptive_gains: bool = True  # gains from a derived L follow L on line (docs/sensing.md); stated ones stay
     model_free_twin: bool = True  # with adaptive_gains, TOSM runs beside a model-free twin (docs/sensing.md)
-    tosm: TosmSection = TosmSection()
-    sosm: SosmSection = SosmSection()
-    finite_difference: FiniteDifferenceSection = FiniteDifferenceSection()
+    blocks: tuple[tuple[str, Any], ...] = field(default=(), repr=False)  # the observers' own tables
 
 
 @dataclass(frozen=True)
@@ -208,39 +232,39 @@ class UncertaintySection:
     5 % of the robot's mass, and masses and inertias mis-scaled by up to ±10 %.
     """
 
-    position_friction: PerJoint = field(default=0.0, metadata=_non_negative())  # paper's F_f = c q² [N·m/rad²]
-    velocity_sine_amplitude: PerJoint = field(default=0.0, metadata=_non_negative())  # paper's A sin(ω q̇) [N·m]
-    velocity_sine_frequency: PerJoint = field(default=2.0, metadata=_non_negative())  # ω [s/rad]
-    viscous_friction: PerJoint | None = field(default=None, metadata=_non_negative())  # b [N·m·s/rad]; unset: 5 %
-    coulomb_friction: PerJoint | None = field(default=None, metadata=_non_negative())  # F_c [N·m]; unset: 5 %
-    coulomb_smoothing: float = field(default=0.01, metadata=_positive())  # ε of tanh(q̇/ε) [rad/s]
-    load_disturbance: PerJoint | None = field(default=None, metadata=_non_negative())  # A of A sin(ω t + φ_j) [N·m]
-    load_disturbance_frequency: float = field(default=2.0, metadata=_non_negative())  # ω [rad/s]
-    payload_mass: float | None = field(default=None, metadata=_non_negative())  # on the last link [kg]; unset: 5 %
+    position_friction: PerJoint = field(default=0.0, metadata=non_negative())  # paper's F_f = c q² [N·m/rad²]
+    velocity_sine_amplitude: PerJoint = field(default=0.0, metadata=non_negative())  # paper's A sin(ω q̇) [N·m]
+    velocity_sine_frequency: PerJoint = field(default=2.0, metadata=non_negative())  # ω [s/rad]
+    viscous_friction: PerJoint | None = field(default=None, metadata=non_negative())  # b [N·m·s/rad]; unset: 5 %
+    coulomb_friction: PerJoint | None = field(default=None, metadata=non_negative())  # F_c [N·m]; unset: 5 %
+    coulomb_smoothing: float = field(default=0.01, metadata=positive())  # ε of tanh(q̇/ε) [rad/s]
+    load_disturbance: PerJoint | None = field(default=None, metadata=non_negative())  # A of A sin(ω t + φ_j) [N·m]
+    load_disturbance_frequency: float = field(default=2.0, metadata=non_negative())  # ω [rad/s]
+    payload_mass: float | None = field(default=None, metadata=non_negative())  # on the last link [kg]; unset: 5 %
     payload_offset: tuple[float, ...] | None = field(default=None, metadata={"length": 3})  # last joint's frame [m]
-    mass_mismatch: float | None = field(default=None, metadata=_fraction())  # δ: inertias × U(1 ± δ); unset: 0.1
-    armature: PerJoint = field(default=0.0, metadata=_non_negative())  # plant's rotor inertia [kg·m² or kg]
-    damping: PerJoint = field(default=0.0, metadata=_non_negative())  # not in the URDF [N·m·s/rad or N·s/m]
-    dry_friction: PerJoint = field(default=0.0, metadata=_non_negative())  # Karnopp, not in the URDF [N·m or N]
-    stiction_band: float = field(default=1e-3, metadata=_positive())  # |q̇| below which a joint sticks [rad/s]
-    friction_scale: float = field(default=1.0, metadata=_non_negative())  # × position, viscous and Coulomb friction
-    load_scale: float = field(default=1.0, metadata=_non_negative())  # × the velocity sine and the load amplitudes
+    mass_mismatch: float | None = field(default=None, metadata=fraction())  # δ: inertias × U(1 ± δ); unset: 0.1
+    armature: PerJoint = field(default=0.0, metadata=non_negative())  # plant's rotor inertia [kg·m² or kg]
+    damping: PerJoint = field(default=0.0, metadata=non_negative())  # not in the URDF [N·m·s/rad or N·s/m]
+    dry_friction: PerJoint = field(default=0.0, metadata=non_negative())  # Karnopp, not in the URDF [N·m or N]
+    stiction_band: float = field(default=1e-3, metadata=positive())  # |q̇| below which a joint sticks [rad/s]
+    friction_scale: float = field(default=1.0, metadata=non_negative())  # × position, viscous and Coulomb friction
+    load_scale: float = field(default=1.0, metadata=non_negative())  # × the velocity sine and the load amplitudes
     # × the description's own damping and friction, in the plant (0: none, 2: twice)
-    described_dissipation: PerJoint = field(default=1.0, metadata=_non_negative())
+    described_dissipation: PerJoint = field(default=1.0, metadata=non_negative())
 
 
 @dataclass(frozen=True)
 class SensorSection:
     """Encoder model and measurement faults (the ideal encoder if none is set)."""
 
-    counts_per_revolution: int | None = field(default=None, metadata=_positive())  # revolute joints
-    linear_resolution: float | None = field(default=None, metadata=_positive())  # prismatic joints [m]
-    noise: PerJoint = field(default=0.0, metadata=_non_negative(at_most=1.0))  # standard deviation [rad or m]
-    delay: int = field(default=0, metadata=_non_negative())  # transport delay [samples], shorter than the run
+    counts_per_revolution: int | None = field(default=None, metadata=positive())  # revolute joints
+    linear_resolution: float | None = field(default=None, metadata=positive())  # prismatic joints [m]
+    noise: PerJoint = field(default=0.0, metadata=non_negative(at_most=1.0))  # standard deviation [rad or m]
+    delay: int = field(default=0, metadata=non_negative())  # transport delay [samples], shorter than the run
 
-    stuck_start: float | None = field(default=None, metadata=_non_negative())  # the reading freezes from then [s]
-    stuck_duration: float = field(default=0.0, metadata=_non_negative())  # for this long [s]
-    spike_time: float | None = field(default=None, metadata=_non_negative())  # a one-sample outlier then [s]
+    stuck_start: float | None = field(default=None, metadata=non_negative())  # the reading freezes from then [s]
+    stuck_duration: float = field(default=0.0, metadata=non_negative())  # for this long [s]
+    spike_time: float | None = field(default=None, metadata=non_negative())  # a one-sample outlier then [s]
     spike: PerJoint = 0.0  # added to each joint coordinate [rad or m]
 
 
@@ -253,31 +277,31 @@ class PerturbationSection:
     last link; joints' armature, viscous damping and dry friction scaled to each joint's own size.
     """
 
-    seed: int | None = field(default=None, metadata=_non_negative())  # the draws' seed; unset: simulation.seed
-    mass: float = field(default=0.0, metadata=_fraction())  # r: each link's mass × U(1 − r, 1 + r)
-    com: float = field(default=0.0, metadata=_spread(10.0))  # r: each link's CoM ± r × its radius of gyration
-    inertia: float = field(default=0.0, metadata=_fraction())  # r: each principal moment × U(1 − r, 1 + r)
-    tool_mass: float = field(default=0.0, metadata=_spread(10.0))  # r: ± U(0, r) × robot mass at the last link
-    armature: float = field(default=0.0, metadata=_spread(100.0))  # r: U(0, r) × the drive's torque / 100 rad/s²
-    damping: float = field(default=0.0, metadata=_spread(10.0))  # r: U(0, r) × torque used / peak speed
-    friction: float = field(default=0.0, metadata=_spread(10.0))  # r: Karnopp, U(0, r) × the torque used
-    dissipation: float = field(default=0.0, metadata=_spread(1.0))  # r: described damping, friction × U(1 ± r)
+    seed: int | None = field(default=None, metadata=non_negative())  # the draws' seed; unset: simulation.seed
+    mass: float = field(default=0.0, metadata=fraction())  # r: each link's mass × U(1 − r, 1 + r)
+    com: float = field(default=0.0, metadata=spread(10.0))  # r: each link's CoM ± r × its radius of gyration
+    inertia: float = field(default=0.0, metadata=fraction())  # r: each principal moment × U(1 − r, 1 + r)
+    tool_mass: float = field(default=0.0, metadata=spread(10.0))  # r: ± U(0, r) × robot mass at the last link
+    armature: float = field(default=0.0, metadata=spread(100.0))  # r: U(0, r) × the drive's torque / 100 rad/s²
+    damping: float = field(default=0.0, metadata=spread(10.0))  # r: U(0, r) × torque used / peak speed
+    friction: float = field(default=0.0, metadata=spread(10.0))  # r: Karnopp, U(0, r) × the torque used
+    dissipation: float = field(default=0.0, metadata=spread(1.0))  # r: described damping, friction × U(1 ± r)
 
 
 @dataclass(frozen=True)
 class PlantSection:
     """The simulated robot's engine: the framework's own (RK4 on Pinocchio) or MuJoCo's."""
 
-    engine: str | None = field(default=None, metadata=_choice(*PLANT_ENGINES))  # pinocchio: the framework's RK4;
+    engine: str | None = field(default=None, metadata={"registry": "plant"})  # pinocchio: the framework's RK4;
     # unset: mujoco for an MJCF robot, else pinocchio
     model: str | None = None  # mujoco: an MJCF or URDF of the plant, used as it is (relative to the config);
     # default: the robot's own URDF or MJCF
-    joint_map: tuple[str, ...] = field(default=(), metadata=_pairs(str))  # mujoco: "CONTROLLER_JOINT=PLANT_JOINT"
+    joint_map: tuple[str, ...] = field(default=(), metadata=pairs_of(str))  # mujoco: "CONTROLLER_JOINT=PLANT_JOINT"
     # entries, or a table { CONTROLLER_JOINT = "PLANT_JOINT" }, for joints named differently
-    timestep: float | None = field(default=None, metadata=_positive())  # mujoco: its step [s]; default: plant_step
+    timestep: float | None = field(default=None, metadata=positive())  # mujoco: its step [s]; default: plant_step
     # mujoco: any; pinocchio: RK4 or implicitfast (its dissipation implicit); unset: RK4 (or the model's own), and
     # implicitfast on the framework's plant where the joints' dissipation is stiff for the step
-    integrator: str | None = field(default=None, metadata=_choice(*INTEGRATORS))
+    integrator: str | None = field(default=None, metadata=choice(*INTEGRATORS))
 
 
 @dataclass(frozen=True)
@@ -329,30 +353,37 @@ def _build(cls: Any, table: Any, file: object, prefix: str, exclude: tuple[str, 
     if not isinstance(table, dict):
         raise ConfigError(f"expected a table, got {type(table).__name__}", file=file, key=prefix.rstrip("."))
     hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.name not in exclude}
-    unknown = sorted(set(table) - set(fields))
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.name not in exclude + ("blocks",)}
+    blocks = block_sections(cls)
+    unknown = sorted(set(table) - set(fields) - set(blocks))
     if unknown:
         where = prefix.rstrip(".") or "top level"
         raise ConfigError(
-            f"unknown key(s) {unknown} in [{where}]; valid keys are {sorted(fields)}",
+            f"unknown key(s) {unknown} in [{where}]; valid keys are {sorted(fields) + sorted(blocks)}",
             file=file, key=prefix + unknown[0],
         )
-    values = {}
+    values: dict[str, Any] = {}
+    tables = {}
     for name, value in table.items():
         key = prefix + name
+        if name in blocks:  # a registered block's own table
+            tables[name] = _build(blocks[name], value, file, key + ".")
+            continue
         hint = hints[name]
         if dataclasses.is_dataclass(hint):
             values[name] = _build(hint, value, file, key + ".")
             continue
         if "pairs" in fields[name].metadata and isinstance(value, dict):
-            value = _table_as_pairs(value, fields[name].metadata["pairs"], key, file)
+            value = _table_aspairs_of(value, fields[name].metadata["pairs"], key, file)
         converted = _coerce(value, hint, key, file)
         _check_value(fields[name].metadata, converted, key, file)
         values[name] = converted
+    if blocks:
+        values["blocks"] = _blocks(tables, cls)
     return cls(**values)
 
 
-def _table_as_pairs(table: dict, values: type, key: str, file: object) -> list[str]:
+def _table_aspairs_of(table: dict, values: type, key: str, file: object) -> list[str]:
     """A TOML table ``{ A = B, ... }`` as the list ``["A=B", ...]`` its key also takes."""
     if not table:
         raise ConfigError("an empty table: leave the key out", file=file, key=key)
@@ -431,7 +462,7 @@ def _check_value(meta: Any, value: Any, key: str, file: object) -> None:
         raise ConfigError(f"must be in [{low}, {meta['below']:g}), got {_shown(value)}", file=file, key=key)
     if "pairs" in meta and value:
         pairs(value, key, meta["pairs"], file)
-    choices = meta.get("choices")
+    choices = meta.get("choices") or (tuple(REGISTRIES[meta["registry"]]) if "registry" in meta else None)
     if choices and value is not None and value not in choices:
         raise ConfigError(f'"{value}" is not one of {list(choices)}', file=file, key=key)
 
@@ -450,14 +481,12 @@ def check(config: Config, prefix: str = "") -> Config:
 
 
 def _check_section(node: Any, prefix: str, file: object) -> None:
-    for f in dataclasses.fields(node):
-        if f.name == "path":
-            continue
-        value = getattr(node, f.name)
+    metadata = {f.name: f.metadata for f in dataclasses.fields(node)}
+    for name, value in children(node):
         if dataclasses.is_dataclass(value):
-            _check_section(value, f"{prefix}{f.name}.", file)
+            _check_section(value, f"{prefix}{name}.", file)
         else:
-            _check_value(f.metadata, value, prefix + f.name, file)
+            _check_value(metadata[name], value, prefix + name, file)
 
 
 def _coerce(value: Any, hint: Any, key: str, file: object) -> Any:
@@ -530,12 +559,11 @@ def to_toml(config: Config) -> str:
 
     def table(prefix: str, section: Any) -> None:
         scalars, nested = [], []
-        for f in dataclasses.fields(section):
-            value = getattr(section, f.name)
+        for name, value in children(section):
             if dataclasses.is_dataclass(value):
-                nested.append((f"{prefix}.{f.name}", value))
+                nested.append((f"{prefix}.{name}", value))
             elif value is not None and not (isinstance(value, tuple) and not value):
-                scalars.append(f"{f.name} = {_toml_value(value)}")
+                scalars.append(f"{name} = {_toml_value(value)}")
         lines.extend(["", f"[{prefix}]", *scalars])
         for name, value in nested:
             table(name, value)
@@ -604,12 +632,11 @@ def check_for_robot(config: Config, nv: int) -> None:
 
 def _check_lengths(node: Any, prefix: str, nv: int, file: object) -> None:
     hints = typing.get_type_hints(type(node))
-    for f in dataclasses.fields(node):
-        value = getattr(node, f.name)
+    for name, value in children(node):
         if dataclasses.is_dataclass(value):
-            _check_lengths(value, f"{prefix}{f.name}.", nv, file)
-        elif isinstance(value, tuple) and value and _is_per_joint(hints[f.name]):
-            per_joint(value, nv, prefix + f.name, file)
+            _check_lengths(value, f"{prefix}{name}.", nv, file)
+        elif isinstance(value, tuple) and value and _is_per_joint(hints[name]):
+            per_joint(value, nv, prefix + name, file)
 
 
 def _is_per_joint(hint: Any) -> bool:

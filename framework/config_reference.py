@@ -2,8 +2,9 @@
 
     python -m framework.config_reference > docs/config.md
 
-The meaning is each field's comment in framework/config.py (the text after
-``#`` on its line); tests/test_config.py checks that docs/config.md is current.
+The meaning is each field's comment in its section's source (framework/config.py,
+and the file of each block that has a table of its own: the text after ``#`` on
+its line); tests/test_config.py checks that docs/config.md is current.
 """
 
 from __future__ import annotations
@@ -12,9 +13,11 @@ import dataclasses
 import inspect
 import re
 import typing
+from typing import Any
 
-from . import config as config_module
-from .config import Config, _describe
+from . import controllers, observers, plants  # noqa: F401 - the registries filled, every block's table in them
+from .config import Config, _describe, block_sections
+from .registry import REGISTRIES
 
 
 def _comments(cls: type) -> dict[str, str]:
@@ -76,16 +79,21 @@ def markdown() -> str:
         name, cls = queue.pop(0)
         lines += [f"## [{name}]", "", (inspect.getdoc(cls) or "").splitlines()[0], "",
                   "| key | type | default | meaning |", "|---|---|---|---|"]
-        comments, hints_of = _comments(cls), typing.get_type_hints(cls, vars(config_module))
-        nested = []
+        comments, hints_of = _comments(cls), typing.get_type_hints(cls, vars(inspect.getmodule(cls)))
+        nested: list[tuple[str, Any]] = [(f"{name}.{key}", section)
+                                         for key, section in sorted(block_sections(cls).items())]
         for field in dataclasses.fields(cls):
+            if field.name == "blocks":
+                continue
             hint = hints_of[field.name]
             if dataclasses.is_dataclass(hint):
                 nested.append((f"{name}.{field.name}", hint))
                 continue
             kind = _describe(hint)
-            if field.metadata.get("choices"):
-                kind = " \\| ".join(f'"{c}"' for c in field.metadata["choices"])
+            choices = field.metadata.get("choices") or (tuple(REGISTRIES[field.metadata["registry"]])
+                                                        if "registry" in field.metadata else ())
+            if choices:
+                kind = " \\| ".join(f'"{c}"' for c in choices)
             lines.append(f"| `{field.name}` | {kind} | {_default(field)} | "
                          f"{comments.get(field.name, '').replace('|', chr(92) + '|')} |")
         lines.append("")

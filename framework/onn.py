@@ -33,10 +33,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .config import BASES
 from .config import per_joint as per_joint_values
 from .exceptions import ConfigError
-
-BASES = ("diagonal", "tensor", "total-degree")
 
 #: Refuse bases larger than this: the weight update is O(nodes · outputs) per tick.
 MAX_NODES = 20000

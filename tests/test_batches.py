@@ -9,7 +9,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from framework.config import load_config
+from framework.config import load_config, with_child
 from framework.exceptions import BatchError
 from framework.log import SimulationLog
 from framework.metrics import tracking_metrics, velocity_metrics
@@ -30,8 +30,13 @@ def _config(robot: str, duration: float, **sections):
 
 
 def _replace(config, **sections):
-    return dataclasses.replace(config, **{name: dataclasses.replace(getattr(config, name), **values)
-                                          for name, values in sections.items()})
+    """``config`` with each section's keys (or its blocks' tables, ``observers={"tosm": ...}``) replaced."""
+    for name, values in sections.items():
+        section = getattr(config, name)
+        for key, value in values.items():
+            section = with_child(section, key, value)
+        config = dataclasses.replace(config, **{name: section})
+    return config
 
 
 def _variants(config):

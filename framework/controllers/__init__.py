@@ -1,20 +1,21 @@
 """Tracking controllers: computed torque, computed torque plus the ONN, and CTC minus the observer's ẑ.
 
-``CONTROLLERS`` names them for configs, studies and the command line; each class builds itself from a
-scenario (``from_config``).
+Each controller registers itself (framework/registry.py) in its own module, and this package imports every
+module it holds: ``CONTROLLERS`` (the registry) then names them all for configs, studies and the command line,
+a new file included. Each class builds itself from a scenario (``from_config``).
 """
 
+import importlib
+import pkgutil
+
+from ..registry import CONTROLLERS
 from .computed_torque import ComputedTorqueController
 from .controller import Controller, ReferencePoint
 from .observer_compensated import ObserverCompensatedController
 from .onn_compensated import OnnCompensatedController
 
-#: The controllers by the names the command line, configs and studies use.
-CONTROLLERS: dict[str, type[Controller]] = {
-    "ctc": ComputedTorqueController,
-    "proposed": OnnCompensatedController,
-    "ctc-z": ObserverCompensatedController,
-}
+for _module in pkgutil.iter_modules(__path__):  # every controller's file, so that each registers itself
+    importlib.import_module(f"{__name__}.{_module.name}")
 
 __all__ = [
     "CONTROLLERS",

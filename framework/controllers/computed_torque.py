@@ -22,10 +22,12 @@ from numpy.typing import ArrayLike
 from ..exceptions import ConfigError
 from ..layout import KF, PF, Rows
 from ..model import RobotModel
+from ..registry import CONTROLLERS
 from .controller import Controller
 from .dissipation import JointEnvelope, compensation
 
 
+@CONTROLLERS.register("ctc", "computed-torque control, eq. (4)", default=True)
 class ComputedTorqueController(Controller):
     """Computed torque control on the controller's (nominal) model.
 
@@ -36,8 +38,6 @@ class ComputedTorqueController(Controller):
         dissipation_gain: λ of the compensation's q̇_r = θ q̇_d + λ e, at most [1/s] (dissipation.py).
         envelope: What bounds each joint's compensation (default: the model at rest, dissipation.py).
     """
-
-    summary = "computed-torque control, eq. (4)"
 
     def __init__(self, model: RobotModel, kp: ArrayLike, kd: ArrayLike, dissipation_gain: float = 15.0,
                  envelope: JointEnvelope | None = None):

@@ -33,7 +33,9 @@ class ReferencePoint(NamedTuple):
 class Controller:
     """Computes joint torques from measurements, estimates and a reference."""
 
-    #: What it is, in a line (the command line's help).
+    #: What configs and the command line call it, and what it is in a line (framework/registry.py sets both for
+    #: the registered controllers).
+    name = ""
     summary = "a user's controller"
 
     @classmethod

@@ -14,18 +14,19 @@ from __future__ import annotations
 from typing import Any
 
 from ..layout import KF, Rows
+from ..registry import CONTROLLERS
 from .computed_torque import ComputedTorqueController
 from .controller import Controller
 
 
+@CONTROLLERS.register("ctc-z", "CTC minus M ẑ, ẑ the TOSM observer's uncertainty estimate: a baseline for what the ONN "
+                      "adds")
 class ObserverCompensatedController(Controller):
     """Computed torque control with the observer's uncertainty estimate subtracted.
 
     Args:
         computed_torque: The CTC part (nominal model and gains).
     """
-
-    summary = "CTC minus M ẑ, ẑ the TOSM observer's uncertainty estimate: a baseline for what the ONN adds"
 
     def __init__(self, computed_torque: ComputedTorqueController):
         self.computed_torque = computed_torque

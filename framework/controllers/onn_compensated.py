@@ -18,16 +18,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..config import OUTPUTS
 from ..exceptions import ConfigError
 from ..kernels.onn import PER_JOINT, SINGLE
 from ..layout import KF, PF, Rows
 from ..onn import OrthogonalNeuralNetwork, PerJointNetworks, network_from_config
+from ..registry import CONTROLLERS
 from .computed_torque import ComputedTorqueController
 from .controller import Controller
 
-OUTPUTS = ("torque", "acceleration")
 
-
+@CONTROLLERS.register("proposed", "CTC + ONN, eq. (15): the paper's proposed controller", default=True)
 class OnnCompensatedController(Controller):
     """Computed torque control with an on-line ONN compensation term.
 
@@ -39,8 +40,6 @@ class OnnCompensatedController(Controller):
         reference_velocity_input: Also feed each joint's desired velocity q̇_d
             to the network (an extension; the paper feeds errors only).
     """
-
-    summary = "CTC + ONN, eq. (15): the paper's proposed controller"
 
     def __init__(
         self,

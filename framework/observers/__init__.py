@@ -1,9 +1,14 @@
 """Joint velocity observers: TOSM (the paper's), SOSM, Levant's differentiator, finite difference, true velocity.
 
-``OBSERVERS`` names them for configs, studies and the command line; each class builds itself from a
-scenario (``from_config``).
+Each observer registers itself (framework/registry.py) in its own module, and this package imports every
+module it holds: ``OBSERVERS`` (the registry) then names them all for configs, studies and the command line,
+a new file included. Each class builds itself from a scenario (``from_config``).
 """
 
+import importlib
+import pkgutil
+
+from ..registry import OBSERVERS
 from .adaptation import GainAdaptation
 from .finite_difference import FiniteDifferenceObserver
 from .levant import LevantDifferentiator
@@ -13,14 +18,8 @@ from .sosm import SosmObserver
 from .tosm import TosmObserver
 from .true_velocity import TrueVelocity
 
-#: The observers by the names the command line, configs and studies use.
-OBSERVERS: dict[str, type[Observer]] = {
-    "tosm": TosmObserver,
-    "sosm": SosmObserver,
-    "levant": LevantDifferentiator,
-    "fd": FiniteDifferenceObserver,
-    "true": TrueVelocity,
-}
+for _module in pkgutil.iter_modules(__path__):  # every observer's file, so that each registers itself
+    importlib.import_module(f"{__name__}.{_module.name}")
 
 __all__ = [
     "DISCRETISATIONS",

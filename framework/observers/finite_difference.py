@@ -9,15 +9,27 @@ low-pass of cut-off f_c. Kernel: ``sampled_step`` in framework/kernels/observers
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 from typing import Any
 
+from ..config import positive
 from ..exceptions import ConfigError
 from ..kernels.observers import FINITE_DIFFERENCE
 from ..layout import KF, PF, Rows
 from ..model import RobotModel
+from ..registry import OBSERVERS
 from .observer import Observer
 
 
+@dataclass(frozen=True)
+class FiniteDifferenceSection:
+    """Finite-difference baseline."""
+
+    cutoff_frequency: float = field(default=50.0, metadata=positive(allow_inf=True))  # low-pass f_c [Hz]; inf: none
+
+
+@OBSERVERS.register("fd", "finite difference plus a low-pass", section=FiniteDifferenceSection,
+                    key="finite_difference")
 class FiniteDifferenceObserver(Observer):
     """Filtered backward difference of the measured positions.
 
@@ -25,8 +37,6 @@ class FiniteDifferenceObserver(Observer):
         model: Robot model (for ⊖ on the configuration manifold).
         cutoff_frequency: Low-pass cut-off f_c [Hz]; ``math.inf`` disables the filter.
     """
-
-    summary = "finite difference plus a low-pass"
 
     def __init__(self, model: RobotModel, cutoff_frequency: float):
         if not cutoff_frequency > 0:

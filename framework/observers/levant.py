@@ -23,10 +23,12 @@ from numpy.typing import ArrayLike
 
 from ..kernels.observers import LEVANT
 from ..model import RobotModel
+from ..registry import OBSERVERS
 from .adaptation import balanced_gains
 from .sliding_mode import SlidingModeObserver, per_dof
 
 
+@OBSERVERS.register("levant", "Levant's model-free robust exact differentiator of order 2")
 class LevantDifferentiator(SlidingModeObserver):
     """Model-free second-order sliding-mode differentiator.
 
@@ -41,7 +43,6 @@ class LevantDifferentiator(SlidingModeObserver):
 
     kind = LEVANT
     uses_model = False
-    summary = "Levant's model-free robust exact differentiator of order 2"
 
     def __init__(self, model: RobotModel, k1: ArrayLike, k2: ArrayLike,
                  k3: ArrayLike, discretisation: str = "taylor", substeps: int = 1):

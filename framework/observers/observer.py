@@ -38,6 +38,10 @@ class Observer:
     Each observer says what it is, and the loop wires it by these properties alone:
     """
 
+    #: What configs and the command line call it, and what it is in a line (framework/registry.py sets both for
+    #: the registered observers).
+    name = ""
+    summary = "a user's observer"
     #: Whether ``Estimate.uncertainty`` carries a real estimate of φ.
     estimates_uncertainty = False
     #: Whether each internal step calls the controller's model (one ABA): the model-based observers.
@@ -47,8 +51,6 @@ class Observer:
     internal_steps = 0
     #: Whether it reads the simulated plant's own state (reference runs only: no real plant has that output).
     reads_true_state = False
-    #: What it is, in a line (the command line's help).
-    summary = "a user's observer"
 
     @classmethod
     def from_config(cls, scenario: Any) -> Observer:

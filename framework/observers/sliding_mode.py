@@ -48,8 +48,6 @@ from ..model import RobotModel
 from .adaptation import GainAdaptation, balanced_gains
 from .observer import Observer
 
-DISCRETISATIONS = ("taylor", "euler", "semi-implicit")
-
 
 def per_dof(value: ArrayLike, nv: int) -> np.ndarray:
     """A scalar or per-joint gain as an array of ``nv`` entries."""
@@ -62,6 +60,10 @@ def stated_or_derived(scenario: Any, given: tuple, rule: Any, observer: str) -> 
     derived = rule(scenario.uncertainty_bound) if None in given else given
     return [scenario.per_joint(g if g is not None else d, f"observers.{observer}.k{i + 1}")
             for i, (g, d) in enumerate(zip(given, derived, strict=True))]
+
+
+#: The discretisations, by the names configs use (the kernel's, in the order of its constants).
+DISCRETISATIONS = DISCRETISATION_NAMES
 
 
 class SlidingModeObserver(Observer):

@@ -13,14 +13,27 @@ uncertainty estimate: ``Estimate.uncertainty`` stays zero.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..config import MAX_SUBSTEPS, PerJoint, choice, positive
 from ..kernels.observers import SOSM
 from ..model import RobotModel
-from .sliding_mode import SlidingModeObserver, per_dof, stated_or_derived
+from ..registry import OBSERVERS
+from .sliding_mode import DISCRETISATIONS, SlidingModeObserver, per_dof, stated_or_derived
+
+
+@dataclass(frozen=True)
+class SosmSection:
+    """SOSM (super-twisting) observer gains (docs/paper.md); unset: derived from the bound L."""
+
+    k1: PerJoint | None = field(default=None, metadata=positive())  # on |e1|^(1/2) [rad^(1/2)/s]; unset: 1.5 √L
+    k2: PerJoint | None = field(default=None, metadata=positive())  # on sign(e1) [rad/s²]; unset: 1.1 L
+    discretisation: str = field(default="taylor", metadata=choice(*DISCRETISATIONS))  # observers/sliding_mode.py
+    substeps: int = field(default=1, metadata=positive(at_most=MAX_SUBSTEPS))  # internal steps per sample
 
 
 def super_twisting_gains(bound: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
@@ -29,6 +42,7 @@ def super_twisting_gains(bound: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     return 1.5 * np.sqrt(bound), 1.1 * bound
 
 
+@OBSERVERS.register("sosm", "the super-twisting observer", section=SosmSection)
 class SosmObserver(SlidingModeObserver):
     """Super-twisting velocity observer.
 
@@ -41,7 +55,6 @@ class SosmObserver(SlidingModeObserver):
     """
 
     kind = SOSM
-    summary = "the super-twisting observer"
 
     def __init__(self, model: RobotModel, k1: ArrayLike, k2: ArrayLike,
                  discretisation: str = "taylor", substeps: int = 1):

@@ -15,16 +15,31 @@ in acceleration units (eq. 8). Discretisation: see ``sliding_mode.py``.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Any
 
 from numpy.typing import ArrayLike
 
+from ..config import MAX_SUBSTEPS, PerJoint, choice, positive
 from ..kernels.observers import TOSM
 from ..model import RobotModel
+from ..registry import OBSERVERS
 from .adaptation import balanced_gains
-from .sliding_mode import SlidingModeObserver, per_dof, stated_or_derived
+from .sliding_mode import DISCRETISATIONS, SlidingModeObserver, per_dof, stated_or_derived
 
 
+@dataclass(frozen=True)
+class TosmSection:
+    """TOSM observer gains (docs/paper.md: the reading of eq. 5); unset: derived from the bound L."""
+
+    k1: PerJoint | None = field(default=None, metadata=positive())  # on |e1|^(2/3) [rad^(1/3)/s]; unset: 2 L^(1/3)
+    k2: PerJoint | None = field(default=None, metadata=positive())  # on |e1|^(1/3) [rad^(2/3)/s²]; unset: 2.12 L^⅔
+    k3: PerJoint | None = field(default=None, metadata=positive())  # on sign(e1) [rad/s³]; unset: 1.1 L
+    discretisation: str = field(default="taylor", metadata=choice(*DISCRETISATIONS))  # observers/sliding_mode.py
+    substeps: int = field(default=1, metadata=positive(at_most=MAX_SUBSTEPS))  # internal steps per sample
+
+
+@OBSERVERS.register("tosm", "the paper's third-order sliding-mode observer", section=TosmSection, default=True)
 class TosmObserver(SlidingModeObserver):
     """Third-order sliding-mode velocity and uncertainty observer.
 
@@ -39,7 +54,6 @@ class TosmObserver(SlidingModeObserver):
 
     estimates_uncertainty = True
     kind = TOSM
-    summary = "the paper's third-order sliding-mode observer"
 
     def __init__(self, model: RobotModel, k1: ArrayLike, k2: ArrayLike,
                  k3: ArrayLike, discretisation: str = "taylor", substeps: int = 1):

@@ -7,9 +7,11 @@ from typing import Any
 from ..kernels.observers import TRUE_VELOCITY
 from ..layout import KF, Rows
 from ..model import RobotModel
+from ..registry import OBSERVERS
 from .observer import Observer
 
 
+@OBSERVERS.register("true", "the plant's velocity, for reference runs")
 class TrueVelocity(Observer):
     """Not an observer: reads the simulated robot's velocity (x̂2 ← q̇ after each plant step).
 
@@ -18,7 +20,6 @@ class TrueVelocity(Observer):
     """
 
     reads_true_state = True
-    summary = "the plant's velocity, for reference runs"
 
     def __init__(self, model: RobotModel):
         self.model = model

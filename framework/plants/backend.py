@@ -30,6 +30,9 @@ class PlantBackend(ABC):
         notes: What the backend did that a user should know (ignored actuators, a repaired inertia ...).
     """
 
+    #: What configs and the command line call it, and what it is in a line (framework/registry.py sets both).
+    name: str
+    summary: str
     size: int
     joint_names: tuple[str, ...]
     control_period: float

@@ -35,12 +35,13 @@ from typing import Any
 
 import numpy as np
 
-from ..config import PlantSection, pairs
+from ..config import INTEGRATORS, PlantSection, pairs
 from ..exceptions import DIVERGENCE_BOUND, InputError, SimulationDiverged
 from ..kernels.uncertainty import disturbance
 from ..layout import KF, PF, SF, State
 from ..model import RobotModel
 from ..mujoco_import import MESSAGES, mujoco_module
+from ..registry import PLANTS
 from ..uncertainty import Uncertainty
 from .backend import PlantBackend
 from .rigid_body import MAX_SUBSTEPS, STIFF_LIMIT, dissipation_stiffness
@@ -48,8 +49,6 @@ from .rigid_body import MAX_SUBSTEPS, STIFF_LIMIT, dissipation_stiffness
 #: The least principal moment of inertia of a moving body given to MuJoCo [kg·m²] (module docstring).
 INERTIA_FLOOR = 1e-10
 
-#: MuJoCo integrators by the names a config uses.
-INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
 
 #: MuJoCo's warnings that mean it could not integrate the state (it then resets the state to the model's
 #: initial one and goes on): each ends the run as a divergence. The others become notes.
@@ -59,6 +58,7 @@ def _mujoco() -> Any:
     return mujoco_module("the MuJoCo plant")
 
 
+@PLANTS.register("mujoco", "MuJoCo's integrator on the robot's URDF, or on a model of its own (--plant-model)")
 class MujocoPlant(PlantBackend):
     """N MuJoCo models (one ``MjData`` each) driven by the controller's torques.
 
@@ -78,8 +78,6 @@ class MujocoPlant(PlantBackend):
             the step).
     """
 
-    name = "mujoco"
-    summary = "MuJoCo's integrator on the robot's URDF, or on a model of its own (--plant-model)"
 
     def __init__(self, mj_models: Sequence[Any], model: RobotModel, *, control_period: float,
                  joint_map: Mapping[str, str] | None = None, timestep: float | None = None,

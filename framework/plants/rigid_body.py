@@ -44,6 +44,7 @@ from ..kernels import rk4 as rk4_kernels
 from ..kernels.jit import entry_point
 from ..layout import GF, PF, SF, State
 from ..model import RobotModel
+from ..registry import PLANTS
 from ..uncertainty import Uncertainty
 from .backend import PlantBackend
 
@@ -96,6 +97,7 @@ def dissipation_stiffness(model: RobotModel, state: State, n: int, plant_step: f
     return plant_step * worst, joint
 
 
+@PLANTS.register("pinocchio", "the framework's RK4 on Pinocchio", default=True)
 class RigidBodyPlant(PlantBackend):
     """N simulated robots: true models and uncertainty terms, ``substeps`` RK4 steps per control period.
 
@@ -111,8 +113,6 @@ class RigidBodyPlant(PlantBackend):
             unless the dissipation is stiff for the step (module docstring).
     """
 
-    name = "pinocchio"
-    summary = "the framework's RK4 on Pinocchio"
 
     def __init__(self, models: Sequence[RobotModel], uncertainties: Sequence[Uncertainty], *,
                  control_period: float, plant_step: float, threads: int = 1, state: State | None = None,

@@ -26,11 +26,13 @@ import numpy as np
 from ..config import Config
 from ..json_files import write_json
 from ..metrics import tracking_metrics, velocity_metrics
+from ..registry import CONTROLLERS as REGISTERED
 from .runner import Job, run_jobs
 from .track import config_for, with_overrides, with_plant
 
 MISMATCHES = ("none", "realistic")
-CONTROLLERS = ("ctc", "proposed")
+#: What it compares: the commands' default controllers, CTC and the proposed one (framework/registry.py).
+CONTROLLERS = REGISTERED.defaults()
 #: The realistic mismatch's plant terms and sensing (module docstring).
 REALISTIC = {"armature": 0.1, "damping": 1.0, "dry_friction": 1.0, "rate_hz": 1000.0, "counts": 2 ** 16}
 

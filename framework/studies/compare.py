@@ -28,9 +28,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..config import Config
+from ..config import Config, with_child
 from ..json_files import write_json
 from ..metrics import tracking_metrics, velocity_metrics
+from ..registry import CONTROLLERS as REGISTERED
+from ..registry import OBSERVERS as REGISTERED_OBSERVERS
 from .runner import Job, run_jobs
 
 if TYPE_CHECKING:  # matplotlib is imported only to draw
@@ -38,8 +40,10 @@ if TYPE_CHECKING:  # matplotlib is imported only to draw
 
 RATES_HZ = (1000, 10000)
 SENSINGS = ("ideal", "quantised")
-OBSERVERS = ("tosm", "sosm", "fd", "true")
-CONTROLLERS = ("ctc", "ctc-z", "proposed")
+#: Every registered observer but those of samples alone that need no comparing (framework/registry.py), and
+#: every registered controller.
+OBSERVERS = tuple(name for name in REGISTERED_OBSERVERS if name != "levant")
+CONTROLLERS = tuple(REGISTERED)
 DEFAULT_COUNTS = 2**16
 DEFAULT_NOISE_COUNTS = 0.25
 
@@ -60,11 +64,8 @@ def variant(config: Config, rate_hz: float, sensing: str, balanced_gains: bool, 
                                      noise=DEFAULT_NOISE_COUNTS * step)
     observers = config.observers
     if balanced_gains:
-        observers = dataclasses.replace(
-            observers,
-            tosm=dataclasses.replace(observers.tosm, k1=None, k2=None, k3=None),
-            sosm=dataclasses.replace(observers.sosm, k1=None, k2=None),
-        )
+        observers = with_child(observers, "tosm", dataclasses.replace(observers.tosm, k1=None, k2=None, k3=None))
+        observers = with_child(observers, "sosm", dataclasses.replace(observers.sosm, k1=None, k2=None))
     return dataclasses.replace(config, simulation=simulation, sensor=sensor, observers=observers)
 
 

@@ -47,6 +47,7 @@ from ..config import Config, PerturbationSection, plant_of, to_toml
 from ..exceptions import InputError
 from ..json_files import read_json, write_json
 from ..memory import check_fits
+from ..registry import CONTROLLERS as REGISTERED
 from .parameter_sweep import read_rows, run_studies
 from .study import Study, check_size, row_bytes, write_study
 from .track import config_for, with_overrides, with_plant
@@ -67,7 +68,9 @@ QUANTISED_PLANT_STEP = 5e-4
 #: What each check asks (module docstring) and the share of draws or runs that must pass it.
 EVERY_JOINT, MEDIAN_JOINT, VELOCITY_BOUND = 1.05, 0.5, 0.02
 TARGETS = {"sound": 1.0, "every_joint": 0.95, "median_joint": 0.90, "velocity": 0.95, "beats_fd": 1.0}
-CONTROLLERS = ("ctc", "proposed")
+#: CTC and the proposed controller, the commands' defaults (framework/registry.py): the ratios are the second's
+#: to the first's.
+CONTROLLERS = REGISTERED.defaults()
 #: The worst draws written as configs.
 WORST = 10
 

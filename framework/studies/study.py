@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config import Config, _toml_value, check, load_config, to_toml
+from ..config import Config, _toml_value, check, children, load_config, to_toml, with_child
 from ..exceptions import ConfigError
 from ..memory import check_fits
 from ..scenario import CONTROLLERS, OBSERVERS
@@ -56,8 +56,8 @@ class Study:
     """A parsed study (module docstring)."""
 
     base: Config
-    controllers: tuple[str, ...] = ("ctc", "proposed")
-    observers: tuple[str, ...] = ("tosm",)
+    controllers: tuple[str, ...] = CONTROLLERS.defaults()
+    observers: tuple[str, ...] = OBSERVERS.defaults()
     grid: dict[str, tuple[float, ...]] = field(default_factory=dict)
     draw: dict[str, Draw] = field(default_factory=dict)  # key → (distribution, low, high, per joint)
     n: int = 1
@@ -143,14 +143,16 @@ def with_values(config: Config, values: dict[str, Any], file: object = None) -> 
 
 def _replace_path(node: Any, path: list[str], value: Any, key: str, file: object) -> Any:
     name = path[0]
-    if not dataclasses.is_dataclass(node) or name not in {f.name for f in dataclasses.fields(node)}:
-        valid = sorted(f.name for f in dataclasses.fields(node)) if dataclasses.is_dataclass(node) else []
-        raise ConfigError(f'"{key}" is not a config key ("{name}" is not one of {valid})', file=file,
+    names = [child for child, _ in children(node)] if dataclasses.is_dataclass(node) else []
+    if name not in names:
+        raise ConfigError(f'"{key}" is not a config key ("{name}" is not one of {sorted(names)})', file=file,
                           key="sweep")
     section: Any = node  # a config section (a dataclass instance)
     current = getattr(section, name)
     if len(path) > 1:
-        return dataclasses.replace(section, **{name: _replace_path(current, path[1:], value, key, file)})
+        return with_child(section, name, _replace_path(current, path[1:], value, key, file))
+    if dataclasses.is_dataclass(current):
+        raise ConfigError(f'"{key}" is a table, not a numeric key', file=file, key="sweep")
     hint = typing.get_type_hints(type(node))[name]
     if not _numeric(hint):
         raise ConfigError(f'"{key}" is not a numeric key (its type is {hint})', file=file, key="sweep")
@@ -210,8 +212,8 @@ def load_study(path: str | Path) -> Study:
     if "base" not in sweep:
         raise ConfigError("missing: the robot config the study varies", file=path, key="sweep.base")
     base = load_config(path.parent / sweep["base"])
-    controllers = tuple(sweep.get("controllers", ("ctc", "proposed")))
-    observers = tuple(sweep.get("observers", ("tosm",)))
+    controllers = tuple(sweep.get("controllers", CONTROLLERS.defaults()))
+    observers = tuple(sweep.get("observers", OBSERVERS.defaults()))
     for names, valid, what in ((controllers, CONTROLLERS, "controllers"), (observers, OBSERVERS, "observers")):
         wrong = [name for name in names if name not in valid]
         if wrong or not names:

@@ -30,10 +30,12 @@ import numpy as np
 
 from ..config import Config
 from ..exceptions import InputError
+from ..registry import CONTROLLERS as REGISTERED
 from ..scenario import load_robot
 from .study import Study, check_size, write_study
 
-CONTROLLERS = ("ctc", "proposed")
+#: The controllers a Monte-Carlo draw compares by default (framework/registry.py): CTC and the proposed one.
+CONTROLLERS = REGISTERED.defaults()
 
 #: Scenarios per batch: a batch keeps its series (7 × ticks × nq floats per scenario) until its metrics are taken.
 BATCH_SIZE = 32

@@ -179,8 +179,8 @@ def live_run(controllers: Sequence[str], observers: Sequence[str]) -> str:
     return f"{controller}_{observers[0]}"
 
 
-def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "proposed"),
-          observers: Sequence[str] = ("tosm",), workers: int | None = None,
+def track(config: Config, out: Path, controllers: Sequence[str] = CONTROLLERS.defaults(),
+          observers: Sequence[str] = OBSERVERS.defaults(), workers: int | None = None,
           show_progress: bool = True, monitor: Monitor | None = None, series: str = "decimated",
           announce: Callable[[str], None] | None = None) -> dict:
     """Run every controller with every observer; write metrics.json, plots and time series.
