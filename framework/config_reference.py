@@ -64,7 +64,16 @@ def markdown() -> str:
              "(from the robot, the reference or other keys) the comment says how. A number where a per-joint",
              "list is allowed applies to every joint.",
              "An unknown key or a wrong type is an error naming the file and the key.", "",
-             "Generated from `framework/config.py` by `python -m framework.config_reference`.", ""]
+             "Generated from `framework/config.py`, the blocks' own tables and the registries",
+             "(`framework/registry.py`) by `python -m framework.config_reference`.", ""]
+    lines += ["## The blocks", "",
+              "What `--observer`, `--controller` and `--plant` (`[plant] engine`) take, each with the table of its",
+              "own settings where it has one.", "", "| kind | name | what it is | its table |", "|---|---|---|---|"]
+    for registry in REGISTRIES.values():
+        for entry in registry.entries():
+            table = f"`[{registry.parent}.{entry.table}]`" if registry.parent and entry.section else "—"
+            lines.append(f"| {registry.what} | `{entry.name}` | {entry.summary} | {table} |")
+    lines.append("")
     hints = typing.get_type_hints(Config)
     top = [f for f in dataclasses.fields(Config) if not dataclasses.is_dataclass(hints[f.name]) and f.name != "path"]
     lines += ["## Top level", "", "| key | type | default | meaning |", "|---|---|---|---|"]
