@@ -30,22 +30,23 @@ from ..layout import GF, KF, PF, SF
 from .jit import kernel
 from .lie import difference, integrate, sign_of
 
-#: The observers' fields (framework/layout.py). State: x̂1, x̂2, ẑ (Levant: x̂3, its q̈ estimate), and, when the
-#: TOSM observer runs beside its model-free twin, each one's own; the gain scale ρ (L = ρ L₀) and ρ when |e1| last
-#: rose past the accuracy, for the observer and for its twin. Parameters: the gains in a row (its own, the twin's),
-#: ρ's bounds (min, max) and start, the observer's and the twin's, the sensor's accuracy, the internal step, the
-#: finite difference's α, the adaptation's rates. Integers: the kind, internal steps per sample (0: it reads
-#: samples only), the discretisation, whether it feeds the model's ABA, adapts, runs a twin; per joint whether the
-#: twin gives the estimate; whether its first step since the reset was taken.
+#: The observers' fields (framework/layout.py). State: x̂1, x̂2, ẑ (Levant, Kalman: x̂3, the q̈ estimate), and,
+#: when the TOSM observer runs beside its model-free twin, each one's own; the gain scale ρ (L = ρ L₀) and ρ when
+#: |e1| last rose past the accuracy, for the observer and for its twin. Parameters: the gains in a row (its own, the
+#: twin's), ρ's bounds (min, max) and start, the observer's and the twin's, the sensor's accuracy, the internal
+#: step, the finite difference's α, the adaptation's rates, the Kalman filter's gains. Integers: the kind, internal
+#: steps per sample (0: it reads samples only), the discretisation, whether it feeds the model's ABA, adapts, runs
+#: a twin; per joint whether the twin gives the estimate; whether its first step since the reset was taken.
 FLOAT_FIELDS = (("state", "X1 XM1 XF1 X2 Z X3 XM2 ZM XF2 XF3 GAIN_SCALE SCALE_BASE GAIN_SCALE_F SCALE_BASE_F"),
                 ("parameter", "K1 K2 K3 KF1 KF2 KF3 SCALE_MIN SCALE_MAX SCALE_START SCALE_MIN_F SCALE_MAX_F "
-                              "SCALE_START_F ACCURACY OBSERVER_STEP FD_ALPHA ADAPT_UP ADAPT_DOWN ADAPT_EPISODE"))
+                              "SCALE_START_F ACCURACY OBSERVER_STEP FD_ALPHA ADAPT_UP ADAPT_DOWN ADAPT_EPISODE "
+                              "KALMAN_GAIN0 KALMAN_GAIN1 KALMAN_GAIN2"))
 INTEGER_FIELDS = (("parameter", "OBSERVER INTERNAL_STEPS DISCRETISATION USES_MODEL ADAPTIVE TWIN"),
                   ("state", "MODEL_FREE STARTED"))
 
 #: The values of K[OBSERVER], the equations an observer's kernel steps (NO_OBSERVER: a block written in Python,
 #: which no kernel touches), and of K[DISCRETISATION].
-NO_OBSERVER, TOSM, SOSM, LEVANT, FINITE_DIFFERENCE, TRUE_VELOCITY = range(6)
+NO_OBSERVER, TOSM, SOSM, LEVANT, FINITE_DIFFERENCE, TRUE_VELOCITY, KALMAN = range(7)
 EULER, TAYLOR, SEMI_IMPLICIT = range(3)
 DISCRETISATION_NAMES = ("euler", "taylor", "semi-implicit")
 
@@ -226,10 +227,16 @@ def sliding_mode_step(S, G, P, K, f):
 @kernel
 def sampled_step(S, G, P, K):
     """After the sample y_k+1 (S[SAMPLE]): the finite-difference observer, v_raw = (y_k+1 ⊖ x̂1) / dt and
-    x̂2 ← x̂2 + α (v_raw − x̂2), x̂1 ← y_k+1; or the true velocity, x̂2 ← q̇. Sliding modes are left alone."""
+    x̂2 ← x̂2 + α (v_raw − x̂2), x̂1 ← y_k+1; the Kalman filter (``kalman_step``); or the true velocity,
+    x̂2 ← q̇. Sliding modes are left alone."""
     for n in range(S.shape[1]):
         kind = K[KF.OBSERVER, n, 0]
-        if G[GF.STOPPED, n, 0] != 0 or (kind != FINITE_DIFFERENCE and kind != TRUE_VELOCITY):
+        if G[GF.STOPPED, n, 0] != 0:
+            continue
+        if kind == KALMAN:
+            kalman_step(S, P, K, n)
+            continue
+        if kind != FINITE_DIFFERENCE and kind != TRUE_VELOCITY:
             continue
         dt, alpha = P[PF.CONTROL_PERIOD, n, 0], P[PF.FD_ALPHA, n, 0]
         for j in range(G.shape[2]):
@@ -240,6 +247,22 @@ def sampled_step(S, G, P, K):
                 S[SF.X2, n, j] = S[SF.X2, n, j] + alpha * (raw - S[SF.X2, n, j])
         for i in range(S.shape[2]):
             S[SF.X1, n, i] = S[SF.SAMPLE, n, i]
+
+
+@kernel
+def kalman_step(S, P, K, n):
+    """The steady-state Kalman filter of scenario n on each joint's constant-acceleration model
+    (framework/observers/kalman.py): the prediction over the sample period T, x̂1 ⊕ (T x̂2 + T²/2 x̂3),
+    x̂2 + T x̂3, x̂3, corrected by the gains (KALMAN_GAIN0-2) times the innovation y_k+1 ⊖ the predicted x̂1."""
+    dt = P[PF.CONTROL_PERIOD, n, 0]
+    for j in range(K.shape[2]):
+        acceleration = S[SF.X3, n, j]
+        velocity = S[SF.X2, n, j] + dt * acceleration
+        integrate(K, n, j, S[SF.X1, n], dt * S[SF.X2, n, j] + 0.5 * dt * dt * acceleration, S[SF.X1, n])
+        innovation = difference(K, n, j, S[SF.X1, n], S[SF.SAMPLE, n])
+        integrate(K, n, j, S[SF.X1, n], P[PF.KALMAN_GAIN0, n, j] * innovation, S[SF.X1, n])
+        S[SF.X2, n, j] = velocity + P[PF.KALMAN_GAIN1, n, j] * innovation
+        S[SF.X3, n, j] = acceleration + P[PF.KALMAN_GAIN2, n, j] * innovation
 
 
 @kernel
