@@ -125,8 +125,11 @@ class ControlLoop:
             def no_model() -> np.ndarray:
                 return zero
             self.observer_aba = no_model
+        # The controller's one RNEA call: at the sample y, at the velocity it names (the estimate x̂2, or REST:
+        # zero), and its front's reference acceleration.
+        velocity = T[getattr(SF, controller.rnea_velocity)]
         self.rnea = (None if self.python_controller else Dynamics(
-            [controller_model(c) for c in controllers], threads).inverse(C[SF.Y], T[SF.X2], T[SF.ACMD]))
+            [controller_model(c) for c in controllers], threads).inverse(C[SF.Y], velocity, T[SF.ACMD]))
         self._table = reference  # the whole run's reference rows, or None: sampled in blocks from the trajectory
         self._row = np.zeros((1, 3, model.nq))
         # The kernels' entry points: the observer's internal step, the controller's front (errors, network).

@@ -37,6 +37,9 @@ class Controller:
     #: the registered controllers).
     name = ""
     summary = "a user's controller"
+    #: The velocity its kernel's RNEA call takes: the observer's estimate (X2), or REST (zero: RNEA is then the
+    #: gravity torque plus M a_ref).
+    rnea_velocity = "X2"
 
     @classmethod
     def from_config(cls, scenario: Any) -> Controller:

@@ -21,12 +21,13 @@ from .lie import difference
 from .onn import NO_NETWORK, nodes, output_and_learning
 
 #: The controllers' fields (framework/layout.py). State: τ, held over the period. Scratch: a_ref (+ f),
-#: f_ONN, s = ė + Γ e, τ minus the compensation c, c itself, the network's inputs scaled onto [-1, 1].
+#: f_ONN, s = ė + Γ e, τ minus the compensation c, c itself, the network's inputs scaled onto [-1, 1], and REST,
+#: never written (zero), the velocity of a controller whose RNEA is taken at rest.
 #: Parameters: the inputs' ranges (a + b, b - a), the gains, the torque limit, the model's joint damping b and
 #: friction F, the compensation's λ, ε and θ per joint, dt η and dt σ. Integers: the network's kind, inputs per
 #: joint and flags; the saturated ticks per joint.
 FLOAT_FIELDS = (("state", "TAU"),
-                ("scratch", "ACMD OUT SLIDE TAU_NET DISSIPATION UNIT0 UNIT1 UNIT2"),
+                ("scratch", "ACMD OUT SLIDE TAU_NET DISSIPATION UNIT0 UNIT1 UNIT2 REST"),
                 ("parameter", "SUM0 SUM1 SUM2 SPAN0 SPAN1 SPAN2 KP KD GAMMA LIMIT DAMPING FRICTION DISSIPATION_GAIN "
                               "FRICTION_SMOOTHING DISSIPATION_SHARE LEARNING LEAK"))
 INTEGER_FIELDS = (("parameter", "NETWORK INPUTS ACCELERATION_OUTPUT SUBTRACT_Z TENSOR JOINT_FRICTION"),
