@@ -1,8 +1,8 @@
 """The controllers' arithmetic around their one RNEA call (framework/controllers/ states the laws).
 
 Before RNEA (``front``): e = q_d ⊖ y, ė = q̇_d − x̂2, a_ref = q̈_d + K_v ė + K_e e
-(− ẑ for CTC + ẑ), s = ė + Γ e, the network's inputs (e, ė[, q̇_d]) per joint
-scaled by (2x − (a + b)) / (b − a) and clipped to [−1, 1], its output and
+(− ẑ for CTC + ẑ; PD + gravity: a_ref = 0, its torque K_P e + K_D ė in OUT), s = ė + Γ e,
+the network's inputs (e, ė[, q̇_d]) per joint scaled by (2x − (a + b)) / (b − a) and clipped to [−1, 1], its output and
 learning, and a_ref + f_ONN for the acceleration output; where the model
 states joint damping b and friction F, their compensation at the reference
 velocity q̇_r = θ q̇_d + λ e, c = b q̇_r + F tanh(q̇_r / ε) (framework/
@@ -25,12 +25,13 @@ from .onn import NO_NETWORK, nodes, output_and_learning
 #: never written (zero), the velocity of a controller whose RNEA is taken at rest.
 #: Parameters: the inputs' ranges (a + b, b - a), the gains, the torque limit, the model's joint damping b and
 #: friction F, the compensation's λ, ε and θ per joint, dt η and dt σ. Integers: the network's kind, inputs per
-#: joint and flags; the saturated ticks per joint.
+#: joint and flags, and PD: the gains are torques, PD + gravity (RNEA at rest, a_ref = 0, their torque in OUT);
+#: the saturated ticks per joint.
 FLOAT_FIELDS = (("state", "TAU"),
                 ("scratch", "ACMD OUT SLIDE TAU_NET DISSIPATION UNIT0 UNIT1 UNIT2 REST"),
                 ("parameter", "SUM0 SUM1 SUM2 SPAN0 SPAN1 SPAN2 KP KD GAMMA LIMIT DAMPING FRICTION DISSIPATION_GAIN "
                               "FRICTION_SMOOTHING DISSIPATION_SHARE LEARNING LEAK"))
-INTEGER_FIELDS = (("parameter", "NETWORK INPUTS ACCELERATION_OUTPUT SUBTRACT_Z TENSOR JOINT_FRICTION"),
+INTEGER_FIELDS = (("parameter", "NETWORK INPUTS ACCELERATION_OUTPUT SUBTRACT_Z TENSOR JOINT_FRICTION PD"),
                   ("state", "SATURATED"))
 
 
@@ -45,12 +46,17 @@ def front(S, G, P, K, R, k, indices, table, psi, W):
         m, network = K[KF.INPUTS, n, 0], K[KF.NETWORK, n, 0]
         subtract_z = K[KF.SUBTRACT_Z, n, 0] != 0
         known = K[KF.JOINT_FRICTION, n, 0] != 0
+        pd = K[KF.PD, n, 0] != 0
         for j in range(nv):
             e = difference(K, n, j, S[SF.Y, n], R[k, 0])
             if known:
                 reference = P[PF.DISSIPATION_SHARE, n, j] * R[k, 1, j] + P[PF.DISSIPATION_GAIN, n, j] * e
                 S[SF.DISSIPATION, n, j] = joint_friction(P, n, j, reference)
             ed = R[k, 1, j] - S[SF.X2, n, j]
+            if pd:  # τ = K_P e + K_D ė + g(y) + c: the PD torque in OUT, RNEA at rest with no acceleration
+                S[SF.OUT, n, j] = P[PF.KP, n, j] * e + P[PF.KD, n, j] * ed
+                S[SF.ACMD, n, j] = 0.0
+                continue
             a = R[k, 2, j] + P[PF.KD, n, j] * ed + P[PF.KP, n, j] * e
             if subtract_z:
                 a = a - S[SF.Z, n, j]
@@ -87,7 +93,8 @@ def torque(S, G, P, K, rnea):
     for n in range(S.shape[1]):
         if G[GF.STOPPED, n, 0] != 0:
             continue
-        add_output = K[KF.NETWORK, n, 0] != NO_NETWORK and K[KF.ACCELERATION_OUTPUT, n, 0] == 0
+        add_output = (K[KF.NETWORK, n, 0] != NO_NETWORK and K[KF.ACCELERATION_OUTPUT, n, 0] == 0) or \
+            K[KF.PD, n, 0] != 0
         known = K[KF.JOINT_FRICTION, n, 0] != 0
         for j in range(nv):
             friction = S[SF.DISSIPATION, n, j] if known else 0.0
