@@ -538,6 +538,21 @@ def _describe(hint: Any) -> str:
     return " or ".join(parts)
 
 
+def as_dict(section: Any) -> Any:
+    """A config (or one of its sections) as JSON-ready nested dicts, keyed as its TOML file is: every key
+    and table, the blocks' tables (``observers.tosm``) under their keys, tuples as lists, paths as strings."""
+    if dataclasses.is_dataclass(section) and not isinstance(section, type):
+        found = dict(children(section))
+        if isinstance(section, Config):
+            found["path"] = section.path
+        return {key: as_dict(value) for key, value in found.items()}
+    if isinstance(section, tuple):
+        return [as_dict(value) for value in section]
+    if isinstance(section, Path):
+        return str(section)
+    return section
+
+
 def to_toml(config: Config) -> str:
     """The config as a robot config file that :func:`load_config` reads back to an equal config (its
     ``path`` aside): every key that has a value, the paths it names made absolute."""

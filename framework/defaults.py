@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from .controllers.dissipation import JointEnvelope
 from .model import RobotModel
 from .trajectories import Sinusoid, Trajectory
 
@@ -161,14 +162,12 @@ def motion_bound(trajectory: Trajectory, duration: float, kp: np.ndarray, kd: np
 
 
 
-def joint_envelope(model: RobotModel, trajectory: Trajectory, duration: float, samples: int = 1000) -> Any:
+def joint_envelope(model: RobotModel, trajectory: Trajectory, duration: float, samples: int = 1000) -> JointEnvelope:
     """What bounds each joint's compensation of its described dissipation (framework/controllers/dissipation.py):
     min_t 1 / (M(q_d)⁻¹)_jj over 50 points of the reference (under computed torque a torque error Δτ_j
     accelerates joint j by (M⁻¹)_jj Δτ_j), the reference's peak |q̇_d| and |q̈_d|, how far it stays from the
     position limits (the fallback half-range where a joint has none) and the velocity limits (fallbacks where
     none is stated)."""
-    from .controllers.dissipation import JointEnvelope
-
     _, q, v, a = sample_reference(model, trajectory, duration, samples)
     stride = max(1, samples // 50)
     largest = np.max(np.array([np.diag(model.mass_matrix_inverse(x)) for x in q[::stride]]), axis=0)

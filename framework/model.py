@@ -116,7 +116,6 @@ class RobotModel:
 
     def __init__(self, model: pin.Model, source: ModelSource | None = None):
         self.model = model
-        self.data = model.createData()
         self.source = source or ModelSource(name=model.name)
         joints = [j for j in range(1, model.njoints) if model.joints[j].nv > 0]
         self.joint_names: tuple[str, ...] = tuple(model.names[j] for j in joints)
@@ -268,6 +267,15 @@ class RobotModel:
 
     # -- sizes and limits -------------------------------------------------
     @property
+    def _data(self) -> pin.Data:
+        """The data of this model's own computations (its mass matrix, gravity ...), made at the first one: the
+        loop's Pinocchio calls keep data of their own (framework/dynamics.py)."""
+        data = self.__dict__.get("_computations")
+        if data is None:
+            data = self.__dict__["_computations"] = self.model.createData()
+        return data
+
+    @property
     def nq(self) -> int:
         """Size of a configuration vector."""
         return self.model.nq
@@ -347,24 +355,24 @@ class RobotModel:
     # -- dynamics ---------------------------------------------------------
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia matrix M(q) by CRBA, symmetrised [kg·m²]."""
-        upper = np.triu(pin.crba(self.model, self.data, q))
+        upper = np.triu(pin.crba(self.model, self._data, q))
         return upper + np.triu(upper, 1).T
 
     def coriolis_matrix(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Coriolis matrix C(q, v), with Ṁ − 2C skew-symmetric."""
-        return pin.computeCoriolisMatrix(self.model, self.data, q, v).copy()
+        return pin.computeCoriolisMatrix(self.model, self._data, q, v).copy()
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Generalised gravity torque G(q) [N·m]."""
-        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+        return pin.computeGeneralizedGravity(self.model, self._data, q).copy()
 
     def nonlinear_effects(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """H(q, v) = C(q, v) v + G(q) [N·m]."""
-        return pin.nonLinearEffects(self.model, self.data, q, v).copy()
+        return pin.nonLinearEffects(self.model, self._data, q, v).copy()
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Torque M(q) a + H(q, v) by RNEA [N·m]."""
-        return pin.rnea(self.model, self.data, q, v, a).copy()
+        return pin.rnea(self.model, self._data, q, v, a).copy()
 
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Acceleration M(q)⁻¹ (tau − H(q, v)) by ABA [rad/s²].
@@ -374,7 +382,7 @@ class RobotModel:
         a single one: the two conventions differ by rounding only, but the
         observers' sign switching turns rounding into a different trajectory.
         """
-        return pin.aba(self.model, self.data, q, v, tau, pin.Convention.WORLD).copy()
+        return pin.aba(self.model, self._data, q, v, tau, pin.Convention.WORLD).copy()
 
     def inverse_dynamics_rows(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """:meth:`inverse_dynamics` of each row of q (T, nq), v, a (T, nv), in one call (``rneaInParallel``: the
@@ -393,7 +401,7 @@ class RobotModel:
 
     def mass_matrix_inverse(self, q: np.ndarray) -> np.ndarray:
         """M(q)⁻¹ by Pinocchio's dedicated algorithm, symmetrised."""
-        upper = np.triu(pin.computeMinverse(self.model, self.data, q))
+        upper = np.triu(pin.computeMinverse(self.model, self._data, q))
         return upper + np.triu(upper, 1).T
 
     # -- kinematics (for viewers and plots) --------------------------------
@@ -403,8 +411,8 @@ class RobotModel:
             names = [f.name for f in self.model.frames]
             raise ModelError(f'"{frame}" is not a frame of the model; frames are {names}')
         fid = self.model.getFrameId(frame)
-        pin.framesForwardKinematics(self.model, self.data, q)
-        return self.data.oMf[fid].translation.copy()
+        pin.framesForwardKinematics(self.model, self._data, q)
+        return self._data.oMf[fid].translation.copy()
 
     def with_scaled_inertias(self, factors: np.ndarray) -> RobotModel:
         """A copy whose body b has mass and rotational inertia multiplied by factors[b − 1].

@@ -9,7 +9,7 @@ from framework.config import load_config
 from framework.metrics import tracking_metrics, velocity_metrics
 from framework.scenario import Scenario
 from framework.simulation import run_scenario
-from framework.studies.compare import compare, variant
+from framework.studies.compare import CONTROLLERS, OBSERVERS, compare, variant
 
 from .conftest import PAPER_CONFIG
 
@@ -18,8 +18,10 @@ pytestmark = pytest.mark.slow  # every observer × controller at two rates and t
 
 def test_compare_writes_one_row_per_combination(tmp_path):
     rows = compare([load_config(PAPER_CONFIG)], tmp_path, duration=0.05, show_progress=False)
-    # 2 rates × 2 sensings × 3 controllers × (4 observers + the paper's own TOSM gains)
-    assert len(rows) == 2 * 2 * 3 * 5
+    # 2 rates × 2 sensings × every controller × (every observer + the paper's own TOSM gains)
+    assert len(rows) == 2 * 2 * len(CONTROLLERS) * (len(OBSERVERS) + 1)
+    assert {row["controller"] for row in rows} == set(CONTROLLERS) >= {"ctc", "proposed"}
+    assert {row["observer"] for row in rows} == set(OBSERVERS) | {"tosm-config-gains"}
     keys = {"robot", "rate_hz", "sensing", "observer", "controller", "velocity_rms", "tracking_rms"}
     assert all(keys <= set(row) and len(row["velocity_rms"]) == 2 for row in rows)
     assert {row["sensing"] for row in rows} == {"ideal", "quantised"}

@@ -130,7 +130,7 @@ def _figure(rows: list[dict], path: Path) -> None:
 
     fig, (left, right) = plt.subplots(1, 2, figsize=(13, 4.8))
     cases = [(rate, sensing) for rate in RATES_HZ for sensing in SENSINGS]
-    observers = [o for o in ("tosm", "tosm-config-gains", "sosm", "fd") if any(r["observer"] == o for r in rows)]
+    observers = [o for o in OBSERVERS + ("tosm-config-gains",) if any(r["observer"] == o for r in rows)]
     _bars(left, rows, cases, observers, "observer", "velocity_rms", {"controller": "proposed"})
     left.set_ylabel("worst-joint velocity RMS error [rad/s]")
     left.set_title(f"{rows[0]['robot']}: velocity estimation (proposed controller)")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from ..config import Config, load_config
+from ..config import Config, as_dict, load_config
 from ..exceptions import InputError
 from ..metrics import tracking_metrics, velocity_metrics, window_start
 from ..plots import decimate, tracking_error_figure, velocity_error_figure, velocity_figure
@@ -39,9 +39,7 @@ FIGURE_DECIMATION = 20
 
 def settings_of(config: Config) -> dict:
     """Every value of a config, JSON-ready."""
-    settings = dataclasses.asdict(config)
-    settings["path"] = str(config.path) if config.path else None
-    return settings
+    return as_dict(config)
 
 
 def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | None = None,
