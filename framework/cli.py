@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from . import endings
-from .cli_types import names, number, numbers, whole
+from .cli_types import names, number, numbers, scheduler, whole
 from .config import Config
 from .controllers import CONTROLLERS
 from .exceptions import FrameworkError, InputError
@@ -62,10 +62,17 @@ def _exit_code(metrics: dict, out: str) -> int:
     for label, messages in metrics.get("limits_left", {}).items():
         for message in messages:
             print(f"error: run {label} left the robot's limits: {message}", file=sys.stderr)
+    if metrics.get("figures_left_out"):
+        print(f"note: {', '.join(metrics['figures_left_out'])} not drawn: the {endings.ENDING_BUDGET:g} s a stopped "
+              "command takes to end ran out (the metrics and series are written)", file=sys.stderr)
     if metrics.get("interrupted"):
         not_started = metrics.get("runs_not_started") or []
         print(f"interrupted ({endings.signal_name()}): wrote the finished part of the runs to {out}"
               + (f" (not started: {', '.join(not_started)})" if not_started else ""), file=sys.stderr)
+        return endings.exit_code()
+    if endings.stop_requested():  # the signal came once the runs had ended: all of it was written first
+        print(f"interrupted ({endings.signal_name()}) after the runs had ended: wrote all of them to {out}",
+              file=sys.stderr)
         return endings.exit_code()
     return 3 if metrics["diverged"] or metrics.get("limits_left") else 0
 
@@ -224,6 +231,7 @@ def _check_defaults(args: argparse.Namespace) -> int:
     from .studies.check_defaults import check_defaults
 
     robots = args.robots or _known_robots()
+    _one_plant_model(args, len(robots), "--robots names")
     rows = check_defaults(robots, Path(args.out), duration=args.duration, workers=args.workers,
                           mismatch=args.mismatch, plant=_plant_options(args))
     realistic = args.mismatch == "realistic"
@@ -270,6 +278,16 @@ def _resumable(out: str | Path, command: str) -> Iterator[None]:
         raise
 
 
+def _refuse_options(args: argparse.Namespace, reason: str, names: Sequence[str]) -> None:
+    """An InputError naming the options of ``names`` that were given (not None or False): they would not be
+    used (``reason`` says why)."""
+    given = [f"--{name.replace('_', '-')}" for name in names if getattr(args, name, None) is not None
+             and (getattr(args, name) is not False or name == "balance_inertia")]
+    if given:
+        raise InputError(f"{', '.join(given)}: not used here ({reason}); leave {'it' if len(given) == 1 else 'them'} "
+                         "out")
+
+
 def _print_study(meta: dict, out: str) -> int:
     rows = [[", ".join(f"{k}={v:g}" for k, v in row["grid"].items()) or "all", row["ratio"], row["scenarios"]]
             + [f"{_g(m)} [{_g(lo)}, {_g(hi)}]" for m, lo, hi in zip(row["median"], row["p10"], row["p90"],
@@ -292,6 +310,9 @@ def _sweep(args: argparse.Namespace) -> int:
 
     threads = 1 if args.threads is None else args.threads
     if args.resume is not None or _is_study(args.config):
+        _refuse_options(args, "a study file sets them in its [sweep] table and its base config",
+                        ("lock", "balance_inertia", "n", "seed", "duration", "controller", "observer", "rate",
+                         "counts_per_rev", "noise", "delay", "plant", "plant_model", "joint_map", "plant_timestep"))
         _kernels_ready()
         out = args.resume or args.out
         with _resumable(out, "sweep"):
@@ -303,15 +324,16 @@ def _sweep(args: argparse.Namespace) -> int:
     config = with_overrides(_robot_config(args), args.duration, None, None, args.rate,
                             args.counts_per_rev, args.noise, args.delay)
     config = with_plant(config, *_plant_options(args))
-    controllers = args.controller
+    controllers = args.controller or ["ctc", "proposed"]
+    observer = args.observer or "tosm"
     check_names(controllers, CONTROLLERS, "controller")
-    check_names([args.observer], OBSERVERS, "observer")
+    check_names([observer], OBSERVERS, "observer")
     if len(controllers) < 2:
         raise InputError(f"--controller needs at least two controllers to compare, got {controllers}")
     _kernels_ready()
     with _resumable(args.out, "sweep"):
-        meta = monte_carlo_sweep(config, args.n, Path(args.out), seed=args.seed, controllers=controllers,
-                                 observer=args.observer, scheduler=args.scheduler, threads=threads)
+        meta = monte_carlo_sweep(config, args.n, Path(args.out), seed=args.seed or 0, controllers=controllers,
+                                 observer=observer, scheduler=args.scheduler, threads=threads)
     return _print_study(meta, args.out)
 
 
@@ -319,6 +341,8 @@ def _robustness(args: argparse.Namespace) -> int:
     from .studies.robustness import MODES, TARGETS, Settings, resume_settings, robustness
 
     if args.resume is not None:
+        _refuse_options(args, "a resume runs with the settings the benchmark in DIR started with",
+                        ("robots", "draws", "modes", "duration", "quick", "plant", "plant_timestep"))
         settings, out = resume_settings(Path(args.resume)), Path(args.resume)
     else:
         quick = args.quick
@@ -354,6 +378,7 @@ def _compare(args: argparse.Namespace) -> int:
     from .studies.compare import compare
     from .studies.track import with_plant
 
+    _one_plant_model(args, len(args.config), "--config is given")
     configs = [with_plant(load_config(path), *_plant_options(args)) for path in args.config]
     rows = compare(configs, Path(args.out), duration=args.duration, workers=args.workers)
     table = [[r["robot"], f"{r['rate_hz'] // 1000} kHz", r["sensing"], r["observer"], r["controller"],
@@ -425,17 +450,27 @@ def _robot_config(args: argparse.Namespace) -> Config:
 
 def _plant_options(args: argparse.Namespace) -> tuple:
     """--plant, --plant-model, --joint-map and --plant-timestep, in the order with_plant takes them."""
-    return args.plant, args.plant_model, args.joint_map, args.plant_timestep
+    return args.plant, getattr(args, "plant_model", None), getattr(args, "joint_map", None), args.plant_timestep
 
 
-def _add_plant_options(parser: argparse.ArgumentParser) -> None:
+def _one_plant_model(args: argparse.Namespace, robots: int, what: str) -> None:
+    """--plant-model and --joint-map describe one robot's plant: refused for a command over several robots."""
+    if robots > 1 and (args.plant_model is not None or args.joint_map is not None):
+        raise InputError(f"--plant-model and --joint-map describe one robot's plant, and {what} {robots} robots; "
+                         "give one robot, or set [plant] model in each robot's config")
+
+
+def _add_plant_options(parser: argparse.ArgumentParser, model: bool = True) -> None:
+    """--plant and --plant-timestep; with ``model``, --plant-model and --joint-map too."""
     plant = parser.add_argument_group("plant (override the config's [plant])")
     plant.add_argument("--plant", choices=tuple(PLANTS),
-                       help=f"the simulated robot: {_choices(PLANTS)} (default: the config's, pinocchio)")
-    plant.add_argument("--plant-model", metavar="FILE",
-                       help="MuJoCo: an MJCF or URDF of the plant, used as it is (default: the robot's URDF)")
-    plant.add_argument("--joint-map", metavar="A=B,...",
-                       help="MuJoCo: controller joint A is the plant model's joint B")
+                       help=f"the simulated robot: {_choices(PLANTS) if model else ' or '.join(PLANTS)}, on the "
+                            "robot's description (default: the config's, pinocchio)")
+    if model:
+        plant.add_argument("--plant-model", metavar="FILE",
+                           help="MuJoCo: an MJCF or URDF of the plant, used as it is (default: the robot's URDF)")
+        plant.add_argument("--joint-map", metavar="A=B,...",
+                           help="MuJoCo: controller joint A is the plant model's joint B")
     plant.add_argument("--plant-timestep", type=PLANT_TIMESTEP, metavar="SECONDS",
                        help="MuJoCo: its integration step [s], dividing the control period (default: the config's "
                             "[plant] timestep; else the plant model's own, or the framework's plant step)")
@@ -559,18 +594,18 @@ def build_parser() -> argparse.ArgumentParser:
     source.add_argument("--config", help="a robot config, or a study file (with a [sweep] table)")
     source.add_argument("--resume", metavar="DIR", help="finish the interrupted study sweep in DIR")
     _add_robot_options(sweep)
-    sweep.add_argument("--scheduler", metavar="local:N|tcp://HOST:PORT",
+    sweep.add_argument("--scheduler", type=scheduler, metavar="local:N|tcp://HOST:PORT",
                        help="study files: run on a Dask LocalCluster of N worker processes, or on the scheduler "
                             "at that address (default: in this process)")
     sweep.add_argument("--n", type=whole(1), help="number of scenarios of a Monte-Carlo draw")
-    sweep.add_argument("--seed", type=whole(0), default=0, help="seed of the draws (default: %(default)s)")
+    sweep.add_argument("--seed", type=whole(0), help="seed of the draws (default: 0)")
     sweep.add_argument("--duration", type=DURATION, help="run length [s] (default: the config's)")
     sweep.add_argument("--threads", type=whole(1, MAX_PROCESSES),
                        help="OpenMP threads of the batched calls (default: 1)")
-    sweep.add_argument("--controller", type=names, default="ctc,proposed",
-                       help="controllers to compare, comma-separated; ratios are last / first (default: %(default)s)")
-    sweep.add_argument("--observer", default="tosm",
-                       help=f"the observer feeding them: one of {', '.join(OBSERVERS)} (default: %(default)s)")
+    sweep.add_argument("--controller", type=names,
+                       help="controllers to compare, comma-separated; ratios are last / first (default: ctc,proposed)")
+    sweep.add_argument("--observer",
+                       help=f"the observer feeding them: one of {', '.join(OBSERVERS)} (default: tosm)")
     _add_sensing_options(sweep)
     _add_plant_options(sweep)
     sweep.add_argument("--out", default="results/sweep", help="output directory (default: %(default)s)")
@@ -604,11 +639,11 @@ def build_parser() -> argparse.ArgumentParser:
     robust.add_argument("--quick", action="store_true",
                         help="a short form for a first look and for CI: ur5, panda and the double pendulum, 2 draws, "
                              "1 s runs")
-    robust.add_argument("--scheduler", metavar="local:N|tcp://HOST:PORT",
+    robust.add_argument("--scheduler", type=scheduler, metavar="local:N|tcp://HOST:PORT",
                         help="run on a Dask LocalCluster of N worker processes, or on the scheduler at that address "
                              "(default: in this process)")
     robust.add_argument("--resume", metavar="DIR", help="finish the interrupted benchmark in DIR, with its settings")
-    _add_plant_options(robust)
+    _add_plant_options(robust, model=False)  # a plant file is one robot's, used as it is: nothing to perturb
     robust.add_argument("--out", default="results/robustness", help="output directory (default: %(default)s)")
     robust.set_defaults(handler=_robustness)
 
@@ -635,7 +670,20 @@ def _check_output_directory(out: str) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit code (2 for an option argparse refuses, after its usage message)."""
+    """Entry point; returns the exit code (2 for an option argparse refuses, after its usage message).
+
+    Called as the program (``argv`` None) and stopped by a signal, the process ends as soon as its results are
+    written: the interpreter's own teardown (0.5–1 s on a loaded machine) is not waited for."""
+    code = _main(argv)
+    if argv is None and endings.stop_requested():
+        with contextlib.suppress(OSError, ValueError):
+            sys.stdout.flush()
+            sys.stderr.flush()
+        os._exit(code)
+    return code
+
+
+def _main(argv: Sequence[str] | None) -> int:
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as stop:  # argparse's own ending: --help (0) or a bad option (2)
@@ -649,7 +697,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return err.exit_code
     except KeyboardInterrupt:
-        print(f"interrupted ({endings.signal_name()})", file=sys.stderr)
+        print(f"interrupted ({endings.signal_name()}) before any result was finished: nothing written",
+              file=sys.stderr)
         return endings.exit_code()
     except BrokenPipeError:
         # The reader of our output went away (| head): stop quietly, as command-line tools do; point stdout at

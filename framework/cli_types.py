@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from collections.abc import Callable
 
 
@@ -85,3 +86,34 @@ def _range(low: float | None, strict: bool, high: float | None) -> str:
     if high is not None:
         parts.append(f"≤ {high:g}")
     return " and ".join(parts)
+
+
+#: A local cluster's workers, at most, per core of this machine: each is a process with a single-threaded
+#: simulation, so more than a few per core only adds start-up time and memory.
+WORKERS_PER_CORE = 4
+
+
+def cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def scheduler(text: str) -> str:
+    """``local:N`` (1 ≤ N ≤ WORKERS_PER_CORE × the cores) or ``tcp://HOST:PORT`` (a port in 1–65535)."""
+    if text.startswith("local:"):
+        most = WORKERS_PER_CORE * cores()
+        count = text.split(":", 1)[1]
+        if not count.isdigit() or not 1 <= int(count) <= most:
+            raise argparse.ArgumentTypeError(
+                f"local:N needs a whole number of worker processes N from 1 to {most} ({WORKERS_PER_CORE} per core "
+                f"of this machine's {cores()}), got {text!r}")
+        return f"local:{int(count)}"
+    if text.startswith("tcp://"):
+        host, _, port = text[len("tcp://"):].rpartition(":")
+        if not host or not port.isdigit() or not 1 <= int(port) <= 65535:
+            raise argparse.ArgumentTypeError(f"tcp://HOST:PORT needs a host and a port from 1 to 65535, got {text!r}")
+        return text
+    raise argparse.ArgumentTypeError(f"must be local:N or tcp://HOST:PORT, got {text!r}")

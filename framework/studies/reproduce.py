@@ -80,7 +80,7 @@ def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | 
         "tracking": {key: tracking_metrics(logs[label], start) for key, label in runs.items() if label in logs},
         "velocity": {o: velocity_metrics(logs[f"proposed_{o}"], start) for o in ("tosm", "sosm")
                      if f"proposed_{o}" in logs},
-        "joints": list(next(iter(logs.values())).joint_names),
+        "joints": list(next(iter(logs.values())).joint_names) if logs else [],
         "metrics_from_s": window_start(start, config.simulation.duration),
         "diverged": diverged_runs(logs),
         "limits": limits_of(logs),

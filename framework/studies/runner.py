@@ -8,11 +8,11 @@ meanwhile.
 from __future__ import annotations
 
 import contextlib
-import functools
+import mmap
 import multiprocessing
 import os
-import queue as queue_module
 import signal
+import time
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -50,36 +50,55 @@ def _ticks(config: Config) -> int:
     return int(config.simulation.duration / config.simulation.control_period + 1e-9) + 1
 
 
-#: The worker processes' progress queue (set by _start_worker).
-_progress_queue: Any = None
+#: The ticks each pooled job has run, in memory shared with the worker processes (set by _start_worker): a
+#: worker adds to its job's slot and the parent reads the sum. No lock, pipe or thread is involved, so a signal
+#: that ends a run at any point leaves nothing half done, and nothing the worker must flush before it exits.
+_progress_counts: Any = None
 
 
-def _start_worker(progress_queue: Any) -> None:
-    """A worker dies with the command that started it, and ignores the stopping signals between runs (it has
-    nothing to stop; dying would break the pool) (framework/endings.py)."""
-    global _progress_queue
-    _progress_queue = progress_queue
+class NotStarted:
+    """What a worker returns for a job that a stopping signal reached before its first tick."""
+
+
+def _start_worker(counts: Any) -> None:
+    """A worker dies with the command that started it, and records the stopping signals between runs
+    (framework/endings.py)."""
+    global _progress_counts
+    _progress_counts = counts
     endings.die_with_parent()
-    endings.ignore_stopping_signals()
+    endings.worker_signals()
 
 
-def _run_in_worker(job: Job, factory: ScenarioFactory, summarise: Callable[[SimulationLog], object] | None = None
-                   ) -> object:
+def _counter(slot: int) -> Callable[[int], None]:
+    def add(ticks: int) -> None:
+        _progress_counts[slot] += ticks
+
+    return add
+
+
+def _run_in_worker(job: Job, factory: ScenarioFactory, summarise: Callable[[SimulationLog], object] | None,
+                   slot: int) -> object:
     """One job; a stopping signal during its run (its group's, or forwarded by the parent) ends the run there
-    and returns the finished part."""
-    with endings.interruptible_run():
-        log = run_scenario(factory(job.config), job.controller, job.observer, progress=_progress_queue.put,
-                           interruptible=True)
+    and returns the finished part; one before its first tick returns :class:`NotStarted`."""
+    try:
+        with endings.interruptible_run():
+            scenario = factory(job.config)
+            log = run_scenario(scenario, job.controller, job.observer, progress=_counter(slot), interruptible=True)
+    except KeyboardInterrupt:  # before the loop's first tick (the loop itself returns the ticks it finished)
+        return NotStarted()
     return summarise(log) if summarise is not None else log
 
 
 #: How long a stopped command waits for its workers' finished parts [s] (docs/errors.md: every ending in 3 s).
-STOP_WAIT = 2.0
+STOP_WAIT = 1.5
+#: How often the parent looks at its workers and at the signals while it waits [s].
+POLL = 0.1
 
 
 def _stop_workers(pool: ProcessPoolExecutor, futures: Mapping[str, Any]) -> None:
     """Stop every run where it is: drop the jobs not started, forward the stop to the workers (a signal to the
-    parent alone does not reach them), wait for their finished parts, end the stragglers."""
+    parent alone does not reach them), wait for their finished parts, then end the workers with SIGKILL (a
+    worker records the stopping signals, and one that has sent its part has nothing left to do)."""
     for future in futures.values():
         future.cancel()
     processes = list(getattr(pool, "_processes", {}).values())
@@ -87,19 +106,71 @@ def _stop_workers(pool: ProcessPoolExecutor, futures: Mapping[str, Any]) -> None
         with contextlib.suppress(OSError):
             os.kill(process.pid, signal.SIGINT)
     wait(list(futures.values()), timeout=STOP_WAIT)
-    for process in processes:
-        if process.is_alive():
-            process.terminate()
+    for process in processes:  # their parts are in (or late): an exiting interpreter's teardown is not waited for
+        with contextlib.suppress(OSError):
+            process.kill()
+
+
+def _shielded(progress: Callable[[int], None]) -> Callable[[int], None]:
+    """``progress`` for a run in this process: the progress bar's locks are never cut by a signal; the signal
+    then ends the run right after (the loop calls this between ticks)."""
+
+    def call(ticks: int) -> None:
+        with endings.deferred():
+            progress(ticks)
+        endings.check()
+
+    return call
+
+
+#: A stopped command's figures are drawn while this much of the ending's budget is left [s]: the exit after them.
+EXIT_RESERVE = 0.4
+
+
+def draw_figures(figures: Sequence[tuple[Callable[..., None], tuple, Path]]) -> list[Path]:
+    """Draw each figure (a function, its arguments, the file it writes); returns the files left out.
+
+    Normally one after the other, here. After a stopping signal, each in a process of its own (forked: the logs
+    are shared, not copied), at once, for what is left of the ending's budget (``endings.time_left``): a figure
+    not drawn by then is left out, its file removed rather than left half written."""
+    if not endings.stop_requested():
+        for draw, args, _ in figures:
+            draw(*args)
+        return []
+    children: dict[int, Path] = {}
+    for draw, args, path in figures:
+        pid = os.fork()
+        if pid == 0:  # pragma: no cover (a child process)
+            code = 1
+            try:
+                endings.die_with_parent()
+                draw(*args)
+                code = 0
+            finally:
+                os._exit(code)
+        children[pid] = path
+    left_out = []
+    deadline = time.monotonic() + endings.time_left() - EXIT_RESERVE
+    while children and time.monotonic() < deadline:
+        for pid in list(children):
+            done, status = os.waitpid(pid, os.WNOHANG)
+            if done:
+                if status != 0:
+                    left_out.append(children[pid])
+                del children[pid]
+        time.sleep(0.02)
+    for pid, path in children.items():
+        with contextlib.suppress(OSError):
+            os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+        path.unlink(missing_ok=True)
+        left_out.append(path)
+    return left_out
 
 
 def interrupted_runs(logs: Mapping[str, SimulationLog]) -> list[str]:
     """The labels of the runs a Ctrl-C cut short."""
     return [label for label, log in logs.items() if getattr(log, "meta", {}).get("interrupted")]
-
-
-def _update_and_drain(bar: Any, drain: Callable[[], None], ticks: int) -> None:
-    bar.update(ticks)
-    drain()
 
 
 def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_config,
@@ -109,12 +180,14 @@ def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_confi
              keep_interrupted: bool = False) -> dict[str, Any]:
     """Run every job and return label → log, in the order of ``jobs``.
 
-    A Ctrl-C stops every run at the tick it is in (in this process and in the
-    workers) and drops the jobs not started. With ``keep_interrupted`` the
-    finished part of each started run comes back, its log marked
-    ``meta["interrupted"]`` (the jobs not started are missing from the
-    result); otherwise the KeyboardInterrupt propagates once the workers
-    have stopped.
+    A stopping signal (framework/endings.py) stops every run at the tick it
+    is in (in this process and in the workers) and drops the jobs not
+    started. With ``keep_interrupted`` the finished part of each started
+    run comes back, its log marked ``meta["interrupted"]`` (the jobs not
+    started, or stopped before their first tick, are missing from the
+    result), and from then on a signal waits for the caller to write them
+    (``endings.hold``); otherwise :class:`endings.Stopped` propagates once
+    the workers have stopped.
 
     Args:
         jobs: The runs.
@@ -144,8 +217,11 @@ def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_confi
                 break
         else:
             groups.append((job.config, [job]))
-    for config, members in groups:
-        preflight(factory(config), list(dict.fromkeys((j.controller, j.observer) for j in members)))
+    with endings.raising():
+        for config, members in groups:
+            preflight(factory(config), list(dict.fromkeys((j.controller, j.observer) for j in members)))
+    if keep_interrupted:  # the caller writes what the runs finish: outside a run, a signal waits for that
+        endings.hold()
     workers = max(1, min(workers or os.cpu_count() or 1, len(jobs)))
     total = sum(_ticks(job.config) for job in jobs)
     bar = tqdm(total=total, desc=description, unit="tick", unit_scale=True, disable=not show_progress,
@@ -156,8 +232,11 @@ def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_confi
 
     def run_here(job: Job, progress: Callable[[int], None]) -> None:
         try:
-            log = run_scenario(factory(job.config), job.controller, job.observer, progress=progress,
-                                          monitor=monitors.get(job.label), interruptible=True)
+            with endings.raising():
+                log = run_scenario(factory(job.config), job.controller, job.observer, progress=progress,
+                                   monitor=monitors.get(job.label), interruptible=True)
+        except KeyboardInterrupt:  # stopped before its first tick
+            return
         except BaseException:
             bar.close()  # an error message then starts on a line of its own, not on the bar's
             raise
@@ -166,53 +245,57 @@ def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_confi
     def finished() -> dict[str, SimulationLog]:
         bar.close()
         complete = len(results) == len(jobs) and not interrupted_runs(results)
-        if not complete and not (keep_interrupted and results):
-            raise KeyboardInterrupt
+        if not complete and not keep_interrupted:
+            raise endings.Stopped(endings.received or signal.SIGINT)
         return {job.label: results[job.label] for job in jobs if job.label in results}
 
     if workers == 1 or not pooled:
         for job in here + pooled:
-            run_here(job, bar.update)
-            if interrupted_runs(results):  # the others are not started
+            if endings.stop_requested():  # the others are not started
                 break
+            run_here(job, _shielded(bar.update))
         return finished()
     pool_size = max(1, min(workers - len(here) if here else workers, len(pooled)))
     context = multiprocessing.get_context("fork")
-    progress_queue = context.Queue()
+    # An anonymous shared mapping, inherited by the forked workers (_progress_counts).
+    counts = np.frombuffer(mmap.mmap(-1, 8 * len(pooled)), dtype=np.int64)
+    shown = 0
 
-    def drain() -> None:
-        while True:
-            try:
-                bar.update(progress_queue.get_nowait())
-            except queue_module.Empty:
-                return
+    def show_progress_now(ticks: int = 0) -> None:
+        nonlocal shown
+        done = int(counts.sum())
+        bar.update(ticks + done - shown)
+        shown = done
 
-    pool = ProcessPoolExecutor(max_workers=pool_size, mp_context=context, initializer=_start_worker,
-                               initargs=(progress_queue,))
-    futures = {job.label: pool.submit(_run_in_worker, job, factory, summarise) for job in pooled}
     stopped = False
-    try:
-        for job in here:
-            run_here(job, functools.partial(_update_and_drain, bar, drain))
-        while not all(f.done() for f in futures.values()):
-            try:
-                bar.update(progress_queue.get(timeout=0.2))
-            except queue_module.Empty:
-                pass
-    except KeyboardInterrupt:
-        stopped = True
-        _stop_workers(pool, futures)
-    finally:
-        pool.shutdown(wait=not stopped, cancel_futures=True)
-    for label, future in futures.items():
-        if not future.done() or future.cancelled():
-            continue
-        error = future.exception()
-        if error is None:
-            results[label] = future.result()
-        elif not (stopped and isinstance(error, (KeyboardInterrupt, BrokenProcessPool))):
-            bar.close()
-            raise error  # a run's own error (bad input, a bug): as if it had run here
+    with endings.deferred():  # a signal is acted on between polls: never inside the pool's locks and pipes
+        pool = ProcessPoolExecutor(max_workers=pool_size, mp_context=context, initializer=_start_worker,
+                                   initargs=(counts,))
+        futures = {job.label: pool.submit(_run_in_worker, job, factory, summarise, slot)
+                   for slot, job in enumerate(pooled)}
+        try:
+            for job in here:
+                if endings.stop_requested():
+                    break
+                run_here(job, _shielded(show_progress_now))
+            while not endings.stop_requested() and not all(f.done() for f in futures.values()):
+                wait(list(futures.values()), timeout=POLL)
+                show_progress_now()
+            stopped = endings.stop_requested()
+            if stopped:
+                _stop_workers(pool, futures)
+        finally:
+            pool.shutdown(wait=not stopped, cancel_futures=True)
+        for label, future in futures.items():
+            if not future.done() or future.cancelled():
+                continue
+            error = future.exception()
+            if error is None:
+                if not isinstance(future.result(), NotStarted):
+                    results[label] = future.result()
+            elif not (stopped and isinstance(error, (KeyboardInterrupt, BrokenProcessPool))):
+                bar.close()
+                raise error  # a run's own error (bad input, a bug): as if it had run here
     return finished()
 
 

@@ -24,6 +24,7 @@ from .runner import (
     Monitor,
     blocks_used,
     diverged_runs,
+    draw_figures,
     limits_left,
     limits_of,
     mark_interrupted,
@@ -242,9 +243,12 @@ def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "propo
         metrics["saturation"] = saturated
     mark_interrupted(metrics, logs, [job.label for job in jobs])
     write_results(out, metrics, logs, series, every)
+    if not logs:  # a signal came before any run's first tick: metrics.json says so, and there is nothing to draw
+        return metrics
     every = max(1, max(len(log.time) for log in logs.values()) // 4000)
     light = {label: decimate(log, every) for label, log in logs.items()}
-    tracking_error_figure(light, out / "tracking_error.png")
-    velocity_error_figure(light, out / "velocity_error.png")
-    torque_figure(light, out / "torque.png")
+    figures = [(draw, (light, out / name), out / name) for draw, name in (
+        (tracking_error_figure, "tracking_error.png"), (velocity_error_figure, "velocity_error.png"),
+        (torque_figure, "torque.png"))]
+    metrics["figures_left_out"] = [path.name for path in draw_figures(figures)]  # (after a stop, past its budget)
     return metrics
