@@ -20,6 +20,7 @@ from .config import Config
 from .controllers import CONTROLLERS
 from .exceptions import FrameworkError, InputError
 from .observers import OBSERVERS
+from .output_lock import output_lock
 from .plants import PLANTS
 
 #: --duration: a run's length [s] (its cost against memory is checked where the run is built).
@@ -463,9 +464,9 @@ def _one_plant_model(args: argparse.Namespace, robots: int, what: str) -> None:
 def _add_plant_options(parser: argparse.ArgumentParser, model: bool = True) -> None:
     """--plant and --plant-timestep; with ``model``, --plant-model and --joint-map too."""
     plant = parser.add_argument_group("plant (override the config's [plant])")
+    engines = _choices(PLANTS) if model else " or ".join(PLANTS) + ", on the robot's description"
     plant.add_argument("--plant", choices=tuple(PLANTS),
-                       help=f"the simulated robot: {_choices(PLANTS) if model else ' or '.join(PLANTS)}, on the "
-                            "robot's description (default: the config's, pinocchio)")
+                       help=f"the simulated robot: {engines} (default: the config's, pinocchio)")
     if model:
         plant.add_argument("--plant-model", metavar="FILE",
                            help="MuJoCo: an MJCF or URDF of the plant, used as it is (default: the robot's URDF)")
@@ -689,10 +690,17 @@ def _main(argv: Sequence[str] | None) -> int:
     except SystemExit as stop:  # argparse's own ending: --help (0) or a bad option (2)
         return stop.code if isinstance(stop.code, int) else 2
     try:
-        if getattr(args, "out", None) is not None and getattr(args, "resume", None) is None:
+        out, option = getattr(args, "resume", None), "--resume"
+        if out is None and getattr(args, "out", None) is not None:
             _check_output_directory(args.out)  # before the first tick, not after the last
-        with endings.stopping_on_signals():  # SIGINT, SIGTERM, SIGHUP stop the runs where they are
-            return args.handler(args)
+            out, option = args.out, "--out"
+        command = " ".join(["framework", *(sys.argv[1:] if argv is None else argv)])
+        with contextlib.ExitStack() as stack:
+            if out is not None:  # one directory, one command writing there (framework/output_lock.py)
+                for note in stack.enter_context(output_lock(out, command, option)):
+                    print(f"note: {note}", file=sys.stderr)
+            with endings.stopping_on_signals():  # SIGINT, SIGTERM, SIGHUP stop the runs where they are
+                return args.handler(args)
     except FrameworkError as err:
         print(f"error: {err}", file=sys.stderr)
         return err.exit_code

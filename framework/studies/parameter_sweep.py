@@ -338,7 +338,8 @@ def _flat(row: dict[str, Any], study: Study, joints: list[str]) -> list[Any]:
 
 def _read_rows(path: Path, header: list[str], study: Study, joints: list[str]) -> list[dict[str, Any]]:
     """The whole rows of an existing sweep.csv: a row cut short by a kill (even inside a number), or damaged
-    otherwise, is left out, and its task runs again."""
+    otherwise, is left out, and its task runs again; an empty file, or one with only its header (whole or cut
+    short), holds no finished row."""
     if not path.is_file():
         return []
     try:
@@ -348,6 +349,8 @@ def _read_rows(path: Path, header: list[str], study: Study, joints: list[str]) -
     lines = text.splitlines(keepends=True)
     if lines and not lines[-1].endswith("\n"):
         lines = lines[:-1]
+    if not lines:  # empty, or its header cut short: what a kill leaves before the first task's rows are in
+        return []
     reader = csv.reader(lines)
     if next(reader, None) != header:
         raise InputError(f"{path}: its header is not this study's; start again with a new --out")

@@ -36,6 +36,7 @@ the worst draws as robot configs that ``track --config`` replays.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -137,17 +138,68 @@ def robustness(settings: Settings, out: Path, *, scheduler: str | None = None, r
     return evaluate(settings, out)
 
 
+#: settings.json's keys and what each holds (checked key by key on resume).
+SETTINGS_KEYS = ("robots", "draws", "modes", "duration", "plant")
+#: The most draws per robot and mode a benchmark takes (its memory is checked too, framework/memory.py).
+MAX_DRAWS = 10 ** 6
+#: The longest run [s] (as --duration).
+MAX_DURATION = 1e12
+
+
 def resume_settings(out: Path) -> Settings:
-    """The settings a benchmark in ``out`` was started with."""
+    """The settings a benchmark in ``out`` was started with, read back from its ``settings.json`` as typed data:
+    every key there and of its type and range, or an InputError naming the file and the key."""
     path = Path(out) / "settings.json"
     if not path.is_file():
         raise InputError(f"{out}: nothing to resume (no settings.json)")
     values = read_json(path, "benchmark's settings.json")
-    try:
-        return Settings(tuple(values["robots"]), int(values["draws"]), tuple(values["modes"]),
-                        float(values["duration"]), tuple(values["plant"]))
-    except (ValueError, KeyError, TypeError) as err:
-        raise InputError(f"{path}: not a benchmark's settings ({type(err).__name__}: {err})") from None
+
+    def bad(key: str, expected: str) -> InputError:
+        shown = values.get(key) if isinstance(values, dict) else values
+        return InputError(f"{path}: key '{key}': expected {expected}, got {json.dumps(shown)}; the benchmark's "
+                          "settings.json is damaged: start again with a new --out")
+
+    if not isinstance(values, dict):
+        raise InputError(f"{path}: the benchmark's settings.json is damaged (not a JSON object); start again with "
+                         "a new --out")
+    missing = [key for key in SETTINGS_KEYS if key not in values]
+    unknown = sorted(set(values) - set(SETTINGS_KEYS))
+    if missing or unknown:
+        raise InputError(f"{path}: the benchmark's settings.json is damaged ("
+                         + "; ".join(([f"no {missing}"] if missing else []) + ([f"unknown keys {unknown}"] if unknown
+                                                                                 else []))
+                         + "); start again with a new --out")
+    robots, modes = values["robots"], values["modes"]
+    if not _names(robots):
+        raise bad("robots", "a non-empty list of robot names, none twice")
+    if not _names(modes) or any(mode not in MODES for mode in modes):
+        raise bad("modes", f"a non-empty list of sensing modes from {list(MODES)}, none twice")
+    draws = values["draws"]
+    if not isinstance(draws, int) or isinstance(draws, bool) or not 1 <= draws <= MAX_DRAWS:
+        raise bad("draws", f"a whole number from 1 to {MAX_DRAWS}")
+    duration = values["duration"]
+    if not _number(duration) or not 0 < duration <= MAX_DURATION:
+        raise bad("duration", f"a number of seconds > 0 and ≤ {MAX_DURATION:g}")
+    plant = values["plant"]
+    from ..plants import PLANTS
+
+    if not (isinstance(plant, list) and len(plant) == 4 and (plant[0] is None or plant[0] in PLANTS)
+            and plant[1] is None and plant[2] is None
+            and (plant[3] is None or (_number(plant[3]) and 0 < plant[3] <= 1.0))):
+        raise bad("plant", f"[engine, null, null, timestep]: an engine from {list(PLANTS)} or null, and a MuJoCo "
+                           "time step > 0 and ≤ 1 [s] or null")
+    return Settings(tuple(robots), draws, tuple(modes), float(duration),
+                    (plant[0], None, None, None if plant[3] is None else float(plant[3])))
+
+
+def _names(value: Any) -> bool:
+    """Whether ``value`` is a non-empty list of non-empty strings, none twice."""
+    return (isinstance(value, list) and bool(value) and all(isinstance(x, str) and x.strip() for x in value)
+            and len(set(value)) == len(value))
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
 # -- reading the results ----------------------------------------------------------------------
