@@ -10,7 +10,7 @@ import argparse
 import contextlib
 import os
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -268,15 +268,11 @@ def _is_study(path: str | None) -> bool:
         return False  # not a study: reading it as a robot config says what is wrong with it
 
 
-@contextlib.contextmanager
-def _resumable(out: str | Path, command: str) -> Iterator[None]:
-    """A study stopped by a signal keeps its streamed rows: say so, and how to finish it."""
-    try:
-        yield
-    except KeyboardInterrupt:
-        print(f"interrupted ({endings.signal_name()}): the rows of the finished tasks are in {out}; finish with "
-              f"python -m framework {command} --resume {out}", file=sys.stderr)
-        raise
+def _stopped_study(out: str | Path, command: str) -> int:
+    """A study stopped by a signal keeps its streamed rows: say so, and how to finish it; the exit code."""
+    print(f"interrupted ({endings.signal_name()}): the rows of the finished tasks are in {out}; finish with "
+          f"python -m framework {command} --resume {out}", file=sys.stderr)
+    return endings.exit_code()
 
 
 def _refuse_options(args: argparse.Namespace, reason: str, names: Sequence[str]) -> None:
@@ -301,6 +297,10 @@ def _print_study(meta: dict, out: str) -> int:
         print(_format_table(["grid point", "ratio", "n"] + [f"{j} median [p10, p90]" for j in meta["joints"]]
                             + ["better on every joint"], rows))
     print(f"wrote {out}/sweep.csv, sweep.json and sweep.png ({meta['runs']} runs, {meta['backend']})")
+    if endings.stop_requested():  # the signal came once every task was in: the results were written first
+        print(f"interrupted ({endings.signal_name()}) after the study's last task: its results in {out} are "
+              "complete", file=sys.stderr)
+        return endings.exit_code()
     return 0
 
 
@@ -316,9 +316,11 @@ def _sweep(args: argparse.Namespace) -> int:
                          "counts_per_rev", "noise", "delay", "plant", "plant_model", "joint_map", "plant_timestep"))
         _kernels_ready()
         out = args.resume or args.out
-        with _resumable(out, "sweep"):
+        try:
             meta = run_study(Path(args.config) if args.config else None, Path(out), scheduler=args.scheduler,
                              resume=args.resume is not None, threads=threads)
+        except KeyboardInterrupt:
+            return _stopped_study(out, "sweep")
         return _print_study(meta, out)
     if args.n is None:
         raise InputError("--n is needed for a draw over the config's uncertainty (or give a study file)")
@@ -332,9 +334,11 @@ def _sweep(args: argparse.Namespace) -> int:
     if len(controllers) < 2:
         raise InputError(f"--controller needs at least two controllers to compare, got {controllers}")
     _kernels_ready()
-    with _resumable(args.out, "sweep"):
+    try:
         meta = monte_carlo_sweep(config, args.n, Path(args.out), seed=args.seed or 0, controllers=controllers,
                                  observer=observer, scheduler=args.scheduler, threads=threads)
+    except KeyboardInterrupt:
+        return _stopped_study(args.out, "sweep")
     return _print_study(meta, args.out)
 
 
@@ -355,8 +359,10 @@ def _robustness(args: argparse.Namespace) -> int:
         settings = Settings(tuple(robots), draws, tuple(modes), duration, _plant_options(args))
         out = Path(args.out)
     _kernels_ready()
-    with _resumable(out, "robustness"):
+    try:
         result = robustness(settings, out, scheduler=args.scheduler, resume=args.resume is not None)
+    except KeyboardInterrupt:
+        return _stopped_study(out, "robustness")
     targets = list(TARGETS)
     head = ["", "draws"] + [f"{name} (≥ {100 * TARGETS[name]:.0f} %)" for name in targets]
 

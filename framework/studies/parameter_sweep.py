@@ -22,17 +22,20 @@ or the interruptions; ``sweep.json`` (the study, the backend, the summary) and
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import hashlib
 import math
 import os
+import signal
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .. import endings
 from ..exceptions import InputError
 from ..json_files import read_json, write_json
 from ..metrics import finite_difference_metrics, tracking_metrics, velocity_metrics
@@ -104,60 +107,73 @@ class Backend:
     def run(self, items: Sequence[tuple[Any, Study, Task]]) -> Iterator[tuple[Any, list[dict[str, Any]]]]:
         """Each (key, study, task)'s rows as the task ends, with its key."""
         for key, study, task in items:
-            yield key, run_task(study, task, self.threads)
+            with endings.raising():  # a signal ends the task where it is (its rows are not written)
+                rows = run_task(study, task, self.threads)
+            yield key, rows
 
     def close(self) -> None:
         """Stop what the backend started."""
 
 
 class DaskBackend(Backend):
-    """A Dask cluster: a LocalCluster of ``workers`` processes, or the scheduler at ``address``."""
+    """A Dask cluster: a LocalCluster of ``workers`` processes (framework/studies/local_cluster.py), or the
+    scheduler at ``address``."""
 
     def __init__(self, scheduler: str):
         try:
-            from dask.distributed import Client, LocalCluster
+            from dask.distributed import Client
         except ImportError:
             raise InputError("--scheduler needs dask.distributed: pip install 'dask[distributed]'") from None
-        import dask
+        import argparse
 
-        # Dask's statistical profiler samples each worker's stack every 10 ms; on these tight numba loops it
-        # cost a third of a worker's time (measured), so the workers this backend starts run without it.
-        dask.config.set({"distributed.worker.profile.enabled": False})
-        self.cluster = None
-        if scheduler.startswith("local:"):
+        from ..cli_types import scheduler as checked
+        from .local_cluster import LocalClusterProcess
+
+        try:
+            scheduler = checked(scheduler)
+        except argparse.ArgumentTypeError as err:
+            raise InputError(f'--scheduler "{scheduler}": {err}') from None
+        self.cluster: LocalClusterProcess | None = None
+        with endings.deferred():  # a signal while the cluster starts ends the wait, not a lock inside it
+            if scheduler.startswith("local:"):
+                self.cluster = LocalClusterProcess(int(scheduler.split(":", 1)[1]), endings.stop_requested)
+                address, timeout = self.cluster.address, 30
+            else:
+                address, timeout = scheduler, 10
             try:
-                workers = int(scheduler.split(":", 1)[1])
-            except ValueError:
-                workers = 0
-            if workers < 1:
-                raise InputError(f'--scheduler "{scheduler}": expected local:N with N ≥ 1 worker processes')
-            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                        dashboard_address=":0", silence_logs=40)
-            self.client = Client(self.cluster)
-        elif scheduler.startswith("tcp://"):
-            try:
-                self.client = Client(scheduler, timeout=10)
+                self.client = Client(address, timeout=timeout)
             except (OSError, TimeoutError) as err:
+                if self.cluster is not None:
+                    self.cluster.close()
                 raise InputError(f'--scheduler "{scheduler}": no Dask scheduler answers there ({err}); start one '
                                  "with `dask scheduler` and workers with `dask worker ADDRESS`") from None
-        else:
-            raise InputError(f'--scheduler "{scheduler}": expected local:N or tcp://HOST:PORT')
         self.name = scheduler
-        self.dashboard = self.client.dashboard_link
+        self.dashboard = self.cluster.dashboard if self.cluster is not None else self.client.dashboard_link
 
     def run(self, items: Sequence[tuple[Any, Study, Task]]) -> Iterator[tuple[Any, list[dict[str, Any]]]]:
-        from dask.distributed import as_completed
+        """As the tasks end; a stopping signal (framework/endings.py) is acted on between polls, with the tasks
+        not finished cancelled: never inside the client's locks."""
+        from dask.distributed import wait
 
-        keys = {}
-        for key, study, task in items:
-            keys[self.client.submit(run_task, study, task, pure=False)] = key
-        for future in as_completed(list(keys)):
-            yield keys[future], future.result()
+        with endings.deferred():
+            keys = {self.client.submit(run_task, study, task, pure=False): key for key, study, task in items}
+            pending = set(keys)
+            while pending:
+                if endings.stop_requested():
+                    raise endings.Stopped(endings.received or signal.SIGINT)
+                try:
+                    done, pending = wait(list(pending), timeout=0.1, return_when="FIRST_COMPLETED")
+                except TimeoutError:  # none finished within the poll
+                    continue
+                for future in done:
+                    yield keys[future], future.result()
 
     def close(self) -> None:
-        self.client.close()
+        stopping = endings.stop_requested()
+        with contextlib.suppress(Exception):
+            self.client.close(timeout=0.5 if stopping else 10)
         if self.cluster is not None:
-            self.cluster.close()
+            self.cluster.close(wait=0.0 if stopping else 30.0)
 
 
 def backend_for(scheduler: str | None, threads: int = 1) -> Backend:
@@ -203,7 +219,8 @@ def run_studies(entries: Sequence[tuple[Path | None, Path, bool]], *, scheduler:
                disable=not show_progress, leave=False)
     try:
         for i, rows in backend.run(items):
-            bar.update(sweeps[i].write(rows))
+            with endings.deferred():  # a task's rows are written whole, whatever signal comes meanwhile
+                bar.update(sweeps[i].write(rows))
             if on_rows is not None:
                 on_rows(sum(len(sweep.keys) for sweep in sweeps))
     finally:
@@ -212,7 +229,8 @@ def run_studies(entries: Sequence[tuple[Path | None, Path, bool]], *, scheduler:
             sweep.stream.close()
         if own_backend:
             backend.close()
-    return [sweep.finish(backend, figure=figures) for sweep in sweeps]
+    with endings.deferred():  # every task is in: the results are written whole, a signal waits for them
+        return [sweep.finish(backend, figure=figures and not endings.stop_requested()) for sweep in sweeps]
 
 
 class _Sweep:
