@@ -159,6 +159,18 @@ OPTIONS = [  # (a command line, what argparse or the command says)
     (["track", "--robot", "ur5", "--controller", "ctc,,proposed"], "argument --controller"),
     (["track", "--robot", "ur5", "--out", ""], "--out is empty"),
     (["track", "--robot", "ur5", "--out", "/dev/null"], "--out /dev/null: exists and is not a directory"),
+    (["sweep", "--robot", "ur5", "--n", "2", "--scheduler", "local:100000"],
+     "argument --scheduler: local:N needs a whole number of worker processes N from 1 to"),
+    (["robustness", "--scheduler", "local:0"], "argument --scheduler: local:N needs a whole number"),
+    (["robustness", "--scheduler", "local:two"], "argument --scheduler: local:N needs a whole number"),
+    (["sweep", "--robot", "ur5", "--n", "2", "--scheduler", "tcp://host"],
+     "argument --scheduler: tcp://HOST:PORT needs a host and a port from 1 to 65535"),
+    (["sweep", "--robot", "ur5", "--n", "2", "--scheduler", "tcp://host:99999"], "argument --scheduler: tcp://"),
+    (["robustness", "--scheduler", "udp://host:1"], "argument --scheduler: must be local:N or tcp://HOST:PORT"),
+    (["robustness", "--plant-model", "plant.xml"], "unrecognized arguments: --plant-model"),
+    (["robustness", "--joint-map", "a=b"], "unrecognized arguments: --joint-map"),
+    (["check-defaults", "--robots", "ur5,panda", "--plant", "mujoco", "--plant-model", str(PAPER_URDF)],
+     "--plant-model and --joint-map describe one robot's plant, and --robots names 2 robots"),
 ]
 
 
@@ -170,6 +182,24 @@ def test_a_bad_option_is_refused_by_name(argv, message, tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2 and message in err and "Traceback" not in err, err
     assert not (tmp_path / "out" / "metrics.json").exists()
+
+
+def test_the_scheduler_bound_is_cores_times_a_small_factor(capsys):
+    """local:N is refused beyond WORKERS_PER_CORE workers per core of this machine, and accepted up to it."""
+    from framework.cli_types import WORKERS_PER_CORE, cores, scheduler
+
+    most = WORKERS_PER_CORE * cores()
+    assert scheduler(f"local:{most}") == f"local:{most}" and scheduler("local:1") == "local:1"
+    assert main(["sweep", "--robot", "ur5", "--n", "2", "--scheduler", f"local:{most + 1}"]) == 2
+    assert f"from 1 to {most} ({WORKERS_PER_CORE} per core of this machine's {cores()})" in capsys.readouterr().err
+
+
+def test_every_option_robustness_advertises_is_one_it_takes(capsys):
+    """--help lists no plant-file option (a plant file is one robot's and cannot be perturbed); each option it
+    lists parses."""
+    assert main(["robustness", "--help"]) == 0
+    text = capsys.readouterr().out
+    assert "--plant-model" not in text and "--joint-map" not in text and "--plant-timestep" in text
 
 
 def test_an_out_below_a_file_or_an_existing_file_is_refused_before_the_first_tick(tmp_path, capsys):
@@ -222,6 +252,57 @@ def test_a_bad_study_is_refused_by_key_before_anything_is_allocated(text, messag
     assert code == 2 and message in err and "Traceback" not in err, err
 
 
+@pytest.mark.parametrize("option", ["--duration 5", "--seed 1", "--controller ctc,proposed", "--observer tosm",
+                                    "--lock joint1", "--rate 500", "--plant mujoco", "--n 3"])
+def test_an_option_a_study_file_does_not_use_is_refused(option, tmp_path, capsys):
+    """A study file sets its runs in its [sweep] table and base config: an option that would be ignored is refused
+    by name."""
+    _config(tmp_path)
+    (tmp_path / "study.toml").write_text('[sweep]\nbase = "robot.toml"\n')
+    assert main(["sweep", "--config", str(tmp_path / "study.toml"), *option.split(), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert f"{option.split()[0]}: not used here (a study file sets them" in err, err
+    assert not (tmp_path / "o").exists()
+
+
+SETTINGS = {"robots": ["double_pendulum"], "draws": 1, "modes": ["ideal-10k"], "duration": 0.05,
+            "plant": [None, None, None, None]}
+
+
+@pytest.mark.parametrize("key,value,message", [
+    ("robots", [1], "key 'robots': expected a non-empty list of robot names, none twice, got [1]"),
+    ("robots", [], "key 'robots': expected a non-empty list of robot names"),
+    ("robots", ["ur5", "ur5"], "key 'robots': expected a non-empty list of robot names, none twice"),
+    ("robots", "ur5", "key 'robots': expected a non-empty list"),
+    ("draws", "20", "key 'draws': expected a whole number from 1 to 1000000, got \"20\""),
+    ("draws", 0, "key 'draws': expected a whole number from 1"),
+    ("draws", True, "key 'draws': expected a whole number"),
+    ("draws", 2.5, "key 'draws': expected a whole number"),
+    ("duration", "5", "key 'duration': expected a number of seconds > 0"),
+    ("duration", -1, "key 'duration': expected a number of seconds > 0"),
+    ("duration", False, "key 'duration': expected a number"),
+    ("modes", ["ideal-1M"], "key 'modes': expected a non-empty list of sensing modes from ['ideal-10k'"),
+    ("modes", [], "key 'modes': expected a non-empty list of sensing modes"),
+    ("plant", ["rk9", None, None, None], "key 'plant': expected [engine, null, null, timestep]"),
+    ("plant", [None, "plant.xml", None, None], "key 'plant': expected [engine, null, null, timestep]"),
+    ("plant", [None, None, None, 0], "key 'plant': expected [engine, null, null, timestep]"),
+    ("plant", "mujoco", "key 'plant': expected [engine, null, null, timestep]"),
+    ("seed", 3, "the benchmark's settings.json is damaged (unknown keys ['seed'])"),
+    ("draws", None, "the benchmark's settings.json is damaged (no ['draws'])"),
+])
+def test_a_damaged_settings_json_is_refused_by_key(key, value, message, tmp_path, capsys):
+    settings = dict(SETTINGS)
+    if key == "draws" and value is None:
+        del settings["draws"]
+    else:
+        settings[key] = value
+    (tmp_path / "settings.json").write_text(json.dumps(settings))
+    assert main(["robustness", "--resume", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert f"{tmp_path / 'settings.json'}: {message}" in err and "Traceback" not in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["settings.json"]  # nothing run, nothing written
+
+
 @pytest.fixture(scope="module")
 def finished(tmp_path_factory):
     folder = tmp_path_factory.mktemp("finished")
@@ -245,6 +326,23 @@ def test_a_damaged_resume_file_is_refused_by_name(text, message, finished, tmp_p
     assert main(["sweep", "--resume", str(damaged)]) == 2
     err = capsys.readouterr().err
     assert f"{damaged / 'sweep.json'}: {message}" in err and "Traceback" not in err, err
+
+
+@pytest.mark.parametrize("left", ["", "cut header", "header"])
+def test_a_study_killed_before_its_first_row_resumes_from_nothing(left, finished, tmp_path, capsys):
+    """SIGKILL before the first task's rows leaves sweep.csv empty, or its header whole or cut: a study with no
+    finished row, resumed as such, to the rows of an undisturbed run."""
+    study = tmp_path / "study"
+    shutil.copytree(finished, study)
+    expected = (finished / "sweep.csv").read_text()
+    header = expected.splitlines(keepends=True)[0]
+    (study / "sweep.csv").write_text({"": "", "cut header": header[: len(header) // 2], "header": header}[left])
+    meta = json.loads((study / "sweep.json").read_text())
+    (study / "sweep.json").write_text(json.dumps({key: meta[key] for key in ("study_file", "fingerprint")}
+                                                 | {"complete": False}))
+    assert main(["sweep", "--resume", str(study)]) == 0, capsys.readouterr().err
+    assert (study / "sweep.csv").read_text() == expected
+    assert json.loads((study / "sweep.json").read_text())["complete"] is True
 
 
 def test_metrics_json_is_strict_json_and_tables_show_no_nan(tmp_path, capsys):

@@ -179,3 +179,25 @@ def test_the_monte_carlo_sweep_runs_on_a_local_cluster_with_the_in_process_rows(
     assert main([*common, "--scheduler", "local:2", "--out", str(tmp_path / "cluster")]) == 0
     assert (tmp_path / "cluster" / "sweep.csv").read_bytes() == (tmp_path / "alone" / "sweep.csv").read_bytes()
     assert json.loads((tmp_path / "cluster" / "sweep.json").read_text())["backend"] == "local:2"
+
+
+def test_a_benchmark_killed_before_its_first_row_resumes_and_its_out_is_reused(tmp_path):
+    """robustness: a study whose sweep.csv is empty (SIGKILL before its first row) resumes from nothing, to the
+    undisturbed benchmark's result; and the same --out runs a new benchmark."""
+    from framework.cli import main
+
+    out = tmp_path / "bench"
+    argv = ["robustness", "--robots", "double_pendulum", "--draws", "2", "--modes", "ideal-10k", "--duration", "0.05"]
+    assert main([*argv, "--out", str(out)]) == 0
+    expected = json.loads((out / "robustness.json").read_text())
+    study = out / "double_pendulum" / "ideal-10k"
+    (study / "sweep.csv").write_text("")
+    meta = json.loads((study / "sweep.json").read_text())
+    (study / "sweep.json").write_text(json.dumps({key: meta[key] for key in ("study_file", "fingerprint")}
+                                                 | {"complete": False}))
+    (out / "robustness.json").unlink()
+    assert main(["robustness", "--resume", str(out)]) == 0
+    assert json.loads((out / "robustness.json").read_text())["overall"] == expected["overall"]
+    (study / "sweep.csv").write_text("")
+    assert main([*argv, "--out", str(out)]) == 0
+    assert json.loads((out / "robustness.json").read_text())["overall"] == expected["overall"]
