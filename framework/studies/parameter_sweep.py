@@ -8,7 +8,8 @@ One task is a batch of scenarios for one controller and observer
 a batch's speed is kept on every worker). Backends:
 
 * in process (the default): the tasks one after the other;
-* ``local:N``: a ``dask.distributed.LocalCluster`` of N single-threaded worker processes;
+* ``local:N``: a ``dask.distributed.LocalCluster`` of N single-threaded worker processes, in a process of its own
+  outside the command's process group (framework/studies/local_cluster.py);
 * ``tcp://HOST:PORT``: an existing Dask scheduler (``dask scheduler``, then ``dask worker`` on each machine).
 
 Nothing is lost: each task's rows are appended to ``DIR/sweep.csv`` as the task
