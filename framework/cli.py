@@ -711,8 +711,7 @@ def _main(argv: Sequence[str] | None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return err.exit_code
     except KeyboardInterrupt:
-        print(f"interrupted ({endings.signal_name()}) before any result was finished: nothing written",
-              file=sys.stderr)
+        print(f"interrupted ({endings.signal_name()}): nothing was written", file=sys.stderr)
         return endings.exit_code()
     except BrokenPipeError:
         # The reader of our output went away (| head): stop quietly, as command-line tools do; point stdout at

@@ -130,16 +130,29 @@ def test_a_signal_stops_the_runs_writes_the_finished_part_and_leaves_no_process(
     assert "interrupted (" in err and "Traceback" not in err, err
     assert elapsed < ENDING, elapsed
     metrics = json.loads((tmp_path / "metrics.json").read_text())
-    assert metrics["interrupted"] is True and sorted(metrics["interrupted_runs"]) == ["ctc_tosm", "proposed_tosm"]
-    assert all(metrics["tracking"][label]["rms"] for label in ("ctc_tosm", "proposed_tosm"))
-    series = np.load(tmp_path / "ctc_tosm.npz")
-    assert 0 < series["time"][-1] < 59 and np.all(np.isfinite(series["position"]))
+    _check_finished_part(tmp_path, metrics)
+    assert metrics["interrupted_runs"]  # the bar showed ticks: at least one run was cut where it was
     for figure in ("tracking_error.png", "velocity_error.png", "torque.png"):
         assert (tmp_path / figure).is_file() and (tmp_path / figure).stat().st_size > 0 or (
             re.search(rf"note: .*{figure}.* not drawn", err)), err
     assert not (tmp_path / ".framework.lock").exists()
     time.sleep(0.5)
     assert not _alive(workers), _alive(workers)
+
+
+def _check_finished_part(out, metrics: dict) -> None:
+    """metrics.json of a stopped track run: each run is cut short (its metrics and series written, ending
+    before the 60 s asked) or not started (nothing of it written); a loaded machine may start one worker's run
+    seconds after the other's."""
+    assert metrics["interrupted"] is True
+    cut, not_started = metrics["interrupted_runs"], metrics["runs_not_started"]
+    assert sorted(cut + not_started) == ["ctc_tosm", "proposed_tosm"], metrics
+    for label in cut:
+        assert metrics["tracking"][label]["rms"] and label in metrics["limits"]
+        series = np.load(out / f"{label}.npz")
+        assert 0 < series["time"][-1] < 59 and np.all(np.isfinite(series["position"]))
+    for label in not_started:
+        assert label not in metrics["tracking"] and not (out / f"{label}.npz").exists()
 
 
 def test_a_signal_before_the_first_tick_still_writes_what_the_command_has(tmp_path):
@@ -160,9 +173,7 @@ def test_a_signal_before_the_first_tick_still_writes_what_the_command_has(tmp_pa
             assert process.returncode == 129 and "Traceback" not in err, err
             assert elapsed < ENDING, elapsed
             assert f"wrote the finished part of the runs to {out}" in err, err
-            metrics = json.loads((out / "metrics.json").read_text())
-            assert metrics["interrupted"] is True
-            assert sorted(metrics["interrupted_runs"] + metrics["runs_not_started"]) == ["ctc_tosm", "proposed_tosm"]
+            _check_finished_part(out, json.loads((out / "metrics.json").read_text()))
 
 
 def test_a_killed_command_takes_its_workers_with_it(tmp_path):
@@ -234,6 +245,33 @@ def test_a_stopped_study_keeps_its_rows_and_says_how_to_resume(tmp_path, how, co
     assert _gone(family, 20.0), _alive(family)
 
 
+def test_a_signal_while_the_local_cluster_starts_ends_the_command_at_once(tmp_path):
+    """SIGTERM while the local cluster is still starting its workers: the command ends within 3 s without a
+    traceback, and the cluster, once started, closes on its own."""
+    with cpu_load():
+        process = _sweep(tmp_path, "--scheduler", "local:4")
+        end = time.monotonic() + 60
+        while not any("local_cluster" in _command_line(pid) for pid in _children(process.pid)):
+            assert time.monotonic() < end and process.poll() is None, "the cluster's process never started"
+            time.sleep(0.05)
+        family = _children(process.pid)
+        start = time.monotonic()
+        os.kill(process.pid, signal.SIGTERM)
+        _, err = process.communicate(timeout=60)
+        elapsed = time.monotonic() - start
+    assert process.returncode == 143 and "Traceback" not in err, err
+    assert elapsed < ENDING, elapsed
+    assert _gone(family, 60.0), _alive(family)
+
+
+def _command_line(pid: int) -> str:
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as stream:
+            return stream.read().replace(b"\0", b" ").decode(errors="replace")
+    except OSError:
+        return ""
+
+
 def test_a_killed_study_leaves_no_worker_and_no_semaphore(tmp_path):
     """SIGKILL of a study's command (nothing can run in it then): its local cluster notices, closes in order,
     and neither a process nor a semaphore of it is left."""
@@ -251,15 +289,18 @@ def test_a_killed_study_leaves_no_worker_and_no_semaphore(tmp_path):
 
 
 def test_a_stopped_benchmark_ends_within_3_s_under_load(tmp_path):
-    """robustness in this process, SIGTERM under load: within 3 s, its rows kept, the resume line printed."""
+    """robustness on a local cluster, SIGTERM under load: within 3 s, the resume line printed, no traceback, and
+    the cluster's processes gone after the command."""
     out = tmp_path / "bench"
     with cpu_load():
         process = subprocess.Popen([sys.executable, "-m", "framework", "robustness", "--robots", "ur5",
-                                    "--draws", "4", "--modes", "quantised-1k", "--duration", "3", "--out", str(out)],
+                                    "--draws", "4", "--modes", "quantised-1k", "--duration", "3", "--scheduler",
+                                    "local:2", "--out", str(out)],
                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
         stderr = _Stderr(process)
         stderr.wait_for(r"robustness: +\d+%")
         time.sleep(2.0)  # into the first task
+        family = _children(process.pid)
         start = time.monotonic()
         os.kill(process.pid, signal.SIGTERM)
         process.wait(timeout=60)
@@ -269,6 +310,7 @@ def test_a_stopped_benchmark_ends_within_3_s_under_load(tmp_path):
     assert f"finish with python -m framework robustness --resume {out}" in err and "Traceback" not in err, err
     assert elapsed < ENDING, elapsed
     assert json.loads((out / "settings.json").read_text())["robots"] == ["ur5"]
+    assert len(family) > 2 and _gone(family, 20.0), _alive(family)  # the cluster, its workers, and gone
 
 
 def test_one_out_one_command_and_a_dead_ones_lock_is_taken_over(tmp_path, capsys):

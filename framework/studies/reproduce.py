@@ -21,6 +21,7 @@ from .runner import (
     Monitor,
     blocks_used,
     diverged_runs,
+    draw_figures,
     limits_left,
     limits_of,
     mark_interrupted,
@@ -91,12 +92,13 @@ def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | 
     mark_interrupted(metrics, logs, [job.label for job in jobs])
     write_results(out, metrics, logs, series)
     light = {label: decimate(log, FIGURE_DECIMATION) for label, log in logs.items()}
+    figures: list = []
     if {"proposed_tosm", "proposed_sosm"} <= set(light):
-        velocity_figure(light["proposed_tosm"], {"TOSM": light["proposed_tosm"], "SOSM": light["proposed_sosm"]},
-                        out / "velocity.png")
-        velocity_error_figure({"TOSM": light["proposed_tosm"], "SOSM": light["proposed_sosm"]},
-                              out / "velocity_error.png")
+        observers = {"TOSM": light["proposed_tosm"], "SOSM": light["proposed_sosm"]}
+        figures += [(velocity_figure, (light["proposed_tosm"], observers, out / "velocity.png"), out / "velocity.png"),
+                    (velocity_error_figure, (observers, out / "velocity_error.png"), out / "velocity_error.png")]
     if {"ctc_tosm", "proposed_tosm"} <= set(light):
-        tracking_error_figure({"CTC": light["ctc_tosm"], "proposed (CTC + ONN)": light["proposed_tosm"]},
-                              out / "tracking_error.png")
+        controllers = {"CTC": light["ctc_tosm"], "proposed (CTC + ONN)": light["proposed_tosm"]}
+        figures.append((tracking_error_figure, (controllers, out / "tracking_error.png"), out / "tracking_error.png"))
+    metrics["figures_left_out"] = [path.name for path in draw_figures(figures)]  # (after a stop, past its budget)
     return metrics
