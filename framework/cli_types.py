@@ -106,14 +106,14 @@ def scheduler(text: str) -> str:
     if text.startswith("local:"):
         most = WORKERS_PER_CORE * cores()
         count = text.split(":", 1)[1]
-        if not count.isdigit() or not 1 <= int(count) <= most:
+        if not count.isdecimal() or not 1 <= int(count) <= most:
             raise argparse.ArgumentTypeError(
                 f"local:N needs a whole number of worker processes N from 1 to {most} ({WORKERS_PER_CORE} per core "
                 f"of this machine's {cores()}), got {text!r}")
         return f"local:{int(count)}"
     if text.startswith("tcp://"):
         host, _, port = text[len("tcp://"):].rpartition(":")
-        if not host or not port.isdigit() or not 1 <= int(port) <= 65535:
+        if not host or not port.isdecimal() or not 1 <= int(port) <= 65535:
             raise argparse.ArgumentTypeError(f"tcp://HOST:PORT needs a host and a port from 1 to 65535, got {text!r}")
         return text
     raise argparse.ArgumentTypeError(f"must be local:N or tcp://HOST:PORT, got {text!r}")

@@ -4,12 +4,16 @@ no traceback, and without running (tests/test_properties.py generates such input
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import re
 import shutil
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from framework.cli import main
 
@@ -194,6 +198,35 @@ def test_the_scheduler_bound_is_cores_times_a_small_factor(capsys):
     assert f"from 1 to {most} ({WORKERS_PER_CORE} per core of this machine's {cores()})" in capsys.readouterr().err
 
 
+SCHEDULERS = st.one_of(
+    st.builds("local:{}".format, st.one_of(st.integers(-10 ** 6, 10 ** 6).map(str), st.text(max_size=6))),
+    st.builds("tcp://{}:{}".format, st.text(max_size=6), st.one_of(st.integers(-10, 10 ** 6).map(str),
+                                                                   st.text(max_size=4))),
+    st.text(max_size=12))
+
+
+@settings(max_examples=300, deadline=None)
+@given(text=SCHEDULERS)
+def test_every_scheduler_value_is_a_cluster_this_machine_runs_or_refused_by_name(text):
+    """Whatever --scheduler is given, argparse returns local:N with 1 ≤ N ≤ WORKERS_PER_CORE × the cores, or
+    tcp://HOST:PORT with a host and a port in 1–65535, or ends with exit 2 naming the option."""
+    from framework.cli import build_parser
+    from framework.cli_types import WORKERS_PER_CORE, cores
+
+    err = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(err):
+            value = build_parser().parse_args(["sweep", "--robot", "ur5", "--n", "2", f"--scheduler={text}"]).scheduler
+    except SystemExit as stop:
+        assert stop.code == 2 and "argument --scheduler: " in err.getvalue(), (text, err.getvalue())
+        return
+    if value.startswith("local:"):
+        assert 1 <= int(value[6:]) <= WORKERS_PER_CORE * cores(), value
+    else:
+        host, _, port = value[len("tcp://"):].rpartition(":")
+        assert value.startswith("tcp://") and host and 1 <= int(port) <= 65535, value
+
+
 def test_every_option_robustness_advertises_is_one_it_takes(capsys):
     """--help lists no plant-file option (a plant file is one robot's and cannot be perturbed); each option it
     lists parses."""
@@ -318,11 +351,14 @@ def finished(tmp_path_factory):
     ("{not json", "the study's sweep.json is damaged"),
     ("[1, 2]", "the study's sweep.json is damaged (not a JSON object)"),
     ("{}", "the study's sweep.json is damaged (no 'study_file')"),
+    ('{"study_file": "S", "fingerprint": "f", "complete": "yes"}', "key 'complete': expected true or false, got"),
+    ('{"study_file": "S", "fingerprint": "f", "backend": 2}', "key 'backend': expected a name, got 2"),
 ])
 def test_a_damaged_resume_file_is_refused_by_name(text, message, finished, tmp_path, capsys):
     damaged = tmp_path / "damaged"
     shutil.copytree(finished, damaged)
-    (damaged / "sweep.json").write_text(text)
+    study_file = json.loads((finished / "sweep.json").read_text())["study_file"]
+    (damaged / "sweep.json").write_text(text.replace('"S"', json.dumps(study_file)))
     assert main(["sweep", "--resume", str(damaged)]) == 2
     err = capsys.readouterr().err
     assert f"{damaged / 'sweep.json'}: {message}" in err and "Traceback" not in err, err

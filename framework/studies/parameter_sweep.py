@@ -27,6 +27,7 @@ import contextlib
 import csv
 import dataclasses
 import hashlib
+import json
 import math
 import os
 import signal
@@ -326,6 +327,11 @@ def _read_meta(path: Path) -> dict[str, Any]:
     for key in ("study_file", "fingerprint"):
         if not isinstance(meta.get(key), str):
             raise InputError(f"{path}: the study's sweep.json is damaged (no '{key}'); start again with a new --out")
+    for key, kinds, expected in (("complete", (bool,), "true or false"), ("backend", (str,), "a name"),
+                                 ("dashboard", (str, type(None)), "an address or null")):
+        if key in meta and not isinstance(meta[key], kinds):
+            raise InputError(f"{path}: key '{key}': expected {expected}, got {json.dumps(meta[key])}; the study's "
+                             "sweep.json is damaged: start again with a new --out")
     if not Path(meta["study_file"]).is_file():
         raise InputError(f"{path}: its study file {meta['study_file']} is gone; start again with a new --out")
     return meta
