@@ -20,9 +20,10 @@ from .sensor import PositionSensor
 from .uncertainty import Uncertainty
 
 
-@dataclass
+@dataclass(frozen=True)
 class Blocks:
-    """One scenario's closed loop: its blocks and initial state.
+    """One scenario's closed loop: its blocks and initial state. Read-only: a run keeps what evolves in its
+    own state (framework/layout.py), so one Blocks serves every run of its scenario.
 
     Attributes:
         plant_model: The true model the plant integrates (what the controller knows may differ).

@@ -311,7 +311,14 @@ class Scenario:
 
     def build(self, controller: str, observer: str) -> Blocks:
         """The named controller and observer (CONTROLLERS, OBSERVERS) with this scenario's plant, sensor and
-        initial state: one closed loop for framework/simulation.py."""
+        initial state: one closed loop for framework/simulation.py, built at the first call and the same
+        (read-only) object at every later one."""
+        built = self.__dict__.setdefault("_built", {})
+        if (controller, observer) not in built:
+            built[controller, observer] = self._build(controller, observer)
+        return built[controller, observer]
+
+    def _build(self, controller: str, observer: str) -> Blocks:
         init = self.config.initial_state
         start = self.trajectory.sample(np.array([0.0])).position[0]
         start = start + self.per_joint(init.position_error, "initial_state.position_error")

@@ -41,7 +41,6 @@ class Job:
     observer: str
 
 
-ScenarioFactory = Callable[[Config], Scenario]
 #: Called every control tick with (t [s], q, q_desired); see ``simulate``.
 Monitor = Callable[[float, np.ndarray, np.ndarray], None]
 
@@ -60,11 +59,16 @@ class NotStarted:
     """What a worker returns for a job that a stopping signal reached before its first tick."""
 
 
-def _start_worker(counts: Any) -> None:
+#: The scenarios the parent built, one per distinct config, as the forked workers inherit them (set by
+#: _start_worker): a job names its scenario by index, and no worker loads a robot or builds a block again.
+_scenarios: Sequence[Scenario] = ()
+
+
+def _start_worker(counts: Any, scenarios: Sequence[Scenario]) -> None:
     """A worker dies with the command that started it, and records the stopping signals between runs
-    (framework/endings.py)."""
-    global _progress_counts
-    _progress_counts = counts
+    (framework/endings.py). Its arguments come through the fork, not a pickle."""
+    global _progress_counts, _scenarios
+    _progress_counts, _scenarios = counts, scenarios
     endings.die_with_parent()
     endings.worker_signals()
 
@@ -76,14 +80,15 @@ def _counter(slot: int) -> Callable[[int], None]:
     return add
 
 
-def _run_in_worker(job: Job, factory: ScenarioFactory, summarise: Callable[[SimulationLog], object] | None,
+def _run_in_worker(job: Job, scenario: int, summarise: Callable[[SimulationLog], object] | None,
                    slot: int) -> object:
-    """One job; a stopping signal during its run (its group's, or forwarded by the parent) ends the run there
-    and returns the finished part; one before its first tick returns :class:`NotStarted`."""
+    """One job, on the parent's scenario number ``scenario``; a stopping signal during its run (its group's, or
+    forwarded by the parent) ends the run there and returns the finished part; one before its first tick
+    returns :class:`NotStarted`."""
     try:
         with endings.interruptible_run():
-            scenario = factory(job.config)
-            log = run_scenario(scenario, job.controller, job.observer, progress=_counter(slot), interruptible=True)
+            log = run_scenario(_scenarios[scenario], job.controller, job.observer, progress=_counter(slot),
+                               interruptible=True)
     except KeyboardInterrupt:  # before the loop's first tick (the loop itself returns the ticks it finished)
         return NotStarted()
     return summarise(log) if summarise is not None else log
@@ -173,7 +178,7 @@ def interrupted_runs(logs: Mapping[str, SimulationLog]) -> list[str]:
     return [label for label, log in logs.items() if getattr(log, "meta", {}).get("interrupted")]
 
 
-def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_config,
+def run_jobs(jobs: Sequence[Job], scenarios: Sequence[Scenario] = (),
              workers: int | None = None, show_progress: bool = True,
              description: str = "simulating", monitors: Mapping[str, Monitor] | None = None,
              summarise: Callable[[SimulationLog], object] | None = None,
@@ -191,7 +196,9 @@ def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_confi
 
     Args:
         jobs: The runs.
-        factory: Builds a scenario from a config (in the worker process).
+        scenarios: Scenarios already built (``Scenario.from_config``), used for the jobs whose config is
+            theirs; the others' are built here, once per distinct config, before any run starts. Every run,
+            here or in a worker, runs on these (a worker inherits them through the fork).
         workers: Processes to use, this one included (default: the number of
             cores, at most len(jobs)).
         show_progress: Draw a tqdm bar over all ticks of all runs.
@@ -209,17 +216,19 @@ def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_confi
     unknown = set(monitors) - {job.label for job in jobs}
     if unknown:
         raise InputError(f"monitors given for runs that are not jobs: {sorted(unknown)}")
-    groups: list[tuple[Config, list[Job]]] = []  # each config's jobs, checked here before any run starts
-    for job in jobs:
-        for config, members in groups:
-            if config == job.config:
-                members.append(job)
-                break
-        else:
-            groups.append((job.config, [job]))
+    built = list(scenarios)
+    index: dict[str, int] = {}  # job label → its scenario in ``built``
     with endings.raising():
-        for config, members in groups:
-            preflight(factory(config), list(dict.fromkeys((j.controller, j.observer) for j in members)))
+        for job in jobs:
+            found = next((i for i, scenario in enumerate(built) if scenario.config == job.config), None)
+            if found is None:
+                built.append(Scenario.from_config(job.config))
+                found = len(built) - 1
+            index[job.label] = found
+        for i, scenario in enumerate(built):  # each scenario's runs checked here, before any of them starts
+            runs = list(dict.fromkeys((j.controller, j.observer) for j in jobs if index[j.label] == i))
+            if runs:
+                preflight(scenario, runs)
     if keep_interrupted:  # the caller writes what the runs finish: outside a run, a signal waits for that
         endings.hold()
     workers = max(1, min(workers or os.cpu_count() or 1, len(jobs)))
@@ -233,7 +242,7 @@ def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_confi
     def run_here(job: Job, progress: Callable[[int], None]) -> None:
         try:
             with endings.raising():
-                log = run_scenario(factory(job.config), job.controller, job.observer, progress=progress,
+                log = run_scenario(built[index[job.label]], job.controller, job.observer, progress=progress,
                                    monitor=monitors.get(job.label), interruptible=True)
         except KeyboardInterrupt:  # stopped before its first tick
             return
@@ -270,8 +279,8 @@ def run_jobs(jobs: Sequence[Job], factory: ScenarioFactory = Scenario.from_confi
     stopped = False
     with endings.deferred():  # a signal is acted on between polls: never inside the pool's locks and pipes
         pool = ProcessPoolExecutor(max_workers=pool_size, mp_context=context, initializer=_start_worker,
-                                   initargs=(counts,))
-        futures = {job.label: pool.submit(_run_in_worker, job, factory, summarise, slot)
+                                   initargs=(counts, built))
+        futures = {job.label: pool.submit(_run_in_worker, job, index[job.label], summarise, slot)
                    for slot, job in enumerate(pooled)}
         try:
             for job in here:

@@ -201,7 +201,8 @@ def track(config: Config, out: Path, controllers: Sequence[str] = CONTROLLERS.de
     check_names(controllers, CONTROLLERS, "controller")
     check_names(observers, OBSERVERS, "observer")
     scenario = Scenario.from_config(config)  # fails early, in this process, on a bad robot or config
-    scenario.build(controllers[0], observers[0])  # the trajectory, the sensor, the blocks (run_jobs checks the rest)
+    scenario.build(controllers[0], observers[0])  # the trajectory, the sensor, the blocks (run_jobs checks the rest
+    # on this scenario, and every run, here or in a worker, runs on it)
     if announce is not None:
         announce(f"{config.name} on the {plant_of(config).engine} plant: {scenario.uncertainty_summary()}")
     jobs = [Job(f"{c}_{o}", config, c, o) for c in controllers for o in observers]
@@ -210,7 +211,7 @@ def track(config: Config, out: Path, controllers: Sequence[str] = CONTROLLERS.de
     every = series_every(config.simulation.control_period, "decimated" if series == "none" else series)
     prepare_figures()  # matplotlib imported now, once, not after a signal asked to stop
     # Each run's metrics are measured where it ran, on every tick; what comes back is its series as written.
-    logs = run_jobs(jobs, workers=workers, show_progress=show_progress, description=f"track {config.name}",
+    logs = run_jobs(jobs, [scenario], workers=workers, show_progress=show_progress, description=f"track {config.name}",
                     monitors={live_run(controllers, observers): monitor} if monitor is not None else None,
                     summarise=functools.partial(measured, start=start, every=every), keep_interrupted=True)
     tracking = {c: logs[f"{c}_{observers[0]}"].meta["tracking"] for c in controllers
