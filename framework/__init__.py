@@ -1,5 +1,9 @@
 """Computed-torque control with a Chebyshev ONN and a TOSM observer, on any robot.
 
+The public API (:mod:`~framework.api`): ``robot_config`` (a config from a robot's name, a URDF or MJCF
+path, or a config file), ``run`` (one closed loop) and ``tracking_metrics`` / ``velocity_metrics``; a
+:class:`ControlLoop` puts the controller side on a plant of one's own, a :class:`Simulation` runs a batch.
+
 The blocks, one per file, as parameter classes that state their equations:
 :mod:`~framework.model` (Pinocchio behind one interface),
 :mod:`~framework.sensor`, :mod:`~framework.uncertainty`,
@@ -11,6 +15,7 @@ tick, :mod:`~framework.control_loop`; the plant side,
 a batch, :mod:`~framework.simulation`.
 """
 
+from .api import robot_config, run, tracking_metrics, velocity_metrics
 from .blocks import Blocks
 from .config import Config, load_config
 from .control_loop import ControlLoop
@@ -20,7 +25,7 @@ from .model import RobotModel
 from .observers import OBSERVERS
 from .plants import PLANTS
 from .scenario import Scenario
-from .simulation import Simulation, SimulationLog, run_scenario, simulate, simulate_scenarios
+from .simulation import Simulation, SimulationLog
 
 __all__ = [
     "CONTROLLERS",
@@ -40,8 +45,9 @@ __all__ = [
     "SimulationDiverged",
     "SimulationLog",
     "load_config",
-    "run_scenario",
-    "simulate",
-    "simulate_scenarios",
+    "robot_config",
+    "run",
+    "tracking_metrics",
+    "velocity_metrics",
 ]
 __version__ = "0.1.0"

@@ -466,7 +466,8 @@ def simulate_scenarios(scenarios: Sequence[Any], controller: str, observer: str,
         except ConfigError as error:
             raise error.in_file(config.path) from None
     for log, scenario in zip(logs, scenarios, strict=True):
-        log.meta.update(controller=controller, observer=observer, robot=scenario.config.name)
+        log.meta.update(controller=controller, observer=observer, robot=scenario.config.name,
+                        metrics_start=scenario.config.simulation.metrics_start)
         notes = scenario.notes()
         if notes:
             log.meta["notes"] = log.meta.get("notes", []) + notes
