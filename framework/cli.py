@@ -84,12 +84,17 @@ def _add_series_option(parser: argparse.ArgumentParser) -> None:
                        help="write no .npz series")
 
 
-def _kernels_ready() -> None:
+def _kernels_ready(*configs: Config) -> None:
     """Say once, on the first run after installing, that the kernels are being compiled (the progress bar
-    would sit at 0 % meanwhile), and compile them."""
+    would sit at 0 % meanwhile), and compile them; before that, load each of ``configs``' robot and reference,
+    so that a bad description or config is refused now, not after the compiling."""
     from .warm_up import compiled, warm_up
 
     if not compiled():
+        from .scenario import Scenario
+
+        for config in configs:
+            Scenario.from_config(config).trajectory  # noqa: B018 (its checks are the point)
         print("compiling the simulation kernels (once after installing, 10–30 s)...", file=sys.stderr,
               flush=True)
         warm_up()
@@ -173,8 +178,8 @@ def _track(args: argparse.Namespace) -> int:
         config = as_described(config)
     controllers, observers = args.controller, args.observer
     session = _viewer_session(args, config, f"track {config.name}: {live_run(controllers, observers)}")
-    _kernels_ready()
     try:
+        _kernels_ready(config)
         metrics = track(config, Path(args.out), controllers, observers, workers=args.workers,
                         monitor=session.monitor if session else None, series=args.series,
                         announce=lambda line: print(line, file=sys.stderr))
@@ -308,7 +313,7 @@ def _sweep(args: argparse.Namespace) -> int:
     check_names([args.observer], OBSERVERS, "observer")
     if len(controllers) < 2:
         raise InputError(f"--controller needs at least two controllers to compare, got {controllers}")
-    _kernels_ready()
+    _kernels_ready(config)
     with _resumable(args.out, "sweep"):
         meta = monte_carlo_sweep(config, args.n, Path(args.out), seed=args.seed, controllers=controllers,
                                  observer=args.observer, scheduler=args.scheduler, threads=threads)
@@ -420,7 +425,7 @@ def _robot_config(args: argparse.Namespace) -> Config:
     from .studies.track import config_for, with_robot
 
     config = config_for(args.robot, args.urdf, args.config, args.mjcf)
-    return with_robot(config, args.lock, args.balance_inertia)
+    return with_robot(config, args.lock, args.balance_inertia, args.root, args.drop)
 
 
 def _plant_options(args: argparse.Namespace) -> tuple:
@@ -464,6 +469,13 @@ def _add_robot_options(parser: argparse.ArgumentParser) -> None:
                        help="set the principal moments of a link that breaks the triangle inequality to their mean, "
                             "as MuJoCo's balanceinertia (default: the config's, off: kept as stated, with a note; "
                             "a MuJoCo plant then refuses an MJCF such a link is in)")
+    robot.add_argument("--root", metavar="BODY",
+                       help="the body (MJCF) or link (URDF) the robot starts from, fixed where the file places it; "
+                            "the rest is the scene, left out of the controller's model (default: an MJCF's tree of "
+                            "actuated joints, a URDF's root link), as robot.root does")
+    robot.add_argument("--drop", metavar="BODY,...",
+                       help="leave these bodies or links, and everything below them, out of the robot and its "
+                            "plants, as robot.drop does")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -88,6 +88,9 @@ class RobotSection:
     # "JOINT" (at 0) or "JOINT=VALUE" [rad or m] entries, or a table { JOINT = VALUE }
     balance_inertia: bool = False  # a link breaking the triangle inequality gets its principal moments' mean
     # (as MuJoCo's balanceinertia); false: kept as stated, with a note (docs/robots.md)
+    root: str | None = None  # the body (MJCF) or link (URDF) the robot starts from, fixed where the file places
+    # it (default: an MJCF's tree of actuated joints, a URDF's root link; docs/robots.md)
+    drop: tuple[str, ...] = ()  # bodies or links left out of the robot with everything below them
 
 
 @dataclass(frozen=True)

@@ -97,9 +97,11 @@ def sample_reference(model: RobotModel, trajectory: Trajectory, duration: float,
 
 
 def torque_scale(model: RobotModel, trajectory: Trajectory, duration: float) -> np.ndarray:
-    """max_t |RNEA(q_d, q̇_d, q̈_d)| per joint [N·m or N], at least 1e-3."""
+    """max_t |RNEA(q_d, q̇_d, q̈_d) + k (q_d − q_s)| per joint [N·m or N] (with the description's joint springs),
+    at least 1e-3."""
     _, q, v, a = sample_reference(model, trajectory, duration, 1000)
-    return np.maximum(np.max(np.abs(model.inverse_dynamics_rows(q, v, a)), axis=0), 1e-3)
+    needed = model.inverse_dynamics_rows(q, v, a) + model.spring_torques(q)
+    return np.maximum(np.max(np.abs(needed), axis=0), 1e-3)
 
 
 def uncertainty_bound(true_model: RobotModel, nominal_model: RobotModel, uncertainty: Any,
@@ -110,12 +112,12 @@ def uncertainty_bound(true_model: RobotModel, nominal_model: RobotModel, uncerta
     ``uncertainty``: the plant's terms (framework/uncertainty.py: its ``torque`` along a motion);
     ``compensation``: the controller's compensation of the described dissipation
     (framework/controllers/dissipation.py), or None. With q = q_d and q̇ = q̇_d, the controller's torque is
-    τ = RNEA_nominal(q_d, q̇_d, q̈_d) + c(q̇_d), of which the observer's model expects RNEA's part to
-    accelerate the arm (it takes c to be dissipated), so φ = ABA_true(q_d, q̇_d, τ − d) − q̈_d; φ̇ by finite
-    differences.
+    τ = RNEA_nominal(q_d, q̇_d, q̈_d) + c(q̇_d) + k (q_d − q_s), of which the observer's model expects RNEA's part to
+    accelerate the arm (it takes c to be dissipated and the springs' part to hold them), so
+    φ = ABA_true(q_d, q̇_d, τ − d) − q̈_d; φ̇ by finite differences.
     """
     t, q, v, a = sample_reference(true_model, trajectory, duration, 4000)
-    d = uncertainty.torque(t, q, v)
+    d = uncertainty.torque(t, q, v) - nominal_model.spring_torques(q)
     if compensation is not None:
         d = d - compensation.at(v)
     tau = nominal_model.inverse_dynamics_rows(q, v, a)

@@ -1,25 +1,31 @@
-"""An MJCF file (MuJoCo's XML) as the robot description: checked by MuJoCo's compiler, read by Pinocchio.
+"""An MJCF file (MuJoCo's XML) as the robot description: its numbers checked, compiled by MuJoCo, its robot chosen.
 
-The controller's model is Pinocchio's reading of the file's kinematics
-(``buildModelFromMJCF``: the joints, their ranges, ``damping``,
-``frictionloss`` and ``armature``), with every body's mass, centre of mass
-and inertia as MuJoCo compiled them (:func:`set_inertias_from`: Pinocchio's
-own reading of geoms gives no mass to a geom that takes no part in contacts).
-The effort limits are what the file's actuators can deliver
-(:func:`effort_limits`); an MJCF states no velocity limits. The default plant
-is MuJoCo on the same file (framework/plants/mujoco.py, with
-:func:`plant_spec`).
+The file's numbers are checked as written first (framework/mjcf_checks.py),
+then MuJoCo compiles it (its own checks, each message reduced to one line);
+every unnamed body and joint is given a name (:func:`name_elements`: a body
+``body_N`` after its place in the file, a joint ``BODY_joint``, ``BODY_joint2``,
+...), the same for the controller's model and the plant. The robot's bodies,
+the scene and the base are chosen on the compiled model and Pinocchio's model
+is built from it (framework/mjcf_robot.py). The effort limits are what the
+file's actuators can deliver (:func:`effort_limits`); an MJCF states no
+velocity limits. The default plant is MuJoCo on the same file
+(framework/plants/mujoco.py, with :func:`plant_spec`).
 
-What the file states and no plant here simulates is refused by name
-(:func:`check_mjcf`): free and ball joints, equality constraints between
-bodies, spatial tendons, gravity compensation (``gravcomp``), and on a joint
-that is not locked a spring (``stiffness``) or a non-zero ``ref``; a body
-whose stated inertia breaks the triangle inequality unless balanced. Joints
-coupled to each other (a joint equality constraint, a fixed tendon: a
-gripper's fingers, as published models write them) are locked, with a note,
-as a URDF's mimic joints are (framework/model.py). Contacts are left to a
-plant that runs the file as written (``--plant-model``); the robot's own
-MuJoCo plant has none, as the framework's has none.
+What the robot's part of the file states and no plant here simulates is
+refused by name (:func:`check_mjcf`), with the option that gets past it where
+one does: a ball joint (``--lock`` holds it), a constraint between bodies
+(one to a body of the scene: ``--drop`` that body), an active spatial tendon,
+a nonlinear or yielding spring or damper; a body whose stated inertia breaks
+the triangle inequality unless balanced (``--balance-inertia``). Joints
+coupled to each other (a joint equality constraint, a tendon equality, a fixed
+tendon with a spring, damping, friction, a limit or an actuator: a gripper's
+fingers, as published models write them) are locked, with a note, as a URDF's
+mimic joints are (framework/model.py). A body's ``gravcomp`` (the file's own
+gravity compensation, which the controllers under test replace) and the
+medium's ``density``, ``viscosity`` and ``wind`` are left out of both plants
+with a note. Contacts are left to a plant that runs the file as written
+(``--plant-model``); the robot's own MuJoCo plant has none, as the
+framework's has none.
 """
 
 from __future__ import annotations
@@ -33,6 +39,7 @@ import numpy as np
 from . import mujoco_import
 from .exceptions import ModelError
 from .inertia import breaks_triangle_inequality
+from .mjcf_robot import Selection, namer, select_robot
 
 
 def mujoco_module() -> Any:
@@ -41,30 +48,65 @@ def mujoco_module() -> Any:
 
 
 def load_spec(path: Path, roots: tuple[str, ...] = ("mujoco",)) -> Any:
-    """The file's MjSpec (an MJCF; with ``roots`` ("mujoco", "robot"), a URDF MuJoCo reads too), or a
-    ModelError naming the file and what MuJoCo says."""
-    import xml.etree.ElementTree as ElementTree
+    """The file's MjSpec (an MJCF; with ``roots`` ("mujoco", "robot"), a URDF MuJoCo reads too), its numbers
+    checked and its unnamed bodies and joints named, or a ModelError naming the file and what is wrong."""
+    from .description_xml import read_xml
+    from .mjcf_checks import check_mjcf_numbers, one_line
 
     mujoco = mujoco_module()
     what = "an MJCF" if roots == ("mujoco",) else "an MJCF or URDF"
     if not path.is_file():
         raise ModelError(f"MJCF file not found: {path}" if roots == ("mujoco",)
                          else f"{path}: plant model file not found")
-    try:
-        root = ElementTree.parse(path).getroot()
-    except ElementTree.ParseError as err:
-        raise ModelError(f"{path}: not {what} file (not valid XML: {err})") from None
+    root = read_xml(path, what).root
     if root.tag not in roots:
         expected = " or ".join(f"<{r}>" for r in roots)
         raise ModelError(f"{path}: not {what} file: the root element is <{root.tag}>, expected {expected}")
+    if root.tag == "mujoco":
+        check_mjcf_numbers(path)
+    else:
+        from .urdf_checks import check_urdf_numbers
+
+        check_urdf_numbers(path, root)
     try:
-        return mujoco.MjSpec.from_file(str(path))
+        spec = mujoco.MjSpec.from_file(str(path))
     except ValueError as err:
-        raise ModelError(f"{path}: MuJoCo cannot read it ({err})") from None
+        raise ModelError(f"{path}: MuJoCo cannot read it ({one_line(err)})") from None
+    name_elements(spec)
+    return spec
+
+
+def name_elements(spec: Any) -> None:
+    """Give every unnamed body and joint of the spec a name no element of its kind has: a body ``body_N`` (N its
+    place among the file's bodies), a joint ``BODY_joint`` (``BODY_joint2``, ... for several in one body)."""
+    taken = {body.name for body in spec.bodies if body.name}
+    for i, body in enumerate(spec.bodies):
+        if i and not body.name:
+            body.name = _free_name(f"body_{i}", taken)
+    taken = {joint.name for joint in spec.joints if joint.name}
+    counts: dict[str, int] = {}
+    for joint in spec.joints:
+        if joint.name:
+            continue
+        body = joint.parent.name or "world"
+        counts[body] = counts.get(body, 0) + 1
+        joint.name = _free_name(f"{body}_joint" + (str(counts[body]) if counts[body] > 1 else ""), taken)
+
+
+def _free_name(wanted: str, taken: set[str]) -> str:
+    name, k = wanted, 1
+    while name in taken:
+        k += 1
+        name = f"{wanted}_{k}"
+    taken.add(name)
+    return name
 
 
 def compile_spec(spec: Any, path: Path) -> Any:
-    """The compiled MjModel; a ModelError naming the file, and for an inertia MuJoCo refuses, the option."""
+    """The compiled MjModel; a ModelError naming the file and MuJoCo's message in one line, and for an inertia
+    MuJoCo refuses, the option."""
+    from .mjcf_checks import one_line
+
     try:
         return spec.compile()
     except ValueError as err:
@@ -72,7 +114,7 @@ def compile_spec(spec: Any, path: Path) -> Any:
         if "inertia" in str(err).lower():
             hint = ("; a body whose inertia breaks the triangle inequality is repaired by --balance-inertia "
                     "(robot.balance_inertia = true), as MuJoCo's balanceinertia does")
-        raise ModelError(f"{path}: MuJoCo cannot compile it ({str(err).strip()}){hint}") from None
+        raise ModelError(f"{path}: MuJoCo cannot compile it ({one_line(err)}){hint}") from None
 
 
 @dataclass(frozen=True)
@@ -81,13 +123,19 @@ class CheckedMjcf:
 
     Attributes:
         model: MuJoCo's compiled model of the file (its inertias balanced where asked).
+        robot: Which bodies are the robot (framework/mjcf_robot.py).
         coupled: Each joint an equality constraint or a fixed tendon couples (and no lock holds): what couples it.
         balanced: Each body whose stated inertia MuJoCo balanced: its principal moments as stated.
+        notes: What the file states that the run leaves out or changes, one sentence each.
+        name: The file's model name.
     """
 
     model: Any
+    robot: Selection
     coupled: dict[str, str]
     balanced: dict[str, np.ndarray]
+    notes: tuple[str, ...] = ()
+    name: str = ""
 
     def joint_range(self, joint: str) -> tuple[float, float]:
         """A joint's range, (-inf, inf) where it is not limited."""
@@ -97,9 +145,19 @@ class CheckedMjcf:
             return -np.inf, np.inf
         return float(m.jnt_range[j, 0]), float(m.jnt_range[j, 1])
 
+    def robot_joints(self) -> dict[str, str]:
+        """The robot's hinge, slide and ball joints, in the file's order: their kinds ("hinge", "slide", "ball")."""
+        m, mujoco = self.model, mujoco_module()
+        name = namer(mujoco, m)
+        kinds = {int(mujoco.mjtJoint.mjJNT_HINGE): "hinge", int(mujoco.mjtJoint.mjJNT_SLIDE): "slide",
+                 int(mujoco.mjtJoint.mjJNT_BALL): "ball"}
+        return {name("JOINT", j): kinds[int(m.jnt_type[j])] for j in range(m.njnt)
+                if int(m.jnt_bodyid[j]) in self.robot.bodies and int(m.jnt_type[j]) in kinds}
 
-def check_mjcf(path: Path, locked: tuple[str, ...] = (), balance_inertia: bool = False) -> CheckedMjcf:
-    """Raise ModelError naming the element if the MJCF states what the framework's plant cannot simulate
+
+def check_mjcf(path: Path, locked: tuple[str, ...] = (), balance_inertia: bool = False, root: str | None = None,
+               drop: tuple[str, ...] = ()) -> CheckedMjcf:
+    """Raise ModelError naming the element if the robot's part of the MJCF states what no plant here simulates
     (module docstring), or a body's stated inertia that MuJoCo would refuse (unless ``balance_inertia``:
     MuJoCo then balances it); return what the loader acts on (:class:`CheckedMjcf`)."""
     mujoco = mujoco_module()
@@ -112,48 +170,139 @@ def check_mjcf(path: Path, locked: tuple[str, ...] = (), balance_inertia: bool =
                          "moments: MuJoCo refuses such a body; --balance-inertia (robot.balance_inertia = true) sets "
                          "its moments to their mean, as MuJoCo's balanceinertia does")
     m = compile_spec(spec, path)
-    name = _namer(mujoco, m)
     if m.njnt == 0:
         raise ModelError(f"{path}: the model has no joint")
-    moving: list[int] = []
-    for j in range(m.njnt):
-        kind = mujoco.mjtJoint(int(m.jnt_type[j]))
-        if kind in (mujoco.mjtJoint.mjJNT_FREE, mujoco.mjtJoint.mjJNT_BALL):
-            what = "free" if kind == mujoco.mjtJoint.mjJNT_FREE else "ball"
-            raise ModelError(f"{path}: joint '{name('JOINT', j)}' is a {what} joint: the robot must be a fixed-base "
-                             "arm of hinge and slide joints")
-        if name("JOINT", j) in locked:
-            continue
-        moving.append(j)
-        adr = m.jnt_qposadr[j]
-        if m.qpos0[adr] != 0.0:
-            raise ModelError(f"{path}: joint '{name('JOINT', j)}' has ref = {m.qpos0[adr]:g}: joints whose reference "
-                             "position is not 0 are not supported (the body's frame as written is q = 0)")
-        if m.jnt_stiffness[j] != 0.0:
-            raise ModelError(f"{path}: joint '{name('JOINT', j)}' has a spring (stiffness = {m.jnt_stiffness[j]:g}): "
-                             "the framework's plant has no joint springs; lock the joint or remove the spring")
-    for b in range(1, m.nbody):
-        if m.body_gravcomp[b] != 0.0:
-            raise ModelError(f"{path}: body '{name('BODY', b)}' has gravcomp = {m.body_gravcomp[b]:g}: the framework's "
-                             "plant has no gravity compensation (the controller compensates gravity)")
+    robot = select_robot(mujoco, m, path, root, drop)
+    name = namer(mujoco, m)
+    notes = list(robot.notes)
+    ball = int(mujoco.mjtJoint.mjJNT_BALL)
+    in_robot = [j for j in range(m.njnt) if int(m.jnt_bodyid[j]) in robot.bodies]
+    for j in in_robot:
+        joint = name("JOINT", j)
+        if int(m.jnt_type[j]) == ball and joint not in locked:
+            raise ModelError(f"{path}: joint '{joint}' is a ball joint: the framework's controllers drive hinge and "
+                             f"slide joints; --lock {joint} holds it at its reference orientation")
+        for field, value in (("stiffnesspoly", m.jnt_stiffnesspoly[j]), ("springyield", m.jnt_springyield[j]),
+                             ("dampingpoly", m.dof_dampingpoly[m.jnt_dofadr[j]])):
+            if np.any(np.asarray(value) != 0) and joint not in locked:
+                raise ModelError(f"{path}: joint '{joint}' has a nonlinear or yielding spring or damper ({field} = "
+                                 f"{np.asarray(value).tolist()}): the framework's plant has linear springs and "
+                                 f"damping only; --lock {joint} holds it")
+    compensated = [name("BODY", b) for b in sorted(robot.bodies) if m.body_gravcomp[b] != 0.0]
+    if compensated:
+        notes.append(f"{path.name}: bodies {compensated[:8]} have gravcomp (the file's own gravity compensation): "
+                     "left out of both plants, full gravity acts on them (the controllers compensate gravity "
+                     "themselves)")
+    medium = [f"{key} {getattr(m.opt, key)}" for key in ("density", "viscosity")
+              if float(np.max(np.abs(getattr(m.opt, key)))) != 0.0]
+    if np.any(np.asarray(m.opt.wind) != 0):
+        medium.append(f"wind {np.asarray(m.opt.wind).tolist()}")
+    if medium:
+        notes.append(f"{path.name}: the medium's {', '.join(medium)} (fluid forces) left out of both plants: the "
+                     "framework's plant has no fluid forces")
+    coupled = _couplings(mujoco, m, path, robot, set(locked))
+    if m.nu:
+        driven = _actuated_names(mujoco, m)
+        passive = [name("JOINT", j) for j in in_robot if int(m.jnt_type[j]) != ball
+                   and int(m.jnt_type[j]) != int(mujoco.mjtJoint.mjJNT_FREE) and name("JOINT", j) not in driven
+                   and name("JOINT", j) not in coupled and name("JOINT", j) not in locked]
+        if passive:
+            notes.append(f"{path.name}: joints {passive[:8]} have no actuator in the file: the controller drives them "
+                         "as it drives the others (--lock JOINT holds one fixed)")
+    return CheckedMjcf(m, robot, coupled, stated, tuple(notes), spec.modelname or path.stem)
+
+
+def _actuated_names(mujoco: Any, m: Any) -> set[str]:
+    from .mjcf_robot import actuated_joints
+
+    name = namer(mujoco, m)
+    return {name("JOINT", j) for j in actuated_joints(mujoco, m)}
+
+
+def _couplings(mujoco: Any, m: Any, path: Path, robot: Selection, locked: set[str]) -> dict[str, str]:
+    """Each robot joint that a joint or tendon equality, or a fixed tendon, couples to others: what couples it; a
+    ModelError for a constraint or a spatial tendon that acts on the robot's bodies."""
+    name = namer(mujoco, m)
+    flags = int(m.opt.disableflags)
+    equalities_off = bool(flags & (int(mujoco.mjtDisableBit.mjDSBL_EQUALITY)
+                                   | int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)))
+    robot_joints = {name("JOINT", j) for j in range(m.njnt) if int(m.jnt_bodyid[j]) in robot.bodies}
     coupled: dict[str, str] = {}
+    eq = mujoco.mjtEq
     for e in range(m.neq):
+        if equalities_off or not m.eq_active0[e]:
+            continue  # an inactive constraint acts on nothing
         label = (f"equality constraint '{name('EQUALITY', e)}'" if name("EQUALITY", e)
                  else f"equality constraint {e + 1}")
-        joints = _equality_joints(mujoco, m, e, name)
-        if joints is None:
-            raise ModelError(f"{path}: {label} couples bodies: the framework's plant has no constraints "
-                             "(only joint couplings are locked)")
-        coupled.update(dict.fromkeys(sorted(joints - set(locked)), label))
+        kind = int(m.eq_type[e])
+        if kind == int(eq.mjEQ_JOINT):
+            joints = {name("JOINT", int(m.eq_obj1id[e]))}
+            if m.eq_obj2id[e] >= 0:
+                joints.add(name("JOINT", int(m.eq_obj2id[e])))
+        elif kind == int(eq.mjEQ_TENDON):
+            joints = set()
+            for t in (int(m.eq_obj1id[e]), int(m.eq_obj2id[e])):
+                if t < 0:
+                    continue
+                tendon_joints = _tendon_joints(mujoco, m, t, name)
+                if tendon_joints is None:
+                    if _tendon_bodies(mujoco, m, t) & robot.bodies:
+                        raise ModelError(f"{path}: {label} holds the spatial tendon '{name('TENDON', t)}' on the "
+                                         "robot's bodies: the framework's plant has no tendons")
+                    continue
+                joints |= tendon_joints
+        else:
+            bodies = _equality_bodies(mujoco, m, e)
+            on_robot = bodies & robot.bodies
+            if not on_robot:
+                continue  # the scene's own constraint: it stays in the MuJoCo plant
+            others = sorted(name("BODY", b) for b in bodies - robot.bodies if b > 0)
+            if others:
+                raise ModelError(f"{path}: {label} ties the robot's body '{name('BODY', min(on_robot))}' to "
+                                 f"'{others[0]}' of the scene: the framework's plant has no constraints; --drop "
+                                 f"{others[0]} leaves that body, and the constraint, out")
+            raise ModelError(f"{path}: {label} ties bodies of the robot to each other or to the world (a closed "
+                             "kinematic loop): the framework's plant has no constraints (only joint couplings are "
+                             "locked)")
+        coupled.update({j: coupled.get(j, label) for j in sorted((joints & robot_joints) - locked)})
+    actuated_tendons = {int(m.actuator_trnid[a, 0]) for a in range(m.nu)
+                        if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_TENDON}
     for t in range(m.ntendon):
         label = f"tendon '{name('TENDON', t)}'" if name("TENDON", t) else f"tendon {t + 1}"
-        joints = _tendon_joints(mujoco, m, t, name)
-        if joints is None:
-            raise ModelError(f"{path}: {label} is spatial (it wraps sites or geoms): the framework's plant has no "
-                             "tendons")
+        active = bool(m.tendon_stiffness[t] != 0 or m.tendon_damping[t] != 0 or m.tendon_frictionloss[t] != 0
+                      or m.tendon_limited[t] or m.tendon_armature[t] != 0)
+        wrapped = _tendon_joints(mujoco, m, t, name)
+        if wrapped is None:
+            if active and _tendon_bodies(mujoco, m, t) & robot.bodies:
+                raise ModelError(f"{path}: {label} is spatial (it wraps sites or geoms) and acts on the robot's "
+                                 "bodies (a spring, damping, friction or a limit): the framework's plant has no "
+                                 "tendons")
+            continue
+        joints = (wrapped & robot_joints) - locked
+        if not (active or t in actuated_tendons) or not joints:
+            continue
+        if len(joints) == 1 and active:
+            joint = next(iter(joints))
+            raise ModelError(f"{path}: {label} acts on joint '{joint}' alone (a spring, damping, friction or a "
+                             f"limit of the tendon): the framework's plant has no tendons; --lock {joint} holds it")
         if len(joints) > 1:
-            coupled.update({j: coupled.get(j, label) for j in sorted(joints - set(locked))})
-    return CheckedMjcf(m, coupled, stated)
+            coupled.update({j: coupled.get(j, label) for j in sorted(joints)})
+    return coupled
+
+
+def _equality_bodies(mujoco: Any, m: Any, e: int) -> set[int]:
+    """The bodies an equality constraint between bodies or sites acts on."""
+    bodies = set()
+    for obj in (int(m.eq_obj1id[e]), int(m.eq_obj2id[e])):
+        if obj < 0:
+            continue
+        if int(m.eq_objtype[e]) == int(mujoco.mjtObj.mjOBJ_SITE):
+            bodies.add(int(m.site_bodyid[obj]))
+        elif int(m.eq_objtype[e]) == int(mujoco.mjtObj.mjOBJ_BODY):
+            bodies.add(obj)
+        else:  # a flex or another object: take it as acting on the robot
+            bodies.update(range(1, m.nbody))
+    return bodies
 
 
 def stated_violations(spec: Any) -> dict[str, np.ndarray]:
@@ -174,28 +323,25 @@ def stated_violations(spec: Any) -> dict[str, np.ndarray]:
     return found
 
 
-def set_inertias_from(m: Any, model: Any, path: Path) -> None:
-    """Every joint's inertia in Pinocchio's model of an MJCF as MuJoCo compiled it: the sum of the bodies
-    Pinocchio attaches to the joint, in its frame. MuJoCo's rules (masses and inertias from geoms, their
-    classes, densities and groups, balanceinertia) are then the model's: Pinocchio's own reading of geoms
-    leaves out some of them (a geom that takes no part in contacts, for one)."""
-    import pinocchio as pin
-
-    mujoco = mujoco_module()
-    name = _namer(mujoco, m)
-    for j in range(model.njoints):
-        model.inertias[j] = pin.Inertia.Zero()
-    for b in range(1, m.nbody):
-        body = name("BODY", b)
-        if not model.existFrame(body, pin.FrameType.BODY):
-            raise ModelError(f"{path}: body '{body}' is not in Pinocchio's reading of the file")
-        frame = model.frames[model.getFrameId(body, pin.FrameType.BODY)]
-        flat = np.zeros(9)
-        mujoco.mju_quat2Mat(flat, m.body_iquat[b])
-        rotation = flat.reshape(3, 3)
-        inertia = pin.Inertia(float(m.body_mass[b]), np.array(m.body_ipos[b], dtype=float),
-                              rotation @ np.diag(m.body_inertia[b]) @ rotation.T)
-        model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + frame.placement.act(inertia)
+def check_locks(checked: CheckedMjcf, locks: dict[str, float], path: Path) -> None:
+    """A ModelError naming a locked joint the robot does not have (``universe`` never is one), a ball joint
+    held elsewhere than at its reference, a position outside the joint's range, or a lock that leaves nothing
+    that moves."""
+    joints = checked.robot_joints()
+    unknown = [name for name in locks if name not in joints]
+    if unknown:
+        raise ModelError(f"{path}: locked joint(s) {unknown} not in the model; joints are {list(joints)[:60]}")
+    for name, value in locks.items():
+        if joints[name] == "ball":
+            if value != 0.0:
+                raise ModelError(f"{path}: joint '{name}' is a ball joint: it locks at its reference orientation only "
+                                 f"(--lock {name}), not at {value:g}")
+            continue
+        lo, hi = checked.joint_range(name)
+        if not lo - 1e-9 <= value <= hi + 1e-9:
+            raise ModelError(f"{path}: joint '{name}' locked at {value:g}, outside its limits [{lo:g}, {hi:g}]")
+    if all(name in locks or kind == "ball" for name, kind in joints.items()):
+        raise ModelError(f"{path}: locking {list(locks)} leaves no joint that moves")
 
 
 def effort_limits(m: Any, model: Any) -> np.ndarray:
@@ -234,87 +380,130 @@ def effort_limits(m: Any, model: Any) -> np.ndarray:
     return limits
 
 
-def plant_spec(path: Path, locks: dict[str, float], balance_inertia: bool) -> Any:
-    """The file's MjSpec for a MuJoCo plant: each of ``locks`` (joints of the file) welded where it is held,
-    and the actuators, sensors, equality constraints, tendons and keyframes that name them removed (a
-    keyframe lists every joint; a run starts from its own initial state)."""
+def plant_spec(path: Path, locks: dict[str, float], balance_inertia: bool, root: str | None = None,
+               drop: tuple[str, ...] = (), own: bool = False) -> Any:
+    """The file's MjSpec for a MuJoCo plant: each of ``locks`` (joints of the file) welded where it is held, and
+    the actuators, sensors, equality constraints, tendons and keyframes that name them removed (a keyframe lists
+    every joint; a run starts from its own initial state).
+
+    ``own``: the robot's own plant of its MJCF (``root`` and ``drop`` as for the robot, framework/mjcf_robot.py):
+    the robot's held joints (a free base, the joints above ``root``) welded where the file places their bodies,
+    the dropped bodies removed, the scene's bodies held where the file places them (gravcomp 1: its contacts are
+    off, as the framework's plant has none) and the robot's own gravcomp left out."""
     mujoco = mujoco_module()
     spec = load_spec(path, ("mujoco", "robot"))
     spec.compiler.balanceinertia = bool(balance_inertia)
     present = {j.name for j in spec.joints}
     locks = {k: v for k, v in locks.items() if k in present}
-    if not locks:
+    if not locks and not own:
+        for key in list(spec.keys):
+            spec.delete(key)
         return spec
     probe = spec.copy()
     probe.compiler.balanceinertia = True
     probe.compiler.fusestatic = False
     m = compile_spec(probe, path)
-    name = _namer(mujoco, m)
-    tendons = {name("TENDON", t): _tendon_joints(mujoco, m, t, name) for t in range(m.ntendon)}
-    removed_tendons = {tendon for tendon, joints in tendons.items() if joints and joints <= set(locks)}
-    gone = set(locks) | removed_tendons  # what an actuator or a sensor may name
+    name = namer(mujoco, m)
+    held: dict[str, str] = {}
+    dropped_bodies: list[str] = []
+    if own:
+        robot = select_robot(mujoco, m, path, root, drop)
+        held = robot.held
+        dropped_bodies = list(drop)
+        for b in range(1, m.nbody):
+            body = spec.body(name("BODY", b))
+            if body is not None:
+                body.gravcomp = 1.0 if b in robot.scene else 0.0
+        gone_bodies = {name("BODY", b) for b in robot.dropped}
+    else:
+        gone_bodies = set()
+    gone_joints = set(locks) | set(held) | {name("JOINT", j) for j in range(m.njnt)
+                                             if name("BODY", int(m.jnt_bodyid[j])) in gone_bodies}
+    gone_sites = {name("SITE", s) for s in range(m.nsite) if name("BODY", int(m.site_bodyid[s])) in gone_bodies}
+    gone_geoms = {name("GEOM", g) for g in range(m.ngeom) if name("BODY", int(m.geom_bodyid[g])) in gone_bodies}
+    removed_tendons = set()
+    for t in range(m.ntendon):
+        joints = _tendon_joints(mujoco, m, t, name)
+        if joints is not None and joints and joints <= gone_joints:
+            removed_tendons.add(name("TENDON", t))
+        elif joints is None and any(_wrap_name(mujoco, m, w, name) in gone_sites | gone_geoms
+                                    for w in range(m.tendon_adr[t], m.tendon_adr[t] + m.tendon_num[t])):
+            removed_tendons.add(name("TENDON", t))
+    gone = gone_joints | removed_tendons | gone_bodies | gone_sites | gone_geoms  # what other elements may name
     for actuator in list(spec.actuators):
-        if actuator.target in gone:
+        if {actuator.target, getattr(actuator, "refsite", ""), getattr(actuator, "slidersite", "")} & gone:
             spec.delete(actuator)
     for sensor in list(spec.sensors):
-        if getattr(sensor, "objname", None) in gone:
+        if {getattr(sensor, "objname", None), getattr(sensor, "refname", None)} & gone:
             spec.delete(sensor)
     for equality in list(spec.equalities):
-        if equality.name1 in locks or equality.name2 in locks:
+        if {equality.name1, equality.name2} & gone:
             spec.delete(equality)
     for tendon in list(spec.tendons):
         if tendon.name in removed_tendons:
             spec.delete(tendon)
+    for exclude in list(spec.excludes):
+        if {exclude.bodyname1, exclude.bodyname2} & gone_bodies:
+            spec.delete(exclude)
+    for pair in list(spec.pairs):
+        if {getattr(pair, "geomname1", None), getattr(pair, "geomname2", None)} & gone_geoms:
+            spec.delete(pair)
     for key in list(spec.keys):  # a keyframe lists every joint's position: the plant starts from the run's state
         spec.delete(key)
     for joint_name, value in locks.items():
         joint = spec.joint(joint_name)
-        if value != 0.0:
-            _hold(mujoco, m, joint, joint_name, value, path)
+        j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, joint_name)
+        if int(m.jnt_type[j]) != int(mujoco.mjtJoint.mjJNT_BALL) and value != float(m.qpos0[m.jnt_qposadr[j]]):
+            _hold(mujoco, spec, m, joint, joint_name, value)
         spec.delete(joint)
+    for joint_name in held:  # welded where the file places their bodies (their initial positions)
+        joint = spec.joint(joint_name)
+        if joint is not None:
+            spec.delete(joint)
+    for body_name in dropped_bodies:
+        body = spec.body(body_name)
+        if body is not None:
+            spec.delete(body)
     return spec
 
 
-def _hold(mujoco: Any, m: Any, joint: Any, joint_name: str, value: float, path: Path) -> None:
-    """Move the joint's body to where the joint at ``value`` puts it (the joint is removed after)."""
+def _wrap_name(mujoco: Any, m: Any, w: int, name: Any) -> str:
+    kind = int(m.wrap_type[w])
+    if kind == int(mujoco.mjtWrap.mjWRAP_SITE) or kind == int(mujoco.mjtWrap.mjWRAP_PULLEY):
+        return name("SITE", int(m.wrap_objid[w])) if m.wrap_objid[w] >= 0 else ""
+    if kind in (int(mujoco.mjtWrap.mjWRAP_SPHERE), int(mujoco.mjtWrap.mjWRAP_CYLINDER)):
+        return name("GEOM", int(m.wrap_objid[w]))
+    return ""
+
+
+def _hold(mujoco: Any, spec: Any, m: Any, joint: Any, joint_name: str, value: float) -> None:
+    """Move the joint's body, as the file writes it (relative to its parent or its <frame>), to where the joint at
+    ``value`` puts it (the joint is removed after): a turn or a shift by ``value`` − ref in the body's frame."""
     body = joint.parent
-    if body.frame is not None:
-        raise ModelError(f"{path}: joint '{joint_name}' is in a body placed by a <frame>: it locks at 0 only")
     j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, joint_name)
-    b = int(m.jnt_bodyid[j])
-    pos, quat = m.body_pos[b].copy(), m.body_quat[b].copy()
+    moved_by = value - float(m.qpos0[m.jnt_qposadr[j]])
+    if body.alt.type == mujoco.mjtOrientation.mjORIENTATION_QUAT:
+        quat = np.array(body.quat, dtype=float)
+    else:
+        quat = np.array(mujoco.MjSpec.resolve_orientation(spec.compiler.degree, spec.compiler.eulerseq, body.alt))
+    quat = quat / np.linalg.norm(quat)
+    pos = np.array(body.pos, dtype=float)
     axis, anchor = m.jnt_axis[j].copy(), m.jnt_pos[j].copy()
     moved = np.zeros(3)
     if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE:
         turn = np.zeros(4)
-        mujoco.mju_axisAngle2Quat(turn, axis, value)
+        mujoco.mju_axisAngle2Quat(turn, axis, moved_by)
         turned = np.zeros(3)
         mujoco.mju_rotVecQuat(turned, anchor, turn)
         offset = anchor - turned
         new_quat = np.zeros(4)
         mujoco.mju_mulQuat(new_quat, quat, turn)
     else:  # a slide joint
-        offset, new_quat = axis * value, quat
+        offset, new_quat = axis * moved_by, quat
     mujoco.mju_rotVecQuat(moved, offset, quat)
     body.pos = pos + moved
     body.quat = new_quat
     body.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
-
-
-def _namer(mujoco: Any, m: Any) -> Any:
-    def name(kind: str, i: int) -> str:
-        return mujoco.mj_id2name(m, getattr(mujoco.mjtObj, f"mjOBJ_{kind}"), i) or ""
-    return name
-
-
-def _equality_joints(mujoco: Any, m: Any, e: int, name: Any) -> set[str] | None:
-    """The joints an equality constraint couples, or None if it couples bodies or other objects."""
-    if m.eq_type[e] != mujoco.mjtEq.mjEQ_JOINT:
-        return None
-    joints = {name("JOINT", int(m.eq_obj1id[e]))}
-    if m.eq_obj2id[e] >= 0:
-        joints.add(name("JOINT", int(m.eq_obj2id[e])))
-    return joints
 
 
 def _tendon_joints(mujoco: Any, m: Any, t: int, name: Any) -> set[str] | None:
@@ -325,3 +514,17 @@ def _tendon_joints(mujoco: Any, m: Any, t: int, name: Any) -> set[str] | None:
             return None
         joints.add(name("JOINT", int(m.wrap_objid[w])))
     return joints
+
+
+def _tendon_bodies(mujoco: Any, m: Any, t: int) -> set[int]:
+    """The bodies a spatial tendon's sites and geoms are on."""
+    bodies = set()
+    for w in range(m.tendon_adr[t], m.tendon_adr[t] + m.tendon_num[t]):
+        kind, obj = int(m.wrap_type[w]), int(m.wrap_objid[w])
+        if obj < 0:
+            continue
+        if kind in (int(mujoco.mjtWrap.mjWRAP_SITE), int(mujoco.mjtWrap.mjWRAP_PULLEY)):
+            bodies.add(int(m.site_bodyid[obj]))
+        elif kind in (int(mujoco.mjtWrap.mjWRAP_SPHERE), int(mujoco.mjtWrap.mjWRAP_CYLINDER)):
+            bodies.add(int(m.geom_bodyid[obj]))
+    return bodies

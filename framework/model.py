@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -39,6 +40,10 @@ class ModelSource:
         mjcf: The MJCF file, or None.
         balance_inertia: Whether links breaking the triangle inequality were balanced.
         notes: What loading it did that no error says (a mimic joint locked, an inertia balanced or kept).
+        root: The body or link the robot starts from, as given (``--root``), or None.
+        drop: The bodies or links left out of the robot, as given (``--drop``).
+        springs: The joint springs the file states, which Pinocchio's model has no field for: (joint,
+            stiffness [N·m/rad or N/m], the spring's reference position [rad or m]).
     """
 
     urdf: Path | None = None
@@ -49,6 +54,9 @@ class ModelSource:
     mjcf: Path | None = None
     balance_inertia: bool = False
     notes: tuple[str, ...] = ()
+    root: str | None = None
+    drop: tuple[str, ...] = ()
+    springs: tuple[tuple[str, float, float], ...] = ()
 
     @property
     def file(self) -> Path | None:
@@ -79,12 +87,13 @@ def lock_joints(model: pin.Model, locks: dict[str, float], where: object, *other
                 ) -> tuple[pin.Model, list[pin.GeometryModel]]:
     """``model`` (and its geometry models) with the ``locks`` joints held at their positions and removed.
 
-    Raises ModelError naming the joint that is not in the model, a position outside its limits, or a lock
-    that leaves nothing that moves.
+    Raises ModelError naming the joint that is not in the model (``universe``, Pinocchio's name for the world,
+    never is one), a position outside its limits, or a lock that leaves nothing that moves.
     """
-    unknown = [name for name in locks if not model.existJointName(name)]
+    joints = list(model.names)[1:]
+    unknown = [name for name in locks if name not in joints]
     if unknown:
-        raise ModelError(f"{where}: locked joint(s) {unknown} not in the model; joints are {list(model.names)[1:]}")
+        raise ModelError(f"{where}: locked joint(s) {unknown} not in the model; joints are {joints}")
     ids = [model.getJointId(name) for name in locks]
     if sum(model.joints[i].nv for i in ids) >= model.nv:
         raise ModelError(f"{where}: locking {list(locks)} leaves no joint that moves")
@@ -100,10 +109,40 @@ def lock_joints(model: pin.Model, locks: dict[str, float], where: object, *other
         if not lo - 1e-9 <= value <= hi + 1e-9:
             raise ModelError(f"{where}: joint '{name}' locked at {value:g}, outside its limits [{lo:g}, {hi:g}]")
         reference[joint.idx_q] = value
+    # Pinocchio's reduction looks frames up by name: a link named as a joint (a URDF may) would match twice.
+    model, renamed = _unique_frame_names(model)
     if not others:
-        return pin.buildReducedModel(model, ids, reference), []
-    reduced, geometries = pin.buildReducedModel(model, list(others), ids, reference)
+        reduced, geometries = pin.buildReducedModel(model, ids, reference), []
+    else:
+        reduced, geometries = pin.buildReducedModel(model, list(others), ids, reference)
+    for i, frame in enumerate(reduced.frames):
+        if frame.name in renamed:
+            frame.name = renamed[frame.name]
+            reduced.frames[i] = frame
     return reduced, list(geometries)
+
+
+def _unique_frame_names(model: pin.Model) -> tuple[pin.Model, dict[str, str]]:
+    """A copy of the model whose frames other than joints' have names no other frame has, and each new name's
+    original."""
+    names = [frame.name for frame in model.frames]
+    clashing = [i for i, frame in enumerate(model.frames)
+                if frame.type != pin.FrameType.JOINT and names.count(frame.name) > 1]
+    if not clashing:
+        return model, {}
+    model = model.copy()
+    taken, renamed = set(names), {}
+    for i in clashing:
+        frame = model.frames[i]
+        k, unique = i, f"{frame.name}#{i}"
+        while unique in taken:
+            k += 1
+            unique = f"{frame.name}#{k}"
+        taken.add(unique)
+        renamed[unique] = frame.name
+        frame.name = unique
+        model.frames[i] = frame
+    return model, renamed
 
 
 class RobotModel:
@@ -129,6 +168,9 @@ class RobotModel:
             "prismatic" if "Prismatic" in model.joints[j].shortname() else "revolute"
             for j in joints for _ in range(model.joints[j].nv)
         )
+        # The first configuration column of each velocity coordinate's joint.
+        self._dof_columns = np.array([model.joints[j].idx_q for j in joints for _ in range(model.joints[j].nv)],
+                                     dtype=int)
         # Name of the joint owning each configuration coordinate.
         self.configuration_names: tuple[str, ...] = tuple(
             model.names[j] for j in joints for _ in range(model.joints[j].nq)
@@ -139,6 +181,7 @@ class RobotModel:
     def from_urdf(
         cls, path: str | Path, package_dirs: tuple[str | Path, ...] = (),
         locked_joints: tuple[str, ...] | dict[str, float] = (), balance_inertia: bool = False,
+        root: str | None = None, drop: tuple[str, ...] = (),
     ) -> RobotModel:
         """Build the model of a URDF file (meshes are not needed for dynamics).
 
@@ -150,28 +193,31 @@ class RobotModel:
             balance_inertia: Set the principal moments of a link that breaks the triangle inequality to
                 their mean (as MuJoCo's ``balanceinertia``); otherwise such a link is kept as stated, with
                 a note.
+            root: The link the robot starts from, fixed to the world (default: the file's root link).
+            drop: Links left out of the robot, with the links below them (framework/urdf_robot.py).
 
         A mimic joint (``<mimic>``) and the joint it follows are locked, with a note: the followed joint
         where ``locked_joints`` holds it (else at 0, or its limit nearest to 0), the mimic joint where its
         rule puts it (``multiplier × that + offset``) unless ``locked_joints`` holds it too. A mimic pair
         is one actuator moving two joints; the framework's controllers drive independent joints.
         """
-        from .urdf_checks import check_urdf
+        from .urdf_checks import balanced_urdf, check_urdf, robot_element
 
         path = Path(path)
         if not path.is_file():
             raise ModelError(f"URDF file not found: {path}")
         locks = locks_of(locked_joints)
-        document = check_urdf(path, tuple(locks))
-        notes = []
+        document = check_urdf(path, tuple(locks), root, tuple(drop))
+        notes = list(document.notes)
+        moving = {name for name, kind in document.kinds.items() if kind != "fixed"}
         for name, (leader, multiplier, offset) in document.mimic.items():
             held = []
-            if leader not in locks:  # the group's driving joint: at 0, or the limit nearest to it
+            if leader in moving and leader not in locks:  # the group's driving joint: at 0, or the limit nearest it
                 lower, upper = document.ranges.get(leader, (-np.inf, np.inf))
                 locks[leader] = float(np.clip(0.0, lower, upper))
                 held.append(f"'{leader}' at {locks[leader]:g}")
             if name not in locks:
-                locks[name] = multiplier * locks[leader] + offset
+                locks[name] = multiplier * locks.get(leader, 0.0) + offset
                 held.append(f"'{name}' at {locks[name]:g}")
             if held:
                 notes.append(f"{path.name}: joint '{name}' mimics '{leader}': locked {' and '.join(held)} (a mimic "
@@ -179,40 +225,47 @@ class RobotModel:
                              "drive; --lock JOINT=VALUE holds them elsewhere)")
         try:
             if balance_inertia and document.triangle:
-                from .urdf_checks import balanced_urdf
-
-                model = pin.buildModelFromXML(balanced_urdf(path, tuple(document.triangle)))
+                model = pin.buildModelFromXML(balanced_urdf(robot_element(path, root, tuple(drop), tuple(locks)),
+                                                            tuple(document.triangle)))
+            elif document.text is not None:
+                model = pin.buildModelFromXML(document.text)
             else:
                 model = pin.buildModelFromUrdf(str(path))
         except (RuntimeError, ValueError) as err:
             raise ModelError(f"{path}: Pinocchio cannot read this URDF: {err}") from None
         notes += _inertia_notes(path.name, document.triangle, balance_inertia, "link")
-        return cls._finish(model, path, locks, notes, ModelSource(
-            path, tuple(Path(p) for p in package_dirs), model.name, tuple(locks), tuple(locks.values()),
-            balance_inertia=balance_inertia, notes=tuple(notes)))
+        source = ModelSource(path, tuple(Path(p) for p in package_dirs), model.name, tuple(locks),
+                             tuple(locks.values()), balance_inertia=balance_inertia, notes=tuple(notes), root=root,
+                             drop=tuple(drop))
+        return cls._finish(model, path, locks, notes, source, massless=tuple(document.massless))
 
     @classmethod
     def from_mjcf(cls, path: str | Path, locked_joints: tuple[str, ...] | dict[str, float] = (),
-                  balance_inertia: bool = False) -> RobotModel:
-        """Build the model of an MJCF file (MuJoCo's XML) through Pinocchio, with the damping, friction loss
-        and armature its joints state, and effort limits from its actuators (framework/mjcf.py).
+                  balance_inertia: bool = False, root: str | None = None, drop: tuple[str, ...] = ()) -> RobotModel:
+        """Build the model of an MJCF file (MuJoCo's XML) from MuJoCo's compilation of it (framework/mjcf.py,
+        framework/mjcf_robot.py): its robot's joints, their ranges, damping, friction loss, armature and springs,
+        every body's inertia as MuJoCo computed it, the file's gravity, effort limits from its actuators.
 
         Args:
             path: The MJCF file.
-            locked_joints: As for :meth:`from_urdf`.
+            locked_joints: As for :meth:`from_urdf` (a ball joint locks at its reference orientation).
             balance_inertia: As for :meth:`from_urdf`; without it, a body whose stated inertia breaks the
                 triangle inequality is refused, naming the option (MuJoCo, which reads the file first,
                 refuses to compile it).
+            root: The body the robot starts from (default: the tree of the file's actuated joints).
+            drop: Bodies left out of the robot, with the bodies below them.
 
-        Coupled joints (a joint equality constraint, a fixed tendon) are locked with a note, at 0 or the
-        limit nearest to it, as :meth:`from_urdf` locks mimic joints.
+        Coupled joints (a joint or tendon equality constraint, a fixed tendon) are locked with a note, at 0 or
+        the limit nearest to it, as :meth:`from_urdf` locks mimic joints. The model is then checked against
+        MuJoCo's own dynamics of the file (:meth:`check_against_mujoco`).
         """
-        from .mjcf import check_mjcf, effort_limits, set_inertias_from
+        from .mjcf import check_locks, check_mjcf, effort_limits, mujoco_module
+        from .mjcf_robot import build_model
 
         path = Path(path)
         locks = locks_of(locked_joints)
-        checked = check_mjcf(path, tuple(locks), balance_inertia)  # MuJoCo's checks, in the file's names
-        notes = []
+        checked = check_mjcf(path, tuple(locks), balance_inertia, root, tuple(drop))
+        notes = list(checked.notes)
         for label in dict.fromkeys(checked.coupled.values()):
             joints = [j for j, by in checked.coupled.items() if by == label]
             for joint in joints:
@@ -222,20 +275,24 @@ class RobotModel:
                          "moving several, which the framework's controllers do not drive; --lock JOINT=VALUE holds "
                          "them elsewhere)")
         try:
-            model = pin.buildModelFromMJCF(str(path))
-        except (RuntimeError, ValueError) as err:
-            raise ModelError(f"{path}: Pinocchio cannot read this MJCF: {err}") from None
-        set_inertias_from(checked.model, model, path)
+            check_locks(checked, locks, path)
+        except ModelError as err:  # say which locks the loader added, if any
+            raise ModelError("; ".join([str(err)] + [n for n in notes if "locked" in n])) from None
+        mujoco = mujoco_module()
+        built = build_model(mujoco, checked.model, checked.robot, locks, path, checked.name)
+        model = built.model
         model.effortLimit[:] = effort_limits(checked.model, model)
-        model.gravity.linear = np.array(checked.model.opt.gravity, dtype=float)  # the file's <option gravity>
         notes += _inertia_notes(path.name, checked.balanced, True, "body")
-        return cls._finish(model, path, locks, notes, ModelSource(
-            None, (), model.name or path.stem, tuple(locks), tuple(locks.values()), mjcf=path,
-            balance_inertia=balance_inertia, notes=tuple(notes)))
+        source = ModelSource(None, (), model.name, tuple(locks), tuple(locks.values()), mjcf=path,
+                             balance_inertia=balance_inertia, notes=tuple(notes), root=root, drop=tuple(drop),
+                             springs=tuple((j, k, r) for j, (k, r) in built.springs.items()))
+        robot = cls._finish(model, path, {}, notes, source)
+        robot.check_against_mujoco(checked.model, np.random.default_rng(0), path)
+        return robot
 
     @classmethod
     def _finish(cls, model: pin.Model, path: Path, locks: dict[str, float], notes: list[str],
-                source: ModelSource) -> RobotModel:
+                source: ModelSource, massless: tuple[str, ...] = ()) -> RobotModel:
         if locks:
             try:
                 model, _ = lock_joints(model, locks, path)
@@ -246,25 +303,117 @@ class RobotModel:
                              "holds Pinocchio's nv³ derivative tensors: 4 GiB at 500; lock joints with --lock or "
                              "robot.locked_joints)")
         robot = cls(model, source)
-        robot.check_mass_matrix(np.random.default_rng(0))
+        robot.check_mass_matrix(np.random.default_rng(0), where=path, massless=massless)
         return robot
 
-    def check_mass_matrix(self, rng: np.random.Generator, samples: int = 5) -> None:
-        """Raise ModelError naming the joint if M(q) is singular at some sampled configuration.
+    def check_mass_matrix(self, rng: np.random.Generator, samples: int = 5, where: object = None,
+                          massless: tuple[str, ...] = ()) -> None:
+        """Raise ModelError naming the joints if M(q) is singular at some sampled configuration, with the
+        ``--lock`` that makes it regular (``where``: the file, for the message; ``massless``: its moving links
+        that state no inertial).
 
-        A singular M means a moving joint carries no mass or inertia about its
-        axis (for example a link with zero mass and zero inertia at the tip).
+        A singular M means a moving joint carries no mass or inertia about its axis (for example a gripper's
+        finger links stated without mass). Locking a joint removes its row and column from M: the joints
+        named are those whose removal, one by one at the configuration found, leaves M regular.
         """
         configurations = [self.neutral()] + [self.random_configuration(rng) for _ in range(samples)]
         for q in configurations:
             mass = self.mass_matrix(q)
             eig, vectors = np.linalg.eigh(mass)
-            if eig[0] <= 1e-10 * max(1.0, eig[-1]):
-                dof = int(np.argmax(np.abs(vectors[:, 0])))
-                raise ModelError(
-                    f"the mass matrix is singular (smallest eigenvalue {eig[0]:.3g}): joint "
-                    f"'{self.dof_names[dof]}' moves links with no mass or inertia about its axis"
-                )
+            if eig[0] > 1e-10 * max(1.0, eig[-1]):
+                continue
+            free = list(range(self.nv))
+            culprits = []
+            while free:
+                sub = mass[np.ix_(free, free)]
+                eig, vectors = np.linalg.eigh(sub)
+                if eig[0] > 1e-10 * max(1.0, eig[-1]):
+                    break
+                dof = free[int(np.argmax(np.abs(vectors[:, 0])))]
+                culprits.append(self.dof_names[dof])
+                free.remove(dof)
+            smallest = float(np.linalg.eigvalsh(mass)[0])
+            joints = list(dict.fromkeys(culprits))
+            named = ", ".join(f"'{j}'" for j in joints)
+            links = (f" (moving links with no <inertial>: {list(massless)[:8]})" if massless else "")
+            prefix = f"{where}: " if where is not None else ""
+            way_out = (f"; --lock {','.join(joints)} (robot.locked_joints) holds "
+                       f"{'it' if len(joints) == 1 else 'them'} fixed" if len(joints) < self.nv else "")
+            raise ModelError(f"{prefix}the mass matrix is singular (smallest eigenvalue {smallest:.3g}): joint"
+                             f"{'s' if len(joints) > 1 else ''} {named} move{'' if len(joints) > 1 else 's'} links "
+                             f"with no mass or inertia about {'their axes' if len(joints) > 1 else 'its axis'}"
+                             f"{links}{way_out}")
+
+    def check_against_mujoco(self, m: Any, rng: np.random.Generator, where: object, samples: int = 4,
+                             tolerance: float = 1e-8) -> None:
+        """Raise ModelError naming what differs if M(q), the bias forces C(q, q̇) q̇ + G(q) or the gravity
+        torques of this model differ from MuJoCo's model ``m`` of the same robot, at the neutral and ``samples``
+        seeded random states, by more than ``tolerance`` relative to the largest entry (+ 1 for the forces).
+
+        ``m``'s joints are matched by name; its locked joints are set to where this model holds them, every
+        other joint of ``m`` (the scene's) left at its initial position and at rest.
+        """
+        from .mjcf import mujoco_module
+
+        mujoco = mujoco_module()
+        qpos, dofs = [], []
+        for name in self.dof_names:
+            j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+            qpos.append(m.jnt_qposadr[j])
+            dofs.append(m.jnt_dofadr[j])
+        data = mujoco.MjData(m)
+        base = m.qpos0.copy()
+        for name, value in self.source.locks.items():
+            j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+            if j >= 0 and int(m.jnt_type[j]) in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
+                base[m.jnt_qposadr[j]] = value
+        mass = np.zeros((m.nv, m.nv))
+        states = [(self.neutral(), np.zeros(self.nv))]
+        states += [(self.random_configuration(rng), rng.normal(size=self.nv)) for _ in range(samples)]
+        for q, v in states:
+            data.qpos[:], data.qvel[:] = base, 0.0
+            data.qpos[qpos] = self.difference(self.neutral(), q)
+            data.qvel[dofs] = v
+            mujoco.mj_forward(m, data)
+            mujoco.mj_fullM(m, data, mass)
+            theirs_mass, theirs_bias = mass[np.ix_(dofs, dofs)], data.qfrc_bias[dofs].copy()
+            data.qvel[:] = 0.0
+            mujoco.mj_forward(m, data)
+            theirs_gravity = data.qfrc_bias[dofs].copy()
+            for what, ours, theirs, scale in (
+                    ("M(q)", self.mass_matrix(q), theirs_mass, np.max(np.abs(theirs_mass))),
+                    ("the gravity torques G(q)", self.gravity(q), theirs_gravity, 1 + np.max(np.abs(theirs_gravity))),
+                    ("the bias forces C(q, q̇) q̇ + G(q)", self.nonlinear_effects(q, v), theirs_bias,
+                     1 + np.max(np.abs(theirs_bias)))):
+                error = np.abs(np.asarray(ours) - theirs)
+                if np.max(error) > tolerance * scale:
+                    i = np.unravel_index(int(np.argmax(error)), error.shape)
+                    joint = self.dof_names[i[0]]
+                    raise ModelError(f"{where}: the controller's model and MuJoCo's compilation of the file differ in "
+                                     f"{what} at joint '{joint}' by {np.max(error):.3g} (more than {tolerance:g} of "
+                                     f"{scale:.3g}) at a seeded state: a form of the file this reader does not "
+                                     "model; please report it with the file")
+
+    # -- the description's own joint springs ---------------------------------------
+    @property
+    def spring_stiffness(self) -> np.ndarray:
+        """Each joint's spring stiffness k (size nv) [N·m/rad or N/m]: 0 where the file states none."""
+        stiffness = dict((joint, k) for joint, k, _ in self.source.springs)
+        return np.array([stiffness.get(name, 0.0) for name in self.dof_names])
+
+    @property
+    def spring_reference(self) -> np.ndarray:
+        """Each joint's spring reference position (size nv) [rad or m]: where its spring exerts no torque."""
+        reference = dict((joint, r) for joint, _, r in self.source.springs)
+        return np.array([reference.get(name, 0.0) for name in self.dof_names])
+
+    def spring_torques(self, q: np.ndarray) -> np.ndarray:
+        """The springs' torques k (q − q_spring) at each row of q (T, nq): the torque that holds a joint against
+        its spring (springs are on vector-space joints: an MJCF's hinges and slides), (T, nv)."""
+        rows = np.atleast_2d(q)
+        if not self.source.springs:
+            return np.zeros((rows.shape[0], self.nv))
+        return self.spring_stiffness * (rows[:, self._dof_columns] - self.spring_reference)
 
     # -- sizes and limits -------------------------------------------------
     @property

@@ -35,22 +35,24 @@ def example_robot_urdf(name: str) -> tuple[Path, tuple[Path, ...]]:
         raise InputError(f'unknown robot "{name}"{hint}; run "python -m framework list-robots" '
                          "for the robots that load")
     loader = loaders[name]
-    if loader.free_flyer:
-        raise ModelError(f'robot "{name}" has a floating base (legged or mobile robot); only '
-                         "fixed-base manipulators are supported")
     if not loader.urdf_filename:
         raise ModelError(f'robot "{name}" is described in SDF, not URDF; it is not supported')
     relative = str(Path(loader.path) / loader.urdf_subpath / loader.urdf_filename)
     model_path = Path(loader.model_path or getModelPath(relative))
+    if loader.free_flyer:
+        raise ModelError(f'robot "{name}" has a floating base (a legged or mobile robot): list-robots lists the '
+                         f"fixed-base arms; --urdf {model_path / relative} runs it with its root link fixed to the "
+                         "world")
     return model_path / relative, ((model_path / "../..").resolve(),)
 
 
 def load_example_robot(name: str, locked_joints: tuple[str, ...] | dict[str, float] = (),
-                       balance_inertia: bool = False) -> RobotModel:
-    """The model of a named example-robot-data robot (``locked_joints`` and ``balance_inertia`` as for
-    :meth:`RobotModel.from_urdf`)."""
+                       balance_inertia: bool = False, root: str | None = None,
+                       drop: tuple[str, ...] = ()) -> RobotModel:
+    """The model of a named example-robot-data robot (``locked_joints``, ``balance_inertia``, ``root`` and
+    ``drop`` as for :meth:`RobotModel.from_urdf`)."""
     urdf, package_dirs = example_robot_urdf(name)
-    robot = RobotModel.from_urdf(urdf, package_dirs, locked_joints, balance_inertia)
+    robot = RobotModel.from_urdf(urdf, package_dirs, locked_joints, balance_inertia, root, drop)
     return RobotModel(robot.model, dataclasses.replace(robot.source, name=name))
 
 

@@ -46,16 +46,17 @@ def load_robot(config: Config) -> RobotModel:
     if sum(x is not None for x in (section.urdf, section.mjcf, section.example_robot_data)) != 1:
         raise ConfigError("give exactly one of 'urdf', 'mjcf' and 'example_robot_data'", file=config.path, key="robot")
     locks = pairs(section.locked_joints, "robot.locked_joints", float, config.path)
+    root, drop = section.root, section.drop  # which bodies or links are the robot
     if section.urdf is not None:
         dirs = tuple(base / d for d in section.package_dirs)
-        return RobotModel.from_urdf(base / section.urdf, dirs, locks, section.balance_inertia)
+        return RobotModel.from_urdf(base / section.urdf, dirs, locks, section.balance_inertia, root, drop)
     if section.mjcf is not None:
         if section.package_dirs:
             raise ConfigError("is read for a URDF's package:// paths; an MJCF names its own mesh folder "
                               "(<compiler meshdir=...>)", file=config.path, key="robot.package_dirs")
-        return RobotModel.from_mjcf(base / section.mjcf, locks, section.balance_inertia)
+        return RobotModel.from_mjcf(base / section.mjcf, locks, section.balance_inertia, root, drop)
     assert section.example_robot_data is not None  # exactly one of the three, checked above
-    return load_example_robot(section.example_robot_data, locks, section.balance_inertia)
+    return load_example_robot(section.example_robot_data, locks, section.balance_inertia, root, drop)
 
 
 def check_names(names: Any, valid: Any, what: str) -> None:

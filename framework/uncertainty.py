@@ -5,7 +5,10 @@ Each term maps (t, q, q̇) to a generalised force [N·m or N] that acts
 M(q) q̈ + H(q, q̇) + F_f + τ_c = τ. Only the plant adds them; controllers
 and observers never see them. At most one term of each kind; the plant sums
 them in the order quadratic friction, velocity sine, viscous/Coulomb
-friction, load, dry friction. Kernel: framework/kernels/uncertainty.py.
+friction, load, joint springs, dry friction. Kernel:
+framework/kernels/uncertainty.py. Two of them are the description's own
+(its damping and friction, its joint springs): the plant applies them, and
+the controller's model knows them too.
 """
 
 from __future__ import annotations
@@ -124,6 +127,24 @@ class DryFriction(UncertaintyTerm):
         state.T[SF.DRY, n], state.P[SF.STICTION_BAND, n], state.I[GF.HAS_DRY, n] = self.limit, self.band, 1
 
 
+class JointSpring(UncertaintyTerm):
+    """The description's joint springs (an MJCF's ``stiffness`` about ``springref``), k (q − q_s), on joints
+    whose configuration is their position (an MJCF's hinges and slides).
+
+    Args:
+        stiffness: k per joint [N·m/rad or N/m].
+        rest_position: q_s per joint [rad or m]: where the spring exerts nothing.
+    """
+
+    def __init__(self, stiffness: ArrayLike, rest_position: ArrayLike):
+        self.stiffness = np.asarray(stiffness, dtype=float)
+        self.rest_position = np.asarray(rest_position, dtype=float)
+
+    def write(self, state: State, n: int) -> None:
+        state.T[SF.SPRING, n], state.T[SF.SPRING_REST, n] = self.stiffness, self.rest_position
+        state.I[GF.HAS_SPRING, n] = 1
+
+
 class Uncertainty:
     """The sum of the terms the plant adds; empty means the exact model.
 
@@ -197,6 +218,8 @@ class Uncertainty:
             terms.append(ViscousCoulombFriction(viscous, coulomb, section.coulomb_smoothing))
             if synthetic:
                 labels.append("viscous and Coulomb friction")
+        if described and np.any(model.spring_stiffness != 0):  # the description's springs: as stated, not scaled
+            terms.append(JointSpring(model.spring_stiffness, model.spring_reference))
         load = load_scale * given_or(section.load_disturbance, "uncertainty.load_disturbance",
                                              lambda: defaults.LOAD_FRACTION * scenario.torque_scale)
         if np.any(load != 0):

@@ -169,15 +169,10 @@ MJCF_TEMPLATE = """<mujoco model="m"><compiler angle="radian"/><worldbody>{world
 
 
 @pytest.mark.parametrize("fields,message", [
-    ({"joint": 'stiffness="3"'}, "joint 'j1' has a spring"),
-    ({"joint": 'ref="0.2"'}, "joint 'j1' has ref = 0.2"),
-    ({"body": 'gravcomp="1"'}, "body 'b2' has gravcomp = 1"),
     ({"tail": '<equality><connect body1="b2" body2="world" anchor="0 0 0"/></equality>'},
-     "equality constraint 1 couples bodies"),
-    ({"tail": '<tendon><spatial name="cable"><site site="s1"/><site site="s2"/></spatial></tendon>'},
+     "equality constraint 1 ties bodies of the robot"),
+    ({"tail": '<tendon><spatial name="cable" stiffness="10"><site site="s1"/><site site="s2"/></spatial></tendon>'},
      "tendon 'cable' is spatial"),
-    ({"world": '<body name="loose"><freejoint name="free"/><geom size="0.1" mass="1"/></body>'},
-     "joint 'free' is a free joint"),
     ({"tail": '<actuator><motor joint="nosuch"/></actuator>'}, "MuJoCo cannot compile it"),
     ({"tail": "<worldbody>"}, "not an MJCF file"),
 ])

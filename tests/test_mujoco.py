@@ -80,7 +80,7 @@ PAPER_MJCF = """<mujoco><worldbody><body name="l1"><joint name="joint1" axis="0 
 @pytest.mark.parametrize("write,arguments,message", [
     (("plant.txt", "just text"), ["--plant-model", "{file}"], "not an MJCF or URDF file"),
     (("plant.xml", "<scene/>"), ["--plant-model", "{file}"], "root element is <scene>, expected <mujoco> or <robot>"),
-    (("free.xml", FREE_BODY), ["--plant-model", "{file}"], "joint 'float' is a free joint"),
+    (("free.xml", FREE_BODY), ["--plant-model", "{file}"], r"its joints \['float'\] do not match"),
     (("arm.xml", PAPER_MJCF), ["--plant-model", "{file}"], r"its joints \['joint1', 'joint2'\] do not match"),
     (None, ["--plant", "mujoco", "--joint-map", "elbow=joint3"], r"\['elbow'\] are not joints of the controller"),
     (None, ["--plant", "mujoco", "--joint-map", "elbow_joint"], "expected CONTROLLER_JOINT=PLANT_JOINT"),

@@ -69,8 +69,7 @@ def test_continuous_and_prismatic_joints_track(tmp_path, type1, type2):
 
 
 @pytest.mark.parametrize("kwargs,message", [
-    ({"type1": "floating"}, "joint 'j1' is floating"),
-    ({"type1": "planar"}, "joint 'j1' has type 'planar'"),
+    ({"type1": "planar"}, "joint 'j1' is planar .*--lock j1 holds it .*--drop l1"),
     ({"mimic": '<mimic joint="j2"/>'}, "leaves no joint that moves; .*joint 'j1' mimics 'j2': locked"),
     ({"mass": "-1"}, "link 'l1': <mass value=\"-1\">: must be ≥ 0"),
     ({"ixx": "-0.5"}, "link 'l1' has an inertia that is not positive semi-definite"),

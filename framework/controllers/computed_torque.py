@@ -1,12 +1,14 @@
 """Computed torque control (CTC), eq. (4) of the paper, its K_v term read as K_v (q̇_d − q̇̂).
 
-    τ = M(q) [q̈_d + K_v (q̇_d − q̇̂) + K_e (q_d ⊖ q)] + H(q, q̇̂) + c
+    τ = M(q) [q̈_d + K_v (q̇_d − q̇̂) + K_e (q_d ⊖ q)] + H(q, q̇̂) + c + k (q − q_s)
 
 which is one inverse-dynamics call: τ = RNEA(q, q̇̂, a_ref) with the
-reference acceleration a_ref in brackets, plus c, the compensation of the
-joint damping and friction the description states, which RNEA leaves out
-(framework/controllers/dissipation.py: taken at the reference velocity, so that
-a plant with less or more dissipation than stated stays stable). q is the
+reference acceleration a_ref in brackets, plus what RNEA leaves out of the
+joint torques the description states: c, the compensation of its joint
+damping and friction (framework/controllers/dissipation.py: taken at the
+reference velocity, so that a plant with less or more dissipation than stated
+stays stable), and its joint springs k (q − q_s) at the measured position
+(exact: a position term needs no estimate). q is the
 measured position and q̇̂ the observer's velocity estimate (the paper prints
 K_v (q̇_d − q), a typo).
 Kernel: ``front`` and ``torque`` in framework/kernels/controllers.py.
@@ -66,4 +68,6 @@ class ComputedTorqueController(Controller):
         T[SF.DAMPING, n], T[SF.FRICTION, n] = c.damping, c.friction
         T[SF.DISSIPATION_GAIN, n], T[SF.FRICTION_SMOOTHING, n], T[SF.DISSIPATION_SHARE, n] = (
             c.gain, c.smoothing, c.share)
-        state.I[GF.JOINT_FRICTION, n] = c.active
+        stiffness = self.model.spring_stiffness
+        T[SF.STIFFNESS, n], T[SF.REST_POSITION, n] = stiffness, self.model.spring_reference
+        state.I[GF.JOINT_FRICTION, n] = c.active or bool(np.any(stiffness != 0))

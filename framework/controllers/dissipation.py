@@ -1,5 +1,9 @@
 """Compensation of the joint damping and friction a description states, safe for a plant with less or more.
 
+(A description's joint springs, k (q − q_s), are the other joint torque RNEA
+leaves out: a term of the measured position, which the controllers add exactly,
+k (y − q_s), in the same place, framework/kernels/controllers.py.)
+
 A URDF's ``<dynamics damping friction>`` (an MJCF's ``damping`` and
 ``frictionloss``) is what the description says the joint dissipates,
 b q̇ + F sign(q̇). RNEA leaves it out, so the controllers add it to their

@@ -6,7 +6,8 @@ scaled by (2x − (a + b)) / (b − a) and clipped to [−1, 1], its output and
 learning, and a_ref + f_ONN for the acceleration output; where the model
 states joint damping b and friction F, their compensation at the reference
 velocity q̇_r = θ q̇_d + λ e, c = b q̇_r + F tanh(q̇_r / ε) (framework/
-controllers/dissipation.py says why). After RNEA (``torque``): τ = RNEA(y, x̂2, a_ref)
+controllers/dissipation.py says why), plus its joint springs at the measured
+position, k (y − q_s). After RNEA (``torque``): τ = RNEA(y, x̂2, a_ref)
 + c (+ f_ONN for the torque output), then saturated to ±limit, the saturated
 ticks counted per joint; and τ − c, the torque the observer's ABA sees.
 """
@@ -23,12 +24,13 @@ from .onn import NO_NETWORK, nodes, output_and_learning
 #: The controllers' fields (framework/layout.py). State: τ, held over the period. Scratch: a_ref (+ f),
 #: f_ONN, s = ė + Γ e, τ minus the compensation c, c itself, the network's inputs scaled onto [-1, 1].
 #: Parameters: the inputs' ranges (a + b, b - a), the gains, the torque limit, the model's joint damping b and
-#: friction F, the compensation's λ, ε and θ per joint, dt η and dt σ. Integers: the network's kind, inputs per
+#: friction F, the compensation's λ, ε and θ per joint, dt η and dt σ, the model's joint springs' stiffness k and
+#: rest position q_s. Integers: the network's kind, inputs per
 #: joint and flags; the saturated ticks per joint.
 FLOAT_FIELDS = (("state", "TAU"),
                 ("scratch", "ACMD OUT SLIDE TAU_NET DISSIPATION UNIT0 UNIT1 UNIT2"),
                 ("parameter", "SUM0 SUM1 SUM2 SPAN0 SPAN1 SPAN2 KP KD GAMMA LIMIT DAMPING FRICTION DISSIPATION_GAIN "
-                              "FRICTION_SMOOTHING DISSIPATION_SHARE LEARNING LEAK"))
+                              "FRICTION_SMOOTHING DISSIPATION_SHARE LEARNING LEAK STIFFNESS REST_POSITION"))
 INTEGER_FIELDS = (("parameter", "NETWORK INPUTS ACCELERATION_OUTPUT SUBTRACT_Z TENSOR JOINT_FRICTION"),
                   ("state", "SATURATED"))
 
@@ -46,9 +48,10 @@ def front(S, G, R, k, indices, table, psi, W):
         known = G[GF.JOINT_FRICTION, n, 0] != 0
         for j in range(nv):
             e = difference(G, n, j, S[SF.Y, n], R[k, 0])
-            if known:
+            if known:  # the model's own joint torques: dissipation, and springs (on vector-space joints)
                 reference = S[SF.DISSIPATION_SHARE, n, j] * R[k, 1, j] + S[SF.DISSIPATION_GAIN, n, j] * e
-                S[SF.DISSIPATION, n, j] = joint_friction(S, n, j, reference)
+                spring = S[SF.STIFFNESS, n, j] * (S[SF.Y, n, G[GF.IQ, n, j]] - S[SF.REST_POSITION, n, j])
+                S[SF.DISSIPATION, n, j] = joint_friction(S, n, j, reference) + spring
             ed = R[k, 1, j] - S[SF.X2, n, j]
             a = R[k, 2, j] + S[SF.KD, n, j] * ed + S[SF.KP, n, j] * e
             if subtract_z:
@@ -79,8 +82,8 @@ def joint_friction(S, n, j, v):
 
 @kernel
 def torque(S, G, rnea):
-    """τ from the RNEA result (flat, n nv + j), plus the compensation of the model's joint damping and friction
-    (``front``'s), plus f_ONN for the torque output, saturated and counted; and τ − the compensation, the torque
+    """τ from the RNEA result (flat, n nv + j), plus the compensation of the model's joint damping, friction and
+    springs (``front``'s), plus f_ONN for the torque output, saturated and counted; and τ − the compensation, the torque
     the observer's ABA sees (TAU_NET)."""
     nv = G.shape[2]
     for n in range(S.shape[1]):

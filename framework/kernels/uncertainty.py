@@ -11,8 +11,8 @@ from .jit import kernel
 
 #: The uncertainty terms' coefficients and flags (framework/layout.py).
 FLOAT_FIELDS = (("parameter", "QUADRATIC SINE_AMPLITUDE SINE_FREQUENCY VISCOUS COULOMB LOAD_AMPLITUDE LOAD_PHASE DRY "
-                              "SMOOTHING LOAD_FREQUENCY STICTION_BAND"),)
-INTEGER_FIELDS = (("parameter", "HAS_QUADRATIC HAS_SINE HAS_FRICTION HAS_LOAD HAS_DRY"),)
+                              "SMOOTHING LOAD_FREQUENCY STICTION_BAND SPRING SPRING_REST"),)
+INTEGER_FIELDS = (("parameter", "HAS_QUADRATIC HAS_SINE HAS_FRICTION HAS_LOAD HAS_DRY HAS_SPRING"),)
 
 
 @kernel
@@ -21,6 +21,7 @@ def disturbance(S, G, n, t):
     quadratic, sine, friction, load = (G[GF.HAS_QUADRATIC, n, 0] != 0, G[GF.HAS_SINE, n, 0] != 0,
                                        G[GF.HAS_FRICTION, n, 0] != 0, G[GF.HAS_LOAD, n, 0] != 0)
     dry, band = G[GF.HAS_DRY, n, 0] != 0, S[SF.STICTION_BAND, n, 0]
+    spring = G[GF.HAS_SPRING, n, 0] != 0
     for j in range(G.shape[2]):
         v = S[SF.VS, n, j]
         total = 0.0
@@ -34,6 +35,8 @@ def disturbance(S, G, n, t):
                              + S[SF.COULOMB, n, j] * math.tanh(v / S[SF.SMOOTHING, n, 0]))
         if load:
             total = total + S[SF.LOAD_AMPLITUDE, n, j] * np.sin(S[SF.LOAD_FREQUENCY, n, 0] * t + S[SF.LOAD_PHASE, n, j])
+        if spring:  # the description's joint springs, on vector-space joints: q's column IQ is the joint's
+            total = total + S[SF.SPRING, n, j] * (S[SF.QS, n, G[GF.IQ, n, j]] - S[SF.SPRING_REST, n, j])
         if dry:  # Karnopp: F sign(q̇) when sliding; in the stick band, as much as the joint's net torque, up to F
             limit = S[SF.DRY, n, j]
             if abs(v) > band:

@@ -34,9 +34,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from ..config import PlantSection, pairs
-from ..exceptions import DIVERGENCE_BOUND, InputError, SimulationDiverged
+from ..exceptions import DIVERGENCE_BOUND, InputError, ModelError, SimulationDiverged
 from ..kernels.uncertainty import disturbance
 from ..layout import GF, SF, State
 from ..model import RobotModel
@@ -59,6 +60,13 @@ def _mujoco() -> Any:
     return mujoco_module("the MuJoCo plant")
 
 
+def one_line(message: object) -> str:
+    """MuJoCo's message in one line (framework/mjcf_checks.py)."""
+    from ..mjcf_checks import one_line as joined
+
+    return joined(message)
+
+
 class MujocoPlant(PlantBackend):
     """N MuJoCo models (one ``MjData`` each) driven by the controller's torques.
 
@@ -76,6 +84,8 @@ class MujocoPlant(PlantBackend):
             (``dof_frictionloss``, its dry friction, with a time constant of two steps) instead of applying them
             as forces, for its implicit integrator to take (``from_blocks`` decides, where they are stiff for
             the step).
+        scene_note: Say which of the model's joints are the scene's (the robot's own file says it where its
+            model is loaded).
     """
 
     name = "mujoco"
@@ -84,7 +94,7 @@ class MujocoPlant(PlantBackend):
     def __init__(self, mj_models: Sequence[Any], model: RobotModel, *, control_period: float,
                  joint_map: Mapping[str, str] | None = None, timestep: float | None = None,
                  integrator: str | None = None, uncertainties: Sequence[Uncertainty] | None = None,
-                 source: str = "the MuJoCo model", implicit_dissipation: bool = False):
+                 source: str = "the MuJoCo model", implicit_dissipation: bool = False, scene_note: bool = True):
         mujoco = _mujoco()
         self.mujoco, self.mj_models, self.model = mujoco, list(mj_models), model
         self.size = len(self.mj_models)
@@ -93,7 +103,7 @@ class MujocoPlant(PlantBackend):
         self.control_period = float(control_period)
         self.source = source
         self.notes: list[str] = []
-        self._match_joints(dict(joint_map or {}))
+        self._match_joints(dict(joint_map or {}), scene_note)
         for m in self.mj_models:
             if timestep is not None:
                 m.opt.timestep = float(timestep)
@@ -102,7 +112,11 @@ class MujocoPlant(PlantBackend):
                     raise InputError(f'MuJoCo integrator "{integrator}" is not one of {list(INTEGRATORS)}')
                 m.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
             m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_ACTUATION
-        ratio = self.control_period / self.mj_model.opt.timestep
+        step = float(self.mj_model.opt.timestep)
+        if not (np.isfinite(step) and 0 < step <= 1.0):
+            raise InputError(f"{source}: its time step {step:g} s is not a positive number of at most 1 s (set "
+                             "--plant-timestep, or [plant] timestep)")
+        ratio = self.control_period / step
         self.substeps = round(ratio)
         if self.substeps < 1 or abs(ratio - self.substeps) > 1e-9 * ratio:
             raise InputError(f"{source}: its time step {self.mj_model.opt.timestep} s does not divide the control "
@@ -112,8 +126,9 @@ class MujocoPlant(PlantBackend):
                              f"steps per control period (at most {MAX_SUBSTEPS}; set --plant-timestep, or [plant] "
                              "timestep)")
         if self.mj_model.nu:
-            self.notes.append(f"{source}: its {self.mj_model.nu} actuators are not used; the controller's torques "
-                              "act as generalized forces on the joints")
+            self.notes.append(f"{source}: its actuators ({self.mj_model.nu}) are not used: the controller's torques "
+                              f"act on the joints {list(self.joint_names)[:12]} as generalized forces, whether or not "
+                              "an actuator of the file drives them")
         self.datas = [mujoco.MjData(m) for m in self.mj_models]
         terms = [u for u in (uncertainties or ()) if u is not None and u.terms]
         self._terms: State | None = None
@@ -183,25 +198,28 @@ class MujocoPlant(PlantBackend):
         mujoco = _mujoco()
         first = true_models[0]
         source = first.source
+        robot_bodies: set[str] | None = None
         if source.mjcf is not None:
             from ..mjcf import compile_spec, plant_spec
 
-            spec = plant_spec(Path(source.mjcf), source.locks, True)  # every inertia is set from Pinocchio below
+            # every inertia is set from Pinocchio below (balanced or not, MuJoCo need not refuse it)
+            spec = plant_spec(Path(source.mjcf), source.locks, True, source.root, source.drop, own=True)
             spec.compiler.fusestatic = True
             make, where = (lambda: compile_spec(spec, Path(source.mjcf))), str(source.mjcf)
+            robot_bodies = {frame.name for frame in first.model.frames if frame.type == pin.FrameType.BODY}
         elif source.urdf is not None:
-            xml = dynamics_only_urdf(Path(source.urdf), source.locks)
+            xml = dynamics_only_urdf(Path(source.urdf), source.locks, source.root, source.drop)
             make, where = (lambda: mujoco.MjModel.from_xml_string(xml)), str(source.urdf)
         else:
             raise InputError("the MuJoCo plant of a robot needs its URDF or MJCF file")
         mj_models = []
-        for true_model in true_models:
+        for n, true_model in enumerate(true_models):
             try:
                 mj_model = make()
             except ValueError as err:
-                raise InputError(f"{where}: MuJoCo cannot load it ({err})") from None
-            if source.mjcf is not None:
-                _dynamics_only(mujoco, mj_model)
+                raise InputError(f"{where}: MuJoCo cannot load it ({one_line(err)})") from None
+            if robot_bodies is not None:
+                _dynamics_only(mujoco, mj_model, robot_bodies)
             set_inertias(mj_model, true_model)
             pin_model = true_model.model
             for j in range(mj_model.njnt):  # the plant's rotor inertia (armature), as the framework's plant has it
@@ -210,8 +228,13 @@ class MujocoPlant(PlantBackend):
                     joint = pin_model.joints[pin_model.getJointId(name)]
                     mj_model.dof_armature[mj_model.jnt_dofadr[j]] = pin_model.armature[joint.idx_v]
             mujoco.mj_setConst(mj_model, mujoco.MjData(mj_model))  # MuJoCo derives the armature's share here
+            if n == 0:  # the others are made by the same code from their own models
+                try:
+                    true_model.check_against_mujoco(mj_model, np.random.default_rng(0), f"{where} (MuJoCo plant)")
+                except ModelError as err:
+                    raise InputError(str(err)) from None
             mj_models.append(mj_model)
-        return cls(mj_models, controller_model, source=where, **options)
+        return cls(mj_models, controller_model, source=where, scene_note=False, **options)
 
     @classmethod
     def from_file(cls, path: str | Path, controller_model: RobotModel, size: int = 1, **options: Any) -> MujocoPlant:
@@ -228,17 +251,15 @@ class MujocoPlant(PlantBackend):
         mj_models = [compile_spec(spec, path) for _ in range(size)]
         return cls(mj_models, controller_model, source=str(path), **options)
 
-    def _match_joints(self, joint_map: dict[str, str]) -> None:
+    def _match_joints(self, joint_map: dict[str, str], scene_note: bool) -> None:
+        """The plant's joints of the controller's, by name (after the joint map). Joints the controller does not
+        drive are the scene's where none of the controller's joints moves them or is moved by them (MuJoCo's DOF
+        tree: an object on a free joint, a target on slides): MuJoCo simulates them, with a note. Any other joint
+        is a mismatch."""
         mujoco, m = self.mujoco, self.mj_model
         plant_joints = {}
         for j in range(m.njnt):
             name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"<joint {j}>"
-            kind = int(m.jnt_type[j])
-            free, ball = int(mujoco.mjtJoint.mjJNT_FREE), int(mujoco.mjtJoint.mjJNT_BALL)
-            if kind in (free, ball):
-                what = "free" if kind == free else "ball"
-                raise InputError(f"{self.source}: joint '{name}' is a {what} joint: the plant must be a "
-                                 "fixed-base arm of hinge and slide joints")
             plant_joints[name] = j
         unknown = sorted(set(joint_map) - set(self.model.dof_names))
         if unknown:
@@ -246,11 +267,30 @@ class MujocoPlant(PlantBackend):
                              f"{list(self.model.dof_names)}")
         wanted = [joint_map.get(name, name) for name in self.model.dof_names]
         missing = [name for name in wanted if name not in plant_joints]
-        extra = sorted(set(plant_joints) - set(wanted))
-        if missing or extra or len(plant_joints) != len(wanted):
+        matched = {plant_joints[name] for name in wanted if name in plant_joints}
+        coupled = _coupled_joints(m, matched)
+        extra = sorted(name for name, j in plant_joints.items() if j not in matched and j in coupled)
+        free, ball = int(mujoco.mjtJoint.mjJNT_FREE), int(mujoco.mjtJoint.mjJNT_BALL)
+        for name in extra:
+            if int(m.jnt_type[plant_joints[name]]) == free:
+                raise InputError(f"{self.source}: joint '{name}' is a free joint that carries the controller's joints: "
+                                 "the plant must be fixed at its base, as the controller's model is (the robot's own "
+                                 "plant, without --plant-model, holds such a base where the file places it)")
+        if missing or extra:
             raise InputError(f"{self.source}: its joints {sorted(plant_joints)} do not match the controller's "
                              f"{list(wanted)} (after the joint map): missing {missing}, extra {extra}; "
                              "rename with --joint-map CONTROLLER=PLANT,...")
+        for name in wanted:
+            kind = int(m.jnt_type[plant_joints[name]])
+            if kind in (free, ball):
+                what = "free" if kind == free else "ball"
+                raise InputError(f"{self.source}: joint '{name}' is a {what} joint: the controller drives hinge and "
+                                 "slide joints")
+        scene = sorted(name for name, j in plant_joints.items() if j not in matched)
+        if scene and scene_note:
+            self.notes.append(f"{self.source}: joints {scene[:8]}{' ...' if len(scene) > 8 else ''} are the scene's "
+                              "(no joint of the controller's moves them): MuJoCo simulates them, the controller "
+                              "drives none of them")
         ids = [plant_joints[name] for name in wanted]
         self._qpos = np.array([m.jnt_qposadr[j] for j in ids])
         self._dof = np.array([m.jnt_dofadr[j] for j in ids])
@@ -360,14 +400,20 @@ class MujocoPlant(PlantBackend):
         return float(self.datas[0].time)
 
 
-def dynamics_only_urdf(path: str | Path, locks: Mapping[str, float]) -> str:
-    """The URDF's text for MuJoCo: no visual or collision geometry, the ``locks`` joints fixed where they are
-    held, and a placeholder inertial on every link (each moving body's real one is set from Pinocchio after
+def dynamics_only_urdf(path: str | Path, locks: Mapping[str, float], root_link: str | None = None,
+                       drop: tuple[str, ...] = ()) -> str:
+    """The URDF's text for MuJoCo: the robot's links (``root_link`` and ``drop`` as for the model,
+    framework/urdf_robot.py), no visual or collision geometry, the ``locks`` joints fixed where they are held,
+    and a placeholder inertial on every link (each moving body's real one is set from Pinocchio after
     loading)."""
+    import copy
+
+    from ..urdf_checks import robot_element
+
     try:
-        root = ElementTree.parse(path).getroot()
-    except (OSError, ElementTree.ParseError) as err:
-        raise InputError(f"{path}: cannot read it ({err})") from None
+        root = copy.deepcopy(robot_element(Path(path), root_link, tuple(drop), tuple(locks)))
+    except ModelError as err:
+        raise InputError(str(err)) from None
     for link in root.iter("link"):
         for child in list(link):
             if child.tag in ("visual", "collision", "inertial"):
@@ -412,35 +458,70 @@ def _hold_urdf_joint(joint: Any, value: float) -> None:
     origin.set("rpy", " ".join(repr(float(x)) for x in pin.rpy.matrixToRpy(rotation)))
 
 
-def _dynamics_only(mujoco: Any, m: Any) -> None:
-    """An MJCF robot's MuJoCo model as the URDF's is made: no contacts, the joints' damping and friction
-    loss left to the framework's friction terms (as on its own plant, not twice), and no mass on a body
-    welded to a moving one (Pinocchio's joint inertia, set next, already holds it)."""
+def _dynamics_only(mujoco: Any, m: Any, robot_bodies: set[str]) -> None:
+    """An MJCF robot's MuJoCo model as the URDF's is made: no contacts, no medium, the robot's joint damping,
+    friction loss and springs left to the framework's terms (as on its own plant, not twice), and no mass on a
+    robot body welded to a moving one (Pinocchio's joint inertia, set next, already holds it)."""
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
-    m.dof_damping[:] = 0.0
-    m.dof_frictionloss[:] = 0.0
+    m.opt.density, m.opt.viscosity = 0.0, 0.0
+    m.opt.wind[:] = 0.0
+    for j in range(m.njnt):
+        body = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.jnt_bodyid[j]))
+        if body not in robot_bodies:
+            continue  # the scene's
+        m.jnt_stiffness[j] = 0.0
+        for dof in range(m.jnt_dofadr[j], m.jnt_dofadr[j] + _dofs(mujoco, m, j)):
+            m.dof_damping[dof] = 0.0
+            m.dof_frictionloss[dof] = 0.0
     for b in range(1, m.nbody):
-        if m.body_jntnum[b] == 0 and m.body_weldid[b] != 0:
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b)
+        if m.body_jntnum[b] == 0 and m.body_weldid[b] != 0 and name in robot_bodies:
             m.body_mass[b] = 0.0
             m.body_inertia[b] = 0.0
 
 
+def _dofs(mujoco: Any, m: Any, j: int) -> int:
+    kind = int(m.jnt_type[j])
+    return 6 if kind == int(mujoco.mjtJoint.mjJNT_FREE) else 3 if kind == int(mujoco.mjtJoint.mjJNT_BALL) else 1
+
+
+def _coupled_joints(m: Any, joints: set[int]) -> set[int]:
+    """The joints whose DOFs are in a DOF chain (MuJoCo's ``dof_parentid``) with a DOF of ``joints``: above or
+    below one of them in the kinematic tree."""
+    chains = []
+    for d in range(m.nv):
+        chain, x = set(), d
+        while x >= 0:
+            chain.add(x)
+            x = int(m.dof_parentid[x])
+        chains.append(chain)
+    ours = {d for d in range(m.nv) if int(m.dof_jntid[d]) in joints}
+    coupled = set()
+    for d in range(m.nv):
+        if chains[d] & ours or any(d in chains[o] for o in ours):
+            coupled.add(int(m.dof_jntid[d]))
+    return coupled
+
+
 def set_inertias(mj_model: Any, model: RobotModel) -> None:
-    """Each moving body's mass, centre of mass and inertia from the Pinocchio model's joint of the same name
-    (the body MuJoCo fused from the links rigidly attached to that joint's child), in the body's frame: a
-    URDF's joint frame is its child link's; an MJCF joint placed off its body's origin (``pos``) has its
-    frame there, and Pinocchio's frame of the body says where the body is."""
+    """Each moving body's mass, centre of mass and inertia from the Pinocchio model's joint of the same name as
+    the body's last joint (the one whose frame the body follows; the body MuJoCo fused from the links rigidly
+    attached to that joint's child), in the body's frame: a URDF's joint frame is its child link's; an MJCF joint
+    placed off its body's origin (``pos``) has its frame there, and Pinocchio's frame of the body says where the
+    body is."""
     import pinocchio as pin
 
     mujoco = _mujoco()
     pin_model = model.model
-    for j in range(mj_model.njnt):
-        name = mujoco.mj_id2name(mj_model, mujoco.mjtObj.mjOBJ_JOINT, j)
+    for body in range(1, mj_model.nbody):
+        if mj_model.body_jntnum[body] == 0:
+            continue
+        last = int(mj_model.body_jntadr[body] + mj_model.body_jntnum[body] - 1)
+        name = mujoco.mj_id2name(mj_model, mujoco.mjtObj.mjOBJ_JOINT, last)
         if not pin_model.existJointName(name):
             continue
         joint = pin_model.getJointId(name)
         inertia = pin_model.inertias[joint]
-        body = mj_model.jnt_bodyid[j]
         body_name = mujoco.mj_id2name(mj_model, mujoco.mjtObj.mjOBJ_BODY, body)
         if body_name and pin_model.existFrame(body_name, pin.FrameType.BODY):
             frame = pin_model.frames[pin_model.getFrameId(body_name, pin.FrameType.BODY)]
@@ -449,6 +530,8 @@ def set_inertias(mj_model: Any, model: RobotModel) -> None:
         moments, axes = np.linalg.eigh(np.asarray(inertia.inertia))
         if np.linalg.det(axes) < 0:
             axes[:, 0] = -axes[:, 0]
+        mj_model.body_sameframe[body] = 0  # the inertia's frame is set here: MuJoCo's shortcuts for one that
+        mj_model.body_simple[body] = 0  # coincides with the body's no longer hold
         mj_model.body_mass[body] = inertia.mass
         mj_model.body_ipos[body] = inertia.lever
         mj_model.body_inertia[body] = np.maximum(moments, INERTIA_FLOOR)

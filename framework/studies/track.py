@@ -54,10 +54,12 @@ def config_for(robot: str | None = None, urdf: str | None = None, config: str | 
     return dataclasses.replace(from_dict({}), robot=section, name=path.stem)
 
 
-def with_robot(config: Config, lock: str | None = None, balance_inertia: bool | None = None) -> Config:
+def with_robot(config: Config, lock: str | None = None, balance_inertia: bool | None = None,
+               root: str | None = None, drop: str | None = None) -> Config:
     """The config with the command line's robot options: ``--lock JOINT[=VALUE],...`` (added to the
-    config's ``robot.locked_joints``; a joint given in both takes the command line's value) and
-    ``--balance-inertia`` / ``--no-balance-inertia``."""
+    config's ``robot.locked_joints``; a joint given in both takes the command line's value),
+    ``--balance-inertia`` / ``--no-balance-inertia``, ``--root BODY`` and ``--drop BODY,...`` (for
+    ``robot.root`` and ``robot.drop``)."""
     changes: dict[str, Any] = {}
     if lock is not None:
         given = pairs(tuple(e for e in lock.split(",") if e.strip()), "--lock", float)
@@ -68,6 +70,15 @@ def with_robot(config: Config, lock: str | None = None, balance_inertia: bool | 
         changes["locked_joints"] = tuple(f"{n}={v!r}" for n, v in {**kept, **given}.items())
     if balance_inertia is not None:
         changes["balance_inertia"] = balance_inertia
+    if root is not None:
+        if not root.strip():
+            raise InputError("--root: give a body or link name")
+        changes["root"] = root.strip()
+    if drop is not None:
+        bodies = tuple(b.strip() for b in drop.split(",") if b.strip())
+        if not bodies:
+            raise InputError("--drop: give body or link names, comma-separated")
+        changes["drop"] = bodies
     if not changes:
         return config
     return dataclasses.replace(config, robot=dataclasses.replace(config.robot, **changes))
