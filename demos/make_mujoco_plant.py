@@ -10,7 +10,7 @@ as a real arm differs from its URDF:
 * its own joint names, joint1 … joint6, so that a run needs ``--joint-map``;
 * its own time step (0.1 ms) and integrator (``implicitfast``).
 
-    python demos/make_mujoco_plant.py
+    python demos/make_mujoco_plant.py [--out FILE]
     MAP=shoulder_pan_joint=joint1,shoulder_lift_joint=joint2,elbow_joint=joint3
     MAP=$MAP,wrist_1_joint=joint4,wrist_2_joint=joint5,wrist_3_joint=joint6
     python -m framework track --robot ur5 --plant-model urdf/ur5_mujoco_plant.xml --joint-map $MAP
@@ -18,6 +18,7 @@ as a real arm differs from its URDF:
 
 from __future__ import annotations
 
+import argparse
 import re
 import tempfile
 from pathlib import Path
@@ -33,7 +34,7 @@ ARMATURE = [0.4, 0.4, 0.4, 0.1, 0.1, 0.1]  # [kg·m²]
 DAMPING, FRICTION_LOSS, INERTIA_SCALE = 1.0, 0.5, 1.15  # [N·m·s/rad], [N·m], [-]
 
 
-def main() -> None:
+def main(out: Path = OUT) -> None:
     robot = load_example_robot("ur5")
     heavier = robot.with_scaled_inertias(np.full(robot.model.njoints - 1, INERTIA_SCALE))
     model = mujoco.MjModel.from_xml_string(dynamics_only_urdf(robot.source.urdf, {}))
@@ -49,11 +50,13 @@ def main() -> None:
         text = path.read_text()
     for i, name in enumerate(robot.dof_names, start=1):
         text = re.sub(rf'name="{name}"', f'name="joint{i}"', text)
-    OUT.write_text(f"<!-- Written by demos/make_mujoco_plant.py from the UR5 of example-robot-data: links 15 % "
+    out.write_text(f"<!-- Written by demos/make_mujoco_plant.py from the UR5 of example-robot-data: links 15 % "
                    f"heavier, armature {ARMATURE} kg m2, damping {DAMPING} N m s/rad, friction loss "
                    f"{FRICTION_LOSS} N m, joints renamed joint1..joint6. -->\n" + text)
-    print(f"wrote {OUT}")
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=OUT, help="where to write it (default: %(default)s)")
+    main(parser.parse_args().out)

@@ -40,5 +40,5 @@ for controller in ("ctc", "proposed"):
         raise SystemExit(f"{controller}: {log.diverged}")
     rms[controller] = np.array(tracking_metrics(log, config.simulation.metrics_start)["rms"])
     print(f"{controller:>9} + TOSM tracking RMS [rad]: {np.array2string(rms[controller], precision=4)}"
-          f"  ({log.meta['engine']} engine)")
+          f"  (on the {log.meta['plant']} plant)")
 print(f"proposed / CTC per joint: {np.array2string(rms['proposed'] / rms['ctc'], precision=2)}")

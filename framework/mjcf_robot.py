@@ -272,6 +272,14 @@ def build_model(mujoco: Any, m: Any, selection: Selection, locks: dict[str, floa
     built = BuiltModel(model)
     frames: dict[int, tuple[int, Any, int]] = {}  # body → (Pinocchio joint, the body's frame in it, its frame id)
     dofs: list[tuple[int, int]] = []  # (Pinocchio joint, MuJoCo DOF)
+    bases = set()  # the bodies fixed to the world that carry the robot: frames only (the viewer draws them)
+    for b in selection.bodies:
+        b = int(m.body_parentid[b])
+        while b > 0 and b not in selection.bodies:
+            bases.add(b)
+            b = int(m.body_parentid[b])
+    for b in sorted(bases):
+        model.addBodyFrame(name("BODY", b), 0, _se3(data.xpos[b], data.xquat[b]), 0)
     for b in sorted(selection.bodies):
         parent = int(m.body_parentid[b])
         if parent in frames:

@@ -35,6 +35,7 @@ dynamics and are not checked for it.
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -115,10 +116,15 @@ def check_urdf(path: Path, locked_joints: tuple[str, ...] = (), root: str | None
         raise ModelError(f"{path}: valid XML but not a URDF: the root element is <{xml.root.tag}>, expected <robot>")
     _check_tree(path, xml.root)
     _check_numbers(path, xml.root)
+    logger = logging.getLogger("yourdfpy")  # it logs an undeclared prefix as an error, then reads past it
+    level = logger.level
+    logger.setLevel(logging.CRITICAL)
     try:
         yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False, build_collision_scene_graph=False)
     except Exception as err:  # yourdfpy raises lxml, ValueError, KeyError...: all mean "not a URDF"
         raise ModelError(f"{path}: not a readable URDF ({type(err).__name__}: {err})") from None
+    finally:
+        logger.setLevel(level)
     tree = robot_tree(xml.root, path, root, drop, locked_joints)
     robot = tree.root
     joints = robot.findall("joint")

@@ -15,12 +15,14 @@ import sys
 import xml.etree.ElementTree as ElementTree
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from ..exceptions import ModelError, ViewerError
 from ..model import RobotModel, lock_joints
+from ..urdf_checks import robot_element
 
 
 @dataclass
@@ -80,11 +82,15 @@ def resolve_mesh(filename: str, urdf: Path, package_dirs: tuple[Path, ...]) -> P
     return path.resolve() if path.is_file() else None
 
 
-def _resolved_urdf(urdf: Path, package_dirs: tuple[Path, ...]) -> tuple[str, list[str]]:
-    """The URDF text with every mesh path absolute, and the meshes that were not found (removed)."""
+def _resolved_urdf(urdf: Path, package_dirs: tuple[Path, ...], source: object = None) -> tuple[str, list[str]]:
+    """The robot's URDF text (``source``: the ModelSource whose root, dropped links and locks choose its links)
+    with every mesh path absolute, and the meshes that were not found (removed)."""
+    import copy
+
     try:
-        root = ElementTree.parse(urdf).getroot()
-    except (OSError, ElementTree.ParseError) as err:
+        root = copy.deepcopy(robot_element(urdf, getattr(source, "root", None), tuple(getattr(source, "drop", ())),
+                                           tuple(getattr(source, "locked_joints", ()))))
+    except ModelError as err:
         raise ViewerError(f"{urdf}: cannot read the URDF for its visuals: {err}") from None
     missing = []
     for link in root.iter("link"):
@@ -118,9 +124,9 @@ def load_viewer_models(robot: RobotModel) -> ViewerModels:
     if source.urdf is None:
         raise ViewerError(f'robot "{source.name}" was not loaded from a URDF or MJCF; the viewer needs its visuals')
     urdf = Path(source.urdf)
-    text, missing = _resolved_urdf(urdf, tuple(source.package_dirs))
+    text, missing = _resolved_urdf(urdf, tuple(source.package_dirs), source)
     try:
-        model = pin.buildModelFromUrdf(str(urdf))
+        model = pin.buildModelFromXML(text)
         visual = pin.buildGeomFromUrdfString(model, text, pin.GeometryType.VISUAL)
         collision = pin.buildGeomFromUrdfString(model, text, pin.GeometryType.COLLISION)
     except (RuntimeError, ValueError) as err:
@@ -144,19 +150,63 @@ def load_viewer_models(robot: RobotModel) -> ViewerModels:
 
 
 def _mjcf_viewer_models(robot: RobotModel, mjcf: Path) -> ViewerModels:
-    """The viewer's models of an MJCF robot: Pinocchio's reading of its geoms (MuJoCo compiled the file,
-    so its mesh files are there)."""
+    """The viewer's models of an MJCF robot: the dynamics' own model, with each geom of the robot's bodies as
+    MuJoCo compiled it (its shape, size, pose, colour; a mesh's vertices and faces), on its body's frame."""
+    from ..mjcf import check_mjcf
+
+    source = robot.source
     try:
-        model = pin.buildModelFromMJCF(str(mjcf))
-        visual = pin.buildGeomFromMJCF(model, str(mjcf), pin.GeometryType.VISUAL)
-        collision = pin.buildGeomFromMJCF(model, str(mjcf), pin.GeometryType.COLLISION)
-        if robot.source.locked_joints:
-            model, (visual, collision) = lock_joints(model, robot.source.locks, mjcf, visual, collision)
+        checked = check_mjcf(mjcf, tuple(source.locks), source.balance_inertia, source.root, source.drop)
+        visual = mjcf_geometry(checked.model, robot.model)
     except (RuntimeError, ValueError, ModelError) as err:
-        raise ViewerError(f"{mjcf}: Pinocchio cannot build the geometry for the viewer: {err}") from None
-    names = tuple(model.names[j] for j in range(1, model.njoints) if model.joints[j].nv > 0)
-    if model.nq != robot.nq or names != robot.joint_names:
-        raise ViewerError(f"{mjcf}: the viewer's joints {list(names)} differ from the model's "
-                          f"{list(robot.joint_names)}")
-    ghost = collision if collision.ngeoms > 0 else visual
-    return ViewerModels(model, visual, ghost, model.nframes - 1, ())
+        raise ViewerError(f"{mjcf}: the geometry for the viewer cannot be built: {err}") from None
+    model = robot.model.copy()
+    return ViewerModels(model, visual, visual, model.nframes - 1, ())
+
+
+def mjcf_geometry(m: Any, model: pin.Model) -> pin.GeometryModel:
+    """A GeometryModel of the compiled MuJoCo model ``m``'s geoms on the bodies ``model`` has a frame of (the
+    robot's and the bodies fixed to the world that carry it), placed on those frames (planes and height fields,
+    which have no extent, are left out)."""
+    import coal
+    import mujoco
+
+    geometry = pin.GeometryModel()
+    kinds = mujoco.mjtGeom
+    for g in range(m.ngeom):
+        body = int(m.geom_bodyid[g])
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, body)
+        if not name or not model.existFrame(name, pin.FrameType.BODY):
+            continue
+        kind, size = int(m.geom_type[g]), np.array(m.geom_size[g], dtype=float)
+        if kind == int(kinds.mjGEOM_BOX):
+            shape = coal.Box(*(2 * size))
+        elif kind == int(kinds.mjGEOM_SPHERE):
+            shape = coal.Sphere(size[0])
+        elif kind == int(kinds.mjGEOM_CAPSULE):
+            shape = coal.Capsule(size[0], 2 * size[1])
+        elif kind == int(kinds.mjGEOM_CYLINDER):
+            shape = coal.Cylinder(size[0], 2 * size[1])
+        elif kind == int(kinds.mjGEOM_ELLIPSOID):
+            shape = coal.Ellipsoid(*size)
+        elif kind == int(kinds.mjGEOM_MESH):
+            mesh = int(m.geom_dataid[g])
+            start, count = int(m.mesh_vertadr[mesh]), int(m.mesh_vertnum[mesh])
+            first, faces = int(m.mesh_faceadr[mesh]), int(m.mesh_facenum[mesh])
+            shape = coal.BVHModelOBBRSS()
+            shape.beginModel(faces, count)
+            shape.addVertices(np.array(m.mesh_vert[start:start + count], dtype=float))
+            shape.addTriangles(np.array(m.mesh_face[first:first + faces], dtype=np.int64))
+            shape.endModel()
+        else:
+            continue
+        frame_id = model.getFrameId(name, pin.FrameType.BODY)
+        frame = model.frames[frame_id]
+        flat = np.zeros(9)
+        mujoco.mju_quat2Mat(flat, m.geom_quat[g])
+        local = pin.SE3(flat.reshape(3, 3), np.array(m.geom_pos[g], dtype=float))
+        label = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"{name}_geom{g}"
+        obj = pin.GeometryObject(label, frame.parentJoint, frame_id, frame.placement * local, shape)
+        obj.meshColor = np.array(m.geom_rgba[g], dtype=float)
+        geometry.addGeometryObject(obj)
+    return geometry
