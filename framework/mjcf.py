@@ -253,6 +253,8 @@ def _couplings(mujoco: Any, m: Any, path: Path, robot: Selection, locked: set[st
                 joints |= tendon_joints
         else:
             bodies = _equality_bodies(mujoco, m, e)
+            if bodies & robot.dropped:
+                continue  # it goes with the body --drop leaves out
             on_robot = bodies & robot.bodies
             if not on_robot:
                 continue  # the scene's own constraint: it stays in the MuJoCo plant
@@ -450,11 +452,13 @@ def plant_spec(path: Path, locks: dict[str, float], balance_inertia: bool, root:
             spec.delete(pair)
     for key in list(spec.keys):  # a keyframe lists every joint's position: the plant starts from the run's state
         spec.delete(key)
-    for joint_name, value in locks.items():
+    order = sorted(locks, key=lambda joint: -mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, joint))
+    for joint_name in order:  # a body's later joints first: each hold conjugates the joints before it
         joint = spec.joint(joint_name)
         j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, joint_name)
-        if int(m.jnt_type[j]) != int(mujoco.mjtJoint.mjJNT_BALL) and value != float(m.qpos0[m.jnt_qposadr[j]]):
-            _hold(mujoco, spec, m, joint, joint_name, value)
+        at_ref = locks[joint_name] == float(m.qpos0[m.jnt_qposadr[j]])
+        if int(m.jnt_type[j]) != int(mujoco.mjtJoint.mjJNT_BALL) and not at_ref:
+            _hold(mujoco, spec, m, joint, joint_name, locks[joint_name], path)
         spec.delete(joint)
     for joint_name in held:  # welded where the file places their bodies (their initial positions)
         joint = spec.joint(joint_name)
@@ -476,34 +480,49 @@ def _wrap_name(mujoco: Any, m: Any, w: int, name: Any) -> str:
     return ""
 
 
-def _hold(mujoco: Any, spec: Any, m: Any, joint: Any, joint_name: str, value: float) -> None:
-    """Move the joint's body, as the file writes it (relative to its parent or its <frame>), to where the joint at
-    ``value`` puts it (the joint is removed after): a turn or a shift by ``value`` − ref in the body's frame."""
+def _hold(mujoco: Any, spec: Any, m: Any, joint: Any, joint_name: str, value: float, path: Path) -> None:
+    """Weld the joint where ``value`` puts it (the joint is removed after): the joint's motion F by ``value`` − ref
+    (a turn about its axis through its anchor, or a shift along it, in the body's frame) moved into the body's
+    pose as the file writes it (relative to its parent or its <frame>), X → X F; the body's joints before it, which
+    act before F, are conjugated by F⁻¹ (their axes and anchors), so that X J F = X F (F⁻¹ J F) leaves every
+    configuration of them where it was."""
     body = joint.parent
     j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, joint_name)
+    if joint.frame is not None:
+        raise ModelError(f"{path}: joint '{joint_name}' is placed by a <frame> inside its body: it locks at its ref "
+                         f"({float(m.qpos0[m.jnt_qposadr[j]]):g}) only")
     moved_by = value - float(m.qpos0[m.jnt_qposadr[j]])
-    if body.alt.type == mujoco.mjtOrientation.mjORIENTATION_QUAT:
-        quat = np.array(body.quat, dtype=float)
-    else:
-        quat = np.array(mujoco.MjSpec.resolve_orientation(spec.compiler.degree, spec.compiler.eulerseq, body.alt))
-    quat = quat / np.linalg.norm(quat)
-    pos = np.array(body.pos, dtype=float)
-    axis, anchor = m.jnt_axis[j].copy(), m.jnt_pos[j].copy()
-    moved = np.zeros(3)
+    axis = np.array(joint.axis, dtype=float)
+    axis /= np.linalg.norm(axis)
+    anchor = np.array(joint.pos, dtype=float)
     if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE:
         turn = np.zeros(4)
         mujoco.mju_axisAngle2Quat(turn, axis, moved_by)
         turned = np.zeros(3)
         mujoco.mju_rotVecQuat(turned, anchor, turn)
-        offset = anchor - turned
-        new_quat = np.zeros(4)
-        mujoco.mju_mulQuat(new_quat, quat, turn)
+        offset = anchor - turned  # F: x ↦ R x + offset
     else:  # a slide joint
-        offset, new_quat = axis * moved_by, quat
+        turn, offset = np.array([1.0, 0.0, 0.0, 0.0]), axis * moved_by
+    if body.alt.type == mujoco.mjtOrientation.mjORIENTATION_QUAT:
+        quat = np.array(body.quat, dtype=float)
+    else:
+        quat = np.array(mujoco.MjSpec.resolve_orientation(spec.compiler.degree, spec.compiler.eulerseq, body.alt))
+    quat = quat / np.linalg.norm(quat)
+    moved, new_quat = np.zeros(3), np.zeros(4)
     mujoco.mju_rotVecQuat(moved, offset, quat)
-    body.pos = pos + moved
+    mujoco.mju_mulQuat(new_quat, quat, turn)
+    body.pos = np.array(body.pos, dtype=float) + moved
     body.quat = new_quat
     body.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
+    inverse = np.array([turn[0], -turn[1], -turn[2], -turn[3]])
+    for earlier in range(m.body_jntadr[m.jnt_bodyid[j]], j):  # F⁻¹: x ↦ Rᵀ (x − offset)
+        other = spec.joint(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, earlier))
+        if other is None:
+            continue
+        new_axis, new_anchor = np.zeros(3), np.zeros(3)
+        mujoco.mju_rotVecQuat(new_axis, np.array(other.axis, dtype=float), inverse)
+        mujoco.mju_rotVecQuat(new_anchor, np.array(other.pos, dtype=float) - offset, inverse)
+        other.axis, other.pos = new_axis, new_anchor
 
 
 def _tendon_joints(mujoco: Any, m: Any, t: int, name: Any) -> set[str] | None:
