@@ -30,7 +30,7 @@ framework's has none.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -61,7 +61,9 @@ def load_spec(path: Path, roots: tuple[str, ...] = ("mujoco",)) -> Any:
     root = read_xml(path, what).root
     if root.tag not in roots:
         expected = " or ".join(f"<{r}>" for r in roots)
-        raise ModelError(f"{path}: not {what} file: the root element is <{root.tag}>, expected {expected}")
+        fragment = (" (a fragment that a model <include>s: give the file that includes it)"
+                    if root.tag == "mujocoinclude" else "")
+        raise ModelError(f"{path}: not {what} file: the root element is <{root.tag}>, expected {expected}{fragment}")
     if root.tag == "mujoco":
         check_mjcf_numbers(path)
     else:
@@ -111,7 +113,7 @@ def compile_spec(spec: Any, path: Path) -> Any:
         return spec.compile()
     except ValueError as err:
         hint = ""
-        if "inertia" in str(err).lower():
+        if "balanceinertia" in str(err).lower() or "a + b" in str(err).lower():
             hint = ("; a body whose inertia breaks the triangle inequality is repaired by --balance-inertia "
                     "(robot.balance_inertia = true), as MuJoCo's balanceinertia does")
         raise ModelError(f"{path}: MuJoCo cannot compile it ({one_line(err)}){hint}") from None
@@ -128,6 +130,7 @@ class CheckedMjcf:
         balanced: Each body whose stated inertia MuJoCo balanced: its principal moments as stated.
         notes: What the file states that the run leaves out or changes, one sentence each.
         name: The file's model name.
+        tendon_ranges: Each joint a limited fixed tendon of that joint alone bounds: the range it allows.
     """
 
     model: Any
@@ -136,14 +139,17 @@ class CheckedMjcf:
     balanced: dict[str, np.ndarray]
     notes: tuple[str, ...] = ()
     name: str = ""
+    tendon_ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     def joint_range(self, joint: str) -> tuple[float, float]:
-        """A joint's range, (-inf, inf) where it is not limited."""
+        """A joint's range (narrowed by the tendons that limit it alone), (-inf, inf) where nothing limits it."""
         m, mujoco = self.model, mujoco_module()
         j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, joint)
-        if j < 0 or not m.jnt_limited[j]:
-            return -np.inf, np.inf
-        return float(m.jnt_range[j, 0]), float(m.jnt_range[j, 1])
+        lower, upper = -np.inf, np.inf
+        if j >= 0 and m.jnt_limited[j]:
+            lower, upper = float(m.jnt_range[j, 0]), float(m.jnt_range[j, 1])
+        tendon_lower, tendon_upper = self.tendon_ranges.get(joint, (-np.inf, np.inf))
+        return max(lower, tendon_lower), min(upper, tendon_upper)
 
     def robot_joints(self) -> dict[str, str]:
         """The robot's hinge, slide and ball joints, in the file's order: their kinds ("hinge", "slide", "ball")."""
@@ -182,10 +188,10 @@ def check_mjcf(path: Path, locked: tuple[str, ...] = (), balance_inertia: bool =
         if int(m.jnt_type[j]) == ball and joint not in locked:
             raise ModelError(f"{path}: joint '{joint}' is a ball joint: the framework's controllers drive hinge and "
                              f"slide joints; --lock {joint} holds it at its reference orientation")
-        for field, value in (("stiffnesspoly", m.jnt_stiffnesspoly[j]), ("springyield", m.jnt_springyield[j]),
-                             ("dampingpoly", m.dof_dampingpoly[m.jnt_dofadr[j]])):
+        for quantity, value in (("stiffnesspoly", m.jnt_stiffnesspoly[j]), ("springyield", m.jnt_springyield[j]),
+                                ("dampingpoly", m.dof_dampingpoly[m.jnt_dofadr[j]])):
             if np.any(np.asarray(value) != 0) and joint not in locked:
-                raise ModelError(f"{path}: joint '{joint}' has a nonlinear or yielding spring or damper ({field} = "
+                raise ModelError(f"{path}: joint '{joint}' has a nonlinear or yielding spring or damper ({quantity} = "
                                  f"{np.asarray(value).tolist()}): the framework's plant has linear springs and "
                                  f"damping only; --lock {joint} holds it")
     compensated = [name("BODY", b) for b in sorted(robot.bodies) if m.body_gravcomp[b] != 0.0]
@@ -200,7 +206,14 @@ def check_mjcf(path: Path, locked: tuple[str, ...] = (), balance_inertia: bool =
     if medium:
         notes.append(f"{path.name}: the medium's {', '.join(medium)} (fluid forces) left out of both plants: the "
                      "framework's plant has no fluid forces")
-    coupled = _couplings(mujoco, m, path, robot, set(locked))
+    tendon_ranges: dict[str, tuple[float, float]] = {}
+    coupled = _couplings(mujoco, m, path, robot, set(locked), tendon_ranges)
+    if tendon_ranges:
+        shown = ", ".join(f"'{j}' to [{lo:.4g}, {hi:.4g}]" for j, (lo, hi) in list(tendon_ranges.items())[:6])
+        notes.append(f"{path.name}: fixed tendons of one joint each limit joints {shown}"
+                     + (f" and {len(tendon_ranges) - 6} more" if len(tendon_ranges) > 6 else "")
+                     + ": their ranges are narrowed to the tendons' (a limit, which MuJoCo's plant enforces and the "
+                     "framework's does not; the reference stays within it)")
     if m.nu:
         driven = _actuated_names(mujoco, m)
         passive = [name("JOINT", j) for j in in_robot if int(m.jnt_type[j]) != ball
@@ -209,7 +222,7 @@ def check_mjcf(path: Path, locked: tuple[str, ...] = (), balance_inertia: bool =
         if passive:
             notes.append(f"{path.name}: joints {passive[:8]} have no actuator in the file: the controller drives them "
                          "as it drives the others (--lock JOINT holds one fixed)")
-    return CheckedMjcf(m, robot, coupled, stated, tuple(notes), spec.modelname or path.stem)
+    return CheckedMjcf(m, robot, coupled, stated, tuple(notes), spec.modelname or path.stem, tendon_ranges)
 
 
 def _actuated_names(mujoco: Any, m: Any) -> set[str]:
@@ -219,9 +232,11 @@ def _actuated_names(mujoco: Any, m: Any) -> set[str]:
     return {name("JOINT", j) for j in actuated_joints(mujoco, m)}
 
 
-def _couplings(mujoco: Any, m: Any, path: Path, robot: Selection, locked: set[str]) -> dict[str, str]:
+def _couplings(mujoco: Any, m: Any, path: Path, robot: Selection, locked: set[str],
+               tendon_ranges: dict[str, tuple[float, float]]) -> dict[str, str]:
     """Each robot joint that a joint or tendon equality, or a fixed tendon, couples to others: what couples it; a
-    ModelError for a constraint or a spatial tendon that acts on the robot's bodies."""
+    ModelError for a constraint or a spatial tendon that acts on the robot's bodies. A limited fixed tendon of one
+    joint alone is that joint's limit: the range it allows goes into ``tendon_ranges``."""
     name = namer(mujoco, m)
     flags = int(m.opt.disableflags)
     equalities_off = bool(flags & (int(mujoco.mjtDisableBit.mjDSBL_EQUALITY)
@@ -282,6 +297,17 @@ def _couplings(mujoco: Any, m: Any, path: Path, robot: Selection, locked: set[st
             continue
         joints = (wrapped & robot_joints) - locked
         if not (active or t in actuated_tendons) or not joints:
+            continue
+        passive_only = not (m.tendon_stiffness[t] != 0 or m.tendon_damping[t] != 0 or m.tendon_frictionloss[t] != 0
+                            or m.tendon_armature[t] != 0)
+        if len(joints) == 1 and m.tendon_limited[t] and passive_only:
+            joint = next(iter(joints))
+            w = int(m.tendon_adr[t])
+            coef = float(m.wrap_prm[w])
+            if coef != 0.0:  # the tendon's length is coef × q: its range bounds q
+                lo, hi = sorted(float(x) / coef for x in m.tendon_range[t])
+                old_lo, old_hi = tendon_ranges.get(joint, (-np.inf, np.inf))
+                tendon_ranges[joint] = (max(lo, old_lo), min(hi, old_hi))
             continue
         if len(joints) == 1 and active:
             joint = next(iter(joints))
@@ -434,6 +460,8 @@ def plant_spec(path: Path, locks: dict[str, float], balance_inertia: bool, root:
     gone = gone_joints | removed_tendons | gone_bodies | gone_sites | gone_geoms  # what other elements may name
     for actuator in list(spec.actuators):
         if {actuator.target, getattr(actuator, "refsite", ""), getattr(actuator, "slidersite", "")} & gone:
+            if actuator.name:
+                gone.add(actuator.name)  # a sensor of it goes too
             spec.delete(actuator)
     for sensor in list(spec.sensors):
         if {getattr(sensor, "objname", None), getattr(sensor, "refname", None)} & gone:

@@ -12,9 +12,10 @@ value:
   and at most ``MAX_MAGNITUDE`` in magnitude; names and other strings are
   not numbers;
 * masses, densities, inertias, joint damping, friction loss, armature and
-  stiffness, geom and site sizes, and gains ``kv`` are ≥ 0; masses,
-  inertias, damping, friction loss, armature, stiffness and densities at most
-  ``PHYSICAL_BOUND`` (SI units: no arm's link is a thousand tonnes);
+  stiffness, geom and site sizes, and gains ``kv`` are ≥ 0; masses and
+  inertias at most ``PHYSICAL_BOUND`` (SI units: no arm's link is a thousand
+  tonnes; damping, friction loss, armature and stiffness have the general
+  bound only, as published files hold joints still with a damping of 10¹¹);
 * ranges (``range``, ``ctrlrange``, ``forcerange``, ``actrange``,
   ``actuatorfrcrange``, ``lengthrange``) are ordered, lower ≤ upper;
 * ``<option>``: the time step > 0 and at most 1 s, gravity at most
@@ -54,8 +55,7 @@ NON_NEGATIVE = frozenset(("mass", "density", "diaginertia", "damping", "friction
 #: Attributes ≥ 0 on these elements only (elsewhere the name means something else).
 NON_NEGATIVE_ON = {"size": frozenset(("geom", "site"))}
 #: Attributes at most PHYSICAL_BOUND in magnitude.
-PHYSICAL = frozenset(("mass", "density", "diaginertia", "fullinertia", "damping", "frictionloss", "armature",
-                      "stiffness"))
+PHYSICAL = frozenset(("mass", "diaginertia", "fullinertia"))
 #: Attributes that are (lower, upper) ranges.
 RANGES = frozenset(("range", "ctrlrange", "forcerange", "actrange", "actuatorfrcrange", "lengthrange"))
 

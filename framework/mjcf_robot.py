@@ -207,8 +207,9 @@ def select_robot(mujoco: Any, m: Any, path: Path, root: str | None = None, drop:
                      "controller's model, kept in the MuJoCo plant as the scene (--root BODY or --drop BODY "
                      "choose otherwise)")
     if drop:
-        notes.append(f"{path.name}: bodies {list(drop)} and the {len(dropped) - len(drop)} bodies below them left out "
-                     "of the robot and its plants (--drop)")
+        below = len(dropped) - len(drop)
+        notes.append(f"{path.name}: bodies {list(drop)}" + (f" and the {below} bodies below them" if below else "")
+                     + " left out of the robot and its plants (--drop)")
     return Selection(frozenset(robot), held, frozenset(dropped), scene, tuple(notes))
 
 

@@ -281,6 +281,11 @@ class RobotModel:
         mujoco = mujoco_module()
         built = build_model(mujoco, checked.model, checked.robot, locks, path, checked.name)
         model = built.model
+        for joint, (lower, upper) in checked.tendon_ranges.items():  # a tendon that limits one joint alone
+            if model.existJointName(joint):
+                iq = model.joints[model.getJointId(joint)].idx_q
+                model.lowerPositionLimit[iq] = max(model.lowerPositionLimit[iq], lower)
+                model.upperPositionLimit[iq] = min(model.upperPositionLimit[iq], upper)
         model.effortLimit[:] = effort_limits(checked.model, model)
         notes += _inertia_notes(path.name, checked.balanced, True, "body")
         source = ModelSource(None, (), model.name, tuple(locks), tuple(locks.values()), mjcf=path,

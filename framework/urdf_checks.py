@@ -13,8 +13,8 @@ and raise :class:`ModelError`:
   inertias, limits, dynamics, mimic factors, geometry sizes) finite and at
   most ``MAX_MAGNITUDE`` in magnitude; an ``<inertial>`` has its ``<mass>``
   and all six ``<inertia>`` moments; masses, effort and velocity limits,
-  damping and friction are ≥ 0, masses, inertias, damping and friction at
-  most ``PHYSICAL_BOUND``; a moving joint's axis is a direction (not 0 0 0);
+  damping and friction are ≥ 0, masses and inertias at most
+  ``PHYSICAL_BOUND``; a moving joint's axis is a direction (not 0 0 0);
 * then, on the robot's links (framework/urdf_robot.py: ``--root``,
   ``--drop``, a floating base held, objects left out): the joint types and
   limits, that some link states an inertia, and each inertia's positive
@@ -57,8 +57,8 @@ MAX_JOINTS = 512
 
 #: No number of a description is larger than this in magnitude (SI units; as for a config, framework/config.py).
 MAX_MAGNITUDE = 1e12
-#: No mass [kg], inertia [kg·m²], damping [N·m·s/rad], friction [N·m] or armature of a description is larger:
-#: a thousand tonnes; beyond, the mass matrix's condition number alone makes its dynamics rounding.
+#: No mass [kg] or inertia [kg·m²] of a description is larger: a thousand tonnes; beyond, the mass matrix's
+#: condition number alone makes its dynamics rounding.
 PHYSICAL_BOUND = 1e6
 
 #: Attributes that hold numbers, by element (space-separated vectors included).
@@ -73,8 +73,7 @@ NUMBERS = {"origin": ("xyz", "rpy"), "axis": ("xyz",), "mass": ("value",),
 NON_NEGATIVE = {("mass", "value"), ("limit", "effort"), ("limit", "velocity"), ("dynamics", "damping"),
                 ("dynamics", "friction")}
 #: Attributes at most PHYSICAL_BOUND in magnitude.
-PHYSICAL = {("mass", "value"), ("dynamics", "damping"), ("dynamics", "friction"),
-            *(("inertia", a) for a in NUMBERS["inertia"])}
+PHYSICAL = {("mass", "value"), *(("inertia", a) for a in NUMBERS["inertia"])}
 
 
 @dataclass

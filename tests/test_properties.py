@@ -9,6 +9,9 @@ Each property states what must hold for any input of its kind, and Hypothesis se
 * a number of a command-line option is either read as a finite number in the option's range, or refused by
   argparse (exit 2 naming the option);
 * a URDF number replaced by anything that is not a finite number is refused naming its link or joint;
+* a number of an MJCF robot or of a MuJoCo plant file replaced by one no description can mean (not finite,
+  beyond its bound, negative where it must not be, a range reversed) is refused naming the file, the element
+  (its name, else its line) and the attribute, before MuJoCo compiles it;
 * what the framework writes as JSON is strict JSON, whatever NaN and inf the results hold;
 * a study's sweep.csv cut at any byte reads back as a prefix of its rows, never as a damaged row.
 """
@@ -31,7 +34,7 @@ from framework.exceptions import ConfigError, ModelError
 from framework.json_files import dumps
 from framework.model import RobotModel
 
-from .conftest import PAPER_CONFIG, PAPER_URDF
+from .conftest import PAPER_CONFIG, PAPER_URDF, ROOT
 
 SETTINGS = settings(max_examples=150, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
@@ -238,6 +241,108 @@ def test_a_urdf_number_that_is_not_a_finite_number_is_refused_naming_its_element
     with pytest.raises(ModelError) as error:
         RobotModel.from_urdf(path)
     assert f"{tag} '{name}'" in str(error.value) and f"<{element.tag} {attribute}=" in str(error.value), error.value
+
+
+# -- an MJCF's and a MuJoCo plant file's numbers ---------------------------------------------------
+
+MJCF_ARM = ROOT / "urdf" / "mjcf_arm.xml"
+UR5_PLANT = ROOT / "urdf" / "ur5_mujoco_plant.xml"
+
+
+def _mjcf_attributes(path) -> list[tuple[int, str, str]]:
+    """(index in document order, tag, attribute) of every attribute of the file whose value is numbers."""
+    from framework.mjcf_checks import STRINGS
+
+    found = []
+    for i, element in enumerate(ElementTree.parse(path).getroot().iter()):
+        for attribute, text in element.attrib.items():
+            try:
+                [float(x) for x in text.split()]
+            except ValueError:
+                continue
+            if attribute not in STRINGS and text.split():
+                found.append((i, element.tag, attribute))
+    return found
+
+
+def _line_of(path, index: int) -> int:
+    """The line the index-th element (document order) starts on, from expat."""
+    from xml.parsers import expat
+
+    lines: list[int] = []
+    parser = expat.ParserCreate()
+    parser.StartElementHandler = lambda tag, attributes: lines.append(parser.CurrentLineNumber)
+    parser.Parse(path.read_bytes(), True)
+    return lines[index]
+
+
+@st.composite
+def bad_mjcf_numbers(draw: st.DrawFn, path) -> tuple[int, str, str, str]:
+    """(element index, tag, attribute, new text): one number made one the attribute cannot mean."""
+    from framework.mjcf_checks import NON_NEGATIVE, PHYSICAL, RANGES
+
+    index, tag, attribute = draw(st.sampled_from(_mjcf_attributes(path)))
+    element = list(ElementTree.parse(path).getroot().iter())[index]
+    values = element.get(attribute).split()
+    options = [st.sampled_from(["nan", "inf", "-inf", "NaN", "1e308", "-1e308", "1e13"]),
+               st.floats(min_value=MAX_MAGNITUDE * 1.5, max_value=1e300).map(repr)]
+    if attribute in NON_NEGATIVE:
+        options.append(st.floats(min_value=-1e6, max_value=-1e-9).map(repr))
+    if attribute in PHYSICAL:
+        options.append(st.floats(min_value=1.1e6, max_value=1e11).map(repr))
+    kind = draw(st.sampled_from(["token"] + (["reversed"] if attribute in RANGES and len(values) == 2 else [])
+                                + (["timestep"] if attribute == "timestep" else [])))
+    if kind == "reversed":
+        lower, upper = sorted(float(x) for x in values)
+        return index, tag, attribute, f"{upper + draw(st.floats(0.001, 10.0))!r} {lower!r}"
+    if kind == "timestep":
+        return index, tag, attribute, draw(st.sampled_from(["0", "-0.001", "2"]))
+    values[draw(st.integers(0, len(values) - 1))] = draw(st.one_of(*options))
+    return index, tag, attribute, " ".join(values)
+
+
+def _with_number(path, case, folder):
+    index, tag, attribute, text = case
+    tree = ElementTree.parse(path)
+    element = list(tree.getroot().iter())[index]
+    element.set(attribute, text)
+    changed = folder / path.name
+    tree.write(changed)
+    name = element.get("name")
+    where = f'<{tag} name="{name}">' if name else f"<{tag}> on line {_line_of(changed, index)}"
+    return changed, f'{where} {attribute}="{text}"'
+
+
+@SETTINGS
+@given(case=bad_mjcf_numbers(MJCF_ARM))
+def test_an_mjcf_number_no_description_can_mean_is_refused_naming_file_element_and_value(case, tmp_path_factory):
+    path, where = _with_number(MJCF_ARM, case, tmp_path_factory.mktemp("mjcf"))
+    with pytest.raises(ModelError) as error:
+        RobotModel.from_mjcf(path)
+    assert str(error.value).startswith(f"{path}: {where}: "), (where, error.value)
+    assert "\n" not in str(error.value)
+
+
+@SETTINGS
+@given(case=bad_mjcf_numbers(UR5_PLANT))
+def test_a_plant_files_number_no_description_can_mean_is_refused_naming_file_element_and_value(case,
+                                                                                                tmp_path_factory):
+    from framework.mjcf import plant_spec
+
+    path, where = _with_number(UR5_PLANT, case, tmp_path_factory.mktemp("plant"))
+    with pytest.raises(ModelError) as error:
+        plant_spec(path, {}, False)  # what MujocoPlant.from_file reads the file with, before compiling it
+    assert str(error.value).startswith(f"{path}: {where}: "), (where, error.value)
+
+
+def test_a_plant_files_bad_number_exits_2_through_the_command(tmp_path, capsys):
+    path, where = _with_number(UR5_PLANT, next(
+        (i, tag, a, "nan") for i, tag, a in _mjcf_attributes(UR5_PLANT) if a == "timestep"), tmp_path)
+    code = main(["track", "--robot", "ur5", "--plant-model", str(path), "--duration", "0.01", "--out",
+                 str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2 and f"error: {path}: {where}: not a finite number" in err and "Traceback" not in err
+    assert not (tmp_path / "out").exists()
 
 
 # -- result files ---------------------------------------------------------------------------------
