@@ -130,9 +130,10 @@ def _reproduce(args: argparse.Namespace) -> int:
     from .studies.reproduce import LIVE_RUN, PAPER_CONFIG, reproduce
 
     config_path = Path(args.config) if args.config else PAPER_CONFIG
-    session = _viewer_session(args, load_config(config_path), f"reproduce: {LIVE_RUN}")
-    _kernels_ready()
+    config = load_config(config_path)
+    session = _viewer_session(args, config, f"reproduce: {LIVE_RUN}")
     try:
+        _kernels_ready(config)
         metrics = reproduce(Path(args.out), config_path, duration=args.duration, workers=args.workers,
                             monitor=session.monitor if session else None, series=args.series)
     finally:

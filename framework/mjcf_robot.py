@@ -54,6 +54,7 @@ class Selection:
         dropped: The bodies ``drop`` leaves out (ids), their subtrees included.
         scene: The other bodies (ids): the scene, left out of the controller's model.
         notes: What the choice did, one sentence each.
+        base_held: The bodies of a free base held where the file places them, by name.
     """
 
     bodies: frozenset[int]
@@ -61,6 +62,7 @@ class Selection:
     dropped: frozenset[int]
     scene: frozenset[int]
     notes: tuple[str, ...] = ()
+    base_held: tuple[str, ...] = ()
 
 
 @dataclass
@@ -185,10 +187,12 @@ def select_robot(mujoco: Any, m: Any, path: Path, root: str | None = None, drop:
     if not moving:
         raise ModelError(f"{path}: the robot has no hinge or slide joint" + (
             f" (--root {root} has none below it)" if root else ""))
+    base_held = []
     for b in sorted(robot):
         for j in joints_of(b):
             if int(m.jnt_type[j]) == free:
                 held[name("JOINT", j) or f"<free joint of '{bodies[b]}'>"] = "a free base"
+                base_held.append(bodies[b])
                 notes.append(f"{path.name}: joint '{name('JOINT', j)}' of body '{bodies[b]}' is a free joint (a "
                              "floating base): the robot runs with that body fixed where the file places it (the "
                              "framework's controllers drive fixed-base robots; --root BODY fixes another body)")
@@ -210,7 +214,7 @@ def select_robot(mujoco: Any, m: Any, path: Path, root: str | None = None, drop:
         below = len(dropped) - len(drop)
         notes.append(f"{path.name}: bodies {list(drop)}" + (f" and the {below} bodies below them" if below else "")
                      + " left out of the robot and its plants (--drop)")
-    return Selection(frozenset(robot), held, frozenset(dropped), scene, tuple(notes))
+    return Selection(frozenset(robot), held, frozenset(dropped), scene, tuple(notes), tuple(base_held))
 
 
 def _is_below(m: Any, body: int, ancestor: int) -> bool:

@@ -44,6 +44,8 @@ class ModelSource:
         drop: The bodies or links left out of the robot, as given (``--drop``).
         springs: The joint springs the file states, which Pinocchio's model has no field for: (joint,
             stiffness [N·m/rad or N/m], the spring's reference position [rad or m]).
+        base_held: The links or bodies of a free base (a URDF's floating joint, an MJCF's free joint) that the
+            model holds fixed to the world.
     """
 
     urdf: Path | None = None
@@ -57,6 +59,7 @@ class ModelSource:
     root: str | None = None
     drop: tuple[str, ...] = ()
     springs: tuple[tuple[str, float, float], ...] = ()
+    base_held: tuple[str, ...] = ()
 
     @property
     def file(self) -> Path | None:
@@ -236,7 +239,7 @@ class RobotModel:
         notes += _inertia_notes(path.name, document.triangle, balance_inertia, "link")
         source = ModelSource(path, tuple(Path(p) for p in package_dirs), model.name, tuple(locks),
                              tuple(locks.values()), balance_inertia=balance_inertia, notes=tuple(notes), root=root,
-                             drop=tuple(drop))
+                             drop=tuple(drop), base_held=document.base_held)
         return cls._finish(model, path, locks, notes, source, massless=tuple(document.massless))
 
     @classmethod
@@ -290,7 +293,8 @@ class RobotModel:
         notes += _inertia_notes(path.name, checked.balanced, True, "body")
         source = ModelSource(None, (), model.name, tuple(locks), tuple(locks.values()), mjcf=path,
                              balance_inertia=balance_inertia, notes=tuple(notes), root=root, drop=tuple(drop),
-                             springs=tuple((j, k, r) for j, (k, r) in built.springs.items()))
+                             springs=tuple((j, k, r) for j, (k, r) in built.springs.items()),
+                             base_held=checked.robot.base_held)
         robot = cls._finish(model, path, {}, notes, source)
         robot.check_against_mujoco(checked.model, np.random.default_rng(0), path)
         return robot

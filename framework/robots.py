@@ -58,12 +58,14 @@ def load_example_robot(name: str, locked_joints: tuple[str, ...] | dict[str, flo
 
 @lru_cache(maxsize=1)
 def fixed_base_robots() -> tuple[str, ...]:
-    """Names of the example-robot-data robots that load as fixed-base manipulators."""
+    """Names of the example-robot-data robots that load as fixed-base manipulators (not those whose free base the
+    model holds fixed)."""
     names = []
     for name in sorted(_loaders()):
         try:
-            load_example_robot(name)
+            robot = load_example_robot(name)
         except (InputError, ModelError, OSError, ValueError, AttributeError, ImportError):
             continue
-        names.append(name)
+        if not robot.source.base_held:
+            names.append(name)
     return tuple(names)

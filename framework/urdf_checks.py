@@ -89,6 +89,7 @@ class Document:
             else None.
         massless: The moving links that state no <inertial>.
         kinds: Each joint of the robot: its type.
+        base_held: The links of a free base held fixed (framework/urdf_robot.py).
     """
 
     mimic: dict[str, tuple[str, float, float]] = field(default_factory=dict)
@@ -98,6 +99,7 @@ class Document:
     text: str | None = None
     massless: list[str] = field(default_factory=list)
     kinds: dict[str, str] = field(default_factory=dict)
+    base_held: tuple[str, ...] = ()
 
 
 def check_urdf(path: Path, locked_joints: tuple[str, ...] = (), root: str | None = None,
@@ -128,7 +130,8 @@ def check_urdf(path: Path, locked_joints: tuple[str, ...] = (), root: str | None
     robot = tree.root
     joints = robot.findall("joint")
     kinds = {joint.get("name", ""): joint.get("type", "") for joint in joints}
-    document = Document(notes=list(tree.notes), text=to_text(robot) if tree.changed else None, kinds=kinds)
+    document = Document(notes=list(tree.notes), text=to_text(robot) if tree.changed else None, kinds=kinds,
+                        base_held=tree.base_held)
     moving = []
     for joint in joints:
         name, kind = joint.get("name", ""), joint.get("type", "")

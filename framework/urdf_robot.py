@@ -48,12 +48,14 @@ class RobotTree:
         changed: Whether it differs from the file.
         notes: What was left out or held fixed, one sentence each.
         left_out: The links left out.
+        base_held: The links of a free base held fixed (a floating joint's child that carries moving joints).
     """
 
     root: ElementTree.Element
     changed: bool
     notes: tuple[str, ...]
     left_out: tuple[str, ...]
+    base_held: tuple[str, ...] = ()
 
 
 def _end(joint: ElementTree.Element, which: str) -> str:
@@ -104,7 +106,8 @@ def robot_tree(root: ElementTree.Element, path: Path, link_root: str | None = No
             raise ModelError(f"{path}: {option} {name}: not a link of the file; its links are {links[:40]}")
     notes: list[str] = []
     removed: list[str] = []
-    held: dict[str, str] = {}  # joint → "fixed": made fixed where its origin puts it
+    held: dict[str, str] = {}  # joint → why it is made fixed where its origin puts it
+    base_held: list[str] = []
     base = top
     if link_root and link_root != top:
         base = link_root
@@ -142,6 +145,7 @@ def robot_tree(root: ElementTree.Element, path: Path, link_root: str | None = No
         carried = moving_below(child)
         if carried:
             held[name] = "base"
+            base_held.append(child)
             notes.append(f"{path.name}: joint '{name}' is floating (a free base): the robot runs with link '{child}' "
                          "fixed where its origin puts it (the framework's controllers drive fixed-base robots; "
                          "--root LINK fixes another link)")
@@ -164,7 +168,7 @@ def robot_tree(root: ElementTree.Element, path: Path, link_root: str | None = No
                          f"{len(branches)} moving branches (a URDF states no joint to the world: a legged or mobile "
                          "robot runs with its base held still; --root LINK fixes another link)")
     if not removed and not held and base == top:
-        return RobotTree(root, False, tuple(notes), ())
+        return RobotTree(root, False, tuple(notes), (), tuple(base_held))
     tree = copy.deepcopy(root)
     out = set(removed)
     for element in list(tree.findall("link")):
@@ -182,7 +186,7 @@ def robot_tree(root: ElementTree.Element, path: Path, link_root: str | None = No
                     joint.remove(element)
     if base != top:
         _fix_to_world(tree, root, base, parent_joint)
-    return RobotTree(tree, True, tuple(notes), tuple(removed))
+    return RobotTree(tree, True, tuple(notes), tuple(removed), tuple(base_held))
 
 
 def _fix_to_world(tree: ElementTree.Element, original: ElementTree.Element, base: str,

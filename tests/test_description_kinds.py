@@ -310,6 +310,16 @@ def test_a_legged_robots_urdf_says_its_root_is_held(tmp_path, capsys):
     assert "the robot is fixed to the world at its root link 'base', which carries 2 moving branches" in err
 
 
+def test_a_named_robot_with_a_floating_base_names_the_urdf_that_runs_it(tmp_path, capsys):
+    code = main(["track", "--robot", "b1", *SHORT, "--out", str(tmp_path / "named")])
+    err = capsys.readouterr().err
+    assert code == 2 and 'robot "b1" has a floating base' in err, err
+    path = err.split("--urdf ", 1)[1].split(" runs it", 1)[0]
+    code, err, metrics = _track(tmp_path, capsys, "urdf", path)
+    assert code == 0, err
+    assert len(metrics["joints"]) == 12
+
+
 @pytest.mark.parametrize("kind", ["urdf", "mjcf"])
 def test_lock_accepts_only_the_descriptions_joints_never_universe(tmp_path, capsys, kind):
     path = _urdf(tmp_path, "arm", [("l1", 1), ("l2", 1)], ARM_JOINTS) if kind == "urdf" else _mjcf(tmp_path)
