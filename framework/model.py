@@ -354,10 +354,11 @@ class RobotModel:
                              f"{links}{way_out}")
 
     def check_against_mujoco(self, m: Any, rng: np.random.Generator, where: object, samples: int = 4,
-                             tolerance: float = 1e-8) -> None:
+                             tolerance: float = 1e-8, absolute: float = 0.0) -> None:
         """Raise ModelError naming what differs if M(q), the bias forces C(q, q̇) q̇ + G(q) or the gravity
         torques of this model differ from MuJoCo's model ``m`` of the same robot, at the neutral and ``samples``
-        seeded random states, by more than ``tolerance`` relative to the largest entry (+ 1 for the forces).
+        seeded random states, by more than ``tolerance`` relative to the largest entry (+ 1 for the forces), plus
+        ``absolute`` (what ``m`` may add on purpose: a floor on its inertias).
 
         ``m``'s joints are matched by name; its locked joints are set to where this model holds them, every
         other joint of ``m`` (the scene's) left at its initial position and at rest.
@@ -395,7 +396,7 @@ class RobotModel:
                     ("the bias forces C(q, q̇) q̇ + G(q)", self.nonlinear_effects(q, v), theirs_bias,
                      1 + np.max(np.abs(theirs_bias)))):
                 error = np.abs(np.asarray(ours) - theirs)
-                if np.max(error) > tolerance * scale:
+                if np.max(error) > tolerance * scale + absolute:
                     i = np.unravel_index(int(np.argmax(error)), error.shape)
                     joint = self.dof_names[i[0]]
                     raise ModelError(f"{where}: the controller's model and MuJoCo's compilation of the file differ in "

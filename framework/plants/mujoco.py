@@ -230,7 +230,8 @@ class MujocoPlant(PlantBackend):
             mujoco.mj_setConst(mj_model, mujoco.MjData(mj_model))  # MuJoCo derives the armature's share here
             if n == 0:  # the others are made by the same code from their own models
                 try:
-                    true_model.check_against_mujoco(mj_model, np.random.default_rng(0), f"{where} (MuJoCo plant)")
+                    true_model.check_against_mujoco(mj_model, np.random.default_rng(0), f"{where} (MuJoCo plant)",
+                                                    absolute=10 * INERTIA_FLOOR * mj_model.nbody)
                 except ModelError as err:
                     raise InputError(str(err)) from None
             mj_models.append(mj_model)
