@@ -2,8 +2,9 @@
 
     python -m framework.config_reference > docs/config.md
 
-The meaning is each field's comment in framework/config.py (the text after
-``#`` on its line); tests/test_config.py checks that docs/config.md is current.
+The meaning is each field's comment in its section's source (framework/config.py,
+and the file of each block that has a table of its own: the text after ``#`` on
+its line); tests/test_config.py checks that docs/config.md is current.
 """
 
 from __future__ import annotations
@@ -12,9 +13,11 @@ import dataclasses
 import inspect
 import re
 import typing
+from typing import Any
 
-from . import config as config_module
-from .config import Config, _describe
+from . import controllers, observers, plants  # noqa: F401 - the registries filled, every block's table in them
+from .config import Config, _describe, block_sections
+from .registry import REGISTRIES
 
 
 def _comments(cls: type) -> dict[str, str]:
@@ -61,7 +64,16 @@ def markdown() -> str:
              "(from the robot, the reference or other keys) the comment says how. A number where a per-joint",
              "list is allowed applies to every joint.",
              "An unknown key or a wrong type is an error naming the file and the key.", "",
-             "Generated from `framework/config.py` by `python -m framework.config_reference`.", ""]
+             "Generated from `framework/config.py`, the blocks' own tables and the registries",
+             "(`framework/registry.py`) by `python -m framework.config_reference`.", ""]
+    lines += ["## The blocks", "",
+              "What `--observer`, `--controller` and `--plant` (`[plant] engine`) take, each with the table of its",
+              "own settings where it has one.", "", "| kind | name | what it is | its table |", "|---|---|---|---|"]
+    for registry in REGISTRIES.values():
+        for entry in registry.entries():
+            table = f"`[{registry.parent}.{entry.table}]`" if registry.parent and entry.section else "—"
+            lines.append(f"| {registry.what} | `{entry.name}` | {entry.summary} | {table} |")
+    lines.append("")
     hints = typing.get_type_hints(Config)
     top = [f for f in dataclasses.fields(Config) if not dataclasses.is_dataclass(hints[f.name]) and f.name != "path"]
     lines += ["## Top level", "", "| key | type | default | meaning |", "|---|---|---|---|"]
@@ -76,16 +88,21 @@ def markdown() -> str:
         name, cls = queue.pop(0)
         lines += [f"## [{name}]", "", (inspect.getdoc(cls) or "").splitlines()[0], "",
                   "| key | type | default | meaning |", "|---|---|---|---|"]
-        comments, hints_of = _comments(cls), typing.get_type_hints(cls, vars(config_module))
-        nested = []
+        comments, hints_of = _comments(cls), typing.get_type_hints(cls, vars(inspect.getmodule(cls)))
+        nested: list[tuple[str, Any]] = [(f"{name}.{key}", section)
+                                         for key, section in sorted(block_sections(cls).items())]
         for field in dataclasses.fields(cls):
+            if field.name == "blocks":
+                continue
             hint = hints_of[field.name]
             if dataclasses.is_dataclass(hint):
                 nested.append((f"{name}.{field.name}", hint))
                 continue
             kind = _describe(hint)
-            if field.metadata.get("choices"):
-                kind = " \\| ".join(f'"{c}"' for c in field.metadata["choices"])
+            choices = field.metadata.get("choices") or (tuple(REGISTRIES[field.metadata["registry"]])
+                                                        if "registry" in field.metadata else ())
+            if choices:
+                kind = " \\| ".join(f'"{c}"' for c in choices)
             lines.append(f"| `{field.name}` | {kind} | {_default(field)} | "
                          f"{comments.get(field.name, '').replace('|', chr(92) + '|')} |")
         lines.append("")

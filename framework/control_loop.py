@@ -41,7 +41,7 @@ from .kernels import controllers as controller_kernels
 from .kernels import observers as observer_kernels
 from .kernels import tick as tick_kernels
 from .kernels.jit import entry_point
-from .layout import GF, SF, State
+from .layout import GF, PF, SF, State
 from .model import RobotModel
 from .observers import Estimate, Observer
 from .packing import check_batch, controller_model, network_arrays, uses_kernel
@@ -102,18 +102,19 @@ class ControlLoop:
         self.shared = state is not None
         self.state = state = state if state is not None else State(self.size, model.nq, model.nv)
         # The blocks' parameters, written once: a reset zeroes the state and leaves them be.
+        params = state.params
         for n in range(self.size):
-            write_joints(state, n, model)  # the joint layout and the period: the closed loop's own parameters
-            state.P[SF.CONTROL_PERIOD, n] = control_period
+            write_joints(params, n, model)  # the joint layout and the period: the closed loop's own parameters
+            params.P[PF.CONTROL_PERIOD, n] = control_period
             if not self.python_observer:
-                observers[n].write(state, n, control_period)
+                observers[n].write(params, n, control_period)
             if not self.python_controller:
-                controllers[n].write(state, n, control_period)
+                controllers[n].write(params, n, control_period)
             limit = limits[n]
-            state.T[SF.LIMIT, n] = np.inf if limit is None else np.asarray(limit, dtype=float)
+            params.T[PF.LIMIT, n] = np.inf if limit is None else np.asarray(limit, dtype=float)
         weights, psi, table, indices = network_arrays(controllers, model.nv)
         self.network = (indices, table, psi, weights)  # in the kernels' order
-        S, G = state.arrays
+        S, G, P, K = state.arrays
         C, T = state.C, state.T
         self.internal_steps = 0 if self.python_observer else observer.internal_steps
         zero = np.zeros(self.size * model.nv)
@@ -124,20 +125,24 @@ class ControlLoop:
             def no_model() -> np.ndarray:
                 return zero
             self.observer_aba = no_model
+        # The controller's one RNEA call: at the sample y, at the velocity it names (the estimate x̂2, or REST:
+        # zero), and its front's reference acceleration.
+        velocity = T[getattr(SF, controller.rnea_velocity)]
         self.rnea = (None if self.python_controller else Dynamics(
-            [controller_model(c) for c in controllers], threads).inverse(C[SF.Y], T[SF.X2], T[SF.ACMD]))
+            [controller_model(c) for c in controllers], threads).inverse(C[SF.Y], velocity, T[SF.ACMD]))
         self._table = reference  # the whole run's reference rows, or None: sampled in blocks from the trajectory
         self._row = np.zeros((1, 3, model.nq))
         # The kernels' entry points: the observer's internal step, the controller's front (errors, network).
-        self.observe = entry_point(observer_kernels.sliding_mode_step, S, G, zero)
-        self.front = entry_point(controller_kernels.front, S, G, self._row, 0, *self.network)
-        self._torque = entry_point(controller_kernels.torque, S, G, zero)
+        self.observe = entry_point(observer_kernels.sliding_mode_step, S, G, P, K, zero)
+        self.front = entry_point(controller_kernels.front, S, G, P, K, self._row, 0, *self.network)
+        self._torque = entry_point(controller_kernels.torque, S, G, P, K, zero)
         self._early_steps = range(max(self.internal_steps - 1, 0))
         # The fast path's bindings (step), its measurement checked to be a contiguous float array first: a
         # compiled entry point checks no type.
         self._q_shape = (model.nq,) if self.size == 1 else (self.size, model.nq)
-        take = entry_point(tick_kernels.take_sample, S, G, zero, np.zeros(self._q_shape), self._row, 0, *self.network)
-        self._fast: tuple[Any, ...] = (S, G, self.observer_aba, take, self.rnea, self._torque, T[SF.TAU, 0],
+        take = entry_point(tick_kernels.take_sample, S, G, P, K, zero, np.zeros(self._q_shape), self._row, 0,
+                           *self.network)
+        self._fast: tuple[Any, ...] = (S, G, P, K, self.observer_aba, take, self.rnea, self._torque, T[SF.TAU, 0],
                                        self.network)
         self._ticks = -1  # reset() has not been called
         self._block_start = 0
@@ -238,49 +243,40 @@ class ControlLoop:
         Returns:
             τ (nv; N × nv for N scenarios), a view valid until the next call where N > 1.
         """
-        k = self._ticks
-        block = self._block_start
-        if (t is None and reference is None and k > 0 and not (self.python_observer or self.python_controller)
-                and block <= k < block + len(self._block)
+        k, block = self._ticks, self._block_start
+        if (t is None and reference is None and k > 0 and block <= k < block + len(self._block)
                 and type(position) is np.ndarray and position.shape == self._q_shape
                 and position.dtype is FLOAT and position.flags.c_contiguous):
             # The usual call: the config's reference at k · control_period, an array measurement.
-            S, G, aba, take, rnea, torque, tau, network = self._fast
-            for _ in self._early_steps:
-                self.observe(S, G, aba())
-            bad = take(S, G, aba(), position, self._block, k - block, *network)
-            if bad < 0:
-                torque(S, G, rnea())
-                self._ticks = k + 1
-                return tau.copy() if self.size == 1 else self.state.T[SF.TAU]
-        return self._step_checked(position, t, reference)
-
-    def _step_checked(self, position: Sequence[float] | np.ndarray, t: float | None,
-                      reference: ReferencePoint | None) -> np.ndarray:
-        """:meth:`step` with every input checked (a first call, an explicit time or reference, a list, a block
-        written in Python)."""
-        if self._ticks < 0:
+            return self._tick(position, self._block, k - block)
+        if k < 0:
             raise InputError("call reset(q0) before the first step")
-        S, G = self.state.arrays
-        q = self._checked(position, self.model.nq, "position")
-        R, row = self._reference(t, reference)
+        q = np.ascontiguousarray(self._checked(position, self.model.nq, "position"))
+        return self._tick(q, *self._reference(t, reference))
+
+    def _tick(self, q: np.ndarray, R: np.ndarray, row: int) -> np.ndarray:
+        """The controller side of one tick, in its order: the observer's internal steps from the last sample and
+        the torque held since (one ABA each on the model), the sample q taken in (the sampled observers, y ← q,
+        the controller's front for row ``row`` of the reference rows R), the controller's torque (one RNEA),
+        saturated. Returns τ."""
+        S, G, P, K, aba, take, rnea, torque, tau, network = self._fast
         if self.python_observer:
             self._python_observe(q, R, row)
         elif self._ticks == 0:  # the sample at t = 0: the observer starts on it
             C = self.state.C
             C[SF.Y] = C[SF.X1] = C[SF.SAMPLE] = q
-            self.front(S, G, R, row, *self.network)
+            self.front(S, G, P, K, R, row, *network)
         else:
             for _ in self._early_steps:
-                self.observe(S, G, self.observer_aba())
-            tick_kernels.take_sample(S, G, self.observer_aba(), np.ascontiguousarray(q), R, row, *self.network)
+                self.observe(S, G, P, K, aba())
+            if take(S, G, P, K, aba(), q, R, row, *network) >= 0:
+                self._checked(q, self.model.nq, "position")  # names the joint whose reading is not finite
         if self.python_controller:
-            self._torque(S, G, self._python_torque(R, row))
+            torque(S, G, P, K, self._python_torque(R, row))
         else:
-            assert self.rnea is not None
-            self._torque(S, G, self.rnea())
+            torque(S, G, P, K, rnea())
         self._ticks += 1
-        return S[SF.TAU, 0, :self.model.nv].copy() if self.size == 1 else self.state.T[SF.TAU]
+        return tau.copy() if self.size == 1 else self.state.T[SF.TAU]
 
     def _python_observe(self, q: np.ndarray, R: np.ndarray, row: int) -> None:
         """The slot of an observer written in Python (N = 1): reset on the first sample, then updated with each

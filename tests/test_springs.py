@@ -14,7 +14,7 @@ import pytest
 
 from framework.controllers.computed_torque import ComputedTorqueController
 from framework.kernels import controllers
-from framework.layout import GF, SF
+from framework.layout import KF, PF, SF
 from framework.model import RobotModel
 from framework.uncertainty import JointSpring, Uncertainty, ViscousCoulombFriction
 
@@ -80,12 +80,13 @@ def test_pinocchio_and_mujoco_agree_on_a_file_with_springs_and_ref_offsets(arm):
         data.qvel[:] = 0.0
         mujoco.mj_forward(m, data)
         assert np.max(np.abs(data.qfrc_bias[dofs] - robot.gravity(q))) <= 1e-10 * (1 + np.max(np.abs(bias)))
+        frames = robot.model.createData()
+        pin.framesForwardKinematics(robot.model, frames, q)
         for body in ("b1", "b2", "b3"):  # the bodies where both put them: the ref offsets are MuJoCo's
             b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, body)
             frame = robot.model.getFrameId(body, pin.FrameType.BODY)
-            pin.framesForwardKinematics(robot.model, robot.data, q)
-            np.testing.assert_allclose(robot.data.oMf[frame].translation, data.xpos[b], atol=1e-12)
-            np.testing.assert_allclose(robot.data.oMf[frame].rotation, data.xmat[b].reshape(3, 3), atol=1e-12)
+            np.testing.assert_allclose(frames.oMf[frame].translation, data.xpos[b], atol=1e-12)
+            np.testing.assert_allclose(frames.oMf[frame].rotation, data.xmat[b].reshape(3, 3), atol=1e-12)
 
 
 def test_the_controller_adds_the_spring_at_the_measured_position_and_the_observer_sees_without_it(arm):
@@ -93,13 +94,14 @@ def test_the_controller_adds_the_spring_at_the_measured_position_and_the_observe
     estimate; the parameters are the model's, written by the controller's write."""
     _, robot = arm
     state = state_for(robot)
-    ComputedTorqueController(robot, kp=225.0, kd=30.0).write(state, 0, 1e-3)
-    C, T, I = state.C, state.T, state.I
-    np.testing.assert_array_equal(T[SF.STIFFNESS, 0], robot.spring_stiffness)
-    np.testing.assert_array_equal(T[SF.REST_POSITION, 0], robot.spring_reference)
-    assert I[GF.JOINT_FRICTION, 0] == 1
-    T[SF.DAMPING, 0], T[SF.FRICTION, 0] = 0.0, 0.0  # the spring alone
-    T[SF.LIMIT, 0] = 1e9
+    params = state.params
+    ComputedTorqueController(robot, kp=225.0, kd=30.0).write(params, 0, 1e-3)
+    C, T = state.C, state.T
+    np.testing.assert_array_equal(params.T[PF.STIFFNESS, 0], robot.spring_stiffness)
+    np.testing.assert_array_equal(params.T[PF.REST_POSITION, 0], robot.spring_reference)
+    assert params.I[KF.JOINT_FRICTION, 0] == 1
+    params.T[PF.DAMPING, 0], params.T[PF.FRICTION, 0] = 0.0, 0.0  # the spring alone
+    params.T[PF.LIMIT, 0] = 1e9
     rng = np.random.default_rng(8)
     y, qd, vd, ad = rng.normal(size=(4, 3))
     C[SF.Y, 0] = y
@@ -177,5 +179,6 @@ def test_mujocos_joint_value_is_the_controllers_coordinate(spinner):
         assert data.qpos[0] == angle and plant.positions()[0, 0] == angle
         b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "wheel")
         frame = spinner.model.getFrameId("wheel", pin.FrameType.BODY)
-        pin.framesForwardKinematics(spinner.model, spinner.data, np.array([angle]))
-        np.testing.assert_allclose(spinner.data.oMf[frame].rotation, data.xmat[b].reshape(3, 3), atol=1e-12)
+        frames = spinner.model.createData()
+        pin.framesForwardKinematics(spinner.model, frames, np.array([angle]))
+        np.testing.assert_allclose(frames.oMf[frame].rotation, data.xmat[b].reshape(3, 3), atol=1e-12)

@@ -22,12 +22,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..exceptions import ConfigError
-from ..layout import GF, SF, State
+from ..layout import KF, PF, Rows
 from ..model import RobotModel
+from ..registry import CONTROLLERS
 from .controller import Controller
 from .dissipation import JointEnvelope, compensation
 
 
+@CONTROLLERS.register("ctc", "computed-torque control, eq. (4)", default=True)
 class ComputedTorqueController(Controller):
     """Computed torque control on the controller's (nominal) model.
 
@@ -38,8 +40,6 @@ class ComputedTorqueController(Controller):
         dissipation_gain: λ of the compensation's q̇_r = θ q̇_d + λ e, at most [1/s] (dissipation.py).
         envelope: What bounds each joint's compensation (default: the model at rest, dissipation.py).
     """
-
-    summary = "computed-torque control, eq. (4)"
 
     def __init__(self, model: RobotModel, kp: ArrayLike, kd: ArrayLike, dissipation_gain: float = 15.0,
                  envelope: JointEnvelope | None = None):
@@ -60,14 +60,14 @@ class ComputedTorqueController(Controller):
         return cls(scenario.nominal_model, scenario.per_joint(section.kp, "controller.kp"),
                    scenario.per_joint(section.kd, "controller.kd"), section.dissipation_gain, scenario.envelope)
 
-    def write(self, state: State, n: int, control_period: float) -> None:
-        T = state.T
-        T[SF.KP, n], T[SF.KD, n] = self.kp, self.kd
+    def write(self, params: Rows, n: int, control_period: float) -> None:
+        T = params.T
+        T[PF.KP, n], T[PF.KD, n] = self.kp, self.kd
         c = compensation(self.model.model.damping, self.model.model.friction, self.kp, self.kd, self.envelope,
                          self.dissipation_gain, control_period)
-        T[SF.DAMPING, n], T[SF.FRICTION, n] = c.damping, c.friction
-        T[SF.DISSIPATION_GAIN, n], T[SF.FRICTION_SMOOTHING, n], T[SF.DISSIPATION_SHARE, n] = (
+        T[PF.DAMPING, n], T[PF.FRICTION, n] = c.damping, c.friction
+        T[PF.DISSIPATION_GAIN, n], T[PF.FRICTION_SMOOTHING, n], T[PF.DISSIPATION_SHARE, n] = (
             c.gain, c.smoothing, c.share)
         stiffness = self.model.spring_stiffness
-        T[SF.STIFFNESS, n], T[SF.REST_POSITION, n] = stiffness, self.model.spring_reference
-        state.I[GF.JOINT_FRICTION, n] = c.active or bool(np.any(stiffness != 0))
+        T[PF.STIFFNESS, n], T[PF.REST_POSITION, n] = stiffness, self.model.spring_reference
+        params.I[KF.JOINT_FRICTION, n] = c.active or bool(np.any(stiffness != 0))

@@ -18,7 +18,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..layout import State
+from ..layout import Rows
 from ..observers.observer import Estimate
 
 
@@ -33,16 +33,21 @@ class ReferencePoint(NamedTuple):
 class Controller:
     """Computes joint torques from measurements, estimates and a reference."""
 
-    #: What it is, in a line (the command line's help).
+    #: What configs and the command line call it, and what it is in a line (framework/registry.py sets both for
+    #: the registered controllers).
+    name = ""
     summary = "a user's controller"
+    #: The velocity its kernel's RNEA call takes: the observer's estimate (X2), or REST (zero: RNEA is then the
+    #: gravity torque plus M a_ref).
+    rnea_velocity = "X2"
 
     @classmethod
     def from_config(cls, scenario: Any) -> Controller:
         """The controller a scenario's config describes (framework/scenario.py: its models, reference and config)."""
         raise NotImplementedError(f"{cls.__name__} is built with its constructor, not from a config")
 
-    def write(self, state: State, n: int, control_period: float) -> None:
-        """Write the controller's parameters into scenario row n of the packed state (built-in controllers)."""
+    def write(self, params: Rows, n: int, control_period: float) -> None:
+        """Write the controller's parameters into scenario row n of the parameters (built-in controllers)."""
         raise NotImplementedError(f"{type(self).__name__} has neither a kernel nor a Python step")
 
     def reset(self) -> None:

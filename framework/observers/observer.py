@@ -21,7 +21,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..layout import State
+from ..layout import Rows
 
 
 class Estimate(NamedTuple):
@@ -38,6 +38,10 @@ class Observer:
     Each observer says what it is, and the loop wires it by these properties alone:
     """
 
+    #: What configs and the command line call it, and what it is in a line (framework/registry.py sets both for
+    #: the registered observers).
+    name = ""
+    summary = "a user's observer"
     #: Whether ``Estimate.uncertainty`` carries a real estimate of φ.
     estimates_uncertainty = False
     #: Whether each internal step calls the controller's model (one ABA): the model-based observers.
@@ -47,16 +51,14 @@ class Observer:
     internal_steps = 0
     #: Whether it reads the simulated plant's own state (reference runs only: no real plant has that output).
     reads_true_state = False
-    #: What it is, in a line (the command line's help).
-    summary = "a user's observer"
 
     @classmethod
     def from_config(cls, scenario: Any) -> Observer:
         """The observer a scenario's config describes (framework/scenario.py: its models, reference and config)."""
         raise NotImplementedError(f"{cls.__name__} is built with its constructor, not from a config")
 
-    def write(self, state: State, n: int, control_period: float) -> None:
-        """Write the observer's parameters into scenario row n of the packed state (built-in observers)."""
+    def write(self, params: Rows, n: int, control_period: float) -> None:
+        """Write the observer's parameters into scenario row n of the parameters (built-in observers)."""
         raise NotImplementedError(f"{type(self).__name__} has neither a kernel nor a Python update")
 
     def reset(self, position: np.ndarray, velocity: np.ndarray) -> Estimate:

@@ -5,11 +5,13 @@ from __future__ import annotations
 from typing import Any
 
 from ..kernels.observers import TRUE_VELOCITY
-from ..layout import GF, State
+from ..layout import KF, Rows
 from ..model import RobotModel
+from ..registry import OBSERVERS
 from .observer import Observer
 
 
+@OBSERVERS.register("true", "the plant's velocity, for reference runs")
 class TrueVelocity(Observer):
     """Not an observer: reads the simulated robot's velocity (x̂2 ← q̇ after each plant step).
 
@@ -18,7 +20,6 @@ class TrueVelocity(Observer):
     """
 
     reads_true_state = True
-    summary = "the plant's velocity, for reference runs"
 
     def __init__(self, model: RobotModel):
         self.model = model
@@ -28,5 +29,5 @@ class TrueVelocity(Observer):
         """The pass-through of the scenario's plant velocity."""
         return cls(scenario.nominal_model)
 
-    def write(self, state: State, n: int, control_period: float) -> None:
-        state.I[GF.OBSERVER, n] = TRUE_VELOCITY
+    def write(self, params: Rows, n: int, control_period: float) -> None:
+        params.I[KF.OBSERVER, n] = TRUE_VELOCITY

@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from ..config import Config, load_config
+from ..config import Config, as_dict, load_config
 from ..exceptions import InputError
 from ..metrics import tracking_metrics, velocity_metrics, window_start
 from ..plots import decimate, tracking_error_figure, velocity_error_figure, velocity_figure
@@ -21,6 +21,7 @@ from .runner import (
     Monitor,
     blocks_used,
     diverged_runs,
+    draw_figures,
     limits_left,
     limits_of,
     mark_interrupted,
@@ -39,9 +40,7 @@ FIGURE_DECIMATION = 20
 
 def settings_of(config: Config) -> dict:
     """Every value of a config, JSON-ready."""
-    settings = dataclasses.asdict(config)
-    settings["path"] = str(config.path) if config.path else None
-    return settings
+    return as_dict(config)
 
 
 def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | None = None,
@@ -80,7 +79,7 @@ def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | 
         "tracking": {key: tracking_metrics(logs[label], start) for key, label in runs.items() if label in logs},
         "velocity": {o: velocity_metrics(logs[f"proposed_{o}"], start) for o in ("tosm", "sosm")
                      if f"proposed_{o}" in logs},
-        "joints": list(next(iter(logs.values())).joint_names),
+        "joints": list(next(iter(logs.values())).joint_names) if logs else [],
         "metrics_from_s": window_start(start, config.simulation.duration),
         "diverged": diverged_runs(logs),
         "limits": limits_of(logs),
@@ -91,12 +90,13 @@ def reproduce(out: Path, config_path: Path = PAPER_CONFIG, *, duration: float | 
     mark_interrupted(metrics, logs, [job.label for job in jobs])
     write_results(out, metrics, logs, series)
     light = {label: decimate(log, FIGURE_DECIMATION) for label, log in logs.items()}
+    figures: list = []
     if {"proposed_tosm", "proposed_sosm"} <= set(light):
-        velocity_figure(light["proposed_tosm"], {"TOSM": light["proposed_tosm"], "SOSM": light["proposed_sosm"]},
-                        out / "velocity.png")
-        velocity_error_figure({"TOSM": light["proposed_tosm"], "SOSM": light["proposed_sosm"]},
-                              out / "velocity_error.png")
+        observers = {"TOSM": light["proposed_tosm"], "SOSM": light["proposed_sosm"]}
+        figures += [(velocity_figure, (light["proposed_tosm"], observers, out / "velocity.png"), out / "velocity.png"),
+                    (velocity_error_figure, (observers, out / "velocity_error.png"), out / "velocity_error.png")]
     if {"ctc_tosm", "proposed_tosm"} <= set(light):
-        tracking_error_figure({"CTC": light["ctc_tosm"], "proposed (CTC + ONN)": light["proposed_tosm"]},
-                              out / "tracking_error.png")
+        controllers = {"CTC": light["ctc_tosm"], "proposed (CTC + ONN)": light["proposed_tosm"]}
+        figures.append((tracking_error_figure, (controllers, out / "tracking_error.png"), out / "tracking_error.png"))
+    metrics["figures_left_out"] = [path.name for path in draw_figures(figures)]  # (after a stop, past its budget)
     return metrics

@@ -24,6 +24,7 @@ from .runner import (
     Monitor,
     blocks_used,
     diverged_runs,
+    draw_figures,
     limits_left,
     limits_of,
     mark_interrupted,
@@ -190,8 +191,8 @@ def live_run(controllers: Sequence[str], observers: Sequence[str]) -> str:
     return f"{controller}_{observers[0]}"
 
 
-def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "proposed"),
-          observers: Sequence[str] = ("tosm",), workers: int | None = None,
+def track(config: Config, out: Path, controllers: Sequence[str] = CONTROLLERS.defaults(),
+          observers: Sequence[str] = OBSERVERS.defaults(), workers: int | None = None,
           show_progress: bool = True, monitor: Monitor | None = None, series: str = "decimated",
           announce: Callable[[str], None] | None = None) -> dict:
     """Run every controller with every observer; write metrics.json, plots and time series.
@@ -253,9 +254,12 @@ def track(config: Config, out: Path, controllers: Sequence[str] = ("ctc", "propo
         metrics["saturation"] = saturated
     mark_interrupted(metrics, logs, [job.label for job in jobs])
     write_results(out, metrics, logs, series, every)
+    if not logs:  # a signal came before any run's first tick: metrics.json says so, and there is nothing to draw
+        return metrics
     every = max(1, max(len(log.time) for log in logs.values()) // 4000)
     light = {label: decimate(log, every) for label, log in logs.items()}
-    tracking_error_figure(light, out / "tracking_error.png")
-    velocity_error_figure(light, out / "velocity_error.png")
-    torque_figure(light, out / "torque.png")
+    figures = [(draw, (light, out / name), out / name) for draw, name in (
+        (tracking_error_figure, "tracking_error.png"), (velocity_error_figure, "velocity_error.png"),
+        (torque_figure, "torque.png"))]
+    metrics["figures_left_out"] = [path.name for path in draw_figures(figures)]  # (after a stop, past its budget)
     return metrics
