@@ -6,7 +6,8 @@ the network's inputs (e, ė[, q̇_d]) per joint scaled by (2x − (a + b)) / (b 
 learning, and a_ref + f_ONN for the acceleration output; where the model
 states joint damping b and friction F, their compensation at the reference
 velocity q̇_r = θ q̇_d + λ e, c = b q̇_r + F tanh(q̇_r / ε) (framework/
-controllers/dissipation.py says why). After RNEA (``torque``): τ = RNEA(y, x̂2, a_ref)
+controllers/dissipation.py says why), plus its joint springs at the measured
+position, k (y − q_s). After RNEA (``torque``): τ = RNEA(y, x̂2, a_ref)
 + c (+ f_ONN for the torque output), then saturated to ±limit, the saturated
 ticks counted per joint; and τ − c, the torque the observer's ABA sees.
 """
@@ -24,13 +25,14 @@ from .onn import NO_NETWORK, nodes, output_and_learning
 #: f_ONN, s = ė + Γ e, τ minus the compensation c, c itself, the network's inputs scaled onto [-1, 1], and REST,
 #: never written (zero), the velocity of a controller whose RNEA is taken at rest.
 #: Parameters: the inputs' ranges (a + b, b - a), the gains, the torque limit, the model's joint damping b and
-#: friction F, the compensation's λ, ε and θ per joint, dt η and dt σ. Integers: the network's kind, inputs per
-#: joint and flags, and PD: the gains are torques, PD + gravity (RNEA at rest, a_ref = 0, their torque in OUT);
-#: the saturated ticks per joint.
+#: friction F, the compensation's λ, ε and θ per joint, dt η and dt σ, the model's joint springs' stiffness k and
+#: rest position q_s. Integers: the network's kind, inputs per joint and flags (JOINT_FRICTION: the model states
+#: joint torques RNEA leaves out), and PD: the gains are torques, PD + gravity (RNEA at rest, a_ref = 0, their
+#: torque in OUT); the saturated ticks per joint.
 FLOAT_FIELDS = (("state", "TAU"),
                 ("scratch", "ACMD OUT SLIDE TAU_NET DISSIPATION UNIT0 UNIT1 UNIT2 REST"),
                 ("parameter", "SUM0 SUM1 SUM2 SPAN0 SPAN1 SPAN2 KP KD GAMMA LIMIT DAMPING FRICTION DISSIPATION_GAIN "
-                              "FRICTION_SMOOTHING DISSIPATION_SHARE LEARNING LEAK"))
+                              "FRICTION_SMOOTHING DISSIPATION_SHARE LEARNING LEAK STIFFNESS REST_POSITION"))
 INTEGER_FIELDS = (("parameter", "NETWORK INPUTS ACCELERATION_OUTPUT SUBTRACT_Z TENSOR JOINT_FRICTION PD"),
                   ("state", "SATURATED"))
 
@@ -49,9 +51,10 @@ def front(S, G, P, K, R, k, indices, table, psi, W):
         pd = K[KF.PD, n, 0] != 0
         for j in range(nv):
             e = difference(K, n, j, S[SF.Y, n], R[k, 0])
-            if known:
+            if known:  # the model's own joint torques: dissipation, and springs (on vector-space joints)
                 reference = P[PF.DISSIPATION_SHARE, n, j] * R[k, 1, j] + P[PF.DISSIPATION_GAIN, n, j] * e
-                S[SF.DISSIPATION, n, j] = joint_friction(P, n, j, reference)
+                spring = P[PF.STIFFNESS, n, j] * (S[SF.Y, n, K[KF.IQ, n, j]] - P[PF.REST_POSITION, n, j])
+                S[SF.DISSIPATION, n, j] = joint_friction(P, n, j, reference) + spring
             ed = R[k, 1, j] - S[SF.X2, n, j]
             if pd:  # τ = K_P e + K_D ė + g(y) + c: the PD torque in OUT, RNEA at rest with no acceleration
                 S[SF.OUT, n, j] = P[PF.KP, n, j] * e + P[PF.KD, n, j] * ed
@@ -86,8 +89,8 @@ def joint_friction(P, n, j, v):
 
 @kernel
 def torque(S, G, P, K, rnea):
-    """τ from the RNEA result (flat, n nv + j), plus the compensation of the model's joint damping and friction
-    (``front``'s), plus f_ONN for the torque output, saturated and counted; and τ − the compensation, the torque
+    """τ from the RNEA result (flat, n nv + j), plus the compensation of the model's joint damping, friction and
+    springs (``front``'s), plus f_ONN for the torque output, saturated and counted; and τ − the compensation, the torque
     the observer's ABA sees (TAU_NET)."""
     nv = G.shape[2]
     for n in range(S.shape[1]):

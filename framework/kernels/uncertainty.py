@@ -11,8 +11,8 @@ from .jit import kernel
 
 #: The uncertainty terms' coefficients and flags (framework/layout.py).
 FLOAT_FIELDS = (("parameter", "QUADRATIC SINE_AMPLITUDE SINE_FREQUENCY VISCOUS COULOMB LOAD_AMPLITUDE LOAD_PHASE DRY "
-                              "SMOOTHING LOAD_FREQUENCY STICTION_BAND"),)
-INTEGER_FIELDS = (("parameter", "HAS_QUADRATIC HAS_SINE HAS_FRICTION HAS_LOAD HAS_DRY"),)
+                              "SMOOTHING LOAD_FREQUENCY STICTION_BAND SPRING SPRING_REST"),)
+INTEGER_FIELDS = (("parameter", "HAS_QUADRATIC HAS_SINE HAS_FRICTION HAS_LOAD HAS_DRY HAS_SPRING"),)
 
 
 @kernel
@@ -21,6 +21,7 @@ def disturbance(S, G, P, K, n, t):
     quadratic, sine, friction, load = (K[KF.HAS_QUADRATIC, n, 0] != 0, K[KF.HAS_SINE, n, 0] != 0,
                                        K[KF.HAS_FRICTION, n, 0] != 0, K[KF.HAS_LOAD, n, 0] != 0)
     dry, band = K[KF.HAS_DRY, n, 0] != 0, P[PF.STICTION_BAND, n, 0]
+    spring = K[KF.HAS_SPRING, n, 0] != 0
     for j in range(G.shape[2]):
         v = S[SF.VS, n, j]
         total = 0.0
@@ -34,6 +35,8 @@ def disturbance(S, G, P, K, n, t):
                              + P[PF.COULOMB, n, j] * math.tanh(v / P[PF.SMOOTHING, n, 0]))
         if load:
             total = total + P[PF.LOAD_AMPLITUDE, n, j] * np.sin(P[PF.LOAD_FREQUENCY, n, 0] * t + P[PF.LOAD_PHASE, n, j])
+        if spring:  # the description's joint springs, on vector-space joints: q's column IQ is the joint's
+            total = total + P[PF.SPRING, n, j] * (S[SF.QS, n, K[KF.IQ, n, j]] - P[PF.SPRING_REST, n, j])
         if dry:  # Karnopp: F sign(q̇) when sliding; in the stick band, as much as the joint's net torque, up to F
             limit = P[PF.DRY, n, j]
             if abs(v) > band:
