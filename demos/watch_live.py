@@ -8,33 +8,27 @@ can write a standalone HTML replay. Without --robot it uses the paper's arm.
 """
 
 import argparse
-import dataclasses
 import sys
 
-from framework.config import load_config
-from framework.metrics import tracking_metrics
-from framework.scenario import Scenario
-from framework.simulation import run_scenario
+import framework
 from framework.studies.reproduce import PAPER_CONFIG
-from framework.studies.track import config_for
 from framework.viz import ViewerSession
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-parser.add_argument("--robot", help="example-robot-data name (default: the paper's 2-DOF arm)")
+parser.add_argument("--robot", help="a robot's name, a URDF or MJCF path, or a config file (default: the paper's arm)")
 parser.add_argument("--duration", type=float, default=10.0, help="run length [s]")
 parser.add_argument("--realtime-factor", type=float, default=1.0, help="0: as fast as possible")
 parser.add_argument("--html", help="also write a standalone HTML replay here")
 args = parser.parse_args()
 
-config = config_for(robot=args.robot) if args.robot else load_config(PAPER_CONFIG)
-config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, duration=args.duration))
-scenario = Scenario.from_config(config)
+config = framework.robot_config(args.robot or PAPER_CONFIG, duration=args.duration)
+scenario = framework.Scenario.from_config(config)
 
 # The viewer starts (and fails, if it must) before anything is simulated.
 with ViewerSession(scenario.true_model, realtime_factor=args.realtime_factor, html=args.html,
                    title=f"{config.name}: proposed + TOSM") as session:
     if sys.stdin.isatty():
         input("open the URL above, then press Enter to start ")
-    log = run_scenario(scenario, "proposed", "tosm", monitor=session.monitor)
+    log = framework.run(scenario, "proposed", "tosm", monitor=session.monitor)
 
-print("tracking RMS [rad]:", tracking_metrics(log, min(1.0, args.duration / 2))["rms"])
+print("tracking RMS [rad]:", framework.tracking_metrics(log)["rms"])
