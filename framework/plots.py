@@ -56,8 +56,11 @@ def per_joint_figure(logs: Mapping[str, SimulationLog], series: Series, unit: st
                             for log in logs.values()], axis=0)
         shown = sorted(np.argsort(-reach, kind="stable")[:MAX_PANELS].tolist())
         title += f" (the {MAX_PANELS} of {len(names)} joints where it is largest)"
-    fig, axes = plt.subplots(len(shown), 1, figsize=(9, 2.3 * len(shown) + 0.8), sharex=True,
-                             squeeze=False)
+    height = 2.3 * len(shown) + 0.8  # [in]
+    fig, axes = plt.subplots(len(shown), 1, figsize=(9, height), sharex=True, squeeze=False)
+    # Margins in inches (the title's, the time axis's and the y labels'), set once: matplotlib's tight layout
+    # measures every tick label of every panel again and doubles the figure's cost.
+    fig.subplots_adjust(left=1.05 / 9, right=1 - 0.2 / 9, top=1 - 0.55 / height, bottom=0.5 / height, hspace=0.12)
     fig.suptitle(title)
     for j, ax in zip(shown, axes[:, 0], strict=True):
         if reference is not None:
@@ -69,7 +72,6 @@ def per_joint_figure(logs: Mapping[str, SimulationLog], series: Series, unit: st
         ax.grid(alpha=0.3)
     axes[0, 0].legend(loc="upper right", ncol=len(logs) + 1, fontsize="small")
     axes[-1, 0].set_xlabel("time [s]")
-    fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

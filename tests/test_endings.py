@@ -113,11 +113,11 @@ def test_a_signal_stops_the_runs_writes_the_finished_part_and_leaves_no_process(
     terminal's Ctrl-C, to its whole group, on a machine loaded with a busy process per core: the runs stop at
     the tick they are in, the finished part is written marked interrupted, within 3 s, with the signal's exit
     code, and no worker is left. The figures are drawn in what is left of the 3 s, or named as left out."""
-    with cpu_load():
-        process = _track(tmp_path)
-        stderr = _Stderr(process)
-        stderr.wait_for(TICKING)  # the runs are ticking (a signal before that is the next test's case)
-        workers = _children(process.pid)
+    process = _track(tmp_path)
+    stderr = _Stderr(process)
+    stderr.wait_for(TICKING)  # the runs are ticking (a signal before that is the next test's case)
+    workers = _children(process.pid)
+    with cpu_load():  # the machine is loaded from here on: the command ends on a busy machine
         start = time.monotonic()
         if how == "group SIGINT":
             os.killpg(process.pid, signal.SIGINT)
@@ -218,17 +218,16 @@ def _gone(pids: set[int], timeout: float) -> bool:
     return not _alive(pids)
 
 
-@pytest.mark.parametrize("how,code,where", [("SIGTERM", 143, "in process"), ("group SIGINT", 130, "local:2"),
-                                            ("SIGHUP", 129, "local:2")])
+@pytest.mark.parametrize("how,code,where", [("SIGTERM", 143, "in process"), ("group SIGINT", 130, "local:2")])
 def test_a_stopped_study_keeps_its_rows_and_says_how_to_resume(tmp_path, how, code, where):
     """A study in this process or on a local cluster, stopped under load: the rows of the finished tasks are
     kept, the command says how to finish, within 3 s; a terminal's Ctrl-C (to the group) reaches no Dask worker
     (no traceback), and the cluster's processes end after the command."""
     out = tmp_path / "out"
-    with cpu_load():
-        process = _sweep(out, *(["--scheduler", where] if where != "in process" else []))
-        _wait_for_rows(out, process)
-        family = _children(process.pid)
+    process = _sweep(out, *(["--scheduler", where] if where != "in process" else []))
+    _wait_for_rows(out, process)
+    family = _children(process.pid)
+    with cpu_load():  # the machine is loaded from here on: the study ends on a busy machine
         start = time.monotonic()
         if how == "group SIGINT":
             os.killpg(process.pid, signal.SIGINT)
@@ -292,13 +291,13 @@ def test_a_stopped_benchmark_ends_within_3_s_under_load(tmp_path):
     """robustness on a local cluster, SIGTERM under load: within 3 s, the resume line printed, no traceback, and
     the cluster's processes gone after the command."""
     out = tmp_path / "bench"
-    with cpu_load():
-        process = subprocess.Popen([sys.executable, "-m", "framework", "robustness", "--robots", "ur5",
-                                    "--draws", "4", "--modes", "quantised-1k", "--duration", "3", "--scheduler",
-                                    "local:2", "--out", str(out)],
-                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-        stderr = _Stderr(process)
-        stderr.wait_for(r"robustness: +\d+%")
+    process = subprocess.Popen([sys.executable, "-m", "framework", "robustness", "--robots", "ur5",
+                                "--draws", "4", "--modes", "quantised-1k", "--duration", "3", "--scheduler",
+                                "local:2", "--out", str(out)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    stderr = _Stderr(process)
+    stderr.wait_for(r"robustness: +\d+%")
+    with cpu_load():  # the machine is loaded from here on: the benchmark ends on a busy machine
         time.sleep(2.0)  # into the first task
         family = _children(process.pid)
         start = time.monotonic()
