@@ -164,6 +164,7 @@ def _gamma_sweep(args: argparse.Namespace) -> int:
 
 
 def _track(args: argparse.Namespace) -> int:
+    from .identification.overlay import with_overlay
     from .studies.track import as_described, live_run, track, with_overrides, with_plant
 
     config = with_overrides(_robot_config(args), args.duration, args.seed,
@@ -171,6 +172,7 @@ def _track(args: argparse.Namespace) -> int:
     config = with_plant(config, args.plant, args.plant_model, args.joint_map, args.plant_timestep)
     if args.as_described:
         config = as_described(config)
+    config = with_overlay(config, args.overlay)
     controllers, observers = args.controller, args.observer
     session = _viewer_session(args, config, f"track {config.name}: {live_run(controllers, observers)}")
     _kernels_ready()
@@ -218,6 +220,65 @@ def _track(args: argparse.Namespace) -> int:
     print(f"wrote {args.out}/metrics.json, tracking_error.png, velocity_error.png, torque.png"
           + _series_written(args.series))
     return _exit_code(metrics, args.out)
+
+
+def _identify(args: argparse.Namespace) -> int:
+    from .identification.least_squares import FitSettings
+    from .studies.identify import ExcitationSettings, identify
+    from .studies.track import as_described, with_overrides, with_plant
+
+    config = with_overrides(_robot_config(args), None, args.seed, None, args.rate, args.counts_per_rev, args.noise,
+                            args.delay)
+    config = with_plant(config, *_plant_options(args))
+    if args.as_described:
+        config = as_described(config)
+    excitation = ExcitationSettings(args.duration, args.period, args.harmonics, args.candidates,
+                                    seed=args.excitation_seed)
+    settings = FitSettings(window=args.window, bootstrap=args.bootstrap, trim=args.trim, seed=args.excitation_seed)
+    if args.log is None and not args.excitation_only:
+        _kernels_ready()
+    report = identify(config, Path(args.out), log=None if args.log is None else Path(args.log), excitation=excitation,
+                      settings=settings, controller=args.controller, observer=args.observer,
+                      excitation_only=args.excitation_only, series=args.series,
+                      announce=lambda line: print(line, file=sys.stderr))
+    joints = report["joints"]
+    if args.excitation_only:
+        design = report["excitation"]
+        print(_format_table(["excitation", *joints], [
+            ["position / half-range", *(_g(x, ".2f") for x in design["peak_position_fraction"])],
+            ["velocity / limit", *(_g(x, ".2f") for x in design["peak_velocity_fraction"])],
+            ["torque / effort limit", *(_g(x, ".2f") for x in design["peak_torque_fraction"])]]))
+        print(f"condition number {design['condition_number']:.3g}; wrote {args.out}/excitation.csv and "
+              "identification.json")
+        return 0
+    rows = []
+    units = {"armature": "[kg·m²]", "damping": "[N·m·s/rad]", "friction": "[N·m]"}
+    for term, drive in report["drives"].items():
+        rows.append([f"{term} {units[term]}"] + [f"{_g(x, '.4g')} ± {_g(e, '.2g')}"
+                                                 for x, e in zip(drive["value"], drive["spread"])])
+        if "plant" in drive:
+            rows.append([f"  the plant's {term}"] + [_g(x, ".4g") for x in drive["plant"]])
+    rows.append(["residual / torque RMS"] + [f"{_g(r, '.3g')} / {_g(t, '.3g')}"
+                                             for r, t in zip(report["residual_rms"], report["torque_rms"])])
+    print(_format_table(["drive terms", *joints], rows))
+    payload = report.get("payload")
+    if payload is not None:
+        spread = payload["spread"]["mass"]
+        plant = f" (the plant's: {payload['plant_mass']:.5g} kg)" if "plant_mass" in payload else ""
+        print(f"payload at '{payload['joint']}': {payload['mass']:.5g} ± {_g(spread, '.2g')} kg{plant}, "
+              f"{payload['added_mass']:+.4g} kg on the description's {payload['described_mass']:.4g} kg; centre of "
+              f"mass {', '.join(f'{x:.4g}' for x in payload['center_of_mass'])} m")
+    print(f"condition number {report['condition_number']:.3g} ({report['base_parameters']} base parameters of "
+          f"{report['parameters']}); {report['rows']} samples from {report['source']}"
+          + ("; the least-squares estimate was projected onto physically consistent values" if report["projected"]
+             else ""))
+    for other in report.get("plant_terms_not_identified", []):
+        print(f"note: the plant also has a {other} term, which no drive term states", file=sys.stderr)
+    print(f"wrote {args.out}/identified.toml (track --overlay), identification.json"
+          + (", plant.toml" if "plant.toml" in report["files"] else "")
+          + ("" if args.log is not None else ", excitation.csv" + (", excitation.npz" if args.series != "none"
+                                                                  else "")))
+    return 0
 
 
 def _check_defaults(args: argparse.Namespace) -> int:
@@ -514,6 +575,9 @@ def build_parser() -> argparse.ArgumentParser:
     track.add_argument("--as-described", action="store_true",
                        help="simulate the description as it is: no payload, friction, load, armature or mass "
                             "mismatch (the run's header says what the plant has otherwise)")
+    track.add_argument("--overlay", metavar="FILE",
+                       help="a model overlay for the controller's model (identify's identified.toml: the payload and "
+                            "each joint's armature, damping and friction), as [robot] overlay does")
     _add_sensing_options(track)
     _add_plant_options(track)
     _add_output_options(track, "results/track")
@@ -587,6 +651,51 @@ def build_parser() -> argparse.ArgumentParser:
     _add_plant_options(compare)
     _add_output_options(compare, "results/compare")
     compare.set_defaults(handler=_compare)
+
+    ident = commands.add_parser(
+        "identify", help="identify the payload and each joint's armature, damping and friction from a logged motion",
+        epilog=EPILOG,
+        description="Design an excitation (a Fourier series per joint within the joint limits, chosen for a "
+                    "well-conditioned regressor), run it on the config's plant (or read a log: a run's .npz or a "
+                    "CSV of time, position:JOINT and torque:JOINT columns), fit the payload and the drive terms by "
+                    "weighted least squares, physically consistent, and write identified.toml (a model overlay: "
+                    "track --overlay FILE, [robot] overlay) and identification.json (the fit report; "
+                    "docs/identification.md).")
+    _add_robot_source(ident)
+    ident.add_argument("--log", metavar="FILE",
+                       help="identify from this log (a run's .npz, or an arm's CSV) instead of an excitation run")
+    ident.add_argument("--excitation-only", action="store_true",
+                       help="write the excitation (excitation.csv, a CSV reference an arm can play) and stop")
+    ident.add_argument("--duration", type=DURATION, default=20.0, help="the excitation's length [s] (default: "
+                                                                        "%(default)s)")
+    ident.add_argument("--period", type=number(0, strict=True, high=1e6, unit=" [s]"), default=10.0,
+                       help="the excitation's base period [s] (default: %(default)s)")
+    ident.add_argument("--harmonics", type=whole(2, 100), default=5,
+                       help="harmonics per joint (default: %(default)s)")
+    ident.add_argument("--candidates", type=whole(1, 100000), default=24,
+                       help="excitations drawn, the best-conditioned kept (default: %(default)s)")
+    ident.add_argument("--excitation-seed", type=whole(0), default=0,
+                       help="seeds the excitation's draws and the bootstrap (default: %(default)s)")
+    ident.add_argument("--window", type=number(0, strict=True, high=1e3, unit=" [s]"), default=0.2,
+                       help="the Savitzky-Golay smoothing window [s] (default: %(default)s)")
+    ident.add_argument("--bootstrap", type=whole(0, 100000), default=100,
+                       help="block-bootstrap resamples for each estimate's spread (default: %(default)s)")
+    ident.add_argument("--trim", type=number(0, high=1e12, unit=" [s]"), default=0.0,
+                       help="seconds of the log left out at its start (default: %(default)s)")
+    ident.add_argument("--controller", default="ctc", help=f"the excitation run's controller: {_choices(CONTROLLERS)} "
+                                                           "(default: %(default)s)")
+    ident.add_argument("--observer", default="tosm", help=f"its observer: {_choices(OBSERVERS)} (default: "
+                                                          "%(default)s)")
+    ident.add_argument("--seed", type=whole(0), help="the config's seed (the sensor noise, a perturbed plant's draw; "
+                                                     "default: the config's)")
+    ident.add_argument("--as-described", action="store_true",
+                       help="the excitation run's plant is the description as it is, plus any [perturbation] (no "
+                            "synthetic payload, friction, load, armature or mass mismatch)")
+    _add_sensing_options(ident)
+    _add_plant_options(ident)
+    ident.add_argument("--out", default="results/identify", help="output directory (default: %(default)s)")
+    _add_series_option(ident)
+    ident.set_defaults(handler=_identify)
 
     robust = commands.add_parser(
         "robustness", help="CTC against the proposed controller on perturbed plants of every arm, three sensing modes",

@@ -88,6 +88,8 @@ class RobotSection:
     # "JOINT" (at 0) or "JOINT=VALUE" [rad or m] entries, or a table { JOINT = VALUE }
     balance_inertia: bool = False  # a link breaking the triangle inequality gets its principal moments' mean
     # (as MuJoCo's balanceinertia); false: kept as stated, with a note (docs/robots.md)
+    overlay: str | None = None  # a model overlay for the controller's model (identify's identified.toml: the last
+    # link's body, each joint's armature, damping and friction), relative to the config file (docs/identification.md)
 
 
 @dataclass(frozen=True)
@@ -521,7 +523,8 @@ def to_toml(config: Config) -> str:
         config,
         robot=dataclasses.replace(config.robot, urdf=None if config.robot.urdf is None else absolute(config.robot.urdf),
                                   mjcf=None if config.robot.mjcf is None else absolute(config.robot.mjcf),
-                                  package_dirs=tuple(absolute(d) for d in config.robot.package_dirs)),
+                                  package_dirs=tuple(absolute(d) for d in config.robot.package_dirs),
+                                  overlay=None if config.robot.overlay is None else absolute(config.robot.overlay)),
         trajectory=dataclasses.replace(config.trajectory, file=None if config.trajectory.file is None
                                        else absolute(config.trajectory.file)),
         plant=dataclasses.replace(config.plant, model=None if config.plant.model is None

@@ -124,6 +124,11 @@ class Scenario:
         rng = np.random.default_rng(config.simulation.seed)
         factors = rng.uniform(1 - delta, 1 + delta, model.model.njoints - 1)
         nominal = model.with_scaled_inertias(factors) if delta > 0 else model.copy()
+        if config.robot.overlay is not None:  # what identification found, in the controller's model only
+            from .identification.overlay import apply_overlay, read_overlay
+
+            base = config.path.parent if config.path else Path.cwd()
+            nominal = apply_overlay(nominal, read_overlay(base / config.robot.overlay))
         armature = np.array(per_joint(section.armature, model.nv, "uncertainty.armature", config.path))
         true_model.model.armature[:] = true_model.model.armature + armature  # the plant's rotors, not the model's
         return cls(config, true_model, nominal, perturbation, float(payload), float(delta))
@@ -292,6 +297,9 @@ class Scenario:
     def notes(self) -> list[str]:
         """What a user of this scenario should know that no error says."""
         notes = list(self.nominal_model.source.notes)
+        if self.config.robot.overlay is not None:
+            notes.append(f"{self.config.name}: the controller's model takes the payload and drive terms of the model "
+                         f"overlay {self.config.robot.overlay}")
         if self.config.controller.torque_limits is None and not self.limits_carry_reference:
             limits = self.true_model.effort_limits
             j = int(np.argmax(np.where((limits > 0) & np.isfinite(limits), self.torque_scale / limits, 0.0)))

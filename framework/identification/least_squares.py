@@ -2,7 +2,9 @@
 
 From a :class:`~framework.identification.motion.Motion` (positions and commanded torques only):
 
-1. the positions' value, velocity and acceleration by a Savitzky–Golay fit (smoothing.py, zero phase), and the
+1. a log faster than ``MAX_RATE`` averaged over blocks of samples down to it (the same average of positions and
+   torques: a linear filter on both sides of the equation, which the smoothing's long window then follows);
+   the positions' value, velocity and acceleration by a Savitzky–Golay fit (smoothing.py, zero phase), and the
    torque through the same fit (the same filter on both sides of τ = τ_known + Y θ keeps the equation, whatever
    the fit takes off at high frequency), the torque of row k taken at the middle of its hold, (τ_{k−1} + τ_k) / 2;
 2. the rows every 1 / ``rate`` seconds stacked: W θ = τ − τ_known (regressor.py);
@@ -29,10 +31,12 @@ import numpy as np
 from ..exceptions import InputError
 from ..model import RobotModel
 from .consistency import is_consistent, project
-from .motion import Motion
+from .motion import MIN_SAMPLES, Motion
 from .regressor import FRICTION_SMOOTHING, Regressor
 from .smoothing import ORDER, half_width_of, smooth
 
+#: A log faster than this is averaged down to it before smoothing [Hz].
+MAX_RATE = 1000.0
 #: A singular value below this share of the largest spans a combination no motion identifies.
 RANK_TOLERANCE = 1e-9
 #: The weight of the description's values along what the data cannot tell apart, relative to the data's mean
@@ -125,34 +129,59 @@ def structural_basis(regressor: Regressor, scale: np.ndarray, rng: np.random.Gen
     return basis
 
 
+def _gram(A: np.ndarray) -> np.ndarray:
+    """Aᵀ A of a tall matrix, summed in one pass (einsum: not the threaded BLAS, whose threads contend with the
+    simulation's on a small machine and take a hundred times longer when they do)."""
+    return np.einsum("ki,kj->ij", A, A)
+
+
+def running_minimum(x: np.ndarray, half: int) -> np.ndarray:
+    """min of x over the rows i − half … i + half (clipped at the ends), per column: by doubling windows."""
+    padded = np.pad(x, ((half, half), (0, 0)), mode="edge")
+    width = 2 * half + 1
+    lowest, span = padded, 1
+    while 2 * span <= width:
+        lowest = np.minimum(lowest[:-span], lowest[span:])
+        span *= 2
+    # two windows of ``span`` rows, overlapping, cover each window of ``width`` rows
+    return np.minimum(lowest[:len(x)], lowest[width - span:width - span + len(x)])
+
+
 def _filtered(motion: Motion, settings: FitSettings
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Positions, velocities, accelerations and torques, smoothed, at the regression's rows, and which joints'
     equations are kept there (rows, nv): those moving throughout the window (module docstring)."""
-    step = motion.step
-    half = half_width_of(settings.window, step, settings.order)
     held = motion.torque.copy()
     held[1:] = 0.5 * (motion.torque[1:] + motion.torque[:-1])  # the hold's middle: the fit's centre sees both
-    position, velocity, acceleration = smooth(motion.position, step, half, settings.order, (0, 1, 2))
+    times, positions = motion.time, motion.position
+    group = max(1, int(round(1.0 / (MAX_RATE * motion.step))))
+    if group > 1:
+        count = len(times) // group
+        times, positions, held = (x[:count * group].reshape(count, group, *x.shape[1:]).mean(axis=1)
+                                  for x in (times, positions, held))
+    if len(times) < MIN_SAMPLES:
+        raise InputError(f"{motion.source}: {len(times)} samples at {MAX_RATE:g} Hz: record longer")
+    step = float(times[1] - times[0])
+    half = half_width_of(settings.window, step, settings.order)
+    position, velocity, acceleration = smooth(positions, step, half, settings.order, (0, 1, 2))
     (torque,) = smooth(held, step, half, settings.order, (0,))
-    time = motion.time[half:len(motion.time) - half]
+    time = times[half:len(times) - half]
     speed = np.abs(velocity)
     threshold = np.maximum(STICK_FRACTION * np.max(speed, axis=0), 2.0 * settings.friction_smoothing)
-    padded = np.pad(speed, ((half, half), (0, 0)), mode="edge")
-    slowest = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1, axis=0).min(axis=-1)
-    moving = slowest >= threshold
+    moving = running_minimum(speed, half) >= threshold
     stride = max(1, int(round(1.0 / (settings.rate * step))))
     keep = np.arange(0, len(time), stride)
-    keep = keep[time[keep] >= motion.time[0] + settings.trim]
+    keep = keep[time[keep] >= times[0] + settings.trim]
     if len(keep) < 2:
         raise InputError(f"{motion.source}: {len(keep)} samples left after the smoothing window and the trim: "
                          "record longer")
     return position[keep], velocity[keep], acceleration[keep], torque[keep], moving[keep]
 
 
-def fit(model: RobotModel, motion: Motion, settings: FitSettings = FitSettings(),
+def fit(model: RobotModel, motion: Motion, settings: FitSettings | None = None,
         payload: bool | None = None) -> Fit:
     """Identify the payload and the drive terms of ``model`` (its description) from ``motion``."""
+    settings = settings or FitSettings()
     if motion.position.shape[1] != model.nv:
         raise InputError(f"{motion.source}: {motion.position.shape[1]} joints, the robot has {model.nv}")
     regressor = Regressor(model, settings.friction_smoothing, payload)
@@ -179,15 +208,20 @@ def fit(model: RobotModel, motion: Motion, settings: FitSettings = FitSettings()
         raise InputError(f"{motion.source}: the motion leaves every parameter out of the torques")
     A = (W / scale) @ basis  # the base regressor
     b = y - W @ prior  # what the description does not explain
-    sigma = np.linalg.svd(A, compute_uv=False)
-    condition = float(sigma[0] / sigma[-1]) if sigma[-1] > 0 else float("inf")
-    beta = np.linalg.lstsq(A, b, rcond=None)[0]
+    gram = _gram(A)
+    eig = np.linalg.eigvalsh(gram)
+    condition = float(np.sqrt(eig[-1] / eig[0])) if eig[0] > 0 else float("inf")
+    if not np.isfinite(condition) or condition > 1e12:
+        raise InputError(f"{motion.source}: the motion does not excite the base parameters (condition number "
+                         f"{condition:.3g}): log a richer motion (identify's excitation)")
+    beta = np.linalg.solve(gram, A.T @ b)
     residual = b - A @ beta
     spread_per_joint = np.sqrt(np.bincount(joint_of, residual**2, nv) / np.bincount(joint_of, minlength=nv))
     floor = 1e-9 * max(float(np.max(spread_per_joint)), 1e-300)
     weight = 1.0 / np.maximum(spread_per_joint, floor)[joint_of]
     Aw, bw = A * weight[:, None], b * weight
-    beta = np.linalg.lstsq(Aw, bw, rcond=None)[0]
+    information = _gram(Aw)
+    beta = np.linalg.solve(information, Aw.T @ bw)
 
     def estimate(information: np.ndarray, base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The unconstrained and the consistent θ for the base estimate ``base`` and its information matrix."""
@@ -197,7 +231,6 @@ def fit(model: RobotModel, motion: Motion, settings: FitSettings = FitSettings()
         metric = metric_phi * np.outer(scale, scale)
         return unconstrained, project(unconstrained, metric, layout)
 
-    information = Aw.T @ Aw
     unconstrained, theta = estimate(information, beta)
     rng = np.random.default_rng(settings.seed)
     per_block = max(1, int(round(settings.block * settings.rate)))
@@ -210,7 +243,7 @@ def fit(model: RobotModel, motion: Motion, settings: FitSettings = FitSettings()
         for i in range(settings.bootstrap):
             counts = rng.multinomial(len(blocks), np.full(len(blocks), 1.0 / len(blocks)))
             Fi, gi = np.tensordot(counts, F, 1), counts @ g
-            samples[i] = estimate(Fi, np.linalg.lstsq(Fi, gi, rcond=None)[0])[1]
+            samples[i] = estimate(Fi, np.linalg.solve(Fi, gi))[1]
         spread = np.std(samples, axis=0, ddof=1)
     else:
         samples, spread = samples[:0], np.full(p, np.nan)
