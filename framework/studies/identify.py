@@ -6,8 +6,9 @@
 
 Without ``--log``: an excitation (framework/identification/excitation.py) is designed on the robot's
 description and written as ``excitation.csv``; the config's plant (the framework's or MuJoCo, with whatever
-``[uncertainty]`` and ``[perturbation]`` give it) runs it under the named controller and observer through the
-normal run machinery (``run_scenario``), and the run's encoder samples and commanded torques are what the fit
+``[uncertainty]`` and ``[perturbation]`` give it: the plant ``track`` runs with the same config, its terms drawn
+for the config's own reference) runs it under the named controller and observer through the normal run
+machinery (``simulate_scenarios``), and the run's encoder samples and commanded torques are what the fit
 reads. With ``--log``: a run's ``.npz`` or an arm's CSV (framework/identification/motion.py). The fit
 (least_squares.py) gives the payload and each joint's armature, damping and friction; ``identified.toml`` is
 the model overlay (overlay.py) that ``track --overlay`` and ``[robot] overlay`` run with, and
@@ -148,6 +149,42 @@ def report_of(model: RobotModel, fit_: Fit, motion: Motion, plant: tuple[np.ndar
     return report
 
 
+def excitation_scenario(scenario: Scenario, reference: Path, duration: float) -> Scenario:
+    """``scenario``'s plant (its true model and its uncertainty terms, drawn for the config's own reference, as
+    ``track`` runs it) and controller's model, running the CSV reference ``reference`` for ``duration`` seconds."""
+    run = Scenario(excitation_config(scenario.config, reference, duration), scenario.true_model,
+                   scenario.nominal_model, scenario.perturbation, scenario.payload, scenario.mass_mismatch)
+    # The plant's terms as drawn for the config's reference: a default friction scaled to that reference's torques
+    # is the plant's friction, whatever motion excites it (Scenario.uncertainty is a cached property).
+    run.__dict__["uncertainty"] = scenario.uncertainty
+    return run
+
+
+def design_report(designed: excitation_design.Design, reference: Path, excitation: ExcitationSettings) -> dict:
+    """What identification.json says of the excitation."""
+    return {"file": reference.name, "duration_s": excitation.duration, "period_s": excitation.period,
+            "harmonics": excitation.harmonics, "condition_number": designed.condition_number,
+            "peak_position_fraction": designed.peak_position.tolist(),
+            "peak_velocity_fraction": designed.peak_velocity.tolist(),
+            "peak_torque_fraction": designed.peak_torque.tolist(), "candidates": designed.evaluated,
+            "sine": designed.excitation.sine.tolist(), "cosine": designed.excitation.cosine.tolist(),
+            "centre": designed.excitation.centre.tolist()}
+
+
+def excite(scenarios: list[Scenario], reference: Path, excitation: ExcitationSettings, controller: str = "ctc",
+           observer: str = "tosm", progress: Callable[[int], None] | None = None) -> list[Any]:
+    """The excitation in ``reference`` run on each scenario's plant (in one batch where they share the robot and
+    the sensing), one log each; a run that diverged raises its SimulationDiverged."""
+    from ..simulation import simulate_scenarios
+
+    runs = [excitation_scenario(s, reference, excitation.duration) for s in scenarios]
+    logs = simulate_scenarios(runs, controller, observer, progress=progress)
+    for log in logs:
+        if log.diverged is not None:
+            raise log.diverged
+    return logs
+
+
 def identify(config: Config, out: Path, *, log: Path | None = None, excitation: ExcitationSettings | None = None,
              settings: FitSettings | None = None, controller: str = "ctc", observer: str = "tosm",
              excitation_only: bool = False, series: str = "decimated", show_progress: bool = True,
@@ -155,8 +192,6 @@ def identify(config: Config, out: Path, *, log: Path | None = None, excitation: 
     """Excite (or read a log), fit and write (module docstring); returns the report identification.json holds.
     ``series``: the excitation run's ``excitation.npz``, as ``track`` writes its series (decimated to 1 kHz, every
     tick, or none); the fit reads every tick either way."""
-    from ..simulation import run_scenario
-
     excitation = excitation or ExcitationSettings()
     settings = settings or FitSettings()
     check_names([controller], CONTROLLERS, "controller")
@@ -166,7 +201,7 @@ def identify(config: Config, out: Path, *, log: Path | None = None, excitation: 
     out = Path(out)
     timings: dict[str, float] = {}
     plant = None
-    design_report: dict[str, Any] | None = None
+    designed_report: dict[str, Any] | None = None
     if log is not None:
         if excitation_only:
             raise InputError("--excitation-only designs a motion to log; --log reads one: give one of them")
@@ -174,6 +209,7 @@ def identify(config: Config, out: Path, *, log: Path | None = None, excitation: 
     else:
         if not excitation.duration > 0:
             raise InputError(f"--duration must be positive [s], got {excitation.duration}")
+        scenario = None if excitation_only else Scenario.from_config(config)  # a bad config fails before the design
         started = time.perf_counter()
         designed = excitation_design.design(description, excitation.period, excitation.harmonics,
                                             excitation.candidates, excitation.refinements, excitation.seed)
@@ -181,73 +217,73 @@ def identify(config: Config, out: Path, *, log: Path | None = None, excitation: 
         out.mkdir(parents=True, exist_ok=True)
         reference = out / "excitation.csv"
         excitation_design.write_reference(reference, designed.excitation, excitation.duration, description.dof_names)
-        design_report = {"file": reference.name, "duration_s": excitation.duration, "period_s": excitation.period,
-                         "harmonics": excitation.harmonics, "condition_number": designed.condition_number,
-                         "peak_position_fraction": designed.peak_position.tolist(),
-                         "peak_velocity_fraction": designed.peak_velocity.tolist(),
-                         "peak_torque_fraction": designed.peak_torque.tolist(), "candidates": designed.evaluated,
-                         "sine": designed.excitation.sine.tolist(), "cosine": designed.excitation.cosine.tolist(),
-                         "centre": designed.excitation.centre.tolist()}
-        if excitation_only:
-            result = {"robot": config.name, "joints": list(description.dof_names), "excitation": design_report,
+        designed_report = design_report(designed, reference, excitation)
+        if scenario is None:
+            result = {"robot": config.name, "joints": list(description.dof_names), "excitation": designed_report,
                       "timings": timings}
             write_json(out / "identification.json", result)
             return result
-        run_config = excitation_config(config, reference, excitation.duration)
-        scenario = Scenario.from_config(run_config)
         if announce is not None:
-            announce(f"{config.name}: the excitation on the {plant_of(run_config).engine} plant: "
+            announce(f"{config.name}: the excitation on the {plant_of(config).engine} plant: "
                      f"{scenario.uncertainty_summary()}")
         started = time.perf_counter()
-        progress = _progress_bar(run_config, show_progress)
+        bar = _progress_bar(config, excitation.duration, show_progress)
         try:
-            run = run_scenario(scenario, controller, observer, progress=progress.update if progress else None)
+            (run,) = excite([scenario], reference, excitation, controller, observer,
+                            progress=bar.update if bar is not None else None)
         finally:
-            if progress:
-                progress.close()
+            if bar is not None:
+                bar.close()
         timings["excitation_run_s"] = time.perf_counter() - started
-        if run.diverged is not None:
-            raise run.diverged
         if series != "none":
             from ..plots import decimate
             from .runner import series_every
 
-            every = series_every(run_config.simulation.control_period, series)
+            every = series_every(config.simulation.control_period, series)
             (decimate(run, every) if every > 1 else run).save_npz(out / "excitation.npz")
         motion = from_log(run, description, "the excitation run")
         plant = plant_parameters(scenario, Regressor(description, settings.friction_smoothing))
     started = time.perf_counter()
     fitted = fit(description, motion, settings)
     timings["fit_s"] = time.perf_counter() - started
-    report = report_of(description, fitted, motion, plant)
-    report["robot"] = config.name
-    report["settings"] = dataclasses.asdict(settings)
-    if design_report is not None:
-        report["excitation"] = design_report
+    report = write_identified(out, config.name, description, fitted, motion, plant, settings)
+    if designed_report is not None:
+        report["excitation"] = designed_report
     report["timings"] = timings
-    out.mkdir(parents=True, exist_ok=True)
-    header = (f"The controller's model of {config.name}, identified from {motion.source} "
-              f"(python -m framework identify).\nA config runs with it by [robot] overlay = \"identified.toml\", "
-              "track by --overlay identified.toml.")
-    (out / "identified.toml").write_text(overlay_text(description, fitted.theta, fitted.regressor.layout, header),
-                                         encoding="utf-8")
-    if plant is not None:
-        header = (f"The plant's own values for {config.name}'s excitation run: track --overlay plant.toml runs the "
-                  "controller on the plant's model (what identification aims at).")
-        (out / "plant.toml").write_text(overlay_text(description, plant[0], fitted.regressor.layout, header),
-                                        encoding="utf-8")
     report["files"] = sorted(p.name for p in out.iterdir() if p.name in ("excitation.csv", "excitation.npz",
                                                                           "identified.toml", "plant.toml"))
     write_json(out / "identification.json", report)
     return report
 
 
-def _progress_bar(config: Config, show: bool) -> Any:
+def write_identified(out: Path, name: str, description: RobotModel, fitted: Fit, motion: Motion,
+                     plant: tuple[np.ndarray, list[str]] | None, settings: FitSettings,
+                     stem: str = "identified") -> dict[str, Any]:
+    """``STEM.toml`` (the overlay) and, where the plant's values are known, ``plant.toml`` (``STEM_plant.toml``
+    for another stem) into ``out``; returns the fit's report."""
+    report = report_of(description, fitted, motion, plant)
+    report["robot"] = name
+    report["settings"] = dataclasses.asdict(settings)
+    out.mkdir(parents=True, exist_ok=True)
+    header = (f"The controller's model of {name}, identified from {motion.source} (python -m framework identify).\n"
+              f"A config runs with it by [robot] overlay = \"{stem}.toml\", track by --overlay {stem}.toml.")
+    (out / f"{stem}.toml").write_text(overlay_text(description, fitted.theta, fitted.regressor.layout, header),
+                                      encoding="utf-8")
+    if plant is not None:
+        plant_file = "plant.toml" if stem == "identified" else f"{stem}_plant.toml"
+        header = (f"The plant's own values in {name}'s excitation run: track --overlay {plant_file} runs the "
+                  "controller on the plant's model (what identification aims at).")
+        (out / plant_file).write_text(overlay_text(description, plant[0], fitted.regressor.layout, header),
+                                      encoding="utf-8")
+    return report
+
+
+def _progress_bar(config: Config, duration: float, show: bool) -> Any:
     if not show:
         return None
     from tqdm import tqdm
 
     from ..simulation import tick_count
 
-    return tqdm(total=tick_count(config.simulation.duration, config.simulation.control_period),
-                desc=f"identify {config.name}: excitation", unit="tick", unit_scale=True)
+    return tqdm(total=tick_count(duration, config.simulation.control_period),
+                desc=f"identify {config.name}: excitation", unit="tick", unit_scale=True, leave=False)
