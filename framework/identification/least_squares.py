@@ -185,15 +185,25 @@ def fit(model: RobotModel, motion: Motion, settings: FitSettings | None = None,
     if motion.position.shape[1] != model.nv:
         raise InputError(f"{motion.source}: {motion.position.shape[1]} joints, the robot has {model.nv}")
     regressor = Regressor(model, settings.friction_smoothing, payload)
-    layout = regressor.layout
     theta_pos, v, a, tau, moving = _filtered(motion, settings)
-    q = model.configurations(theta_pos)
+    return solve(regressor, model.configurations(theta_pos), v, a, tau, moving, settings, motion.source)
+
+
+def solve(regressor: Regressor, q: np.ndarray, v: np.ndarray, a: np.ndarray, tau: np.ndarray,
+          moving: np.ndarray | None = None, settings: FitSettings | None = None, source: str = "the motion") -> Fit:
+    """Steps 3 to 6 of the module docstring on states q (T, nq), v, a (T, nv) and torques τ (T, nv) already
+    smoothed (or exact), rows every 1 / ``settings.rate`` seconds; ``moving`` (T, nv): which joints' equations to
+    keep (default: all)."""
+    settings = settings or FitSettings()
+    model = regressor.robot
+    layout = regressor.layout
+    moving = np.ones(np.shape(v), dtype=bool) if moving is None else np.asarray(moving, dtype=bool)
     Y, known = regressor.rows(q, v, a)
     T, nv, p = Y.shape
     kept = moving.reshape(T * nv)
     if not np.all(np.any(moving, axis=0)):
         still = [model.dof_names[j] for j in np.flatnonzero(~np.any(moving, axis=0))]
-        raise InputError(f"{motion.source}: joint(s) {still} never move throughout a smoothing window: nothing to "
+        raise InputError(f"{source}: joint(s) {still} never move throughout a smoothing window: nothing to "
                          "identify their drives from")
     W = Y.reshape(T * nv, p)[kept]
     joint_of = np.tile(np.arange(nv), T)[kept]
@@ -205,14 +215,14 @@ def fit(model: RobotModel, motion: Motion, settings: FitSettings | None = None,
     basis = structural_basis(regressor, scale, np.random.default_rng(settings.seed))
     rank = basis.shape[1]
     if rank == 0:
-        raise InputError(f"{motion.source}: the motion leaves every parameter out of the torques")
+        raise InputError(f"{source}: the motion leaves every parameter out of the torques")
     A = (W / scale) @ basis  # the base regressor
     b = y - W @ prior  # what the description does not explain
     gram = _gram(A)
     eig = np.linalg.eigvalsh(gram)
     condition = float(np.sqrt(eig[-1] / eig[0])) if eig[0] > 0 else float("inf")
     if not np.isfinite(condition) or condition > 1e12:
-        raise InputError(f"{motion.source}: the motion does not excite the base parameters (condition number "
+        raise InputError(f"{source}: the motion does not excite the base parameters (condition number "
                          f"{condition:.3g}): log a richer motion (identify's excitation)")
     beta = np.linalg.solve(gram, A.T @ b)
     residual = b - A @ beta
@@ -243,7 +253,7 @@ def fit(model: RobotModel, motion: Motion, settings: FitSettings | None = None,
         for i in range(settings.bootstrap):
             counts = rng.multinomial(len(blocks), np.full(len(blocks), 1.0 / len(blocks)))
             Fi, gi = np.tensordot(counts, F, 1), counts @ g
-            samples[i] = estimate(Fi, np.linalg.solve(Fi, gi))[1]
+            samples[i] = estimate(Fi, np.linalg.lstsq(Fi, gi, rcond=None)[0])[1]
         spread = np.std(samples, axis=0, ddof=1)
     else:
         samples, spread = samples[:0], np.full(p, np.nan)

@@ -9,8 +9,8 @@ torque the controller sent. Three sources give it:
   robot (in any order), one row per sample, time in s, positions in rad or m, torques in N·m or N.
 
 The torque of row k is taken to act from t_k until the next sample, as a drive holds a command. Samples
-should be evenly spaced; a log with jitter (steps within ``JITTER`` of their median) is interpolated onto an
-even grid, and a log with a gap (a step beyond that) is refused, naming the line.
+should be evenly spaced; a log with jitter (steps within ``JITTER`` of their median) is interpolated linearly
+onto an even grid of its mean step, and a log with a gap (a step beyond that) is refused, naming the line.
 """
 
 from __future__ import annotations
@@ -100,9 +100,8 @@ def _checked(time: np.ndarray, position: np.ndarray, torque: np.ndarray, source:
         raise InputError(f"{source}: {where(row)}: a step of {steps[row - 1]:.6g} s where the log's is {median:.6g} "
                          "s (a gap, or several rates in one log): give evenly spaced samples")
     if np.max(np.abs(steps - median)) > 1e-9 * max(median, 1e-300) + 1e-12:  # jitter: onto an even grid
-        count = int(round((time[-1] - time[0]) / median)) + 1
-        even = time[0] + median * np.arange(count)
-        even = even[even <= time[-1] + 1e-12]
+        mean = float(time[-1] - time[0]) / (len(time) - 1)
+        even = time[0] + mean * np.arange(len(time))
         position = np.column_stack([np.interp(even, time, position[:, j]) for j in range(position.shape[1])])
         torque = np.column_stack([np.interp(even, time, torque[:, j]) for j in range(torque.shape[1])])
         time = even
