@@ -234,7 +234,8 @@ def _identify(args: argparse.Namespace) -> int:
         config = as_described(config)
     excitation = ExcitationSettings(args.duration, args.period, args.harmonics, args.candidates,
                                     seed=args.excitation_seed)
-    settings = FitSettings(window=args.window, bootstrap=args.bootstrap, trim=args.trim, seed=args.excitation_seed)
+    settings = FitSettings(window=args.window, bootstrap=args.bootstrap, trim=args.trim, seed=args.excitation_seed,
+                           links=args.all_links)
     if args.log is None and not args.excitation_only:
         _kernels_ready()
     report = identify(config, Path(args.out), log=None if args.log is None else Path(args.log), excitation=excitation,
@@ -261,6 +262,13 @@ def _identify(args: argparse.Namespace) -> int:
     rows.append(["residual / torque RMS"] + [f"{_g(r, '.3g')} / {_g(t, '.3g')}"
                                              for r, t in zip(report["residual_rms"], report["torque_rms"])])
     print(_format_table(["drive terms", *joints], rows))
+    links = report.get("links")
+    if links:
+        rows = [["identified mass [kg]", *(_g(link["mass"], ".4g") for link in links.values())],
+                ["described mass [kg]", *(_g(link["described_mass"], ".4g") for link in links.values())]]
+        if all("plant_mass" in link for link in links.values()):
+            rows.append(["the plant's mass [kg]", *(_g(link["plant_mass"], ".4g") for link in links.values())])
+        print(_format_table(["links", *links], rows))
     payload = report.get("payload")
     if payload is not None:
         spread = payload["spread"]["mass"]
@@ -388,7 +396,7 @@ def _robustness(args: argparse.Namespace) -> int:
         modes = args.modes or list(MODES)
         draws = args.draws if args.draws is not None else (2 if quick else 20)
         duration = args.duration if args.duration is not None else (1.0 if quick else 5.0)
-        settings = Settings(tuple(robots), draws, tuple(modes), duration, _plant_options(args))
+        settings = Settings(tuple(robots), draws, tuple(modes), duration, _plant_options(args), args.identified)
         out = Path(args.out)
     _kernels_ready()
     with _resumable(out, "robustness"):
@@ -405,6 +413,16 @@ def _robustness(args: argparse.Namespace) -> int:
     table += [row(f"mode {mode}", rates) for mode, rates in result["by_mode"].items()]
     table.append(row("overall", result["overall"]))
     print(_format_table(head, table))
+    identification = result.get("identification")
+    if identification:
+        rows = [[robot, str(r["draws"]),
+                 f"{_g(r['residual_share_median'], '.1%')} ({_g(r['residual_share_max'], '.1%')})",
+                 _g(r["condition_number_median"], ".3g"),
+                 f"{_g(r['tool_mass_error_median'], '.1%')} ({r['tool_mass_identified_alone']})",
+                 f"{_g(r['armature_error_median'], '.1%')} ({r['armatures_identified_alone']})"]
+                for robot, r in identification.items()]
+        print(_format_table(["identified models", "draws", "torque residual, worst joint: median (max)",
+                             "condition number", "tool mass error (draws)", "armature error (joints)"], rows))
     print(f"wrote {out}/robustness.json, robustness.png, worst/ ({len(result['worst'])} configs to replay with "
           "track --config) and each robot's and mode's study in ROBOT/MODE/")
     return 0
@@ -682,6 +700,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="block-bootstrap resamples for each estimate's spread (default: %(default)s)")
     ident.add_argument("--trim", type=number(0, high=1e12, unit=" [s]"), default=0.0,
                        help="seconds of the log left out at its start (default: %(default)s)")
+    ident.add_argument("--all-links", action="store_true",
+                       help="identify every link's ten inertial parameters too (the robot's base parameters), not only "
+                            "the payload's; the overlay then has them all")
     ident.add_argument("--controller", default="ctc", help=f"the excitation run's controller: {_choices(CONTROLLERS)} "
                                                            "(default: %(default)s)")
     ident.add_argument("--observer", default="tosm", help=f"its observer: {_choices(OBSERVERS)} (default: "
@@ -717,6 +738,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="run on a Dask LocalCluster of N worker processes, or on the scheduler at that address "
                              "(default: in this process)")
     robust.add_argument("--resume", metavar="DIR", help="finish the interrupted benchmark in DIR, with its settings")
+    robust.add_argument("--identified", action="store_true",
+                        help="identify each drawn plant first (identify's excitation at 1 kHz with the 2^16-count "
+                             "encoder) and run both controllers with its identified model (docs/identification.md)")
     _add_plant_options(robust)
     robust.add_argument("--out", default="results/robustness", help="output directory (default: %(default)s)")
     robust.set_defaults(handler=_robustness)

@@ -5,11 +5,11 @@ inequality) or a drive that feeds energy in (negative damping). :func:`project` 
 
     θ* = argmin ½ (θ − θ̂)ᵀ H (θ − θ̂)   subject to  J(π) ⪰ 0,  a ≥ 0,  b ≥ 0,  F ≥ 0
 
-(J: the payload's pseudo-inertia, framework/identification/regressor.py; H: the fit's information matrix, so
-that θ* is the constrained least-squares estimate itself, not a guess near it). The problem is convex; it is
-solved by a log-barrier interior-point method with Newton steps (numpy only): −log det J and −Σ log x keep
-every iterate strictly inside, and the barrier weight shrinks until its bound on the gap to the optimum,
-(4 + 3 nv) / t, is below ``tolerance``.
+(J: the pseudo-inertia of the payload and of each link identified, framework/identification/regressor.py; H:
+the fit's information matrix, so that θ* is the constrained least-squares estimate itself, not a guess near
+it). The problem is convex; it is solved by a log-barrier interior-point method with Newton steps (numpy
+only): −log det J and −Σ log x keep every iterate strictly inside, and the barrier weight shrinks until its
+bound on the gap to the optimum, (4 × bodies + 3 nv) / t, is below ``tolerance``.
 """
 
 from __future__ import annotations
@@ -23,49 +23,50 @@ _BASIS = np.array([pseudo_inertia(np.eye(10)[k]) for k in range(10)])
 
 
 def is_consistent(theta: np.ndarray, layout: ParameterLayout, tolerance: float = 0.0) -> bool:
-    """Whether θ's payload has a positive semidefinite pseudo-inertia and a positive mass, and every drive term is
+    """Whether each body of θ has a positive semidefinite pseudo-inertia and a positive mass, and every drive term is
     ≥ 0 (each up to ``tolerance`` times its group's scale)."""
     theta = np.asarray(theta, dtype=float)
-    drives = theta[layout.payload.stop:]
+    drives = theta[layout.drives]
     scale = max(float(np.max(np.abs(drives), initial=0.0)), 1e-300)
     if np.any(drives < -tolerance * scale):
         return False
-    if not layout.has_payload:
-        return True
-    J = pseudo_inertia(theta[layout.payload])
-    eig = np.linalg.eigvalsh(J)
-    return bool(J[3, 3] > 0 and eig[0] >= -tolerance * max(eig[-1], 1e-300))
+    for body in layout.bodies:
+        J = pseudo_inertia(theta[body])
+        eig = np.linalg.eigvalsh(J)
+        if not (J[3, 3] > 0 and eig[0] >= -tolerance * max(eig[-1], 1e-300)):
+            return False
+    return True
 
 
 def _interior(theta: np.ndarray, layout: ParameterLayout) -> np.ndarray:
     """A strictly feasible point near θ: the drive terms lifted above 0, the pseudo-inertia's eigenvalues above a
     small share of its largest."""
     x = np.array(theta, dtype=float)
-    drives = x[layout.payload.stop:]
+    drives = x[layout.drives]
     floor = 1e-6 * max(float(np.max(np.abs(drives), initial=0.0)), 1e-12)
-    x[layout.payload.stop:] = np.maximum(drives, 0.0) + floor
-    if layout.has_payload:
-        J = pseudo_inertia(x[layout.payload])
+    x[layout.drives] = np.maximum(drives, 0.0) + floor
+    for body in layout.bodies:
+        J = pseudo_inertia(x[body])
         eig, vectors = np.linalg.eigh(J)
         top = max(float(np.max(np.abs(eig))), 1e-12)
         eig = np.maximum(eig, 1e-3 * top)
-        x[layout.payload] = parameters_of_pseudo_inertia(vectors @ np.diag(eig) @ vectors.T)
+        x[body] = parameters_of_pseudo_inertia(vectors @ np.diag(eig) @ vectors.T)
     return x
 
 
 def _barrier(x: np.ndarray, layout: ParameterLayout) -> tuple[float, np.ndarray, np.ndarray] | None:
     """−log det J − Σ log x_drive, its gradient and Hessian at x; None outside the interior."""
     n = len(x)
-    drives = x[layout.payload.stop:]
+    drives = x[layout.drives]
     if np.any(drives <= 0):
         return None
     value = -float(np.sum(np.log(drives)))
     gradient, hessian = np.zeros(n), np.zeros((n, n))
-    i = np.arange(layout.payload.stop, n)
+    i = np.arange(layout.drives.start, layout.drives.stop)
     gradient[i] = -1.0 / drives
     hessian[i, i] = 1.0 / drives**2
-    if layout.has_payload:
-        J = pseudo_inertia(x[layout.payload])
+    for body in layout.bodies:
+        J = pseudo_inertia(x[body])
         try:
             factor = np.linalg.cholesky(J)
         except np.linalg.LinAlgError:
@@ -73,9 +74,8 @@ def _barrier(x: np.ndarray, layout: ParameterLayout) -> tuple[float, np.ndarray,
         value -= 2.0 * float(np.sum(np.log(np.diag(factor))))
         inverse = np.linalg.inv(J)
         A = inverse @ _BASIS  # (10, 4, 4): J⁻¹ ∂J/∂π_k
-        p = layout.payload
-        gradient[p] = -np.trace(A, axis1=1, axis2=2)
-        hessian[p, p] = np.einsum("kij,lji->kl", A, A)
+        gradient[body] = -np.trace(A, axis1=1, axis2=2)
+        hessian[body, body] = np.einsum("kij,lji->kl", A, A)
     return value, gradient, hessian
 
 
@@ -89,7 +89,7 @@ def project(theta: np.ndarray, metric: np.ndarray, layout: ParameterLayout, tole
     target = np.asarray(theta, dtype=float)
     H = 0.5 * (np.asarray(metric, dtype=float) + np.asarray(metric, dtype=float).T)
     x = _interior(target, layout)
-    constraints = (4 if layout.has_payload else 0) + (len(x) - layout.payload.stop)
+    constraints = 4 * len(layout.bodies) + (layout.drives.stop - layout.drives.start)
 
     def objective(y: np.ndarray) -> float:
         r = y - target

@@ -190,15 +190,16 @@ def _rescaled(basis: np.ndarray, scale: np.ndarray) -> np.ndarray:
 
 
 def design(model: RobotModel, period: float = 10.0, harmonics: int = 5, candidates: int = 24, refinements: int = 48,
-           seed: int = 0, payload: bool | None = None) -> Design:
-    """The excitation of the module docstring for ``model`` (its description)."""
+           seed: int = 0, payload: bool | None = None, links: bool = False) -> Design:
+    """The excitation of the module docstring for ``model`` (its description); ``links``: conditioned for every
+    link's parameters too (regressor.py)."""
     if not (np.isfinite(period) and period > 0):
         raise InputError(f"the excitation's period must be positive [s], got {period}")
     if harmonics < 2:
         raise InputError(f"the excitation needs at least 2 harmonics (one is taken by starting at rest), got "
                          f"{harmonics}")
     limits = _Limits(model, period)
-    regressor = Regressor(model, friction_smoothing=0.0, payload=payload)
+    regressor = Regressor(model, friction_smoothing=0.0, payload=payload, links=links)
     from .least_squares import structural_basis
 
     # The base in θ coordinates (scale 1): each candidate's own column scaling is applied to it.

@@ -59,6 +59,7 @@ class FitSettings:
         seed: Seeds the resampling.
         friction_smoothing: ε of the Coulomb columns [rad/s or m/s].
         trim: Seconds left out at the start (a controller's start-up transient).
+        links: Identify every link's ten parameters too, not only the payload's (the robot's base parameters).
     """
 
     window: float = 0.2
@@ -69,6 +70,7 @@ class FitSettings:
     seed: int = 0
     friction_smoothing: float = FRICTION_SMOOTHING
     trim: float = 0.0
+    links: bool = False
 
 
 @dataclass
@@ -184,7 +186,7 @@ def fit(model: RobotModel, motion: Motion, settings: FitSettings | None = None,
     settings = settings or FitSettings()
     if motion.position.shape[1] != model.nv:
         raise InputError(f"{motion.source}: {motion.position.shape[1]} joints, the robot has {model.nv}")
-    regressor = Regressor(model, settings.friction_smoothing, payload)
+    regressor = Regressor(model, settings.friction_smoothing, payload, settings.links)
     theta_pos, v, a, tau, moving = _filtered(motion, settings)
     return solve(regressor, model.configurations(theta_pos), v, a, tau, moving, settings, motion.source)
 

@@ -8,6 +8,11 @@ A TOML file with up to two tables (``python -m framework identify`` writes both)
     center_of_mass = [0.0, 0.0, 0.1] # in the joint's frame [m]
     inertia = [0.01, 0.01, 0.005, 0.0, 0.0, 0.0]  # Ixx, Iyy, Izz, Ixy, Ixz, Iyz about the centre of mass [kg·m²]
 
+    [links.panda_joint3]             # any other body identified (identify --links all), by its joint: the
+    mass = 2.1                       # same keys as [payload] but joint
+    center_of_mass = [...]
+    inertia = [...]
+
     [drives]
     joints = ["panda_joint1", ...]   # every joint of the robot once, in any order
     armature = [...]                 # rotor inertia [kg·m² or kg]
@@ -16,7 +21,7 @@ A TOML file with up to two tables (``python -m framework identify`` writes both)
 
 A config names it with ``[robot] overlay = "identified.toml"`` (relative to the config), ``track`` with
 ``--overlay FILE``: the controller's model (the scenario's nominal model, after any ``mass_mismatch``) then has
-this body in place of its last one and these drive terms in place of the description's, which its controllers
+these bodies in place of its own and these drive terms in place of the description's, which its controllers
 use as they use a description's (RNEA takes the armature; the damping and friction are compensated,
 framework/controllers/dissipation.py). The plant is not changed. Every value is checked: an unknown key, a
 joint the robot does not have or lacks, a body no matter makes (a pseudo-inertia that is not positive
@@ -41,6 +46,7 @@ from ..model import RobotModel
 from .regressor import DRIVE_TERMS, pseudo_inertia
 
 PAYLOAD_KEYS = ("joint", "mass", "center_of_mass", "inertia")
+LINK_KEYS = ("mass", "center_of_mass", "inertia")
 DRIVE_KEYS = ("joints", *DRIVE_TERMS)
 #: A pseudo-inertia's eigenvalue may fall this far below 0, relative to its largest, and still count as ⪰ 0 (the
 #: file's numbers are rounded).
@@ -81,6 +87,7 @@ class Overlay:
     path: Path
     payload: Payload | None = None
     drives: Drives | None = None
+    links: tuple[Payload, ...] = ()
 
 
 def _number(value: Any, path: Path, key: str) -> float:
@@ -96,15 +103,35 @@ def _numbers(value: Any, path: Path, key: str, length: int | None = None) -> np.
     return np.array([_number(x, path, key) for x in value])
 
 
-def _table(table: dict, name: str, keys: tuple[str, ...], path: Path) -> dict:
+def _table(table: dict, name: str, keys: tuple[str, ...], path: Path, prefix: str = "") -> dict:
     section = table[name]
     if not isinstance(section, dict):
-        raise ConfigError(f"expected a table, got {section!r}", file=path, key=name)
+        raise ConfigError(f"expected a table, got {section!r}", file=path, key=prefix + name)
     unknown = sorted(set(section) - set(keys))
     if unknown:
-        raise ConfigError(f"unknown key(s) {unknown} in [{name}]; valid keys are {sorted(keys)}", file=path,
-                          key=f"{name}.{unknown[0]}")
+        raise ConfigError(f"unknown key(s) {unknown} in [{prefix}{name}]; valid keys are {sorted(keys)}", file=path,
+                          key=f"{prefix}{name}.{unknown[0]}")
     return section
+
+
+def _body(section: dict, joint: str, where: str, path: Path) -> Payload:
+    """A body's mass, centre of mass and inertia, checked: a positive mass and a body matter makes."""
+    missing = [key for key in LINK_KEYS if key not in section]
+    if missing:
+        raise ConfigError("missing: a body states its mass, center_of_mass and inertia", file=path,
+                          key=f"{where}.{missing[0]}")
+    mass = _number(section["mass"], path, f"{where}.mass")
+    if not mass > 0:
+        raise ConfigError(f"must be positive [kg], got {mass!r}", file=path, key=f"{where}.mass")
+    com = _numbers(section["center_of_mass"], path, f"{where}.center_of_mass", 3)
+    ixx, iyy, izz, ixy, ixz, iyz = _numbers(section["inertia"], path, f"{where}.inertia", 6)
+    inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    eig = np.linalg.eigvalsh(pseudo_inertia(pin.Inertia(mass, com, inertia).toDynamicParameters()))
+    if eig[0] < -ROUNDING * eig[-1]:
+        moments = np.linalg.eigvalsh(inertia)
+        raise ConfigError(f"no rigid body has this inertia (principal moments {moments.round(9).tolist()}: each ≥ 0 "
+                          "and none above the sum of the other two)", file=path, key=f"{where}.inertia")
+    return Payload(joint, mass, com, inertia)
 
 
 def read_overlay(path: str | Path) -> Overlay:
@@ -119,34 +146,28 @@ def read_overlay(path: str | Path) -> Overlay:
         raise ConfigError(f"not valid TOML: {err}", file=path) from None
     except UnicodeDecodeError:
         raise ConfigError("not UTF-8 text (TOML files are UTF-8)", file=path) from None
-    unknown = sorted(set(table) - {"payload", "drives"})
+    unknown = sorted(set(table) - {"payload", "links", "drives"})
     if unknown:
-        raise ConfigError(f"unknown table(s) {unknown}; an overlay has [payload] and [drives]", file=path,
-                          key=unknown[0])
+        raise ConfigError(f"unknown table(s) {unknown}; an overlay has [payload], [links.JOINT] and [drives]",
+                          file=path, key=unknown[0])
     if not table:
-        raise ConfigError("an empty overlay: give [payload], [drives] or both", file=path)
+        raise ConfigError("an empty overlay: give [payload], [links.JOINT], [drives] or several", file=path)
     payload = drives = None
     if "payload" in table:
         section = _table(table, "payload", PAYLOAD_KEYS, path)
-        missing = [key for key in PAYLOAD_KEYS if key not in section]
-        if missing:
+        if "joint" not in section:
             raise ConfigError("missing: a payload states its joint, mass, center_of_mass and inertia", file=path,
-                              key=f"payload.{missing[0]}")
+                              key="payload.joint")
         if not isinstance(section["joint"], str):
             raise ConfigError(f"expected a joint name, got {section['joint']!r}", file=path, key="payload.joint")
-        mass = _number(section["mass"], path, "payload.mass")
-        if not mass > 0:
-            raise ConfigError(f"must be positive [kg], got {mass!r}", file=path, key="payload.mass")
-        com = _numbers(section["center_of_mass"], path, "payload.center_of_mass", 3)
-        ixx, iyy, izz, ixy, ixz, iyz = _numbers(section["inertia"], path, "payload.inertia", 6)
-        inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-        pi = pin.Inertia(mass, com, inertia).toDynamicParameters()
-        eig = np.linalg.eigvalsh(pseudo_inertia(pi))
-        if eig[0] < -ROUNDING * eig[-1]:
-            moments = np.linalg.eigvalsh(inertia)
-            raise ConfigError(f"no rigid body has this inertia (principal moments {moments.round(9).tolist()}: each "
-                              "≥ 0 and none above the sum of the other two)", file=path, key="payload.inertia")
-        payload = Payload(section["joint"], mass, com, inertia)
+        payload = _body(section, section["joint"], "payload", path)
+    links: list[Payload] = []
+    if "links" in table:
+        if not isinstance(table["links"], dict) or not table["links"]:
+            raise ConfigError(f"expected tables [links.JOINT], got {table['links']!r}", file=path, key="links")
+        for joint in table["links"]:
+            section = _table(table["links"], joint, LINK_KEYS, path, prefix="links.")
+            links.append(_body(section, joint, f"links.{joint}", path))
     if "drives" in table:
         section = _table(table, "drives", DRIVE_KEYS, path)
         joints = section.get("joints")
@@ -167,7 +188,7 @@ def read_overlay(path: str | Path) -> Overlay:
             raise ConfigError(f"gives no drive term: give one or more of {list(DRIVE_TERMS)}", file=path,
                               key="drives")
         drives = Drives(tuple(joints), **values)
-    return Overlay(path, payload, drives)
+    return Overlay(path, payload, drives, tuple(links))
 
 
 def apply_overlay(model: RobotModel, overlay: Overlay) -> RobotModel:
@@ -184,6 +205,11 @@ def apply_overlay(model: RobotModel, overlay: Overlay) -> RobotModel:
             raise ConfigError(f"the payload is the body joint '{overlay.payload.joint}' moves, and the robot's last "
                               f"joint is '{joint}'", file=path, key="payload.joint")
         pm.inertias[last] = pin.Inertia(overlay.payload.mass, overlay.payload.center_of_mass, overlay.payload.inertia)
+    for link in overlay.links:
+        if not pm.existJointName(link.joint) or pm.joints[pm.getJointId(link.joint)].nv == 0:
+            raise ConfigError(f"'{link.joint}' is not a joint of the robot; its joints are {list(model.dof_names)}",
+                              file=path, key=f"links.{link.joint}")
+        pm.inertias[pm.getJointId(link.joint)] = pin.Inertia(link.mass, link.center_of_mass, link.inertia)
     if overlay.drives is not None:
         names = model.dof_names
         given = overlay.drives.joints
@@ -200,6 +226,14 @@ def apply_overlay(model: RobotModel, overlay: Overlay) -> RobotModel:
     return RobotModel(pm, model.source)
 
 
+def _toml_key(name: str) -> str:
+    """A TOML key for a joint's name: bare where it can be, else quoted."""
+    import json
+    import re
+
+    return name if re.fullmatch(r"[A-Za-z0-9_-]+", name) else json.dumps(name)
+
+
 def _toml_list(values: Any) -> str:
     return "[" + ", ".join(repr(float(x)) for x in values) + "]"
 
@@ -207,6 +241,16 @@ def _toml_list(values: Any) -> str:
 def overlay_text(model: RobotModel, theta: np.ndarray, layout: Any, header: str = "") -> str:
     """An overlay file's text for the parameters θ (regressor.py's layout) on ``model``'s joints."""
     lines = [f"# {line}" if line else "#" for line in header.splitlines()]
+    for body, joint in zip(layout.bodies, layout.body_joints, strict=True):
+        if body == layout.payload:
+            continue
+        link = Payload.from_parameters(joint, theta[body])
+        I = link.inertia
+        lines += ["", f"[links.{_toml_key(joint)}]  # the body joint '{joint}' moves",
+                  f"mass = {link.mass!r}  # [kg]",
+                  f"center_of_mass = {_toml_list(link.center_of_mass)}  # in the joint's frame [m]",
+                  f"inertia = {_toml_list([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])}  "
+                  "# Ixx, Iyy, Izz, Ixy, Ixz, Iyz about the centre of mass [kg·m²]"]
     if layout.has_payload:
         payload = Payload.from_parameters(model.model.names[model._last_body], theta[layout.payload])
         I = payload.inertia

@@ -14,6 +14,9 @@ adds terms linear in its own:
 * τ_known: every other body as the description states it (RNEA of the model with the last body's inertia and
   every armature set to zero).
 
+With ``links``, every body's ten parameters are unknowns (the regressor of the whole robot, the payload's
+columns last): what identification then finds are the robot's base parameters, the description only their prior.
+
 A branched tree (a humanoid's torso with two hands) has no one last link: its regressor has the drive columns
 only. Everything here takes and returns NumPy arrays; ``pin.Data`` stays inside.
 """
@@ -35,8 +38,11 @@ DRIVE_TERMS = ("armature", "damping", "friction")
 
 
 class ParameterLayout(NamedTuple):
-    """Where each group sits in the parameter vector θ = [π (10, if a payload) | a (nv) | b (nv) | F (nv)]."""
+    """Where each group sits in the parameter vector θ = [π of each link identified (10 each, the payload last) |
+    a (nv) | b (nv) | F (nv)]."""
 
+    bodies: tuple[slice, ...]
+    body_joints: tuple[str, ...]
     payload: slice
     armature: slice
     damping: slice
@@ -53,41 +59,66 @@ class ParameterLayout(NamedTuple):
         """Whether θ holds the last body's ten parameters."""
         return self.payload.stop > self.payload.start
 
+    @property
+    def drives(self) -> slice:
+        """The drive terms (after every body's parameters)."""
+        return slice(self.armature.start, self.friction.stop)
 
-def layout_of(dof_names: tuple[str, ...], payload: bool) -> ParameterLayout:
-    """The layout for joints ``dof_names``, with (``payload``) or without the last body's ten parameters."""
-    nv, p = len(dof_names), 10 if payload else 0
-    names = tuple(f"payload.{n}" for n in INERTIAL_NAMES) if payload else ()
+
+def layout_of(dof_names: tuple[str, ...], payload: bool, links: tuple[str, ...] = ()) -> ParameterLayout:
+    """The layout for joints ``dof_names``: the bodies of the joints ``links`` (other than the last), then with
+    (``payload``) or without the last body's ten parameters, then the drive terms."""
+    nv = len(dof_names)
+    names: tuple[str, ...] = ()
+    for joint in links:
+        names += tuple(f"link.{joint}.{n}" for n in INERTIAL_NAMES)
+    if payload:
+        names += tuple(f"payload.{n}" for n in INERTIAL_NAMES)
+    count = len(links) + (1 if payload else 0)
+    bodies = tuple(slice(10 * i, 10 * i + 10) for i in range(count))
+    p = 10 * count
     for term in DRIVE_TERMS:
         names += tuple(f"{term}.{joint}" for joint in dof_names)
-    return ParameterLayout(slice(0, p), slice(p, p + nv), slice(p + nv, p + 2 * nv), slice(p + 2 * nv, p + 3 * nv),
-                           names)
+    return ParameterLayout(bodies, tuple(links) + ((dof_names[-1],) if payload else ()),
+                           bodies[-1] if payload else slice(p, p), slice(p, p + nv), slice(p + nv, p + 2 * nv),
+                           slice(p + 2 * nv, p + 3 * nv), names)
 
 
 class Regressor:
     """τ = τ_known + Y θ (module docstring) on a robot's model.
 
     Args:
-        model: The robot (its description: every body but the last is taken as stated).
+        model: The robot (its description: every body not identified is taken as stated).
         friction_smoothing: ε of the Coulomb columns [rad/s or m/s]; 0: sign(q̇).
         payload: Whether the last body's parameters are unknowns (default: where the robot is a serial chain).
+        links: Whether every other body's parameters are unknowns too (the description's links are then only
+            the prior: the base parameters of the whole robot).
     """
 
     def __init__(self, model: RobotModel, friction_smoothing: float = FRICTION_SMOOTHING,
-                 payload: bool | None = None):
+                 payload: bool | None = None, links: bool = False):
         self.robot = model
         self.payload = model.is_serial_chain if payload is None else bool(payload)
         self.friction_smoothing = float(friction_smoothing)
-        self.layout = layout_of(model.dof_names, self.payload)
+        pm = model.model
         self.body = model._last_body
-        known = model.model.copy()
+        moving = [j for j in range(1, pm.njoints) if pm.joints[j].nv > 0]
+        self.links = tuple(j for j in moving if j != self.body or not self.payload) if links else ()
+        self.identified = self.links + ((self.body,) if self.payload else ())
+        self.layout = layout_of(model.dof_names, self.payload, tuple(pm.names[j] for j in self.links))
+        if self.payload and pm.names[self.body] != model.dof_names[-1]:
+            # the layout names the payload by the last velocity's joint: the last moving body's joint
+            self.layout = self.layout._replace(body_joints=self.layout.body_joints[:-1] + (pm.names[self.body],))
+        known = pm.copy()
         known.armature[:] = 0.0
-        if self.payload:
-            known.inertias[self.body] = pin.Inertia.Zero()
+        for j in self.identified:
+            known.inertias[j] = pin.Inertia.Zero()
         self._known = known
         self._known_data = known.createData()
-        self._model = model.model.copy()
+        self._model = pm.copy()
         self._data = self._model.createData()
+        self._columns = np.concatenate([np.arange(10 * (j - 1), 10 * j) for j in self.identified]).astype(int) \
+            if self.identified else np.zeros(0, dtype=int)
 
     @property
     def nv(self) -> int:
@@ -102,10 +133,10 @@ class Regressor:
         return np.tanh(v / self.friction_smoothing)
 
     def payload_columns(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """∂τ/∂π at one state (nv, 10): the last body's columns of ``computeJointTorqueRegressor``."""
+        """∂τ/∂π at one state (nv, 10 per body identified): those bodies' columns of
+        ``computeJointTorqueRegressor`` (the last body's last)."""
         Y = pin.computeJointTorqueRegressor(self._model, self._data, q, v, a)
-        start = 10 * (self.body - 1)
-        return np.array(Y[:, start:start + 10])
+        return np.array(Y[:, self._columns])
 
     def drive_columns(self, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """∂τ/∂(a, b, F) at one state (nv, 3 nv): diag(q̈), diag(q̇), diag(tanh(q̇ / ε))."""
@@ -115,7 +146,7 @@ class Regressor:
     def matrix(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Y at one state (nv, p)."""
         drive = self.drive_columns(v, a)
-        return np.hstack([self.payload_columns(q, v, a), drive]) if self.payload else drive
+        return np.hstack([self.payload_columns(q, v, a), drive]) if self.identified else drive
 
     def known_torque(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """τ_known at one state (nv,): every body but the last, as described, no armature [N·m or N]."""
@@ -136,7 +167,7 @@ class Regressor:
         """θ of ``model`` (default: this regressor's): its last body's parameters, its armature, and its damping
         and friction (or the ``damping`` and ``friction`` given: a plant whose drives are terms of its own)."""
         pm = (model or self.robot).model
-        parts = [pm.inertias[self.body].toDynamicParameters()] if self.payload else []
+        parts = [pm.inertias[j].toDynamicParameters() for j in self.identified]
         parts += [np.asarray(pm.armature, dtype=float),
                   np.asarray(pm.damping if damping is None else damping, dtype=float),
                   np.asarray(pm.friction if friction is None else friction, dtype=float)]

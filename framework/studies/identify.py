@@ -126,6 +126,11 @@ def report_of(model: RobotModel, fit_: Fit, motion: Motion, plant: tuple[np.ndar
     }
     if layout.has_payload:
         report["payload"] = _payload_summary(model, fit_.theta, fit_)
+    links = [(body, joint) for body, joint in zip(layout.bodies, layout.body_joints, strict=True)
+             if body != layout.payload]
+    if links:
+        report["links"] = {joint: {"mass": float(fit_.theta[body][0]), "described_mass": float(fit_.prior[body][0]),
+                                   "spread": float(fit_.spread[body][0])} for body, joint in links}
     if plant is not None:
         values, others = plant
         for i, name in enumerate(layout.names):
@@ -138,12 +143,14 @@ def report_of(model: RobotModel, fit_: Fit, motion: Motion, plant: tuple[np.ndar
             errors["armature_relative"] = np.where(armature > 0, (fit_.theta[layout.armature] - armature) / armature,
                                                    np.nan).tolist()
         if layout.has_payload:
-            body = Payload.from_parameters(report["payload"]["joint"], values[layout.payload])
-            report["payload"]["plant_mass"] = body.mass
-            tool = body.mass - report["payload"]["described_mass"]
+            last = Payload.from_parameters(report["payload"]["joint"], values[layout.payload])
+            report["payload"]["plant_mass"] = last.mass
+            tool = last.mass - report["payload"]["described_mass"]
             report["payload"]["plant_added_mass"] = tool
-            errors["mass"] = report["payload"]["mass"] - body.mass
+            errors["mass"] = report["payload"]["mass"] - last.mass
             errors["added_mass_relative"] = errors["mass"] / tool if tool != 0 else None
+        for body, joint in links:
+            report["links"][joint]["plant_mass"] = float(values[body][0])
         report["plant_errors"] = errors
         report["plant_terms_not_identified"] = others
     return report
@@ -212,7 +219,8 @@ def identify(config: Config, out: Path, *, log: Path | None = None, excitation: 
         scenario = None if excitation_only else Scenario.from_config(config)  # a bad config fails before the design
         started = time.perf_counter()
         designed = excitation_design.design(description, excitation.period, excitation.harmonics,
-                                            excitation.candidates, excitation.refinements, excitation.seed)
+                                            excitation.candidates, excitation.refinements, excitation.seed,
+                                            links=settings.links)
         timings["excitation_design_s"] = time.perf_counter() - started
         out.mkdir(parents=True, exist_ok=True)
         reference = out / "excitation.csv"

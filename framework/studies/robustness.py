@@ -3,6 +3,7 @@
     python -m framework robustness [--robots a,b] [--draws N] [--modes ...] [--duration S]
                                    [--scheduler local:N | tcp://HOST:PORT] [--out DIR] [--quick]
     python -m framework robustness --resume DIR
+    python -m framework robustness --identified ...
 
 For each robot (default: every arm ``list-robots`` shows) and sensing mode, a
 study (framework/studies/study.py) of N plants drawn around the robot's
@@ -25,6 +26,13 @@ What it checks, per draw (a pair of runs, CTC and proposed, on one plant):
 * per run (both controllers): *velocity*: the TOSM observer's velocity RMS
   error ≤ ``VELOCITY_BOUND`` on every joint; *beats fd*: on the median joint,
   at most the finite difference's error on the run's own samples.
+
+With ``--identified`` each drawn plant is first identified (framework/studies/identify.py: the excitation run
+on that plant in the ``IDENTIFICATION_MODE`` sensing, the fit of every link's parameters as well as the
+payload's and the drives', since every link of a drawn plant is drawn; the overlay written to
+``DIR/ROBOT/identified/plantI.toml``), and both controllers then run with that model overlay, so that the
+benchmark measures the controllers on models identified as a user would identify the arm; each draw is its own
+study there (``DIR/ROBOT/MODE/plantI/``), as its overlay is its own.
 
 The ratio checks count the draws where CTC's run stayed sound (a draw where
 CTC diverges or leaves the limits has no baseline; it fails *sound*). ``TARGETS`` are the shares to reach.
@@ -70,6 +78,9 @@ TARGETS = {"sound": 1.0, "every_joint": 0.95, "median_joint": 0.90, "velocity": 
 CONTROLLERS = ("ctc", "proposed")
 #: The worst draws written as configs.
 WORST = 10
+#: ``--identified``: each drawn plant is identified once, in this sensing mode, from identify's default excitation
+#: (20 s), its fit without the bootstrap (the benchmark needs the estimate, not its spread).
+IDENTIFICATION_MODE = "quantised-1k"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,6 +92,7 @@ class Settings:
     modes: tuple[str, ...] = tuple(MODES)
     duration: float = 5.0
     plant: tuple[str | None, str | None, str | None, float | None] = (None, None, None, None)  # with_plant's
+    identified: bool = False  # the controllers run with each drawn plant's identified model (module docstring)
 
 
 def base_config(robot: str, mode: str, settings: Settings) -> Config:
@@ -111,6 +123,88 @@ def study_of(robot: str, mode: str, settings: Settings) -> Study:
     return study
 
 
+def overlay_path(out: Path, robot: str, seed: int) -> Path:
+    """Where ``--identified`` keeps draw ``seed``'s identified model."""
+    return Path(out).resolve() / robot / "identified" / f"plant{seed}.toml"
+
+
+def draw_config(robot: str, mode: str, seed: int, settings: Settings, out: Path) -> Config:
+    """Draw ``seed``'s config in ``mode``: the study's scenario, with its identified model under ``--identified``."""
+    config = study_of(robot, mode, settings).config(seed)
+    if not settings.identified:
+        return config
+    return dataclasses.replace(config, robot=dataclasses.replace(config.robot,
+                                                                 overlay=str(overlay_path(out, robot, seed))))
+
+
+def identify_draws(robot: str, settings: Settings, out: Path, show_progress: bool = True) -> None:
+    """Identify every drawn plant of ``robot`` without an overlay yet (module docstring): one excitation, run on
+    all of them in one batch, one fit each; the overlays and each fit's report go to ``DIR/ROBOT/identified/``."""
+    from ..identification.least_squares import FitSettings, fit
+    from ..identification.motion import from_log
+    from ..identification.regressor import Regressor
+    from ..scenario import Scenario, load_robot
+    from .identify import ExcitationSettings, design_report, excite, plant_parameters, write_identified
+
+    todo = [i for i in range(settings.draws) if not overlay_path(out, robot, i).is_file()]
+    if not todo:
+        return
+    folder = overlay_path(out, robot, 0).parent
+    folder.mkdir(parents=True, exist_ok=True)
+    study = study_of(robot, IDENTIFICATION_MODE, settings)
+    description = load_robot(study.base)
+    excitation, fitting = ExcitationSettings(), FitSettings(bootstrap=0, links=True)
+    from ..identification import excitation as excitation_design
+
+    designed = excitation_design.design(description, excitation.period, excitation.harmonics, excitation.candidates,
+                                        excitation.refinements, excitation.seed, links=True)
+    reference = folder / "excitation.csv"
+    excitation_design.write_reference(reference, designed.excitation, excitation.duration, description.dof_names)
+    write_json(folder / "excitation.json", design_report(designed, reference, excitation))
+    scenarios = [Scenario.from_config(study.config(i)) for i in todo]
+    if show_progress:
+        print(f"robustness: identifying {len(todo)} drawn plants of {robot}", flush=True)
+    logs = excite(scenarios, reference, excitation)
+    regressor = Regressor(description, fitting.friction_smoothing, links=True)
+    for i, scenario, log in zip(todo, scenarios, logs, strict=True):
+        motion = from_log(log, description, f"draw {i}'s excitation run")
+        fitted = fit(description, motion, fitting)
+        report = write_identified(folder, f"{robot} draw {i}", description, fitted, motion,
+                                  plant_parameters(scenario, regressor), fitting, stem=f"plant{i}")
+        write_json(folder / f"plant{i}.json", report)
+
+
+def _identification_summary(settings: Settings, out: Path) -> dict[str, Any]:
+    """Per robot, over its draws: the fit's worst joint's torque residual (a share of its torque RMS), the condition
+    number, and, of the parameters the data alone set (the others are parts of base combinations), the tool mass's
+    and each armature's error against the drawn plant's."""
+    summary: dict[str, Any] = {}
+    for robot in settings.robots:
+        residual, condition, tool, armature = [], [], [], []
+        for i in range(settings.draws):
+            path = overlay_path(out, robot, i).with_suffix(".json")
+            if not path.is_file():
+                continue
+            report = read_json(path, "draw's identification report")
+            residual.append(max(r / t for r, t in zip(report["residual_rms"], report["torque_rms"]) if t > 0))
+            condition.append(report["condition_number"])
+            estimates, errors = report["estimates"], report.get("plant_errors", {})
+            if errors.get("added_mass_relative") is not None and estimates["payload.m"]["identifiable"] > 0.999:
+                tool.append(abs(errors["added_mass_relative"]))
+            armature += [abs(x) for x, joint in zip(errors.get("armature_relative", []), report["joints"])
+                         if x is not None and estimates[f"armature.{joint}"]["identifiable"] > 0.999]
+
+        def median(values: list[float]) -> float | None:
+            return float(np.median(values)) if values else None
+
+        summary[robot] = {"draws": len(residual), "residual_share_median": median(residual),
+                          "residual_share_max": max(residual) if residual else None,
+                          "condition_number_median": median(condition),
+                          "tool_mass_error_median": median(tool), "tool_mass_identified_alone": len(tool),
+                          "armature_error_median": median(armature), "armatures_identified_alone": len(armature)}
+    return summary
+
+
 def robustness(settings: Settings, out: Path, *, scheduler: str | None = None, resume: bool = False,
                show_progress: bool = True) -> dict[str, Any]:
     """Run (or finish) the benchmark into ``out``; returns what ``robustness.json`` holds."""
@@ -124,17 +218,31 @@ def robustness(settings: Settings, out: Path, *, scheduler: str | None = None, r
     check_fits(runs * row_bytes(7), f"the benchmark ({runs:,.0f} runs)", "fewer --draws, robots or modes")
     entries: list[tuple[Path | None, Path, bool]] = []
     for robot in settings.robots:
+        if settings.identified:
+            identify_draws(robot, settings, out, show_progress)
         for mode in settings.modes:
-            folder = out / robot / mode
-            if resume and (folder / "sweep.json").is_file():
-                entries.append((None, folder, True))
-            else:
-                entries.append((write_study(study_of(robot, mode, settings), folder), folder, False))
+            for folder, study in _studies(robot, mode, settings, out):
+                if resume and (folder / "sweep.json").is_file():
+                    entries.append((None, folder, True))
+                else:
+                    entries.append((write_study(study(), folder), folder, False))
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "settings.json", dataclasses.asdict(settings))
     # robustness.png draws every study's ratios: the studies' own figures (16 s for a 23-joint arm) are left out
     run_studies(entries, scheduler=scheduler, show_progress=show_progress, description="robustness", figures=False)
     return evaluate(settings, out)
+
+
+def _studies(robot: str, mode: str, settings: Settings, out: Path) -> list[tuple[Path, Any]]:
+    """The studies of one robot and mode, each (its folder, a function building it): the draws as one grid, or,
+    under ``--identified``, one study per draw (its overlay its own)."""
+    if not settings.identified:
+        return [(out / robot / mode, lambda: study_of(robot, mode, settings))]
+
+    def one(seed: int) -> Any:
+        return lambda: Study(draw_config(robot, mode, seed, settings, out), CONTROLLERS, ("tosm",), {}, {}, 1, 0, 1)
+
+    return [(out / robot / mode / f"plant{seed}", one(seed)) for seed in range(settings.draws)]
 
 
 def resume_settings(out: Path) -> Settings:
@@ -145,20 +253,33 @@ def resume_settings(out: Path) -> Settings:
     values = read_json(path, "benchmark's settings.json")
     try:
         return Settings(tuple(values["robots"]), int(values["draws"]), tuple(values["modes"]),
-                        float(values["duration"]), tuple(values["plant"]))
+                        float(values["duration"]), tuple(values["plant"]), bool(values.get("identified", False)))
     except (ValueError, KeyError, TypeError) as err:
         raise InputError(f"{path}: not a benchmark's settings ({type(err).__name__}: {err})") from None
 
 
 # -- reading the results ----------------------------------------------------------------------
 
-def _pairs(folder: Path) -> tuple[list[str], list[tuple[int, dict, dict]]]:
-    """The joints and, per draw, (seed, CTC's row, the proposed controller's row)."""
+def _pairs(folder: Path, seed: int | None = None) -> tuple[list[str], list[tuple[int, dict, dict]]]:
+    """The joints and, per draw, (seed, CTC's row, the proposed controller's row); ``seed``: the draw of a
+    one-draw study (``--identified``)."""
     joints, rows = read_rows(folder)
     by = {(r["scenario"], r["controller"]): r for r in rows}
     seeds = sorted({r["scenario"] for r in rows})
-    return joints, [(s, by[(s, "ctc")], by[(s, "proposed")]) for s in seeds if (s, "ctc") in by and
-                    (s, "proposed") in by]
+    return joints, [(s if seed is None else seed, by[(s, "ctc")], by[(s, "proposed")]) for s in seeds
+                    if (s, "ctc") in by and (s, "proposed") in by]
+
+
+def _pairs_of(robot: str, mode: str, settings: Settings, out: Path) -> tuple[list[str], list[tuple[int, dict, dict]]]:
+    """:func:`_pairs` over the robot and mode's studies."""
+    if not settings.identified:
+        return _pairs(out / robot / mode)
+    joints: list[str] = []
+    pairs: list[tuple[int, dict, dict]] = []
+    for seed in range(settings.draws):
+        joints, found = _pairs(out / robot / mode / f"plant{seed}", seed)
+        pairs += found
+    return joints, pairs
 
 
 def _sound(row: dict) -> bool:
@@ -206,7 +327,7 @@ def evaluate(settings: Settings, out: Path) -> dict[str, Any]:
     draws: list[dict[str, Any]] = []
     for robot in settings.robots:
         for mode in settings.modes:
-            joints, pairs = _pairs(out / robot / mode)
+            joints, pairs = _pairs_of(robot, mode, settings, out)
             per[(robot, mode)] = []
             for seed, ctc, proposed in pairs:
                 check = _checks(ctc, proposed)
@@ -228,6 +349,8 @@ def evaluate(settings: Settings, out: Path) -> dict[str, Any]:
                      for robot in settings.robots},
         "worst": _write_worst(draws, settings, out),
     }
+    if settings.identified:
+        result["identification"] = _identification_summary(settings, out)
     write_json(out / "robustness.json", result)
     _figure(draws, settings, out / "robustness.png")
     return result
@@ -252,7 +375,7 @@ def _write_worst(draws: list[dict], settings: Settings, out: Path) -> list[dict]
     worst = sorted(draws, key=_badness, reverse=True)[:WORST]
     listed = []
     for draw in worst:
-        config = study_of(draw["robot"], draw["mode"], settings).config(int(draw["seed"]))
+        config = draw_config(draw["robot"], draw["mode"], int(draw["seed"]), settings, out)
         name = f"{draw['robot']}-{draw['mode']}-plant{int(draw['seed'])}.toml"
         header = (f"# The robustness benchmark's draw {int(draw['seed'])} of {draw['robot']} ({draw['mode']}).\n"
                   f"# Replay: python -m framework track --config {name}\n")
