@@ -150,8 +150,8 @@ def test_the_projection_keeps_a_consistent_estimate(ur5):
     theta = regressor.parameters()
     A = rng.normal(size=(60, theta.size))
     H = A.T @ A
-    x = project(theta, H, regressor.layout, tolerance=1e-10)
-    assert 0.5 * (x - theta) @ H @ (x - theta) <= 1e-9
+    x = project(theta, H, regressor.layout, tolerance=1e-12)
+    assert 0.5 * (x - theta) @ H @ (x - theta) <= 1e-11 * np.trace(H) / len(H)
     assert is_consistent(x, regressor.layout)
 
 
@@ -181,7 +181,7 @@ def test_the_projection_of_an_inconsistent_estimate_is_consistent_and_optimal(ur
     bad[layout.friction.start + 1] = -0.3
     A = rng.normal(size=(80, theta.size))
     H = A.T @ A
-    x = project(bad, H, layout, tolerance=1e-10)
+    x = project(bad, H, layout, tolerance=1e-12)
     assert not is_consistent(bad, layout) and is_consistent(x, layout)
     gradient = H @ (x - bad)
     scale = float(np.abs(gradient) @ np.abs(x)) + 1e-12
@@ -554,3 +554,67 @@ def test_the_fit_of_a_simulated_run_matches_its_noiseless_twin(tmp_path):
         result = fit(description, from_log(log, description), FitSettings(bootstrap=0))
         armature.append(result.theta[result.regressor.layout.armature])
     assert np.all(np.abs(armature[1] - armature[0]) <= 0.05 * armature[0])
+
+
+# -- every link: the robot's base parameters ---------------------------------------------------------------------
+
+def test_with_every_link_the_regressor_is_pinocchios_whole_regressor_and_rnea(ur5):
+    """links=True: Y's body columns are all of computeJointTorqueRegressor's (the payload's last), τ_known is 0
+    but for nothing, and Y θ = RNEA + the drive terms at seeded states."""
+    rng = np.random.default_rng(12)
+    model = with_drives(ur5, rng)
+    regressor = Regressor(model, links=True)
+    assert regressor.layout.size == 10 * ur5.nv + 3 * ur5.nv
+    theta = regressor.parameters()
+    data = model.model.createData()
+    for _ in range(3):
+        q, v, a = model.random_configuration(rng), rng.normal(size=model.nv), rng.normal(size=model.nv)
+        full = pin.computeJointTorqueRegressor(model.model, data, q, v, a)
+        assert np.array_equal(regressor.payload_columns(q, v, a), full)
+        expected = (pin.rnea(model.model, data, q, v, a) + model.model.damping * v
+                    + model.model.friction * np.tanh(v / regressor.friction_smoothing))
+        got = regressor.known_torque(q, v, a) + regressor.matrix(q, v, a) @ theta
+        assert np.max(np.abs(got - expected)) <= 1e-12 * max(1.0, float(np.max(np.abs(expected))))
+
+
+def test_with_every_link_least_squares_reproduce_the_plants_torques_and_the_overlay_carries_them(ur5, tmp_path):
+    """A plant whose every link differs from the description: a noiseless motion's fit reproduces its torques
+    exactly (the base parameters are recovered, whatever part of θ the data leave to the description), every body
+    stays physically consistent, and the overlay with its [links] gives a model with those torques."""
+    rng = np.random.default_rng(13)
+    plant_model = ur5.with_scaled_inertias(rng.uniform(0.8, 1.2, ur5.nv))
+    plant = with_drives(plant_model.with_payload(1.0, np.array([0.0, 0.0, 0.05])), rng)
+    regressor = Regressor(ur5, links=True)
+    excitation = design(ur5, period=4.0, harmonics=4, candidates=4, refinements=0, links=True).excitation
+    ref = excitation.sample(np.arange(0.0, 4.0, 0.01))
+    q = ur5.configurations(ref.position)
+    tau = regressor.torque(q, ref.velocity, ref.acceleration, regressor.parameters(plant))
+    result = solve(regressor, q, ref.velocity, ref.acceleration, tau, settings=FitSettings(rate=100.0, bootstrap=0))
+    assert result.rank < regressor.layout.size  # a 6-joint arm's links are not all identifiable one by one
+    assert np.max(result.residual_rms) < 1e-6 * np.max(result.torque_rms)
+    assert is_consistent(result.theta, regressor.layout)
+    path = tmp_path / "identified.toml"
+    path.write_text(overlay_text(ur5, result.theta, regressor.layout))
+    overlay = read_overlay(path)
+    assert len(overlay.links) == ur5.nv - 1
+    applied = apply_overlay(ur5, overlay)
+    again = Regressor(applied, links=True)
+    assert np.max(np.abs(again.torque(q, ref.velocity, ref.acceleration, again.parameters()) - tau)) < \
+        1e-6 * np.max(np.abs(tau))
+
+
+def test_robustness_runs_its_drawn_plants_against_their_identified_models(tmp_path):
+    """--identified: each draw's overlay is written and read by both controllers' runs, and the report sums up the
+    fits."""
+    from framework.studies.robustness import Settings, overlay_path, robustness
+
+    settings = Settings(("double_pendulum",), 1, ("quantised-1k",), 0.5, identified=True)
+    result = robustness(settings, tmp_path, show_progress=False)
+    overlay = overlay_path(tmp_path, "double_pendulum", 0)
+    assert overlay.is_file() and read_overlay(overlay).links
+    assert result["overall"]["draws"] == 1
+    assert result["identification"]["double_pendulum"]["draws"] == 1
+    base = (tmp_path / "double_pendulum" / "quantised-1k" / "plant0" / "base.toml").read_text()
+    assert str(overlay) in base
+    worst = (tmp_path / result["worst"][0]["config"]).read_text()
+    assert str(overlay) in worst

@@ -79,15 +79,34 @@ def _barrier(x: np.ndarray, layout: ParameterLayout) -> tuple[float, np.ndarray,
     return value, gradient, hessian
 
 
-def project(theta: np.ndarray, metric: np.ndarray, layout: ParameterLayout, tolerance: float = 1e-9,
+def _longest_step(x: np.ndarray, step: np.ndarray, layout: ParameterLayout) -> float:
+    """The largest α with x + α step strictly interior (∞ if none binds): for J + α ΔJ with J = L Lᵀ, the
+    reciprocal of the largest eigenvalue of −L⁻¹ ΔJ L⁻ᵀ; for a drive term, x_i / −step_i where it decreases."""
+    longest = np.inf
+    drives, moves = x[layout.drives], step[layout.drives]
+    falling = moves < 0
+    if np.any(falling):
+        longest = float(np.min(drives[falling] / -moves[falling]))
+    for body in layout.bodies:
+        factor = np.linalg.cholesky(pseudo_inertia(x[body]))
+        inverse = np.linalg.inv(factor)
+        change = inverse @ pseudo_inertia(step[body]) @ inverse.T
+        top = float(np.max(np.linalg.eigvalsh(-0.5 * (change + change.T))))
+        if top > 0:
+            longest = min(longest, 1.0 / top)
+    return longest
+
+
+def project(theta: np.ndarray, metric: np.ndarray, layout: ParameterLayout, tolerance: float = 1e-12,
             max_newton: int = 100) -> np.ndarray:
     """θ* (module docstring) for the estimate ``theta`` and the positive definite ``metric`` H.
 
-    ``tolerance`` bounds ½ (θ* − θ̂)ᵀ H (θ* − θ̂) above its least value over the consistent set; a θ̂ that
-    is consistent comes back within it (its own objective is 0).
+    ``tolerance`` bounds ½ (θ* − θ̂)ᵀ H (θ* − θ̂) / h above its least value over the consistent set, h the mean
+    of H's diagonal; a θ̂ that is consistent comes back within it (its own objective is 0).
     """
     target = np.asarray(theta, dtype=float)
     H = 0.5 * (np.asarray(metric, dtype=float) + np.asarray(metric, dtype=float).T)
+    H = H / (float(np.trace(H)) / len(H))  # in units of its mean diagonal: the tolerance is relative
     x = _interior(target, layout)
     constraints = 4 * len(layout.bodies) + (layout.drives.stop - layout.drives.start)
 
@@ -108,10 +127,10 @@ def project(theta: np.ndarray, metric: np.ndarray, layout: ParameterLayout, tole
             except np.linalg.LinAlgError:
                 step = -np.linalg.lstsq(system, g, rcond=None)[0]
             decrement = float(-g @ step)
-            if decrement < 1e-14 * max(1.0, abs(t * objective(x) + value)):
+            if decrement < 1e-10 * max(1.0, abs(t * objective(x) + value)):
                 break
             current = t * objective(x) + value
-            length = 1.0
+            length = min(1.0, 0.99 * _longest_step(x, step, layout))
             while length > 1e-20:
                 y = x + length * step
                 trial = _barrier(y, layout)

@@ -41,7 +41,7 @@ MAX_RATE = 1000.0
 RANK_TOLERANCE = 1e-9
 #: The weight of the description's values along what the data cannot tell apart, relative to the data's mean
 #: information per base direction (small: it only anchors those directions).
-PRIOR_WEIGHT = 1e-6
+PRIOR_WEIGHT = 1e-10
 #: A joint's equation is left out where its speed is below this share of its peak (module docstring).
 STICK_FRACTION = 0.05
 
