@@ -686,7 +686,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="write the excitation (excitation.csv, a CSV reference an arm can play) and stop")
     ident.add_argument("--duration", type=DURATION, default=20.0, help="the excitation's length [s] (default: "
                                                                         "%(default)s)")
-    ident.add_argument("--period", type=number(0, strict=True, high=1e6, unit=" [s]"), default=10.0,
+    ident.add_argument("--period", type=number(0, strict=True, high=1e6, unit=" [s]"), default=5.0,
                        help="the excitation's base period [s] (default: %(default)s)")
     ident.add_argument("--harmonics", type=whole(2, 100), default=5,
                        help="harmonics per joint (default: %(default)s)")

@@ -189,7 +189,7 @@ def _rescaled(basis: np.ndarray, scale: np.ndarray) -> np.ndarray:
     return q
 
 
-def design(model: RobotModel, period: float = 10.0, harmonics: int = 5, candidates: int = 24, refinements: int = 48,
+def design(model: RobotModel, period: float = 5.0, harmonics: int = 5, candidates: int = 24, refinements: int = 48,
            seed: int = 0, payload: bool | None = None, links: bool = False) -> Design:
     """The excitation of the module docstring for ``model`` (its description); ``links``: conditioned for every
     link's parameters too (regressor.py)."""

@@ -42,7 +42,7 @@ from ..scenario import Scenario, check_names, load_robot
 from ..uncertainty import DryFriction, ViscousCoulombFriction
 
 #: The excitation's defaults: its length, base period and harmonics.
-DURATION, PERIOD, HARMONICS = 20.0, 10.0, 5
+DURATION, PERIOD, HARMONICS = 20.0, 5.0, 5
 
 
 @dataclasses.dataclass(frozen=True)
