@@ -88,8 +88,8 @@ class RobotSection:
     # "JOINT" (at 0) or "JOINT=VALUE" [rad or m] entries, or a table { JOINT = VALUE }
     balance_inertia: bool = False  # a link breaking the triangle inequality gets its principal moments' mean
     # (as MuJoCo's balanceinertia); false: kept as stated, with a note (docs/robots.md)
-    overlay: str | None = None  # a model overlay for the controller's model (identify's identified.toml: the last
-    # link's body, each joint's armature, damping and friction), relative to the config file (docs/identification.md)
+    overlay: str | None = None  # a model overlay for the controller's model (identify's identified.toml: the bodies
+    # identified, each joint's armature, damping and friction), relative to the config file (docs/identification.md)
 
 
 @dataclass(frozen=True)

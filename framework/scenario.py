@@ -298,7 +298,7 @@ class Scenario:
         """What a user of this scenario should know that no error says."""
         notes = list(self.nominal_model.source.notes)
         if self.config.robot.overlay is not None:
-            notes.append(f"{self.config.name}: the controller's model takes the payload and drive terms of the model "
+            notes.append(f"{self.config.name}: the controller's model takes the bodies and drive terms of the model "
                          f"overlay {self.config.robot.overlay}")
         if self.config.controller.torque_limits is None and not self.limits_carry_reference:
             limits = self.true_model.effort_limits
