@@ -13,19 +13,20 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..layout import GF, State
+from ..layout import KF, Rows
+from ..registry import CONTROLLERS
 from .computed_torque import ComputedTorqueController
 from .controller import Controller
 
 
+@CONTROLLERS.register("ctc-z", "CTC minus M ẑ, ẑ the TOSM observer's uncertainty estimate: a baseline for what the ONN "
+                      "adds")
 class ObserverCompensatedController(Controller):
     """Computed torque control with the observer's uncertainty estimate subtracted.
 
     Args:
         computed_torque: The CTC part (nominal model and gains).
     """
-
-    summary = "CTC minus M ẑ, ẑ the TOSM observer's uncertainty estimate: a baseline for what the ONN adds"
 
     def __init__(self, computed_torque: ComputedTorqueController):
         self.computed_torque = computed_torque
@@ -35,6 +36,6 @@ class ObserverCompensatedController(Controller):
         """CTC of ``[controller]`` with the observer's ẑ subtracted."""
         return cls(ComputedTorqueController.from_config(scenario))
 
-    def write(self, state: State, n: int, control_period: float) -> None:
-        self.computed_torque.write(state, n, control_period)
-        state.I[GF.SUBTRACT_Z, n] = 1
+    def write(self, params: Rows, n: int, control_period: float) -> None:
+        self.computed_torque.write(params, n, control_period)
+        params.I[KF.SUBTRACT_Z, n] = 1

@@ -9,15 +9,27 @@ low-pass of cut-off f_c. Kernel: ``sampled_step`` in framework/kernels/observers
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 from typing import Any
 
+from ..config import positive
 from ..exceptions import ConfigError
 from ..kernels.observers import FINITE_DIFFERENCE
-from ..layout import GF, SF, State
+from ..layout import KF, PF, Rows
 from ..model import RobotModel
+from ..registry import OBSERVERS
 from .observer import Observer
 
 
+@dataclass(frozen=True)
+class FiniteDifferenceSection:
+    """Finite-difference baseline."""
+
+    cutoff_frequency: float = field(default=50.0, metadata=positive(allow_inf=True))  # low-pass f_c [Hz]; inf: none
+
+
+@OBSERVERS.register("fd", "finite difference plus a low-pass", section=FiniteDifferenceSection,
+                    key="finite_difference")
 class FiniteDifferenceObserver(Observer):
     """Filtered backward difference of the measured positions.
 
@@ -26,17 +38,15 @@ class FiniteDifferenceObserver(Observer):
         cutoff_frequency: Low-pass cut-off f_c [Hz]; ``math.inf`` disables the filter.
     """
 
-    summary = "finite difference plus a low-pass"
-
     def __init__(self, model: RobotModel, cutoff_frequency: float):
         if not cutoff_frequency > 0:
             raise ConfigError(f"the cut-off frequency must be > 0 Hz, got {cutoff_frequency}")
         self.model = model
         self.time_constant = 0.0 if math.isinf(cutoff_frequency) else 1.0 / (2.0 * math.pi * cutoff_frequency)
 
-    def write(self, state: State, n: int, control_period: float) -> None:
-        state.I[GF.OBSERVER, n] = FINITE_DIFFERENCE
-        state.P[SF.FD_ALPHA, n] = control_period / (self.time_constant + control_period)
+    def write(self, params: Rows, n: int, control_period: float) -> None:
+        params.I[KF.OBSERVER, n] = FINITE_DIFFERENCE
+        params.P[PF.FD_ALPHA, n] = control_period / (self.time_constant + control_period)
 
     @classmethod
     def from_config(cls, scenario: Any) -> FiniteDifferenceObserver:

@@ -8,7 +8,8 @@ One task is a batch of scenarios for one controller and observer
 a batch's speed is kept on every worker). Backends:
 
 * in process (the default): the tasks one after the other;
-* ``local:N``: a ``dask.distributed.LocalCluster`` of N single-threaded worker processes;
+* ``local:N``: a ``dask.distributed.LocalCluster`` of N single-threaded worker processes, in a process of its own
+  outside the command's process group (framework/studies/local_cluster.py);
 * ``tcp://HOST:PORT``: an existing Dask scheduler (``dask scheduler``, then ``dask worker`` on each machine).
 
 Nothing is lost: each task's rows are appended to ``DIR/sweep.csv`` as the task
@@ -22,17 +23,21 @@ or the interruptions; ``sweep.json`` (the study, the backend, the summary) and
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import hashlib
+import json
 import math
 import os
+import signal
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .. import endings
 from ..exceptions import InputError
 from ..json_files import read_json, write_json
 from ..metrics import finite_difference_metrics, tracking_metrics, velocity_metrics
@@ -104,60 +109,73 @@ class Backend:
     def run(self, items: Sequence[tuple[Any, Study, Task]]) -> Iterator[tuple[Any, list[dict[str, Any]]]]:
         """Each (key, study, task)'s rows as the task ends, with its key."""
         for key, study, task in items:
-            yield key, run_task(study, task, self.threads)
+            with endings.raising():  # a signal ends the task where it is (its rows are not written)
+                rows = run_task(study, task, self.threads)
+            yield key, rows
 
     def close(self) -> None:
         """Stop what the backend started."""
 
 
 class DaskBackend(Backend):
-    """A Dask cluster: a LocalCluster of ``workers`` processes, or the scheduler at ``address``."""
+    """A Dask cluster: a LocalCluster of ``workers`` processes (framework/studies/local_cluster.py), or the
+    scheduler at ``address``."""
 
     def __init__(self, scheduler: str):
         try:
-            from dask.distributed import Client, LocalCluster
+            from dask.distributed import Client
         except ImportError:
             raise InputError("--scheduler needs dask.distributed: pip install 'dask[distributed]'") from None
-        import dask
+        import argparse
 
-        # Dask's statistical profiler samples each worker's stack every 10 ms; on these tight numba loops it
-        # cost a third of a worker's time (measured), so the workers this backend starts run without it.
-        dask.config.set({"distributed.worker.profile.enabled": False})
-        self.cluster = None
-        if scheduler.startswith("local:"):
+        from ..cli_types import scheduler as checked
+        from .local_cluster import LocalClusterProcess
+
+        try:
+            scheduler = checked(scheduler)
+        except argparse.ArgumentTypeError as err:
+            raise InputError(f'--scheduler "{scheduler}": {err}') from None
+        self.cluster: LocalClusterProcess | None = None
+        with endings.deferred():  # a signal while the cluster starts ends the wait, not a lock inside it
+            if scheduler.startswith("local:"):
+                self.cluster = LocalClusterProcess(int(scheduler.split(":", 1)[1]), endings.stop_requested)
+                address, timeout = self.cluster.address, 30
+            else:
+                address, timeout = scheduler, 10
             try:
-                workers = int(scheduler.split(":", 1)[1])
-            except ValueError:
-                workers = 0
-            if workers < 1:
-                raise InputError(f'--scheduler "{scheduler}": expected local:N with N ≥ 1 worker processes')
-            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                        dashboard_address=":0", silence_logs=40)
-            self.client = Client(self.cluster)
-        elif scheduler.startswith("tcp://"):
-            try:
-                self.client = Client(scheduler, timeout=10)
+                self.client = Client(address, timeout=timeout)
             except (OSError, TimeoutError) as err:
+                if self.cluster is not None:
+                    self.cluster.close()
                 raise InputError(f'--scheduler "{scheduler}": no Dask scheduler answers there ({err}); start one '
                                  "with `dask scheduler` and workers with `dask worker ADDRESS`") from None
-        else:
-            raise InputError(f'--scheduler "{scheduler}": expected local:N or tcp://HOST:PORT')
         self.name = scheduler
-        self.dashboard = self.client.dashboard_link
+        self.dashboard = self.cluster.dashboard if self.cluster is not None else self.client.dashboard_link
 
     def run(self, items: Sequence[tuple[Any, Study, Task]]) -> Iterator[tuple[Any, list[dict[str, Any]]]]:
-        from dask.distributed import as_completed
+        """As the tasks end; a stopping signal (framework/endings.py) is acted on between polls, with the tasks
+        not finished cancelled: never inside the client's locks."""
+        from dask.distributed import wait
 
-        keys = {}
-        for key, study, task in items:
-            keys[self.client.submit(run_task, study, task, pure=False)] = key
-        for future in as_completed(list(keys)):
-            yield keys[future], future.result()
+        with endings.deferred():
+            keys = {self.client.submit(run_task, study, task, pure=False): key for key, study, task in items}
+            pending = set(keys)
+            while pending:
+                if endings.stop_requested():
+                    raise endings.Stopped(endings.received or signal.SIGINT)
+                try:
+                    done, pending = wait(list(pending), timeout=0.1, return_when="FIRST_COMPLETED")
+                except TimeoutError:  # none finished within the poll
+                    continue
+                for future in done:
+                    yield keys[future], future.result()
 
     def close(self) -> None:
-        self.client.close()
+        stopping = endings.stop_requested()
+        with contextlib.suppress(Exception):
+            self.client.close(timeout=0.5 if stopping else 10)
         if self.cluster is not None:
-            self.cluster.close()
+            self.cluster.close(wait=0.0 if stopping else 30.0)
 
 
 def backend_for(scheduler: str | None, threads: int = 1) -> Backend:
@@ -203,7 +221,8 @@ def run_studies(entries: Sequence[tuple[Path | None, Path, bool]], *, scheduler:
                disable=not show_progress, leave=False)
     try:
         for i, rows in backend.run(items):
-            bar.update(sweeps[i].write(rows))
+            with endings.deferred():  # a task's rows are written whole, whatever signal comes meanwhile
+                bar.update(sweeps[i].write(rows))
             if on_rows is not None:
                 on_rows(sum(len(sweep.keys) for sweep in sweeps))
     finally:
@@ -212,7 +231,8 @@ def run_studies(entries: Sequence[tuple[Path | None, Path, bool]], *, scheduler:
             sweep.stream.close()
         if own_backend:
             backend.close()
-    return [sweep.finish(backend, figure=figures) for sweep in sweeps]
+    with endings.deferred():  # every task is in: the results are written whole, a signal waits for them
+        return [sweep.finish(backend, figure=figures and not endings.stop_requested()) for sweep in sweeps]
 
 
 class _Sweep:
@@ -307,6 +327,11 @@ def _read_meta(path: Path) -> dict[str, Any]:
     for key in ("study_file", "fingerprint"):
         if not isinstance(meta.get(key), str):
             raise InputError(f"{path}: the study's sweep.json is damaged (no '{key}'); start again with a new --out")
+    for key, kinds, expected in (("complete", (bool,), "true or false"), ("backend", (str,), "a name"),
+                                 ("dashboard", (str, type(None)), "an address or null")):
+        if key in meta and not isinstance(meta[key], kinds):
+            raise InputError(f"{path}: key '{key}': expected {expected}, got {json.dumps(meta[key])}; the study's "
+                             "sweep.json is damaged: start again with a new --out")
     if not Path(meta["study_file"]).is_file():
         raise InputError(f"{path}: its study file {meta['study_file']} is gone; start again with a new --out")
     return meta
@@ -338,7 +363,8 @@ def _flat(row: dict[str, Any], study: Study, joints: list[str]) -> list[Any]:
 
 def _read_rows(path: Path, header: list[str], study: Study, joints: list[str]) -> list[dict[str, Any]]:
     """The whole rows of an existing sweep.csv: a row cut short by a kill (even inside a number), or damaged
-    otherwise, is left out, and its task runs again."""
+    otherwise, is left out, and its task runs again; an empty file, or one with only its header (whole or cut
+    short), holds no finished row."""
     if not path.is_file():
         return []
     try:
@@ -348,6 +374,8 @@ def _read_rows(path: Path, header: list[str], study: Study, joints: list[str]) -
     lines = text.splitlines(keepends=True)
     if lines and not lines[-1].endswith("\n"):
         lines = lines[:-1]
+    if not lines:  # empty, or its header cut short: what a kill leaves before the first task's rows are in
+        return []
     reader = csv.reader(lines)
     if next(reader, None) != header:
         raise InputError(f"{path}: its header is not this study's; start again with a new --out")

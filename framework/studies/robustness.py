@@ -44,6 +44,7 @@ the worst draws as robot configs that ``track --config`` replays.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -55,6 +56,7 @@ from ..config import Config, PerturbationSection, plant_of, to_toml
 from ..exceptions import InputError
 from ..json_files import read_json, write_json
 from ..memory import check_fits
+from ..registry import CONTROLLERS as REGISTERED
 from .parameter_sweep import read_rows, run_studies
 from .study import Study, check_size, row_bytes, write_study
 from .track import config_for, with_overrides, with_plant
@@ -75,7 +77,9 @@ QUANTISED_PLANT_STEP = 5e-4
 #: What each check asks (module docstring) and the share of draws or runs that must pass it.
 EVERY_JOINT, MEDIAN_JOINT, VELOCITY_BOUND = 1.05, 0.5, 0.02
 TARGETS = {"sound": 1.0, "every_joint": 0.95, "median_joint": 0.90, "velocity": 0.95, "beats_fd": 1.0}
-CONTROLLERS = ("ctc", "proposed")
+#: CTC and the proposed controller, the commands' defaults (framework/registry.py): the ratios are the second's
+#: to the first's.
+CONTROLLERS = REGISTERED.defaults()
 #: The worst draws written as configs.
 WORST = 10
 #: ``--identified``: each drawn plant is identified once, in this sensing mode, from identify's default excitation
@@ -245,17 +249,70 @@ def _studies(robot: str, mode: str, settings: Settings, out: Path) -> list[tuple
     return [(out / robot / mode / f"plant{seed}", one(seed)) for seed in range(settings.draws)]
 
 
+#: settings.json's keys and what each holds (checked key by key on resume).
+SETTINGS_KEYS = ("robots", "draws", "modes", "duration", "plant", "identified")
+#: The most draws per robot and mode a benchmark takes (its memory is checked too, framework/memory.py).
+MAX_DRAWS = 10 ** 6
+#: The longest run [s] (as --duration).
+MAX_DURATION = 1e12
+
+
 def resume_settings(out: Path) -> Settings:
-    """The settings a benchmark in ``out`` was started with."""
+    """The settings a benchmark in ``out`` was started with, read back from its ``settings.json`` as typed data:
+    every key there and of its type and range, or an InputError naming the file and the key."""
     path = Path(out) / "settings.json"
     if not path.is_file():
         raise InputError(f"{out}: nothing to resume (no settings.json)")
     values = read_json(path, "benchmark's settings.json")
-    try:
-        return Settings(tuple(values["robots"]), int(values["draws"]), tuple(values["modes"]),
-                        float(values["duration"]), tuple(values["plant"]), bool(values.get("identified", False)))
-    except (ValueError, KeyError, TypeError) as err:
-        raise InputError(f"{path}: not a benchmark's settings ({type(err).__name__}: {err})") from None
+
+    def bad(key: str, expected: str) -> InputError:
+        shown = values.get(key) if isinstance(values, dict) else values
+        return InputError(f"{path}: key '{key}': expected {expected}, got {json.dumps(shown)}; the benchmark's "
+                          "settings.json is damaged: start again with a new --out")
+
+    if not isinstance(values, dict):
+        raise InputError(f"{path}: the benchmark's settings.json is damaged (not a JSON object); start again with "
+                         "a new --out")
+    missing = [key for key in SETTINGS_KEYS if key not in values]
+    unknown = sorted(set(values) - set(SETTINGS_KEYS))
+    if missing or unknown:
+        raise InputError(f"{path}: the benchmark's settings.json is damaged ("
+                         + "; ".join(([f"no {missing}"] if missing else []) + ([f"unknown keys {unknown}"] if unknown
+                                                                                 else []))
+                         + "); start again with a new --out")
+    robots, modes = values["robots"], values["modes"]
+    if not _names(robots):
+        raise bad("robots", "a non-empty list of robot names, none twice")
+    if not _names(modes) or any(mode not in MODES for mode in modes):
+        raise bad("modes", f"a non-empty list of sensing modes from {list(MODES)}, none twice")
+    draws = values["draws"]
+    if not isinstance(draws, int) or isinstance(draws, bool) or not 1 <= draws <= MAX_DRAWS:
+        raise bad("draws", f"a whole number from 1 to {MAX_DRAWS}")
+    duration = values["duration"]
+    if not _number(duration) or not 0 < duration <= MAX_DURATION:
+        raise bad("duration", f"a number of seconds > 0 and ≤ {MAX_DURATION:g}")
+    plant = values["plant"]
+    from ..plants import PLANTS
+
+    if not (isinstance(plant, list) and len(plant) == 4 and (plant[0] is None or plant[0] in PLANTS)
+            and plant[1] is None and plant[2] is None
+            and (plant[3] is None or (_number(plant[3]) and 0 < plant[3] <= 1.0))):
+        raise bad("plant", f"[engine, null, null, timestep]: an engine from {list(PLANTS)} or null, and a MuJoCo "
+                           "time step > 0 and ≤ 1 [s] or null")
+    if not isinstance(values["identified"], bool):
+        raise bad("identified", "true or false")
+    return Settings(tuple(robots), draws, tuple(modes), float(duration),
+                    (plant[0], None, None, None if plant[3] is None else float(plant[3])), values["identified"])
+
+
+def _names(value: Any) -> bool:
+    """Whether ``value`` is a non-empty list of non-empty strings, none twice."""
+    return (isinstance(value, list) and bool(value) and all(isinstance(x, str) and x.strip() for x in value)
+            and len(set(value)) == len(value))
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
 # -- reading the results ----------------------------------------------------------------------
