@@ -212,6 +212,11 @@ def _track(args: argparse.Namespace) -> int:
             if label in metrics["limits_left"]:
                 rows.append([f"{c} + {o}", "LEFT THE LIMITS"] + ["see below"] * len(joints))
     print(_format_table(["run", f"metric (t ≥ {metrics['metrics_from_s']:g} s)"] + list(joints), rows))
+    for label, found in metrics.get("estimates", {}).items():
+        plant = "" if found["plant_mass"] is None else f", the plant's {found['plant_mass']:.4g} kg"
+        print(f"{label.replace('_', ' + ', 1)}: the mass of the body '{found['payload_joint']}' moves estimated "
+              f"{found['estimated_mass']:.4g} kg at the end (the controller's model's {found['model_mass']:.4g} kg"
+              f"{plant})")
     for label, lagging in metrics["does_not_follow"].items():
         tracking = metrics["tracking"][label]
         ratios = [tracking["rms"][joints.index(n)] / tracking["reference_rms"][joints.index(n)] for n in lagging]

@@ -28,6 +28,8 @@ class SimulationLog:
     joint_names: tuple[str, ...] = ()
     diverged: SimulationDiverged | None = None
     meta: dict[str, Any] = field(default_factory=dict)
+    #: An adaptive controller's parameter estimates (T, p), their names in ``meta["parameter_names"]``; or None.
+    parameter_estimate: np.ndarray | None = None
 
     @staticmethod
     def array_names() -> tuple[str, ...]:
@@ -43,8 +45,12 @@ class SimulationLog:
 
     def save_npz(self, path: str | Path) -> None:
         """Write every time series, the joint names and the divergence status (uncompressed: zlib shrinks
-        these float series by only about a third)."""
+        these float series by only about a third); an adaptive controller's estimates as ``parameter_estimate``
+        with ``parameter_names``."""
         arrays = {name: getattr(self, name) for name in self.array_names()}
+        if self.parameter_estimate is not None:
+            arrays["parameter_estimate"] = self.parameter_estimate
+            arrays["parameter_names"] = np.array(self.meta.get("parameter_names", []))
         np.savez(
             path,
             **arrays,

@@ -36,6 +36,7 @@ import numpy as np
 from .blocks import Blocks
 from .config import PlantSection
 from .control_loop import ControlLoop
+from .controllers import CONTROLLERS, Controller
 from .exceptions import DIVERGENCE_BOUND, BatchError, ConfigError, SimulationDiverged
 from .kernels import tick as tick_kernels
 from .kernels.jit import entry_point
@@ -288,6 +289,10 @@ class Simulation:
                                                 block.torque_limit is not None))
             if block.torque_limit is not None:
                 log.meta["saturated_ticks"] = saturated[n].tolist()
+            estimates = block.controller.estimates()
+            if estimates is not None:  # an adaptive controller's, tick by tick
+                log.parameter_estimate = estimates.values[:rows].copy()
+                log.meta.update(parameter_names=list(estimates.names), estimates=estimates.summary)
             if self.plant.notes:
                 log.meta["notes"] = list(self.plant.notes)
             if interrupted:
@@ -454,7 +459,8 @@ def simulate_scenarios(scenarios: Sequence[Any], controller: str, observer: str,
     sim, plant = first.config.simulation, first.plant
     together = all(s.config.simulation == sim and s.config.trajectory == first.config.trajectory
                    and s.config.robot == first.config.robot and s.plant == plant for s in scenarios)
-    groups = [list(scenarios)] if together else [[s] for s in scenarios]
+    python = CONTROLLERS[controller].step is not Controller.step  # a controller written in Python: one at a time
+    groups = [list(scenarios)] if together and not python else [[s] for s in scenarios]
     logs = []
     for group in groups:
         config = group[0].config

@@ -10,7 +10,7 @@ import pkgutil
 
 from ..registry import CONTROLLERS
 from .computed_torque import ComputedTorqueController
-from .controller import Controller, ReferencePoint
+from .controller import Controller, ParameterEstimates, ReferencePoint
 from .observer_compensated import ObserverCompensatedController
 from .onn_compensated import OnnCompensatedController
 
@@ -23,5 +23,6 @@ __all__ = [
     "Controller",
     "ObserverCompensatedController",
     "OnnCompensatedController",
+    "ParameterEstimates",
     "ReferencePoint",
 ]

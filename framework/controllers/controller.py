@@ -30,6 +30,14 @@ class ReferencePoint(NamedTuple):
     acceleration: np.ndarray  # q̈_d [rad/s² or m/s²] (size nv)
 
 
+class ParameterEstimates(NamedTuple):
+    """What an adaptive controller estimated on line (``Controller.estimates``)."""
+
+    names: tuple[str, ...]  # each parameter's name
+    values: np.ndarray  # the estimate at each tick (T, p)
+    summary: dict[str, Any]  # what a run reports of them (metrics.json)
+
+
 class Controller:
     """Computes joint torques from measurements, estimates and a reference."""
 
@@ -49,6 +57,10 @@ class Controller:
     def write(self, params: Rows, n: int, control_period: float) -> None:
         """Write the controller's parameters into scenario row n of the parameters (built-in controllers)."""
         raise NotImplementedError(f"{type(self).__name__} has neither a kernel nor a Python step")
+
+    def estimates(self) -> ParameterEstimates | None:
+        """The parameters it estimated on line, tick by tick (None: it estimates none)."""
+        return None
 
     def reset(self) -> None:
         """Forget anything learned during a previous run (Python controllers; a built-in one keeps what it

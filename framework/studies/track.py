@@ -241,6 +241,9 @@ def track(config: Config, out: Path, controllers: Sequence[str] = CONTROLLERS.de
                  for label, log in logs.items() if "saturated_ticks" in log.meta}
     if saturated:  # the torque was limited at the effort limits: how often each joint was held there
         metrics["saturation"] = saturated
+    estimates = {label: log.meta["estimates"] for label, log in logs.items() if log.meta.get("estimates")}
+    if estimates:  # an adaptive controller's: the payload's mass estimated, beside the description's and the plant's
+        metrics["estimates"] = estimates
     mark_interrupted(metrics, logs, [job.label for job in jobs])
     write_results(out, metrics, logs, series, every)
     if not logs:  # a signal came before any run's first tick: metrics.json says so, and there is nothing to draw

@@ -1,0 +1,270 @@
+"""The adaptive controller of Slotine and Li (1987): the payload and the drives estimated on line from the regressor.
+
+With e = q_d ⊖ q (the framework's sign), q̇̂ the observer's velocity (positions only are measured):
+
+    q̇_r = q̇_d + Λ e,   q̈_r = q̈_d + Λ (q̇_d − q̇̂),   s = q̇_r − q̇̂ = ė + Λ e
+    τ   = τ_known(q, q̇̂, q̇_r, q̈_r) + Y(q, q̇̂, q̇_r, q̈_r) θ̂ + K_D s
+    θ̂̇  = + Γ Yᵀ s,  then projected onto physically consistent values within bounds
+
+(Slotine and Li's s is q̇ − q̇_r, the opposite sign, hence their θ̂̇ = −Γ Yᵀ s.) θ are the parameters the
+identification layer handles (framework/identification/regressor.py): the last moving body's ten inertial
+parameters (the link and its payload: m, m c, the rotational inertia about the joint frame; none on a branched
+tree), then each joint's armature a, viscous damping b and Coulomb friction F; every other body is the
+description's (τ_known). Y θ is
+
+    M(q) q̈_r + C(q, q̇̂) q̇_r + g(q) + diag(q̈_r) a + diag(q̇_r) b + diag(tanh(q̇_r / ε)) F
+
+with C the Christoffel-symbol Coriolis matrix (the one for which Ṁ − 2C is skew, which the stability proof
+needs). The regressor is exact, built from Pinocchio's ``computeJointTorqueRegressor`` Y_R(q, v, a) of RNEA
+(M a + C(q, v) v + g) by polarisation: C(q, v) w is bilinear and, with Christoffel symbols, symmetric in v and
+w, so C(q, v) w = [c(v + w) − c(v − w)] / 4 with c(v) = C(q, v) v, and
+
+    Y = Y_R(q, 0, q̈_r) + [Y_R(q, q̇̂ + q̇_r, 0) − Y_R(q, q̇̂ − q̇_r, 0)] / 4
+
+(gravity cancels in the difference): three regressor calls a tick. With q̇_r = q̇̂ it is RNEA's regressor;
+tests/test_slotine_li.py checks Y θ against RNEA, and C(q, v) w against Pinocchio's ``computeCoriolisMatrix``.
+The drive terms are taken at q̇_r, which depends on positions only (as framework/controllers/dissipation.py
+compensates the described dissipation, and for its reason); ε per joint is that compensation's.
+
+Without the parameter error the loop is M ṡ + (C + K_D) s = 0 and V = ½ sᵀ M s + ½ θ̃ᵀ Γ⁻¹ θ̃ decreases
+(V̇ = −sᵀ K_D s with the law above), so s → 0 and e → 0; θ̂ → θ only along a persistently exciting motion.
+
+The adaptation is an explicit Euler step each control period, then a projection, cheap enough for every step:
+the payload's pseudo-inertia (regressor.pseudo_inertia) has its negative eigenvalues set to zero (the nearest
+positive semidefinite matrix in the Frobenius norm) and is then scaled so that the mass lies within
+[``min_mass``, ``max_mass``] (a scaled positive semidefinite matrix stays one); each drive term is clipped to
+[0, its bound], the bound being the term that alone would reach the joint's effort limit at the reference's
+peak acceleration or velocity (none where the joint has no limit).
+
+Gains: by default CTC's feedback in torque units on each joint's lightest posture: K_D s = M_j (K_v ė + K_e e)
+with Λ = K_e / K_v and K_D = M_j K_v (K_e, K_v: ``[controller] kp`` and ``kd``, M_j the joint's least effective
+inertia along the reference), so that with the model exact the error's poles are −K_e / K_v and −K_D / M, CTC's
+two real poles where it is overdamped; ``slope`` and ``kd`` set Λ and K_D. Γ is diagonal, Γ_ii = 1 / (T_a d_i),
+d_i = the mean over the reference of (Yᵀ K_D⁻¹ Y)_ii, so that a parameter alone unknown would settle with the
+time constant T_a (``adaptation_time``); a parameter whose column vanishes along the reference (d_i ≤ 10⁻¹²
+max d) is not adapted (a planar arm moves none of the out-of-plane inertias).
+
+It runs in Python on the loop's controller slot (one scenario at a time, framework/control_loop.py), as the
+kernels call no regressor; its estimates are logged every tick (``SimulationLog.parameter_estimate``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from ..config import PerJoint, positive
+from ..exceptions import ConfigError
+from ..model import RobotModel
+from ..observers.observer import Estimate
+from ..registry import CONTROLLERS
+from .controller import Controller, ParameterEstimates, ReferencePoint
+
+#: Columns whose mean square along the reference is at most this share of the largest are not adapted.
+UNEXCITED = 1e-12
+#: μ: the adaptation gain's ridge, a share of each parameter's own excitation (normalised_gain).
+RIDGE = 1.0
+#: Reference samples the adaptation gain is normalised on.
+GAIN_SAMPLES = 200
+
+
+@dataclass(frozen=True)
+class SlotineLiSection:
+    """Slotine-Li's gains and adaptation; unset: derived (framework/controllers/slotine_li.py)."""
+
+    slope: PerJoint | None = field(default=None, metadata=positive())  # Λ [1/s]; unset: √K_e of [controller] kp
+    kd: PerJoint | None = field(default=None, metadata=positive())  # K_D [N·m·s/rad]; unset: M_j K_v
+    adaptation_time: float = field(default=1.0, metadata=positive())  # T_a of Γ's normalisation [s]
+    min_mass: float | None = field(default=None, metadata=positive())  # the payload body's least mass [kg];
+    # unset: a tenth of the description's
+    max_mass: float | None = field(default=None, metadata=positive())  # its largest [kg]; unset: the
+    # description's plus the whole robot's mass
+
+
+@CONTROLLERS.register("slotine-li", "Slotine-Li adaptive control: the payload and the drive terms estimated on line",
+                      section=SlotineLiSection, key="slotine_li")
+class SlotineLiController(Controller):
+    """Slotine-Li adaptive control on the controller's model (module docstring).
+
+    Args:
+        model: The controller's model: every body but the last as known, the last body's and the drive terms'
+            values the estimate's start.
+        slope: Λ per joint [1/s].
+        kd: K_D per joint [N·m·s/rad or N·s/m].
+        adaptation_gain: Γ's diagonal, one entry per parameter (``layout``'s order) [θ² / (N·m·rad)].
+        friction_smoothing: ε of the Coulomb columns' tanh(q̇_r / ε) per joint [rad/s or m/s].
+        mass_range: The payload body's mass bounds (lower > 0, upper) [kg].
+        drive_bounds: The upper bound of each armature, damping and friction (3 nv; inf: none).
+        plant_payload_mass: The plant's last-body mass [kg], reported beside the estimate (never used).
+    """
+
+    def __init__(self, model: RobotModel, slope: ArrayLike, kd: ArrayLike, adaptation_gain: ArrayLike,
+                 friction_smoothing: ArrayLike, mass_range: tuple[float, float], drive_bounds: ArrayLike,
+                 plant_payload_mass: float | None = None):
+        from ..identification.regressor import Regressor
+
+        nv = model.nv
+        self.model = model
+        self.regressor = Regressor(model, links=False)
+        self.layout = self.regressor.layout
+        p = self.layout.size
+        self.slope = np.broadcast_to(np.asarray(slope, dtype=float), (nv,)).copy()
+        self.kd = np.broadcast_to(np.asarray(kd, dtype=float), (nv,)).copy()
+        gain = np.asarray(adaptation_gain, dtype=float)
+        self.gain = np.diag(np.broadcast_to(gain, (p,))) if gain.ndim < 2 else gain.reshape(p, p).copy()
+        self.smoothing = np.broadcast_to(np.asarray(friction_smoothing, dtype=float), (nv,)).copy()
+        self.drive_bounds = np.broadcast_to(np.asarray(drive_bounds, dtype=float), (3 * nv,)).copy()
+        self.mass_range = (float(mass_range[0]), float(mass_range[1]))
+        for name, values in (("slope", self.slope), ("kd", self.kd), ("friction smoothing", self.smoothing)):
+            if not np.all(np.isfinite(values) & (values > 0)):
+                raise ConfigError(f"Slotine-Li's {name} must be finite and > 0 per joint, got {values.tolist()}")
+        if not (np.all(np.isfinite(self.gain)) and np.allclose(self.gain, self.gain.T)
+                and np.linalg.eigvalsh(self.gain).min() >= -1e-12 * max(1.0, float(np.abs(self.gain).max()))):
+            raise ConfigError("Slotine-Li's adaptation gain must be a finite symmetric positive semidefinite matrix")
+        low, high = self.mass_range
+        if not (np.isfinite(low) and low > 0 and high >= low):
+            raise ConfigError(f"Slotine-Li's payload mass range must be 0 < min_mass ≤ max_mass [kg], got "
+                              f"[{low}, {high}]", key="controller.slotine_li")
+        if np.any(np.isnan(self.drive_bounds) | (self.drive_bounds < 0)):
+            raise ConfigError(f"Slotine-Li's drive bounds must be ≥ 0, got {self.drive_bounds.tolist()}")
+        self.plant_payload_mass = plant_payload_mass
+        pm = model.model
+        self._model, self._data = pm.copy(), pm.createData()
+        # τ_known = Y_R θ_known: every body's parameters but those adapted (theirs zero), armature apart
+        self._known = np.concatenate([pm.inertias[j].toDynamicParameters() if j not in self.regressor.identified
+                                      else np.zeros(10) for j in range(1, pm.njoints)])
+        self._columns = self.regressor._columns
+        self.initial = self.project(self.regressor.parameters())
+        self.theta = self.initial.copy()
+        self._history: list[np.ndarray] = []
+
+    @classmethod
+    def from_config(cls, scenario: Any) -> SlotineLiController:
+        """``[controller.slotine_li]`` on the scenario's nominal model, Γ normalised along its reference."""
+        from ..identification.regressor import Regressor
+
+        config = scenario.config
+        section, model = config.controller.slotine_li, scenario.nominal_model
+        envelope = scenario.envelope
+        k_e = scenario.per_joint(config.controller.kp, "controller.kp")
+        k_v = scenario.per_joint(config.controller.kd, "controller.kd")
+        slope = np.sqrt(k_e) if section.slope is None else scenario.per_joint(section.slope,
+                                                                                "controller.slotine_li.slope")
+        kd = envelope.inertia * k_v if section.kd is None else scenario.per_joint(section.kd,
+                                                                                   "controller.slotine_li.kd")
+        regressor = Regressor(model, links=False)
+        described = (float(model.model.inertias[regressor.body].mass) if regressor.payload else 0.0)
+        low = 0.1 * described if section.min_mass is None else section.min_mass
+        high = described + float(sum(i.mass for i in model.model.inertias)) if section.max_mass is None \
+            else section.max_mass
+        if regressor.payload and not 0 < low <= high:
+            raise ConfigError(f"min_mass {low:g} kg must be > 0 and at most max_mass {high:g} kg", file=config.path,
+                              key="controller.slotine_li.min_mass")
+        limits = model.effort_limits
+        limits = np.where((limits > 0) & np.isfinite(limits), limits, np.inf)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            bounds = np.concatenate([np.where(envelope.peak_acceleration > 0, limits / envelope.peak_acceleration,
+                                              np.inf),
+                                     np.where(envelope.peak_velocity > 0, limits / envelope.peak_velocity, np.inf),
+                                     limits])
+        times = np.linspace(0.0, config.simulation.duration, GAIN_SAMPLES)
+        sample = scenario.trajectory.sample(times)
+        reference = (model.configurations(sample.position), sample.velocity, sample.acceleration)
+        smoothing = scenario.compensation.smoothing
+        gain = normalised_gain(model, reference, kd, section.adaptation_time, smoothing)
+        plant = scenario.true_model.model.inertias[regressor.body].mass if regressor.payload else None
+        return cls(model, slope, kd, gain, smoothing, (max(low, 1e-12), max(high, 1e-12)), bounds,
+                   None if plant is None else float(plant))
+
+    # -- the law ----------------------------------------------------------------------------
+    def regressor_matrix(self, q: np.ndarray, v: np.ndarray, v_r: np.ndarray,
+                         a_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Y(q, v, q̇_r, q̈_r) (nv, p) and τ_known (nv,) of the module docstring [N·m or N per unit of θ]."""
+        m, d, zero = self._model, self._data, np.zeros(self.model.nv)
+        full = pin.computeJointTorqueRegressor(m, d, q, zero, a_r).copy()
+        full += 0.25 * (pin.computeJointTorqueRegressor(m, d, q, v + v_r, zero)
+                        - pin.computeJointTorqueRegressor(m, d, q, v - v_r, zero))
+        drives = np.hstack([np.diag(a_r), np.diag(v_r), np.diag(np.tanh(v_r / self.smoothing))])
+        Y = np.hstack([full[:, self._columns], drives])
+        return Y, full @ self._known
+
+    def project(self, theta: np.ndarray) -> np.ndarray:
+        """θ made physically consistent and within the bounds (module docstring)."""
+        from ..identification.regressor import parameters_of_pseudo_inertia, pseudo_inertia
+
+        theta = np.array(theta, dtype=float)
+        layout = self.layout
+        if layout.has_payload:
+            J = pseudo_inertia(theta[layout.payload])
+            values, vectors = np.linalg.eigh(0.5 * (J + J.T))
+            J = (vectors * np.maximum(values, 0.0)) @ vectors.T
+            mass = J[3, 3]
+            low, high = self.mass_range
+            if mass <= 0.0:  # nothing of the body left: a point mass at its joint's frame origin
+                J = np.zeros((4, 4))
+                J[3, 3] = mass = low
+            J *= min(max(mass, low), high) / mass
+            theta[layout.payload] = parameters_of_pseudo_inertia(J)
+        theta[layout.drives] = np.clip(theta[layout.drives], 0.0, self.drive_bounds)
+        return theta
+
+    def reset(self) -> None:
+        self.theta = self.initial.copy()
+        self._history = []
+
+    def step(self, measured_position: np.ndarray, estimate: Estimate, reference: ReferencePoint,
+             dt: float) -> np.ndarray:
+        q, v = measured_position, estimate.velocity
+        e = self.model.difference(q, reference.position)
+        v_r = reference.velocity + self.slope * e
+        a_r = reference.acceleration + self.slope * (reference.velocity - v)
+        s = v_r - v
+        Y, known = self.regressor_matrix(q, v, v_r, a_r)
+        tau = known + Y @ self.theta + self.kd * s
+        self._history.append(self.theta)
+        self.theta = self.project(self.theta + dt * (self.gain @ (Y.T @ s)))
+        return tau
+
+    def estimates(self) -> ParameterEstimates:
+        """θ̂ at each tick (the value its torque used), the parameters' names, and the payload's mass: the
+        description's, the last estimate, and the plant's."""
+        values = np.array(self._history) if self._history else np.zeros((0, self.layout.size))
+        summary: dict[str, Any] = {}
+        if self.layout.has_payload:
+            mass = self.layout.payload.start
+            summary = {"payload_joint": self.layout.body_joints[-1], "model_mass": float(self.initial[mass]),
+                       "estimated_mass": float(values[-1, mass]) if len(values) else float(self.initial[mass]),
+                       "plant_mass": self.plant_payload_mass}
+        return ParameterEstimates(self.layout.names, values, summary)
+
+
+def normalised_gain(model: RobotModel, reference: tuple[np.ndarray, np.ndarray, np.ndarray], kd: np.ndarray,
+                    adaptation_time: float, friction_smoothing: ArrayLike) -> np.ndarray:
+    """Γ = S (D̃ + μ 1)⁻¹ S / T_a: D = the mean of Yᵀ K_D⁻¹ Y over the reference's rows (q_d, q̇_d, q̈_d), S =
+    diag(D)^(-1/2), D̃ = S D S, μ = ``RIDGE``; zero rows and columns for the parameters whose columns vanish along
+    the reference (module docstring)."""
+    if not (np.isfinite(adaptation_time) and adaptation_time > 0):
+        raise ConfigError(f"the adaptation time must be finite and > 0 [s], got {adaptation_time}",
+                          key="controller.slotine_li.adaptation_time")
+    controller = SlotineLiController(model, 1.0, kd, 0.0, friction_smoothing, (1.0, 1.0), np.inf)
+    q, v, a = reference
+    p = controller.layout.size
+    D = np.zeros((p, p))
+    weight = 1.0 / np.asarray(kd, dtype=float)
+    for k in range(len(q)):
+        Y, _ = controller.regressor_matrix(q[k], v[k], v[k], a[k])
+        D += Y.T @ (weight[:, None] * Y)
+    D /= max(len(q), 1)
+    d = np.diag(D).copy()
+    excited = d > UNEXCITED * max(float(d.max(initial=0.0)), 0.0)
+    gain = np.zeros((p, p))
+    if excited.any():
+        scale = 1.0 / np.sqrt(d[excited])
+        normalised = scale[:, None] * D[np.ix_(excited, excited)] * scale[None, :]
+        inverse = np.linalg.inv(normalised + RIDGE * np.eye(len(scale)))
+        gain[np.ix_(excited, excited)] = scale[:, None] * inverse * scale[None, :] / adaptation_time
+    return 0.5 * (gain + gain.T)

@@ -1,0 +1,176 @@
+"""Slotine-Li adaptive control: its regressor against RNEA and Pinocchio's Coriolis matrix, its projection, and
+runs with an unknown payload against CTC with the description's."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from framework.config import load_config, with_child
+from framework.controllers.slotine_li import SlotineLiController
+from framework.identification.regressor import pseudo_inertia
+from framework.model import RobotModel
+from framework.robots import load_example_robot
+from framework.scenario import Scenario
+from framework.simulation import run_scenario, simulate_scenarios
+from framework.studies.track import as_described, config_for, with_overrides
+
+from .conftest import PAPER_CONFIG, PAPER_URDF
+
+
+def with_drives(model: RobotModel, rng: np.random.Generator) -> RobotModel:
+    pm = model.model.copy()
+    pm.armature[:] = rng.uniform(0.0, 0.5, model.nv)
+    pm.damping[:] = rng.uniform(0.0, 2.0, model.nv)
+    pm.friction[:] = rng.uniform(0.0, 1.0, model.nv)
+    return RobotModel(pm, model.source)
+
+
+def controller_of(model: RobotModel, smoothing: float = 0.05) -> SlotineLiController:
+    return SlotineLiController(model, 1.0, 1.0, 0.0, smoothing, (1e-3, 1e3), np.inf)
+
+
+@pytest.fixture(scope="module", params=["paper", "ur5"])
+def robot(request) -> RobotModel:
+    rng = np.random.default_rng(7)
+    model = RobotModel.from_urdf(PAPER_URDF) if request.param == "paper" else load_example_robot("ur5", (), False)
+    return with_drives(model, rng)
+
+
+def test_at_the_reference_velocity_the_regressor_times_theta_is_rnea_with_the_drive_terms(robot):
+    """q̇_r = q̇: τ_known + Y θ = RNEA(q, q̇, q̈_r) (armature included) + b q̇ + F tanh(q̇ / ε), to 1e-9 relative,
+    at seeded states."""
+    controller = controller_of(robot)
+    theta = controller.regressor.parameters()
+    pm, rng = robot.model, np.random.default_rng(3)
+    data = pm.createData()
+    for _ in range(5):
+        q = robot.random_configuration(rng)
+        v, a = rng.normal(size=(2, robot.nv))
+        Y, known = controller.regressor_matrix(q, v, v, a)
+        expected = pin.rnea(pm, data, q, v, a) + pm.damping * v + pm.friction * np.tanh(v / 0.05)
+        assert np.max(np.abs(known + Y @ theta - expected)) <= 1e-9 * max(1.0, float(np.max(np.abs(expected))))
+
+
+def test_the_regressor_takes_the_coriolis_matrix_at_the_velocity_times_the_reference_velocity(robot):
+    """q̇_r ≠ q̇: τ_known + Y θ = M q̈_r + C(q, q̇) q̇_r + g + drive terms at q̇_r, C Pinocchio's
+    computeCoriolisMatrix (the one with Ṁ − 2C skew), to 1e-9 relative."""
+    controller = controller_of(robot)
+    theta = controller.regressor.parameters()
+    pm, rng = robot.model, np.random.default_rng(4)
+    data, zero = pm.createData(), np.zeros(robot.nv)
+    for _ in range(5):
+        q = robot.random_configuration(rng)
+        v, v_r, a_r = rng.normal(size=(3, robot.nv))
+        gravity = pin.rnea(pm, data, q, zero, zero).copy()
+        inertial = pin.rnea(pm, data, q, zero, a_r) - gravity
+        coriolis = pin.computeCoriolisMatrix(pm, data, q, v) @ v_r
+        expected = inertial + coriolis + gravity + pm.damping * v_r \
+            + pm.friction * np.tanh(v_r / 0.05)
+        Y, known = controller.regressor_matrix(q, v, v_r, a_r)
+        assert np.max(np.abs(known + Y @ theta - expected)) <= 1e-9 * max(1.0, float(np.max(np.abs(expected))))
+
+
+def test_the_projection_makes_any_estimate_a_body_within_the_bounds_and_keeps_a_consistent_one(robot):
+    """Seeded arbitrary θ (negative masses, drive terms and eigenvalues): the projection has a positive
+    semidefinite pseudo-inertia (to 1e-12 of its scale), a mass within [min, max] and drive terms within
+    [0, bound]; projecting again changes nothing (to 1e-12), nor does projecting the description's own θ."""
+    bounds = np.linspace(0.5, 3.0, 3 * robot.nv)
+    low = 0.5 * robot.model.inertias[robot.model.njoints - 1].mass  # the description's last body within bounds
+    controller = SlotineLiController(robot, 1.0, 1.0, 0.0, 0.05, (low, 4.0), bounds)
+    layout, rng = controller.layout, np.random.default_rng(5)
+    for _ in range(50):
+        theta = rng.normal(scale=3.0, size=layout.size)
+        projected = controller.project(theta)
+        J = pseudo_inertia(projected[layout.payload])
+        assert np.linalg.eigvalsh(J).min() >= -1e-12 * max(1.0, float(np.abs(J).max()))
+        assert low - 1e-12 <= projected[layout.payload.start] <= 4.0 + 1e-12
+        drives = projected[layout.drives]
+        assert np.all(drives >= 0.0) and np.all(drives <= bounds)
+        np.testing.assert_allclose(controller.project(projected), projected, rtol=0, atol=1e-12 * max(
+            1.0, float(np.abs(projected).max())))
+    described = controller.regressor.parameters()
+    described[layout.drives] = np.minimum(described[layout.drives], bounds)
+    np.testing.assert_allclose(controller.project(described), described, atol=1e-12)
+
+
+def paper_with_payload(duration: float, payload: float = 0.5, adaptation_time: float = 1.0):
+    """The paper's arm as described plus a payload the controller's model lacks, at 1 kHz, exact velocity."""
+    config = as_described(with_overrides(load_config(PAPER_CONFIG), duration=duration, rate_hz=1000.0))
+    controller = with_child(config.controller, "slotine_li",
+                            dataclasses.replace(config.controller.slotine_li, adaptation_time=adaptation_time))
+    config = dataclasses.replace(config, controller=controller,
+                                 uncertainty=dataclasses.replace(config.uncertainty, payload_mass=payload),
+                                 simulation=dataclasses.replace(config.simulation, plant_step=1e-4))
+    return Scenario.from_config(config)
+
+
+def window_rms(log, start: float, end: float) -> float:
+    kept = (log.time >= start) & (log.time < end)
+    return float(np.sqrt(np.mean(log.tracking_error[kept] ** 2)))
+
+
+@pytest.mark.slow
+def test_with_an_unknown_payload_it_tracks_closer_than_ctc_with_the_description():
+    """The paper's arm with a 0.5 kg payload its model lacks, exact velocity, 4 s at 1 kHz: over t ∈ [2, 4] s
+    Slotine-Li's tracking RMS is below 0.75 × CTC's (measured 0.46 ×), and its estimate of the payload body's
+    mass has moved towards the plant's (from 1.0 kg towards 1.5 kg: up by at least 0.25 kg)."""
+    scenario = paper_with_payload(4.0)
+    ctc = run_scenario(scenario, "ctc", "true")
+    adaptive = run_scenario(scenario, "slotine-li", "true")
+    assert ctc.diverged is None and adaptive.diverged is None
+    assert window_rms(adaptive, 2.0, 4.0) < 0.75 * window_rms(ctc, 2.0, 4.0)
+    names = adaptive.meta["parameter_names"]
+    mass = adaptive.parameter_estimate[:, names.index("payload.m")]
+    assert mass[0] == pytest.approx(1.0) and adaptive.meta["estimates"]["plant_mass"] == pytest.approx(1.5)
+    assert mass[-1] - mass[0] >= 0.25
+
+
+def test_under_a_deliberately_bad_gain_the_estimate_stays_a_body_with_drive_terms_at_least_zero():
+    """Γ ten thousand times too fast (adaptation time 1e-4 s), 1 s: at every tick the logged estimate has a
+    mass within its bounds, a positive semidefinite pseudo-inertia and drive terms ≥ 0."""
+    scenario = paper_with_payload(1.0, adaptation_time=1e-4)
+    log = run_scenario(scenario, "slotine-li", "true")
+    names = log.meta["parameter_names"]
+    estimate = log.parameter_estimate
+    assert len(estimate) == len(log.time)
+    mass = estimate[:, names.index("payload.m")]
+    assert np.all(mass >= 0.1 - 1e-12) and np.all(mass <= 3.0 + 1e-9)  # the paper arm's default bounds
+    drives = estimate[:, [i for i, n in enumerate(names) if n.split(".")[0] in ("armature", "damping", "friction")]]
+    assert np.all(drives >= 0.0)
+    for row in estimate[:: max(1, len(estimate) // 100)]:
+        J = pseudo_inertia(row[:10])
+        assert np.linalg.eigvalsh(J).min() >= -1e-12 * max(1.0, float(np.abs(J).max()))
+
+
+def test_a_batch_runs_a_python_controller_one_scenario_at_a_time_with_the_numbers_of_each_alone(tmp_path):
+    """simulate_scenarios (what the studies call) with two seeds of ur5: each log equals its scenario's run
+    alone, bit for bit, and carries its estimates."""
+    config = with_overrides(config_for(robot="ur5"), duration=0.05)
+    scenarios = [Scenario.from_config(dataclasses.replace(config, simulation=dataclasses.replace(
+        config.simulation, seed=seed))) for seed in (1, 2)]
+    together = simulate_scenarios(scenarios, "slotine-li", "tosm")
+    for scenario, log in zip(scenarios, together, strict=True):
+        alone = run_scenario(scenario, "slotine-li", "tosm")
+        assert np.array_equal(log.torque, alone.torque)
+        assert np.array_equal(log.parameter_estimate, alone.parameter_estimate)
+    log.save_npz(tmp_path / "run.npz")
+    saved = np.load(tmp_path / "run.npz")
+    assert saved["parameter_estimate"].shape == (len(log.time), len(saved["parameter_names"]))
+
+
+@pytest.mark.slow
+def test_on_ur5_the_payload_mass_estimate_approaches_the_plants():
+    """ur5 as described plus a 2 kg payload, exact velocity, no torque limits, 5 s at 1 kHz, the default
+    adaptation time: the mass estimate's error to the plant's falls below half its start (measured: 0.31 ×)."""
+    config = as_described(with_overrides(config_for(robot="ur5"), duration=5.0, rate_hz=1000.0,
+                                         torque_limits=False))
+    config = dataclasses.replace(config, uncertainty=dataclasses.replace(config.uncertainty, payload_mass=2.0))
+    log = run_scenario(Scenario.from_config(config), "slotine-li", "true")
+    assert log.diverged is None
+    found = log.meta["estimates"]
+    start = abs(found["model_mass"] - found["plant_mass"])
+    assert abs(found["estimated_mass"] - found["plant_mass"]) < start / 2
