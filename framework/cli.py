@@ -416,7 +416,8 @@ def _robustness(args: argparse.Namespace) -> int:
 
     if args.resume is not None:
         _refuse_options(args, "a resume runs with the settings the benchmark in DIR started with",
-                        ("robots", "draws", "modes", "duration", "quick", "plant", "plant_timestep", "identified"))
+                        ("robots", "draws", "modes", "duration", "quick", "plant", "plant_timestep", "identified",
+                         "controller"))
         settings, out = resume_settings(Path(args.resume)), Path(args.resume)
     else:
         quick = args.quick
@@ -425,7 +426,8 @@ def _robustness(args: argparse.Namespace) -> int:
         modes = args.modes or list(MODES)
         draws = args.draws if args.draws is not None else (2 if quick else 20)
         duration = args.duration if args.duration is not None else (1.0 if quick else 5.0)
-        settings = Settings(tuple(robots), draws, tuple(modes), duration, _plant_options(args), args.identified)
+        settings = Settings(tuple(robots), draws, tuple(modes), duration, _plant_options(args), args.identified,
+                            args.controller or CONTROLLERS.defaults()[-1])
         out = Path(args.out)
     _kernels_ready()
     try:
@@ -785,6 +787,10 @@ def build_parser() -> argparse.ArgumentParser:
     robust.add_argument("--identified", action="store_true",
                         help="identify each drawn plant first (identify's excitation at 1 kHz with the 2^16-count "
                              "encoder) and run both controllers with its identified model (docs/identification.md)")
+    robust.add_argument("--controller", choices=[name for name in CONTROLLERS if name != CONTROLLERS.defaults()[0]],
+                        help=f"the controller compared with {CONTROLLERS.defaults()[0]} on every draw (default: "
+                             f"{CONTROLLERS.defaults()[-1]}); robustness.json keeps its results under the default's "
+                             "keys")
     _add_plant_options(robust, model=False)  # a plant file is one robot's, used as it is: nothing to perturb
     robust.add_argument("--out", default="results/robustness", help="output directory (default: %(default)s)")
     robust.set_defaults(handler=_robustness)

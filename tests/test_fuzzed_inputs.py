@@ -299,7 +299,7 @@ def test_an_option_a_study_file_does_not_use_is_refused(option, tmp_path, capsys
 
 
 SETTINGS = {"robots": ["double_pendulum"], "draws": 1, "modes": ["ideal-10k"], "duration": 0.05,
-            "plant": [None, None, None, None], "identified": False}
+            "plant": [None, None, None, None], "identified": False, "controller": "proposed"}
 
 
 @pytest.mark.parametrize("key,value,message", [
@@ -321,6 +321,7 @@ SETTINGS = {"robots": ["double_pendulum"], "draws": 1, "modes": ["ideal-10k"], "
     ("plant", [None, None, None, 0], "key 'plant': expected [engine, null, null, timestep]"),
     ("plant", "mujoco", "key 'plant': expected [engine, null, null, timestep]"),
     ("identified", "yes", "key 'identified': expected true or false, got \"yes\""),
+    ("controller", "ctc", "key 'controller': expected a controller to compare with ctc"),
     ("seed", 3, "the benchmark's settings.json is damaged (unknown keys ['seed'])"),
     ("draws", None, "the benchmark's settings.json is damaged (no ['draws'])"),
 ])

@@ -174,3 +174,20 @@ def test_on_ur5_the_payload_mass_estimate_approaches_the_plants():
     found = log.meta["estimates"]
     start = abs(found["model_mass"] - found["plant_mass"])
     assert abs(found["estimated_mass"] - found["plant_mass"]) < start / 2
+
+
+def test_a_tick_whose_torque_the_limit_saturates_leaves_the_estimate_as_it_was(robot):
+    """With a torque limit below the torque asked, a step changes nothing of θ̂; without one, the same step
+    moves it (the adaptation gain is the identity)."""
+    from framework.controllers.controller import ReferencePoint
+    from framework.observers.observer import Estimate
+
+    rng = np.random.default_rng(8)
+    q = robot.random_configuration(rng)
+    v, vd, ad = rng.normal(size=(3, robot.nv))
+    reference = ReferencePoint(robot.integrate(q, 0.1 * rng.normal(size=robot.nv)), vd, ad)
+    for limit, moves in ((1e-9, False), (None, True)):
+        controller = SlotineLiController(robot, 1.0, 1.0, 1.0, 0.05, (1e-3, 1e3), np.inf, torque_limit=limit)
+        before = controller.theta.copy()
+        controller.step(q, Estimate(q, v, np.zeros(robot.nv)), reference, 1e-3)
+        assert (not np.array_equal(controller.theta, before)) == moves

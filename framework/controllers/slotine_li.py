@@ -44,6 +44,9 @@ d_i = the mean over the reference of (Yᵀ K_D⁻¹ Y)_ii, so that a parameter a
 time constant T_a (``adaptation_time``); a parameter whose column vanishes along the reference (d_i ≤ 10⁻¹²
 max d) is not adapted (a planar arm moves none of the out-of-plane inertias).
 
+On a tick whose torque exceeds the loop's torque limit (which then saturates it) the estimate is held: the plant
+did not get the torque the regressor's error would be measured against.
+
 It runs in Python on the loop's controller slot (one scenario at a time, framework/control_loop.py), as the
 kernels call no regressor; its estimates are logged every tick (``SimulationLog.parameter_estimate``).
 """
@@ -100,11 +103,13 @@ class SlotineLiController(Controller):
         mass_range: The payload body's mass bounds (lower > 0, upper) [kg].
         drive_bounds: The upper bound of each armature, damping and friction (3 nv; inf: none).
         plant_payload_mass: The plant's last-body mass [kg], reported beside the estimate (never used).
+        torque_limit: The loop's torque limit per joint [N·m or N] (None: none): a tick whose torque exceeds it
+            leaves the estimate as it is (the plant did not get that torque, so its error says nothing of θ).
     """
 
     def __init__(self, model: RobotModel, slope: ArrayLike, kd: ArrayLike, adaptation_gain: ArrayLike,
                  friction_smoothing: ArrayLike, mass_range: tuple[float, float], drive_bounds: ArrayLike,
-                 plant_payload_mass: float | None = None):
+                 plant_payload_mass: float | None = None, torque_limit: ArrayLike | None = None):
         from ..identification.regressor import Regressor
 
         nv = model.nv
@@ -132,6 +137,8 @@ class SlotineLiController(Controller):
         if np.any(np.isnan(self.drive_bounds) | (self.drive_bounds < 0)):
             raise ConfigError(f"Slotine-Li's drive bounds must be ≥ 0, got {self.drive_bounds.tolist()}")
         self.plant_payload_mass = plant_payload_mass
+        self.torque_limit = None if torque_limit is None else np.broadcast_to(
+            np.asarray(torque_limit, dtype=float), (nv,)).copy()
         pm = model.model
         self._model, self._data = pm.copy(), pm.createData()
         # τ_known = Y_R θ_known: every body's parameters but those adapted (theirs zero), armature apart
@@ -178,7 +185,7 @@ class SlotineLiController(Controller):
         gain = normalised_gain(model, reference, kd, section.adaptation_time, smoothing)
         plant = scenario.true_model.model.inertias[regressor.body].mass if regressor.payload else None
         return cls(model, slope, kd, gain, smoothing, (max(low, 1e-12), max(high, 1e-12)), bounds,
-                   None if plant is None else float(plant))
+                   None if plant is None else float(plant), scenario.torque_limit())
 
     # -- the law ----------------------------------------------------------------------------
     def regressor_matrix(self, q: np.ndarray, v: np.ndarray, v_r: np.ndarray,
@@ -226,7 +233,8 @@ class SlotineLiController(Controller):
         Y, known = self.regressor_matrix(q, v, v_r, a_r)
         tau = known + Y @ self.theta + self.kd * s
         self._history.append(self.theta)
-        self.theta = self.project(self.theta + dt * (self.gain @ (Y.T @ s)))
+        if self.torque_limit is None or np.all(np.abs(tau) <= self.torque_limit):
+            self.theta = self.project(self.theta + dt * (self.gain @ (Y.T @ s)))
         return tau
 
     def estimates(self) -> ParameterEstimates:

@@ -4,6 +4,7 @@
                                    [--scheduler local:N | tcp://HOST:PORT] [--out DIR] [--quick]
     python -m framework robustness --resume DIR
     python -m framework robustness --identified ...
+    python -m framework robustness --controller NAME ...   # NAME against CTC instead of the proposed controller
 
 For each robot (default: every arm ``list-robots`` shows) and sensing mode, a
 study (framework/studies/study.py) of N plants drawn around the robot's
@@ -78,7 +79,8 @@ QUANTISED_PLANT_STEP = 5e-4
 EVERY_JOINT, MEDIAN_JOINT, VELOCITY_BOUND = 1.05, 0.5, 0.02
 TARGETS = {"sound": 1.0, "every_joint": 0.95, "median_joint": 0.90, "velocity": 0.95, "beats_fd": 1.0}
 #: CTC and the proposed controller, the commands' defaults (framework/registry.py): the ratios are the second's
-#: to the first's.
+#: to the first's. ``--controller`` puts another registered controller in the second's place (its results keep
+#: the second's keys in robustness.json; ``settings.controller`` names it).
 CONTROLLERS = REGISTERED.defaults()
 #: The worst draws written as configs.
 WORST = 10
@@ -97,6 +99,12 @@ class Settings:
     duration: float = 5.0
     plant: tuple[str | None, str | None, str | None, float | None] = (None, None, None, None)  # with_plant's
     identified: bool = False  # the controllers run with each drawn plant's identified model (module docstring)
+    controller: str = CONTROLLERS[-1]  # the controller compared with CTC (--controller)
+
+    @property
+    def controllers(self) -> tuple[str, str]:
+        """CTC and the controller compared with it, in the studies' order."""
+        return (CONTROLLERS[0], self.controller)
 
 
 def base_config(robot: str, mode: str, settings: Settings) -> Config:
@@ -121,7 +129,8 @@ def base_config(robot: str, mode: str, settings: Settings) -> Config:
 def study_of(robot: str, mode: str, settings: Settings) -> Study:
     """The study of one robot and mode: the draws as a grid of perturbation seeds."""
     seeds = tuple(float(i) for i in range(settings.draws))
-    study = Study(base_config(robot, mode, settings), CONTROLLERS, ("tosm",), {"perturbation.seed": seeds}, {}, 1,
+    study = Study(base_config(robot, mode, settings), settings.controllers, ("tosm",), {"perturbation.seed": seeds},
+                  {}, 1,
                   0, max(1, settings.draws))
     check_size(study)
     return study
@@ -218,6 +227,9 @@ def robustness(settings: Settings, out: Path, *, scheduler: str | None = None, r
             raise InputError(f'unknown sensing mode "{mode}"; valid modes are {list(MODES)}')
     if settings.draws < 1:
         raise InputError(f"--draws must be at least 1, got {settings.draws}")
+    if settings.controller not in REGISTERED or settings.controller == CONTROLLERS[0]:
+        raise InputError(f'--controller "{settings.controller}": expected a controller to compare with '
+                         f"{CONTROLLERS[0]}, one of {[name for name in REGISTERED if name != CONTROLLERS[0]]}")
     runs = float(settings.draws) * len(settings.robots) * len(settings.modes) * len(CONTROLLERS)
     check_fits(runs * row_bytes(7), f"the benchmark ({runs:,.0f} runs)", "fewer --draws, robots or modes")
     entries: list[tuple[Path | None, Path, bool]] = []
@@ -244,13 +256,14 @@ def _studies(robot: str, mode: str, settings: Settings, out: Path) -> list[tuple
         return [(out / robot / mode, lambda: study_of(robot, mode, settings))]
 
     def one(seed: int) -> Any:
-        return lambda: Study(draw_config(robot, mode, seed, settings, out), CONTROLLERS, ("tosm",), {}, {}, 1, 0, 1)
+        return lambda: Study(draw_config(robot, mode, seed, settings, out), settings.controllers, ("tosm",), {}, {}, 1,
+                             0, 1)
 
     return [(out / robot / mode / f"plant{seed}", one(seed)) for seed in range(settings.draws)]
 
 
 #: settings.json's keys and what each holds (checked key by key on resume).
-SETTINGS_KEYS = ("robots", "draws", "modes", "duration", "plant", "identified")
+SETTINGS_KEYS = ("robots", "draws", "modes", "duration", "plant", "identified", "controller")
 #: The most draws per robot and mode a benchmark takes (its memory is checked too, framework/memory.py).
 MAX_DRAWS = 10 ** 6
 #: The longest run [s] (as --duration).
@@ -301,8 +314,12 @@ def resume_settings(out: Path) -> Settings:
                            "time step > 0 and ≤ 1 [s] or null")
     if not isinstance(values["identified"], bool):
         raise bad("identified", "true or false")
+    controller = values["controller"]
+    if not (isinstance(controller, str) and controller in REGISTERED and controller != CONTROLLERS[0]):
+        raise bad("controller", f"a controller to compare with {CONTROLLERS[0]}, from {list(REGISTERED)}")
     return Settings(tuple(robots), draws, tuple(modes), float(duration),
-                    (plant[0], None, None, None if plant[3] is None else float(plant[3])), values["identified"])
+                    (plant[0], None, None, None if plant[3] is None else float(plant[3])), values["identified"],
+                    controller)
 
 
 def _names(value: Any) -> bool:
@@ -317,24 +334,26 @@ def _number(value: Any) -> bool:
 
 # -- reading the results ----------------------------------------------------------------------
 
-def _pairs(folder: Path, seed: int | None = None) -> tuple[list[str], list[tuple[int, dict, dict]]]:
-    """The joints and, per draw, (seed, CTC's row, the proposed controller's row); ``seed``: the draw of a
+def _pairs(folder: Path, controllers: tuple[str, str], seed: int | None = None
+           ) -> tuple[list[str], list[tuple[int, dict, dict]]]:
+    """The joints and, per draw, (seed, CTC's row, the compared controller's row); ``seed``: the draw of a
     one-draw study (``--identified``)."""
     joints, rows = read_rows(folder)
     by = {(r["scenario"], r["controller"]): r for r in rows}
     seeds = sorted({r["scenario"] for r in rows})
-    return joints, [(s if seed is None else seed, by[(s, "ctc")], by[(s, "proposed")]) for s in seeds
-                    if (s, "ctc") in by and (s, "proposed") in by]
+    first, second = controllers
+    return joints, [(s if seed is None else seed, by[(s, first)], by[(s, second)]) for s in seeds
+                    if (s, first) in by and (s, second) in by]
 
 
 def _pairs_of(robot: str, mode: str, settings: Settings, out: Path) -> tuple[list[str], list[tuple[int, dict, dict]]]:
     """:func:`_pairs` over the robot and mode's studies."""
     if not settings.identified:
-        return _pairs(out / robot / mode)
+        return _pairs(out / robot / mode, settings.controllers)
     joints: list[str] = []
     pairs: list[tuple[int, dict, dict]] = []
     for seed in range(settings.draws):
-        joints, found = _pairs(out / robot / mode / f"plant{seed}", seed)
+        joints, found = _pairs(out / robot / mode / f"plant{seed}", settings.controllers, seed)
         pairs += found
     return joints, pairs
 
@@ -466,7 +485,7 @@ def _figure(draws: list[dict], settings: Settings, path: Path) -> None:
         ax.set_yscale("log")
         ax.set_xticks(range(1, len(settings.robots) + 1), list(settings.robots), rotation=60, ha="right",
                       fontsize="x-small")
-        ax.set_ylabel("proposed / CTC, per joint")
+        ax.set_ylabel(f"{settings.controller} / CTC, per joint")
         ax.set_title(f"{mode}: tracking RMS ratio over {settings.draws} perturbed plants per arm", fontsize="small")
         ax.grid(alpha=0.3, which="both", axis="y")
         ax.legend(fontsize="x-small", loc="upper right")
