@@ -33,16 +33,20 @@ The adaptation is an explicit Euler step each control period, then a projection,
 the payload's pseudo-inertia (regressor.pseudo_inertia) has its negative eigenvalues set to zero (the nearest
 positive semidefinite matrix in the Frobenius norm) and is then scaled so that the mass lies within
 [``min_mass``, ``max_mass``] (a scaled positive semidefinite matrix stays one); each drive term is clipped to
-[0, its bound], the bound being the term that alone would reach the joint's effort limit at the reference's
-peak acceleration or velocity (none where the joint has no limit).
+[0, its bound]: the least of the term that alone would reach the joint's effort limit at the reference's peak
+acceleration or velocity (none where the joint has no limit) and what the sampled loop holds, as
+framework/controllers/dissipation.py bounds the described dissipation's compensation: a Λ T ≤ ½ M_j (the
+armature's share of the velocity feedback M̂ Λ ė, held over the period T), and b Λ and F Λ / ε each at most half
+of that file's stiffness budget ``STIFFNESS_FRACTION`` M_j K_v / T (a description stating more starts clipped).
 
-Gains: by default CTC's feedback in torque units on each joint's lightest posture: K_D s = M_j (K_v ė + K_e e)
-with Λ = K_e / K_v and K_D = M_j K_v (K_e, K_v: ``[controller] kp`` and ``kd``, M_j the joint's least effective
-inertia along the reference), so that with the model exact the error's poles are −K_e / K_v and −K_D / M, CTC's
-two real poles where it is overdamped; ``slope`` and ``kd`` set Λ and K_D. Γ is diagonal, Γ_ii = 1 / (T_a d_i),
-d_i = the mean over the reference of (Yᵀ K_D⁻¹ Y)_ii, so that a parameter alone unknown would settle with the
-time constant T_a (``adaptation_time``); a parameter whose column vanishes along the reference (d_i ≤ 10⁻¹²
-max d) is not adapted (a planar arm moves none of the out-of-plane inertias).
+Gains: Λ = √K_e (the natural frequency of ``[controller] kp``, 15 rad/s by default) and K_D = M_j K_v (K_v:
+``[controller] kd``, M_j the joint's least effective inertia along the reference): with the model exact the
+error's poles are −Λ and about −K_D / M; ``slope`` and ``kd`` set them. Γ is normalised on the reference:
+Γ = S (D̃ + μ 1)⁻¹ S / T_a, D the mean over the reference of Yᵀ K_D⁻¹ Y, S = diag(D)^(−1/2), D̃ = S D S (unit-free)
+and μ = ``RIDGE`` = 1: Γ D's eigenvalues are λ / (λ + μ) / T_a < 1 / T_a (λ those of D̃), so that no
+combination of the parameters settles faster than T_a (``adaptation_time``, 1 s), a well-excited one in about
+2 T_a. A parameter whose column vanishes along the
+reference (D_ii ≤ 10⁻¹² max D) is not adapted (a planar arm moves none of the out-of-plane inertias).
 
 On a tick whose torque exceeds the loop's torque limit (which then saturates it) the estimate is held: the plant
 did not get the torque the regressor's error would be measured against.
@@ -66,6 +70,7 @@ from ..model import RobotModel
 from ..observers.observer import Estimate
 from ..registry import CONTROLLERS
 from .controller import Controller, ParameterEstimates, ReferencePoint
+from .dissipation import STIFFNESS_FRACTION
 
 #: Columns whose mean square along the reference is at most this share of the largest are not adapted.
 UNEXCITED = 1e-12
@@ -98,7 +103,8 @@ class SlotineLiController(Controller):
             values the estimate's start.
         slope: Λ per joint [1/s].
         kd: K_D per joint [N·m·s/rad or N·s/m].
-        adaptation_gain: Γ's diagonal, one entry per parameter (``layout``'s order) [θ² / (N·m·rad)].
+        adaptation_gain: Γ, symmetric positive semidefinite (p × p, ``layout``'s order), or its diagonal
+            [θ² / (N·m·rad)].
         friction_smoothing: ε of the Coulomb columns' tanh(q̇_r / ε) per joint [rad/s or m/s].
         mass_range: The payload body's mass bounds (lower > 0, upper) [kg].
         drive_bounds: The upper bound of each armature, damping and friction (3 nv; inf: none).
@@ -178,10 +184,17 @@ class SlotineLiController(Controller):
                                               np.inf),
                                      np.where(envelope.peak_velocity > 0, limits / envelope.peak_velocity, np.inf),
                                      limits])
+        # what a sampled loop holds (dissipation.py's budget): the armature's velocity feedback a Λ ė at most half
+        # the joint's least inertia per period, the damping's and the friction's stiffness Λ (b + F / ε) at most
+        # half the budget each
+        period = config.simulation.control_period
+        budget = STIFFNESS_FRACTION * envelope.inertia * k_v / period
+        smoothing = scenario.compensation.smoothing
+        bounds = np.minimum(bounds, np.concatenate([0.5 * envelope.inertia / (slope * period), 0.5 * budget / slope,
+                                                    0.5 * budget * smoothing / slope]))
         times = np.linspace(0.0, config.simulation.duration, GAIN_SAMPLES)
         sample = scenario.trajectory.sample(times)
         reference = (model.configurations(sample.position), sample.velocity, sample.acceleration)
-        smoothing = scenario.compensation.smoothing
         gain = normalised_gain(model, reference, kd, section.adaptation_time, smoothing)
         plant = scenario.true_model.model.inertias[regressor.body].mass if regressor.payload else None
         return cls(model, slope, kd, gain, smoothing, (max(low, 1e-12), max(high, 1e-12)), bounds,
