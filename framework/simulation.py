@@ -289,7 +289,7 @@ class Simulation:
                                                 block.torque_limit is not None))
             if block.torque_limit is not None:
                 log.meta["saturated_ticks"] = saturated[n].tolist()
-            estimates = block.controller.estimates()
+            estimates = getattr(block.controller, "estimates", lambda: None)()
             if estimates is not None:  # an adaptive controller's, tick by tick
                 log.parameter_estimate = estimates.values[:rows].copy()
                 log.meta.update(parameter_names=list(estimates.names), estimates=estimates.summary)
