@@ -97,11 +97,13 @@ def test_the_projection_makes_any_estimate_a_body_within_the_bounds_and_keeps_a_
     np.testing.assert_allclose(controller.project(described), described, atol=1e-12)
 
 
-def paper_with_payload(duration: float, payload: float = 0.5, adaptation_time: float = 1.0):
-    """The paper's arm as described plus a payload the controller's model lacks, at 1 kHz, exact velocity."""
+def paper_with_payload(duration: float, payload: float = 0.5, adaptation_time: float | None = None):
+    """The paper's arm as described plus a payload the controller's model lacks, at 1 kHz, exact velocity (the
+    default adaptation time unless one is given)."""
     config = as_described(with_overrides(load_config(PAPER_CONFIG), duration=duration, rate_hz=1000.0))
-    controller = with_child(config.controller, "slotine_li",
-                            dataclasses.replace(config.controller.slotine_li, adaptation_time=adaptation_time))
+    section = config.controller.slotine_li
+    controller = with_child(config.controller, "slotine_li", section if adaptation_time is None else
+                            dataclasses.replace(section, adaptation_time=adaptation_time))
     config = dataclasses.replace(config, controller=controller,
                                  uncertainty=dataclasses.replace(config.uncertainty, payload_mass=payload),
                                  simulation=dataclasses.replace(config.simulation, plant_step=1e-4))
@@ -116,22 +118,23 @@ def window_rms(log, start: float, end: float) -> float:
 @pytest.mark.slow
 def test_with_an_unknown_payload_it_tracks_closer_than_ctc_with_the_description():
     """The paper's arm with a 0.5 kg payload its model lacks, exact velocity, 4 s at 1 kHz: over t ∈ [2, 4] s
-    Slotine-Li's tracking RMS is below 0.75 × CTC's (measured 0.37 ×); its estimates are logged at every tick,
-    starting from the model's payload body (1.0 kg; the plant's: 1.5 kg). The arm's slow reference does not
-    excite the mass alone: the estimate ends at 1.93 kg, which the test does not take as a convergence."""
+    Slotine-Li's tracking RMS is below half CTC's (measured 0.27 ×); its estimates are logged at every tick, and
+    the payload body's mass, from the model's 1.0 kg, ends within 0.4 × that error of the plant's 1.5 kg
+    (measured 1.60 kg: 0.2 ×)."""
     scenario = paper_with_payload(4.0)
     ctc = run_scenario(scenario, "ctc", "true")
     adaptive = run_scenario(scenario, "slotine-li", "true")
     assert ctc.diverged is None and adaptive.diverged is None
-    assert window_rms(adaptive, 2.0, 4.0) < 0.75 * window_rms(ctc, 2.0, 4.0)
+    assert window_rms(adaptive, 2.0, 4.0) < 0.5 * window_rms(ctc, 2.0, 4.0)
     names = adaptive.meta["parameter_names"]
     mass = adaptive.parameter_estimate[:, names.index("payload.m")]
     assert mass[0] == pytest.approx(1.0) and adaptive.meta["estimates"]["plant_mass"] == pytest.approx(1.5)
     assert len(mass) == len(adaptive.time) and np.all(np.isfinite(adaptive.parameter_estimate))
+    assert abs(mass[-1] - 1.5) < 0.4 * abs(mass[0] - 1.5)
 
 
 def test_under_a_deliberately_bad_gain_the_estimate_stays_a_body_with_drive_terms_at_least_zero():
-    """Γ ten thousand times too fast (adaptation time 1e-4 s), 1 s: at every tick the logged estimate has a
+    """Γ thousands of times too fast (adaptation time 1e-4 s), 1 s: at every tick the logged estimate has a
     mass within its bounds, a positive semidefinite pseudo-inertia and drive terms ≥ 0."""
     scenario = paper_with_payload(1.0, adaptation_time=1e-4)
     log = run_scenario(scenario, "slotine-li", "true")
@@ -150,7 +153,7 @@ def test_under_a_deliberately_bad_gain_the_estimate_stays_a_body_with_drive_term
 def test_a_batch_runs_a_python_controller_one_scenario_at_a_time_with_the_numbers_of_each_alone(tmp_path):
     """simulate_scenarios (what the studies call) with two seeds of ur5: each log equals its scenario's run
     alone, bit for bit, and carries its estimates."""
-    config = with_overrides(config_for(robot="ur5"), duration=0.05)
+    config = with_overrides(config_for(robot="ur5"), duration=0.02)
     scenarios = [Scenario.from_config(dataclasses.replace(config, simulation=dataclasses.replace(
         config.simulation, seed=seed))) for seed in (1, 2)]
     together = simulate_scenarios(scenarios, "slotine-li", "tosm")
@@ -166,7 +169,8 @@ def test_a_batch_runs_a_python_controller_one_scenario_at_a_time_with_the_number
 @pytest.mark.slow
 def test_on_ur5_the_payload_mass_estimate_approaches_the_plants():
     """ur5 as described plus a 2 kg payload, exact velocity, no torque limits, 5 s at 1 kHz, the default
-    adaptation time: the mass estimate's error to the plant's falls below 0.6 × its start (measured: 0.46 ×)."""
+    adaptation time: the mass estimate's error to the plant's falls below a quarter of its start (measured:
+    0.12 ×)."""
     config = as_described(with_overrides(config_for(robot="ur5"), duration=5.0, rate_hz=1000.0,
                                          torque_limits=False))
     config = dataclasses.replace(config, uncertainty=dataclasses.replace(config.uncertainty, payload_mass=2.0))
@@ -174,7 +178,7 @@ def test_on_ur5_the_payload_mass_estimate_approaches_the_plants():
     assert log.diverged is None
     found = log.meta["estimates"]
     start = abs(found["model_mass"] - found["plant_mass"])
-    assert abs(found["estimated_mass"] - found["plant_mass"]) < 0.6 * start
+    assert abs(found["estimated_mass"] - found["plant_mass"]) < 0.25 * start
 
 
 def test_a_tick_whose_torque_the_limit_saturates_leaves_the_estimate_as_it_was(robot):

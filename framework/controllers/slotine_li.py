@@ -42,9 +42,12 @@ of that file's stiffness budget ``STIFFNESS_FRACTION`` M_j K_v / T (a descriptio
 Gains: Λ = √K_e (the natural frequency of ``[controller] kp``, 15 rad/s by default) and K_D = M_j K_v (K_v:
 ``[controller] kd``, M_j the joint's least effective inertia along the reference): with the model exact the
 error's poles are −Λ and about −K_D / M; ``slope`` and ``kd`` set them. Γ is normalised on the reference:
-Γ = S (D̃ + μ 1)⁻¹ S / T_a, D the mean over the reference of Yᵀ K_D⁻¹ Y, S = diag(D)^(−1/2), D̃ = S D S (unit-free)
+Γ = S (D̃ + μ 1)⁻¹ S / T_a, D the mean over the reference of Yᵀ K_D⁻¹ Y (Y on the reference, and at rest on it,
+as when the arm starts from rest: a slow reference alone would excite the drive columns so little that the
+start's transient, Λ q̇_d in q̈_r, would move their estimates by orders of magnitude), S = diag(D)^(−1/2),
+D̃ = S D S (unit-free)
 and μ = ``RIDGE`` = 1: Γ D's eigenvalues are λ / (λ + μ) / T_a < 1 / T_a (λ those of D̃), so that no
-combination of the parameters settles faster than T_a (``adaptation_time``, 1 s), a well-excited one in about
+combination of the parameters settles faster than T_a (``adaptation_time``, 0.25 s), a well-excited one in about
 2 T_a. A parameter whose column vanishes along the
 reference (D_ii ≤ 10⁻¹² max D) is not adapted (a planar arm moves none of the out-of-plane inertias).
 
@@ -86,7 +89,7 @@ class SlotineLiSection:
 
     slope: PerJoint | None = field(default=None, metadata=positive())  # Λ [1/s]; unset: √K_e of [controller] kp
     kd: PerJoint | None = field(default=None, metadata=positive())  # K_D [N·m·s/rad]; unset: M_j K_v
-    adaptation_time: float = field(default=1.0, metadata=positive())  # T_a of Γ's normalisation [s]
+    adaptation_time: float = field(default=0.25, metadata=positive())  # T_a of Γ's normalisation [s]
     min_mass: float | None = field(default=None, metadata=positive())  # the payload body's least mass [kg];
     # unset: a tenth of the description's
     max_mass: float | None = field(default=None, metadata=positive())  # its largest [kg]; unset: the
@@ -195,7 +198,7 @@ class SlotineLiController(Controller):
         times = np.linspace(0.0, config.simulation.duration, GAIN_SAMPLES)
         sample = scenario.trajectory.sample(times)
         reference = (model.configurations(sample.position), sample.velocity, sample.acceleration)
-        gain = normalised_gain(model, reference, kd, section.adaptation_time, smoothing)
+        gain = normalised_gain(model, reference, kd, section.adaptation_time, smoothing, slope)
         plant = scenario.true_model.model.inertias[regressor.body].mass if regressor.payload else None
         return cls(model, slope, kd, gain, smoothing, (max(low, 1e-12), max(high, 1e-12)), bounds,
                    None if plant is None else float(plant), scenario.torque_limit())
@@ -264,10 +267,11 @@ class SlotineLiController(Controller):
 
 
 def normalised_gain(model: RobotModel, reference: tuple[np.ndarray, np.ndarray, np.ndarray], kd: np.ndarray,
-                    adaptation_time: float, friction_smoothing: ArrayLike) -> np.ndarray:
-    """Γ = S (D̃ + μ 1)⁻¹ S / T_a: D = the mean of Yᵀ K_D⁻¹ Y over the reference's rows (q_d, q̇_d, q̈_d), S =
-    diag(D)^(-1/2), D̃ = S D S, μ = ``RIDGE``; zero rows and columns for the parameters whose columns vanish along
-    the reference (module docstring)."""
+                    adaptation_time: float, friction_smoothing: ArrayLike, slope: ArrayLike) -> np.ndarray:
+    """Γ = S (D̃ + μ 1)⁻¹ S / T_a: D = the mean of Yᵀ K_D⁻¹ Y over the reference's rows, each taken on the
+    reference (q_d, q̇_d, q̇_d, q̈_d) and at rest on it (q_d, 0, q̇_d, q̈_d + Λ q̇_d, what the regressor sees
+    when the arm starts from rest); S = diag(D)^(-1/2), D̃ = S D S, μ = ``RIDGE``; zero rows and columns for the
+    parameters whose columns vanish there (module docstring)."""
     if not (np.isfinite(adaptation_time) and adaptation_time > 0):
         raise ConfigError(f"the adaptation time must be finite and > 0 [s], got {adaptation_time}",
                           key="controller.slotine_li.adaptation_time")
@@ -276,10 +280,12 @@ def normalised_gain(model: RobotModel, reference: tuple[np.ndarray, np.ndarray, 
     p = controller.layout.size
     D = np.zeros((p, p))
     weight = 1.0 / np.asarray(kd, dtype=float)
+    slope, rest = np.asarray(slope, dtype=float), np.zeros(model.nv)
     for k in range(len(q)):
-        Y, _ = controller.regressor_matrix(q[k], v[k], v[k], a[k])
-        D += Y.T @ (weight[:, None] * Y)
-    D /= max(len(q), 1)
+        for Y, _ in (controller.regressor_matrix(q[k], v[k], v[k], a[k]),
+                     controller.regressor_matrix(q[k], rest, v[k], a[k] + slope * v[k])):
+            D += Y.T @ (weight[:, None] * Y)
+    D /= max(2 * len(q), 1)
     d = np.diag(D).copy()
     excited = d > UNEXCITED * max(float(d.max(initial=0.0)), 0.0)
     gain = np.zeros((p, p))
