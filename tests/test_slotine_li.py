@@ -167,15 +167,19 @@ def test_a_batch_runs_a_python_controller_one_scenario_at_a_time_with_the_number
 
 
 @pytest.mark.slow
-def test_on_ur5_the_payload_mass_estimate_approaches_the_plants():
+def test_on_ur5_the_error_falls_below_ctcs_and_the_payload_mass_estimate_approaches_the_plants():
     """ur5 as described plus a 2 kg payload, exact velocity, no torque limits, 5 s at 1 kHz, the default
-    adaptation time: the mass estimate's error to the plant's falls below a quarter of its start (measured:
-    0.12 ×)."""
+    adaptation time: the tracking RMS over t ∈ [3, 5] s is below half its first second's (measured 0.34 ×) and
+    below a third of CTC's there (measured 0.23 ×, CTC with the description's payload body); the mass estimate's
+    error to the plant's falls below a quarter of its start (measured 0.12 ×)."""
     config = as_described(with_overrides(config_for(robot="ur5"), duration=5.0, rate_hz=1000.0,
                                          torque_limits=False))
     config = dataclasses.replace(config, uncertainty=dataclasses.replace(config.uncertainty, payload_mass=2.0))
-    log = run_scenario(Scenario.from_config(config), "slotine-li", "true")
-    assert log.diverged is None
+    scenario = Scenario.from_config(config)
+    log, ctc = run_scenario(scenario, "slotine-li", "true"), run_scenario(scenario, "ctc", "true")
+    assert log.diverged is None and ctc.diverged is None
+    assert window_rms(log, 3.0, 5.0) < 0.5 * window_rms(log, 0.0, 1.0)
+    assert window_rms(log, 3.0, 5.0) < window_rms(ctc, 3.0, 5.0) / 3
     found = log.meta["estimates"]
     start = abs(found["model_mass"] - found["plant_mass"])
     assert abs(found["estimated_mass"] - found["plant_mass"]) < 0.25 * start
