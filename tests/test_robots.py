@@ -134,6 +134,7 @@ def test_default_reference_stays_inside_position_and_velocity_limits(robot):
 
 
 @pytest.mark.slow
+@pytest.mark.figures
 @pytest.mark.parametrize("robot", ["ur5", "panda"])
 def test_short_track_run_through_cli(tmp_path, robot):
     out = tmp_path / robot
