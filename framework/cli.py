@@ -18,6 +18,7 @@ from . import endings
 from .cli_types import names, number, numbers, scheduler, whole
 from .config import Config
 from .controllers import CONTROLLERS
+from .descriptions import kinds
 from .exceptions import FrameworkError, InputError
 from .observers import OBSERVERS
 from .output_lock import output_lock
@@ -431,15 +432,15 @@ def _add_viewer_options(parser: argparse.ArgumentParser, watched: str) -> None:
 
 def _known_robots() -> list[str]:
     """example-robot-data arms that load as they are, and those a robots/NAME.toml makes load."""
+    from .resources import ROBOTS_DIR
     from .robots import fixed_base_robots
-    from .studies.track import ROBOTS_DIR
 
     configured = {p.stem for p in ROBOTS_DIR.glob("*.toml") if p.stem != "paper_2dof" and not _is_study(str(p))}
     return sorted(set(fixed_base_robots()) | configured)
 
 
 def _list_robots(args: argparse.Namespace) -> int:
-    from .studies.track import ROBOTS_DIR
+    from .resources import ROBOTS_DIR
 
     for name in _known_robots():
         note = f"  (robots/{name}.toml)" if (ROBOTS_DIR / f"{name}.toml").is_file() else ""
@@ -448,11 +449,11 @@ def _list_robots(args: argparse.Namespace) -> int:
 
 
 def _robot_config(args: argparse.Namespace) -> Config:
-    """The config the command line's robot options name: --robot, --urdf, --mjcf or --config, with --lock
-    and --balance-inertia."""
+    """The config the command line's robot options name: one description's option (--urdf, --mjcf, --robot:
+    framework/descriptions.py) or --config, with --lock, --balance-inertia, --root and --drop."""
     from .studies.track import config_for, with_robot
 
-    config = config_for(args.robot, args.urdf, args.config, args.mjcf)
+    config = config_for(args.config, **{kind.dest(): getattr(args, kind.dest()) for kind in kinds()})
     return with_robot(config, args.lock, args.balance_inertia, args.root, args.drop)
 
 
@@ -489,11 +490,15 @@ def _add_output_options(parser: argparse.ArgumentParser, default_out: str) -> No
     parser.add_argument("--workers", type=whole(1, MAX_PROCESSES), help="processes to use (default: all cores)")
 
 
+def _add_descriptions(group: Any) -> None:
+    """One option per kind of robot description (framework/descriptions.py): --urdf, --mjcf, --robot."""
+    for kind in kinds():
+        group.add_argument(kind.option, metavar="FILE" if kind.file else "NAME", help=kind.help)
+
+
 def _add_robot_source(parser: argparse.ArgumentParser) -> None:
     source = parser.add_mutually_exclusive_group(required=True)
-    source.add_argument("--robot", help="example-robot-data name (see list-robots); uses robots/NAME.toml if present")
-    source.add_argument("--urdf", help="a URDF file")
-    source.add_argument("--mjcf", help="an MJCF file (MuJoCo's XML); its default plant is MuJoCo on the same file")
+    _add_descriptions(source)
     source.add_argument("--config", help="a robot config (TOML)")
     _add_robot_options(parser)
 
@@ -603,9 +608,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "--urdf or a robot config and --n N: N scenarios with friction and load scaled in "
                     "[0.5, 1.5] and initial errors within ±0.05 rad. Both write sweep.csv, sweep.json, sweep.png.")
     source = sweep.add_mutually_exclusive_group()
-    source.add_argument("--robot", help="example-robot-data name (see list-robots); uses robots/NAME.toml if present")
-    source.add_argument("--urdf", help="a URDF file")
-    source.add_argument("--mjcf", help="an MJCF file (MuJoCo's XML)")
+    _add_descriptions(source)
     source.add_argument("--config", help="a robot config, or a study file (with a [sweep] table)")
     source.add_argument("--resume", metavar="DIR", help="finish the interrupted study sweep in DIR")
     _add_robot_options(sweep)

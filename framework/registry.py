@@ -1,4 +1,5 @@
-"""What the framework's blocks are called: every observer, controller and plant backend registers itself here, once.
+"""What the framework's blocks are called: every observer, controller and plant backend registers itself here, once
+(and so does every kind of robot description, framework/descriptions.py).
 
 A block declares itself with a class decorator beside its code::
 
@@ -132,6 +133,8 @@ OBSERVERS = Registry("observer", parent="observers")
 CONTROLLERS = Registry("controller", parent="controller")
 #: The plant backends (framework/plants/): the config's ``[plant] engine``.
 PLANTS = Registry("plant")
+#: The kinds of robot description (framework/descriptions.py): each the key of ``[robot]`` that names the robot.
+DESCRIPTIONS = Registry("robot description")
 #: The registries by the config table that holds their blocks' tables, and by kind.
 BY_TABLE = {r.parent: r for r in (OBSERVERS, CONTROLLERS) if r.parent is not None}
 REGISTRIES = {r.what: r for r in (OBSERVERS, CONTROLLERS, PLANTS)}

@@ -26,37 +26,24 @@ import numpy as np
 
 from . import defaults
 from .blocks import Blocks
-from .config import Config, PerturbationSection, PlantSection, check_for_robot, pairs, per_joint, plant_of
+from .config import Config, PerturbationSection, PlantSection, check_for_robot, per_joint, plant_of
 from .controllers import CONTROLLERS, Controller
 from .controllers.dissipation import DissipationCompensation, JointEnvelope, compensation
+from .descriptions import described
 from .exceptions import ConfigError
 from .model import RobotModel
 from .observers import OBSERVERS, Observer
 from .perturbation import Perturbation, perturb
-from .robots import load_example_robot
 from .sensor import PositionSensor
 from .trajectories import QuinticViaPoints, Sinusoid, Trajectory, read_csv_trajectory
 from .uncertainty import Uncertainty
 
 
 def load_robot(config: Config) -> RobotModel:
-    """The robot a config names, its URDF path taken relative to the config file."""
-    section = config.robot
-    base = config.path.parent if config.path else Path.cwd()
-    if sum(x is not None for x in (section.urdf, section.mjcf, section.example_robot_data)) != 1:
-        raise ConfigError("give exactly one of 'urdf', 'mjcf' and 'example_robot_data'", file=config.path, key="robot")
-    locks = pairs(section.locked_joints, "robot.locked_joints", float, config.path)
-    root, drop = section.root, section.drop  # which bodies or links are the robot
-    if section.urdf is not None:
-        dirs = tuple(base / d for d in section.package_dirs)
-        return RobotModel.from_urdf(base / section.urdf, dirs, locks, section.balance_inertia, root, drop)
-    if section.mjcf is not None:
-        if section.package_dirs:
-            raise ConfigError("is read for a URDF's package:// paths; an MJCF names its own mesh folder "
-                              "(<compiler meshdir=...>)", file=config.path, key="robot.package_dirs")
-        return RobotModel.from_mjcf(base / section.mjcf, locks, section.balance_inertia, root, drop)
-    assert section.example_robot_data is not None  # exactly one of the three, checked above
-    return load_example_robot(section.example_robot_data, locks, section.balance_inertia, root, drop)
+    """The robot a config names (its one description, framework/descriptions.py), a file taken relative to the
+    config file."""
+    kind, value = described(config)
+    return kind.load(value, config)
 
 
 def check_names(names: Any, valid: Any, what: str) -> None:

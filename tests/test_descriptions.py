@@ -354,3 +354,48 @@ def test_every_combination_is_refused_before_the_first_tick(tmp_path):
     assert result.returncode == 2, result.stderr
     assert "do not match the controller's" in result.stderr and "--joint-map" in result.stderr
     assert not out.exists()
+
+
+#: One file of each kind the repository holds, and the robot example-robot-data names, by registered kind.
+SOURCES = {"urdf": str(ROOT / "urdf" / "paper_2dof.urdf"), "mjcf": str(MJCF_ARM), "example-robot-data": "ur5"}
+
+
+def test_each_kind_of_description_is_one_config_key_one_option_and_its_loader():
+    """Every registered kind: its option is in track's and sweep's command line; the option's value becomes the
+    config's [robot] key of that kind alone; that config loads the robot of the kind's own loader."""
+    from framework.cli import build_parser
+    from framework.descriptions import kinds
+    from framework.scenario import load_robot
+    from framework.studies.track import config_for
+
+    assert sorted(kind.name for kind in kinds()) == sorted(SOURCES)
+    parser = build_parser()
+    for kind in kinds():
+        for command in ("track", "sweep", "view"):
+            assert getattr(parser.parse_args([command, kind.option, SOURCES[kind.name]]), kind.dest()) == \
+                SOURCES[kind.name], (kind.name, command)
+        config = config_for(**{kind.dest(): SOURCES[kind.name]})
+        named = {other.key(): getattr(config.robot, other.key()) for other in kinds()}
+        assert [key for key, value in named.items() if value is not None] == [kind.key()]
+        robot = load_robot(config)
+        assert robot.joint_names == kind.load(getattr(config.robot, kind.key()), config).joint_names
+        assert robot.nv > 0
+
+
+def test_one_source_exactly_on_the_command_line_and_in_a_config(tmp_path):
+    """Two options, or none, is an InputError naming every kind's option; a config naming two kinds a ConfigError
+    naming every kind's key."""
+    from framework.descriptions import kinds
+    from framework.exceptions import ConfigError, InputError
+    from framework.scenario import load_robot
+    from framework.studies.track import config_for
+
+    for given in ({"urdf": SOURCES["urdf"], "robot": "ur5"}, {}):
+        with pytest.raises(InputError) as error:
+            config_for(**given)
+        assert all(kind.option in str(error.value) for kind in kinds()) and "--config" in str(error.value)
+    path = tmp_path / "two.toml"
+    path.write_text(f'[robot]\nurdf = "{SOURCES["urdf"]}"\nmjcf = "{SOURCES["mjcf"]}"\n')
+    with pytest.raises(ConfigError) as error:
+        load_robot(load_config(path))
+    assert all(f"'{kind.key()}'" in str(error.value) for kind in kinds()) and "two.toml" in str(error.value)

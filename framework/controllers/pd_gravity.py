@@ -1,10 +1,11 @@
 """PD control with gravity compensation (Takegaki and Arimoto, 1981): the law industrial arms run.
 
-    τ = K_P (q_d ⊖ q) + K_D (q̇_d − q̇̂) + g(q) + c
+    τ = K_P (q_d ⊖ q) + K_D (q̇_d − q̇̂) + g(q) + c + k (q − q_s)
 
-in torque units per joint, g(q) = RNEA(q, 0, 0) the model's gravity torque
-and c the compensation of the joint damping and friction the description
-states (framework/controllers/dissipation.py, as for CTC). With q̇_d = 0 it
+in torque units per joint, g(q) = RNEA(q, 0, 0) the model's gravity torque,
+c the compensation of the joint damping and friction the description
+states (framework/controllers/dissipation.py, as for CTC) and k (q − q_s)
+its joint springs at the measured position, as CTC adds them. With q̇_d = 0 it
 is globally asymptotically stable for any positive gains (the Lyapunov
 function ½ q̇ᵀ M q̇ + ½ eᵀ K_P e); along a moving reference it leaves the
 inertial and Coriolis torques to the feedback, which is what CTC adds over it.

@@ -9,14 +9,14 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..config import Config, RobotSection, check, from_dict, load_config, pairs, plant_of
+from ..config import Config, check, load_config, pairs, plant_of
 from ..controllers import CONTROLLERS
+from ..descriptions import kinds as description_kinds
 from ..exceptions import InputError
 from ..log import SimulationLog
 from ..metrics import tracking_metrics, velocity_metrics, window_start
 from ..observers import OBSERVERS
 from ..plots import decimate, prepare_figures, torque_figure, tracking_error_figure, velocity_error_figure
-from ..resources import ROBOTS_DIR
 from ..scenario import Scenario, check_names
 from .reproduce import settings_of
 from .runner import (
@@ -34,25 +34,22 @@ from .runner import (
 )
 
 
-def config_for(robot: str | None = None, urdf: str | None = None, config: str | None = None,
-               mjcf: str | None = None) -> Config:
-    """The config of a run: a config file, a named robot (its robots/NAME.toml if there is one), a URDF or
-    an MJCF file."""
-    given = [x is not None for x in (robot, urdf, config, mjcf)]
-    if sum(given) != 1:
-        raise InputError("give exactly one of --robot, --urdf, --mjcf and --config")
+def config_for(config: str | None = None, **given: str | None) -> Config:
+    """The config of a run: a config file, or the robot of one kind of description named as its command-line
+    option names it (framework/descriptions.py; the keyword is the option's, ``robot="ur5"`` for ``--robot``,
+    ``urdf=`` and ``mjcf=`` for files); an InputError unless exactly one is given."""
+    kinds = {kind.dest(): kind for kind in description_kinds()}
+    unknown = sorted(set(given) - set(kinds))
+    if unknown:
+        raise TypeError(f"no kind of robot description is named {unknown}; the kinds' options are {list(kinds)}")
+    named = [(kinds[dest], value) for dest, value in given.items() if value is not None]
+    if len(named) + (config is not None) != 1:
+        options = ", ".join(kind.option for kind in kinds.values())
+        raise InputError(f"give exactly one of {options} and --config")
     if config is not None:
         return load_config(config)
-    if robot is not None:
-        own = ROBOTS_DIR / f"{robot}.toml"
-        if own.is_file():
-            return load_config(own)
-        return dataclasses.replace(from_dict({}), robot=RobotSection(example_robot_data=robot), name=robot)
-    file = urdf if urdf is not None else mjcf
-    assert file is not None  # exactly one of the four, checked above
-    path = Path(file).resolve()
-    section = RobotSection(urdf=str(path)) if urdf is not None else RobotSection(mjcf=str(path))
-    return dataclasses.replace(from_dict({}), robot=section, name=path.stem)
+    kind, value = named[0]
+    return kind.config(value)
 
 
 def with_robot(config: Config, lock: str | None = None, balance_inertia: bool | None = None,
