@@ -19,7 +19,7 @@ DEMOS = ROOT / "demos"
 
 #: Each script, its short arguments, and a pattern its output must match.
 SCRIPTS = {
-    "track_robot.py": (["ur5", "--duration", "0.5"], r"proposed / CTC per joint: \[[0-9. ]+\]"),
+    "track_robot.py": (["ur5", "--duration", "0.2"], r"proposed / CTC per joint: \[[0-9. ]+\]"),
     "reproduce_paper.py": (["out", "--duration", "0.5"], r"tosm velocity RMS \[rad/s\]"),
     "mujoco_loop.py": (["--duration", "0.2"], r"tracking RMS over the second half \[rad\]: [0-9.e -]+"),
     "watch_live.py": (["--duration", "0.2", "--realtime-factor", "0", "--html", "replay.html"],
@@ -40,18 +40,15 @@ def test_every_script_in_demos_is_tested():
 @pytest.mark.parametrize("script", [pytest.param(name, marks=() if name in ("track_robot.py", "make_mujoco_plant.py")
                                                  else pytest.mark.slow) for name in SCRIPTS])
 def test_a_demo_runs_with_short_settings(script, tmp_path):
+    """Each script exits 0 saying what it did; urdf/ur5_mujoco_plant.xml, which the tests and docs use, is what
+    demos/make_mujoco_plant.py writes."""
     arguments, pattern = SCRIPTS[script]
     result = _run(script, arguments, tmp_path)
     assert result.returncode == 0, result.stderr[-2000:]
     assert re.search(pattern, result.stdout), result.stdout[-2000:]
     assert "Traceback" not in result.stderr
-
-
-def test_the_committed_mujoco_plant_is_what_its_script_writes(tmp_path):
-    """urdf/ur5_mujoco_plant.xml, which the tests and docs use, is the output of demos/make_mujoco_plant.py."""
-    result = _run("make_mujoco_plant.py", ["--out", "plant.xml"], tmp_path)
-    assert result.returncode == 0, result.stderr
-    assert (tmp_path / "plant.xml").read_text() == (ROOT / "urdf" / "ur5_mujoco_plant.xml").read_text()
+    if script == "make_mujoco_plant.py":
+        assert (tmp_path / "plant.xml").read_text() == (ROOT / "urdf" / "ur5_mujoco_plant.xml").read_text()
 
 
 def _readme_examples() -> list[str]:

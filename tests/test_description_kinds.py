@@ -25,7 +25,14 @@ from framework.model import RobotModel
 
 mujoco = pytest.importorskip("mujoco")
 
-SHORT = ("--duration", "0.2", "--rate", "1000", "--controller", "ctc", "--workers", "1", "--no-series")
+SHORT = ("--duration", "0.1", "--rate", "1000", "--controller", "ctc", "--workers", "1", "--no-series")
+
+
+@pytest.fixture(autouse=True)
+def _no_figures(monkeypatch):
+    """The runs here are checked by their exit, notes and metrics; their figures, which take most of a short run's
+    time, are left undrawn (tests/test_robots.py checks the figures track draws)."""
+    monkeypatch.setattr("framework.studies.track.draw_figures", lambda figures: [])
 
 #: A two-link arm (actuated) of bodies l1, l2 on base; {scene} adds bodies to the world, {joint1} attributes to j1.
 ARM = """<mujoco model="{name}"><compiler angle="radian"/>{option}<worldbody>{scene}
