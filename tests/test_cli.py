@@ -101,7 +101,7 @@ CASES = [
     (["track", "--urdf", ("bad.urdf", '<robot name="r"><link name="a"/><link name="b"/><joint name="j" '
                           'type="revolute"><parent link="a"/><child link="b"/><limit lower="1" upper="-1" '
                           'effort="1" velocity="1"/></joint></robot>')],
-     "joint 'j' has lower limit 1.0 above its upper limit -1.0"),
+     "bad.urdf: joint 'j' has lower limit 1 above its upper limit -1"),
 ]
 
 
