@@ -90,6 +90,8 @@ class RobotSection:
     root: str | None = None  # the body (MJCF) or link (URDF) the robot starts from, fixed where the file places
     # it (default: an MJCF's tree of actuated joints, a URDF's root link; docs/robots.md)
     drop: tuple[str, ...] = ()  # bodies or links left out of the robot with everything below them
+    overlay: str | None = None  # a model overlay for the controller's model (identify's identified.toml: the bodies
+    # identified, each joint's armature, damping and friction), relative to the config file (docs/identification.md)
 
 
 @dataclass(frozen=True)
@@ -568,7 +570,8 @@ def to_toml(config: Config) -> str:
         config,
         robot=dataclasses.replace(config.robot, urdf=None if config.robot.urdf is None else absolute(config.robot.urdf),
                                   mjcf=None if config.robot.mjcf is None else absolute(config.robot.mjcf),
-                                  package_dirs=tuple(absolute(d) for d in config.robot.package_dirs)),
+                                  package_dirs=tuple(absolute(d) for d in config.robot.package_dirs),
+                                  overlay=None if config.robot.overlay is None else absolute(config.robot.overlay)),
         trajectory=dataclasses.replace(config.trajectory, file=None if config.trajectory.file is None
                                        else absolute(config.trajectory.file)),
         plant=dataclasses.replace(config.plant, model=None if config.plant.model is None
