@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from .config import Config
+from .descriptions import kinds
 from .exceptions import InputError
 from .log import SimulationLog
 from .metrics import tracking_metrics as _tracking
@@ -27,8 +28,9 @@ from .metrics import velocity_metrics as _velocity
 from .scenario import Scenario
 from .simulation import Monitor, run_scenario
 
-#: What a path's suffix says it is.
-SUFFIXES = {".toml": "config", ".urdf": "urdf", ".xml": "mjcf", ".mjcf": "mjcf"}
+#: What a path's suffix says it is: a robot config, or a kind of description (framework/descriptions.py) by the
+#: keyword of its command-line option.
+SUFFIXES = {".toml": "config", **{suffix: kind.dest() for kind in kinds() for suffix in kind.suffixes}}
 
 
 def robot_config(source: str | os.PathLike[str], *, duration: float | None = None, seed: int | None = None,
@@ -46,11 +48,13 @@ def robot_config(source: str | os.PathLike[str], *, duration: float | None = Non
     from .studies.track import config_for, with_overrides
 
     text = os.fspath(source)
-    kind = SUFFIXES.get(Path(text).suffix.lower())
-    if kind is None and (os.sep in text or Path(text).suffix):
-        raise InputError(f"{text}: not a robot config (.toml), URDF (.urdf) or MJCF (.xml, .mjcf) file, "
-                         "nor a robot's name")
-    config = config_for(**{kind or "robot": text})
+    named = SUFFIXES.get(Path(text).suffix.lower())
+    if named is None and (os.sep in text or Path(text).suffix):
+        files = ", ".join(f"{k.name.upper()} ({', '.join(k.suffixes)})" for k in kinds() if k.suffixes)
+        raise InputError(f"{text}: not a robot config (.toml) or {files} file, nor a robot's name")
+    if named is None:  # a name: the kind of description that is not a file (example-robot-data's)
+        named = next(k.dest() for k in kinds() if not k.file)
+    config = config_for(**{named: text})
     return with_overrides(config, duration=duration, seed=seed, rate_hz=rate_hz)
 
 

@@ -33,6 +33,7 @@ class Description:
         help: That option's help.
         file: Whether the value is a file (relative to the config file; made absolute when the command line
             gives it).
+        suffixes: The file names' suffixes that say a file is of this kind (framework/api.py's robot_config).
     """
 
     name: str
@@ -40,6 +41,7 @@ class Description:
     option: str
     help: str
     file: bool = True
+    suffixes: tuple[str, ...] = ()
 
     @classmethod
     def load(cls, value: str, config: Config) -> RobotModel:
@@ -81,7 +83,7 @@ def _base(config: Config) -> Path:
 
 @DESCRIPTIONS.register("urdf", "a URDF file", key="urdf")
 class Urdf(Description):
-    option, help = "--urdf", "a URDF file"
+    option, help, suffixes = "--urdf", "a URDF file", (".urdf",)
 
     @classmethod
     def load(cls, value: str, config: Config) -> RobotModel:
@@ -95,6 +97,7 @@ class Urdf(Description):
 @DESCRIPTIONS.register("mjcf", "an MJCF file (MuJoCo's XML)", key="mjcf")
 class Mjcf(Description):
     option, help = "--mjcf", "an MJCF file (MuJoCo's XML); its default plant is MuJoCo on the same file"
+    suffixes = (".xml", ".mjcf")
 
     @classmethod
     def load(cls, value: str, config: Config) -> RobotModel:

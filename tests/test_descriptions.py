@@ -361,8 +361,10 @@ SOURCES = {"urdf": str(ROOT / "urdf" / "paper_2dof.urdf"), "mjcf": str(MJCF_ARM)
 
 
 def test_each_kind_of_description_is_one_config_key_one_option_and_its_loader():
-    """Every registered kind: its option is in track's and sweep's command line; the option's value becomes the
-    config's [robot] key of that kind alone; that config loads the robot of the kind's own loader."""
+    """Every registered kind: its option is in track's, sweep's and view's command line; the option's value becomes
+    the config's [robot] key of that kind alone; that config loads the robot of the kind's own loader; a file's
+    suffix names its kind to the public API."""
+    from framework.api import robot_config
     from framework.cli import build_parser
     from framework.descriptions import kinds
     from framework.scenario import load_robot
@@ -380,6 +382,9 @@ def test_each_kind_of_description_is_one_config_key_one_option_and_its_loader():
         robot = load_robot(config)
         assert robot.joint_names == kind.load(getattr(config.robot, kind.key()), config).joint_names
         assert robot.nv > 0
+        if kind.file:  # the public API tells the kind by the file's suffix
+            assert Path(SOURCES[kind.name]).suffix in kind.suffixes
+            assert robot_config(SOURCES[kind.name]).robot == config.robot
 
 
 def test_one_source_exactly_on_the_command_line_and_in_a_config(tmp_path):
