@@ -241,6 +241,7 @@ def test_monte_carlo_scenarios_match_their_single_runs(tmp_path):
         assert [float(row[f"tracking_rms_{j}"]) for j in log.joint_names] == expected  # to the last bit
 
 
+@pytest.mark.slow  # a sweep and each of its runs alone
 def test_a_kinova_sweep_with_sosm_and_a_real_encoder_equals_its_single_runs(tmp_path):
     """Continuous joints, the SOSM observer, a quantised and noisy encoder: batches, the same numbers."""
     config = _replace(config_for(robot="kinova"), sensor={"counts_per_revolution": 65536, "noise": 2.4e-5},

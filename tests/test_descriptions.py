@@ -343,6 +343,7 @@ def test_a_joint_map_table_and_plant_timestep_run_through_the_command(tmp_path, 
     assert dict(e.split("=") for e in config.plant.joint_map)["shoulder_pan_joint"] == "joint1"
 
 
+@pytest.mark.slow  # several command runs: the full suite's
 def test_every_combination_is_refused_before_the_first_tick(tmp_path):
     """A refusal of a plant for a run of a long command comes before any run starts: exit 2, nothing written
     (a run of 600 s would take minutes; the subprocess is given 120 s)."""

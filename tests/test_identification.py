@@ -484,6 +484,7 @@ def framework(*arguments, cwd=None):
                           timeout=600)
 
 
+@pytest.mark.slow  # several command runs: the full suite's
 def test_identify_end_to_end_recovers_a_perturbed_plant_and_track_runs_with_it(tmp_path):
     """On a drawn plant (tool, armature, damping, friction) sampled at 1 kHz through a 2^16-count encoder with
     noise: the tool mass within 5 % and each armature within 10 % of the drawn values (the command's own report
@@ -520,6 +521,7 @@ def test_identify_end_to_end_recovers_a_perturbed_plant_and_track_runs_with_it(t
     assert np.all(rms["identified"] <= 1.2 * rms["plant"])
 
 
+@pytest.mark.slow  # several command runs: the full suite's
 def test_identify_refuses_a_bad_log_by_name_and_writes_an_excitation_alone(tmp_path):
     config = tmp_path / "small.toml"
     config.write_text(SMALL)

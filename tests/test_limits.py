@@ -54,6 +54,7 @@ def test_every_run_reports_its_limits_and_a_sound_run_leaves_none():
     assert report["left"] == [] and log.meta["saturated_ticks"] == [0] * 6
 
 
+@pytest.mark.slow  # several command runs: the full suite's
 def test_a_run_that_leaves_the_limits_exits_3_naming_the_joint_and_the_limit(tmp_path):
     """A start at 5 rad/s on every joint of ur5 (limits 3.15–3.2 rad/s): a real arm's drives would trip."""
     config = tmp_path / "fast.toml"

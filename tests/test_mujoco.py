@@ -188,6 +188,7 @@ def test_check_defaults_on_the_mujoco_plant_gives_tracks_numbers(tmp_path):
     assert rows[0]["proposed_rms"] == _track_rms(config, "proposed")
 
 
+@pytest.mark.slow  # several command runs: the full suite's
 def test_an_unstable_mujoco_run_exits_3_naming_the_joint_and_leaves_no_file_behind(tmp_path):
     """kp = 1e11 without torque limits: MuJoCo meets a huge acceleration in its first steps and would reset the
     state and go on (finite, wrong numbers), writing MUJOCO_LOG.TXT into the working directory. The run ends as

@@ -162,6 +162,7 @@ def test_list_robots_includes_arms_and_excludes_floating_bases(capsys):
     assert "ur5" in names and "solo12" not in names and "anymal" not in names
 
 
+@pytest.mark.slow  # 5 s runs of both controllers
 @pytest.mark.parametrize("robot", ["ur5", "panda", "kinova"])
 def test_default_proposed_controller_no_worse_than_ctc_on_every_joint(robot):
     """The n-DOF defaults' bar, on a 5 s run under the default uncertainty.
