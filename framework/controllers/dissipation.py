@@ -38,7 +38,7 @@ only the share of the reference velocity it holds: the joint's position
 error at most ``HOLD_ROOM`` of its room to its limits, and the error's rate
 at most ``VELOCITY_ROOM`` of its velocity limit. Such a joint cannot follow
 a plant with its described dissipation closely at this rate (a run says so:
-"does not follow"); it can no longer leave its limits on one without.
+"does not follow"); it cannot leave its limits on a plant without it.
 """
 
 from __future__ import annotations
