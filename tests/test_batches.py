@@ -4,6 +4,7 @@ loop's; the Monte-Carlo sweep as a study of batches."""
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import pinocchio as pin
@@ -292,3 +293,23 @@ def test_levant_differentiator_tracks_the_paper_arm_without_the_model():
     log = run_scenario(Scenario.from_config(config), "ctc", "levant")
     assert log.diverged is None
     assert np.all(np.array(velocity_metrics(log, 1.0)["rms"]) < 1e-3)  # measured 2.0e-4, 2.2e-4 rad/s
+
+
+def test_a_batch_too_large_for_the_memory_runs_in_pieces_with_the_same_rows(tmp_path, monkeypatch):
+    """A task whose scenarios would not fit in memory in one batch runs them a few at a time (the rows are the
+    same: a batch is bit for bit its single runs), instead of stopping the study."""
+    import framework.studies.parameter_sweep as sweep
+    from framework.memory import run_bytes
+    from framework.studies.study import load_study
+
+    from .test_studies import _study
+
+    study = load_study(_study(tmp_path, duration=0.1, n=3))
+    task = sweep.tasks_of(study)[0]
+    whole = sweep.run_task(study, task)
+    sim = study.base.simulation
+    one = run_bytes(sim.duration / sim.control_period + 1, 1, 2)
+    monkeypatch.setattr(sweep, "available_bytes", lambda: int(1.5 * one / (sweep.BATCH_SHARE * 0.8)))
+    assert sweep.batch_that_fits([Scenario.from_config(study.config(i)) for i in task[0]]) == 1 < len(task[0])
+    pieces = sweep.run_task(study, task)
+    assert json.dumps(pieces, default=str) == json.dumps(whole, default=str)
