@@ -330,21 +330,26 @@ class Config:
 
 # -- reading ----------------------------------------------------------------
 
-def load_config(path: str | Path) -> Config:
-    """Read and check a robot config file."""
-    path = Path(path)
+def read_toml(path: Path, what: str) -> dict[str, Any]:
+    """The TOML document in ``path``, or a ConfigError naming the file: ``what`` (a config file, a study file, a
+    model overlay) not found, not UTF-8, not readable or not valid TOML."""
     if not path.is_file():
-        raise ConfigError("config file not found", file=path)
+        raise ConfigError(f"{what} not found", file=path)
     try:
         with path.open("rb") as stream:
-            table = tomllib.load(stream)
+            return tomllib.load(stream)
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"not valid TOML: {err}", file=path) from None
     except UnicodeDecodeError:
         raise ConfigError("not UTF-8 text (TOML files are UTF-8)", file=path) from None
     except OSError as err:
         raise ConfigError(f"cannot be read ({err.strerror})", file=path) from None
-    config = from_dict(table, file=path)
+
+
+def load_config(path: str | Path) -> Config:
+    """Read and check a robot config file."""
+    path = Path(path)
+    config = from_dict(read_toml(path, "config file"), file=path)
     return dataclasses.replace(config, name=config.name or path.stem, path=path.resolve())
 
 

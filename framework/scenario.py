@@ -70,6 +70,8 @@ class Scenario:
     perturbation: Perturbation | None = None
     payload: float = 0.0  # [kg] at the last link, in the plant only
     mass_mismatch: float = 0.0  # δ: the controller's masses and inertias × U(1 − δ, 1 + δ)
+    _built: dict[tuple[str, str], Blocks] = dataclasses.field(default_factory=dict, init=False, repr=False,
+                                                             compare=False)  # build()'s, by (controller, observer)
 
     @classmethod
     def from_config(cls, config: Config) -> Scenario:
@@ -309,10 +311,9 @@ class Scenario:
         """The named controller and observer (CONTROLLERS, OBSERVERS) with this scenario's plant, sensor and
         initial state: one closed loop for framework/simulation.py, built at the first call and the same
         (read-only) object at every later one."""
-        built = self.__dict__.setdefault("_built", {})
-        if (controller, observer) not in built:
-            built[controller, observer] = self._build(controller, observer)
-        return built[controller, observer]
+        if (controller, observer) not in self._built:
+            self._built[controller, observer] = self._build(controller, observer)
+        return self._built[controller, observer]
 
     def _build(self, controller: str, observer: str) -> Blocks:
         init = self.config.initial_state

@@ -43,7 +43,7 @@ from .kernels.jit import entry_point
 from .layout import GF, SF, State
 from .limits import limit_report
 from .log import SimulationLog, check_finite
-from .memory import check_fits, run_bytes
+from .memory import SHARE, available_bytes, check_fits, run_bytes
 from .packing import check_batch, uses_kernel
 from .plants import RigidBodyPlant, plant_for
 from .plants.backend import PlantBackend
@@ -450,17 +450,34 @@ def run_scenario(scenario: Any, controller: str, observer: str, *, progress: Pro
                               interruptible=interruptible)[0]
 
 
+#: The share of the memory a run's check allows (framework/memory.py) that one batch may take: the other half is
+#: for the other processes of a cluster on the same machine.
+BATCH_SHARE = 0.5
+
+
+def batch_that_fits(scenarios: Sequence[Any]) -> int:
+    """How many of these scenarios (which share their time grid and robot) run in one batch: all of them, or as
+    many as fit in ``BATCH_SHARE`` of what the run's memory check allows (a 101-joint robot's 20 draws of 5 s at
+    10 kHz hold 12 GiB)."""
+    sim = scenarios[0].config.simulation
+    one = run_bytes(sim.duration / sim.control_period + 1, 1, scenarios[0].true_model.nq)
+    return max(1, min(len(scenarios), int(BATCH_SHARE * SHARE * available_bytes() // one)))
+
+
 def simulate_scenarios(scenarios: Sequence[Any], controller: str, observer: str, *, threads: int = 1,
                        progress: Progress | None = None, monitor: Monitor | None = None,
                        interruptible: bool = False) -> list[SimulationLog]:
     """Each scenario (framework/scenario.py) with the named controller and observer, on the plant its config
-    names: in one batch where they share the reference, the time grid and the plant, else one by one."""
+    names: in one batch where they share the reference, the time grid and the plant, else one by one; a batch
+    that would not fit in memory runs a few scenarios at a time (:func:`batch_that_fits`: the same logs, a batch
+    being bit for bit its single runs)."""
     first = scenarios[0]
     sim, plant = first.config.simulation, first.plant
     together = all(s.config.simulation == sim and s.config.trajectory == first.config.trajectory
                    and s.config.robot == first.config.robot and s.plant == plant for s in scenarios)
     python = CONTROLLERS[controller].step is not Controller.step  # a controller written in Python: one at a time
-    groups = [list(scenarios)] if together and not python else [[s] for s in scenarios]
+    size = batch_that_fits(scenarios) if together and not python else 1
+    groups = [list(scenarios[i:i + size]) for i in range(0, len(scenarios), size)]
     logs = []
     for group in groups:
         config = group[0].config

@@ -298,8 +298,9 @@ def test_levant_differentiator_tracks_the_paper_arm_without_the_model():
 def test_a_batch_too_large_for_the_memory_runs_in_pieces_with_the_same_rows(tmp_path, monkeypatch):
     """A task whose scenarios would not fit in memory in one batch runs them a few at a time (the rows are the
     same: a batch is bit for bit its single runs), instead of stopping the study."""
+    import framework.simulation as simulation
     import framework.studies.parameter_sweep as sweep
-    from framework.memory import run_bytes
+    from framework.memory import SHARE, run_bytes
     from framework.studies.study import load_study
 
     from .test_studies import _study
@@ -309,7 +310,7 @@ def test_a_batch_too_large_for_the_memory_runs_in_pieces_with_the_same_rows(tmp_
     whole = sweep.run_task(study, task)
     sim = study.base.simulation
     one = run_bytes(sim.duration / sim.control_period + 1, 1, 2)
-    monkeypatch.setattr(sweep, "available_bytes", lambda: int(1.5 * one / (sweep.BATCH_SHARE * 0.8)))
-    assert sweep.batch_that_fits([Scenario.from_config(study.config(i)) for i in task[0]]) == 1 < len(task[0])
+    monkeypatch.setattr(simulation, "available_bytes", lambda: int(1.5 * one / (simulation.BATCH_SHARE * SHARE)))
+    assert simulation.batch_that_fits([Scenario.from_config(study.config(i)) for i in task[0]]) == 1 < len(task[0])
     pieces = sweep.run_task(study, task)
     assert json.dumps(pieces, default=str) == json.dumps(whole, default=str)

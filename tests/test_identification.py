@@ -42,6 +42,7 @@ from framework.scenario import Scenario
 from framework.trajectories import read_csv_trajectory
 
 from .conftest import PAPER_URDF
+from .utils import with_drives
 
 #: Two arms on one torso: a branched tree (no one last link).
 BRANCHED = """<?xml version="1.0"?>
@@ -66,15 +67,6 @@ def random_body(rng: np.random.Generator) -> np.ndarray:
     axes, _ = np.linalg.qr(rng.normal(size=(3, 3)))
     inertia = axes @ np.diag(np.sum(spread) - spread) @ axes.T
     return pin.Inertia(rng.uniform(0.1, 5.0), rng.normal(scale=0.1, size=3), inertia).toDynamicParameters()
-
-
-def with_drives(model: RobotModel, rng: np.random.Generator) -> RobotModel:
-    """A copy with random armature, damping and friction."""
-    pm = model.model.copy()
-    pm.armature[:] = rng.uniform(0.0, 0.5, model.nv)
-    pm.damping[:] = rng.uniform(0.0, 2.0, model.nv)
-    pm.friction[:] = rng.uniform(0.0, 1.0, model.nv)
-    return RobotModel(pm, model.source)
 
 
 @pytest.fixture(scope="module")

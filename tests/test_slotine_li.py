@@ -19,14 +19,7 @@ from framework.simulation import run_scenario, simulate_scenarios
 from framework.studies.track import as_described, config_for, with_overrides
 
 from .conftest import PAPER_CONFIG, PAPER_URDF
-
-
-def with_drives(model: RobotModel, rng: np.random.Generator) -> RobotModel:
-    pm = model.model.copy()
-    pm.armature[:] = rng.uniform(0.0, 0.5, model.nv)
-    pm.damping[:] = rng.uniform(0.0, 2.0, model.nv)
-    pm.friction[:] = rng.uniform(0.0, 1.0, model.nv)
-    return RobotModel(pm, model.source)
+from .utils import with_drives
 
 
 def controller_of(model: RobotModel, smoothing: float = 0.05) -> SlotineLiController:

@@ -47,3 +47,12 @@ def run_one(model: RobotModel, observer, controller, trajectory, *, duration: fl
                     np.asarray(initial_velocity, float), np.asarray(observer_velocity, float), torque_limit)
     return simulate([blocks], trajectory, duration=duration, control_period=control_period, plant_step=plant_step,
                     plant=plant)[0]
+
+
+def with_drives(model: RobotModel, rng: np.random.Generator) -> RobotModel:
+    """A copy with random armature, damping and friction."""
+    pm = model.model.copy()
+    pm.armature[:] = rng.uniform(0.0, 0.5, model.nv)
+    pm.damping[:] = rng.uniform(0.0, 2.0, model.nv)
+    pm.friction[:] = rng.uniform(0.0, 1.0, model.nv)
+    return RobotModel(pm, model.source)

@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -40,7 +39,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..config import Config
+from ..config import Config, read_toml
 from ..exceptions import ConfigError
 from ..model import RobotModel
 from .regressor import DRIVE_TERMS, pseudo_inertia
@@ -138,14 +137,7 @@ def read_overlay(path: str | Path) -> Overlay:
     """Read and check an overlay file (module docstring); its joints are checked against a robot by
     :func:`apply_overlay`."""
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError("model overlay not found", file=path)
-    try:
-        table = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"not valid TOML: {err}", file=path) from None
-    except UnicodeDecodeError:
-        raise ConfigError("not UTF-8 text (TOML files are UTF-8)", file=path) from None
+    table = read_toml(path, "model overlay")
     unknown = sorted(set(table) - {"payload", "links", "drives"})
     if unknown:
         raise ConfigError(f"unknown table(s) {unknown}; an overlay has [payload], [links.JOINT] and [drives]",

@@ -40,7 +40,6 @@ import numpy as np
 from .. import endings
 from ..exceptions import InputError
 from ..json_files import read_json, write_json
-from ..memory import SHARE, available_bytes, run_bytes
 from ..metrics import finite_difference_metrics, tracking_metrics, velocity_metrics
 from ..scenario import Scenario
 from ..simulation import simulate_scenarios
@@ -63,10 +62,7 @@ def run_task(study: Study, task: Task, threads: int = 1) -> list[dict[str, Any]]
     indices, controller, observer = task
     configs = [study.config(i) for i in indices]
     scenarios = [Scenario.from_config(config) for config in configs]
-    logs = []
-    size = batch_that_fits(scenarios)
-    for first in range(0, len(scenarios), size):  # a batch is bit for bit its single runs: pieces give the same rows
-        logs += simulate_scenarios(scenarios[first:first + size], controller, observer, threads=threads)
+    logs = simulate_scenarios(scenarios, controller, observer, threads=threads)
     rows = []
     for index, config, scenario, log in zip(indices, configs, scenarios, logs, strict=True):
         start = config.simulation.metrics_start
@@ -81,19 +77,6 @@ def run_task(study: Study, task: Task, threads: int = 1) -> list[dict[str, Any]]
                      "peak_torque_ratio": [math.nan if x is None else x for x in limits["peak_torque_ratio"]],
                      "limits": "; ".join(limits["left"]), "diverged": str(log.diverged) if log.diverged else ""})
     return rows
-
-
-#: The share of the memory available that one batch may take: the other half is for the cluster's other workers.
-BATCH_SHARE = 0.5
-
-
-def batch_that_fits(scenarios: Sequence[Scenario]) -> int:
-    """How many of these scenarios run in one batch: all of them, or as many as fit in ``BATCH_SHARE`` of the
-    memory the run's check allows (framework/memory.py; a 23-joint arm's 20 draws of 5 s at 10 kHz hold 12 GiB)."""
-    sim = scenarios[0].config.simulation
-    ticks = sim.duration / sim.control_period + 1
-    one = run_bytes(ticks, 1, scenarios[0].true_model.nq)
-    return max(1, min(len(scenarios), int(BATCH_SHARE * SHARE * available_bytes() // one)))
 
 
 def _cost(study: Study, task: Task, nv: int) -> float:

@@ -32,7 +32,6 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
-import tomllib
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config import Config, _toml_value, check, children, load_config, to_toml, with_child
+from ..config import Config, _toml_value, check, children, load_config, read_toml, to_toml, with_child
 from ..exceptions import ConfigError
 from ..memory import check_fits
 from ..scenario import CONTROLLERS, OBSERVERS
@@ -180,14 +179,7 @@ def _per_joint(hint: Any) -> bool:
 def load_study(path: str | Path) -> Study:
     """Read a study file (module docstring); errors name the file and the key."""
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError("study file not found", file=path)
-    try:
-        table = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"not valid TOML ({err})", file=path) from None
-    except UnicodeDecodeError:
-        raise ConfigError("not UTF-8 text (TOML files are UTF-8)", file=path) from None
+    table = read_toml(path, "study file")
     if "sweep" not in table:
         raise ConfigError("no [sweep] table: this is a robot config, not a study", file=path)
     sweep = table["sweep"]
