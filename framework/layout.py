@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 
 #: The kernel modules whose declarations make up the state, in this order (framework/kernels/).
-KERNEL_MODULES = ("lie", "tick", "sensor", "uncertainty", "rk4", "observers", "controllers")
+KERNEL_MODULES = ("lie", "tick", "sensor", "uncertainty", "rk4", "observers", "adaptation", "controllers")
 ROLES = ("parameter", "state", "scratch")
 
 

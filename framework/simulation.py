@@ -289,8 +289,9 @@ class Simulation:
                                                 block.torque_limit is not None))
             if block.torque_limit is not None:
                 log.meta["saturated_ticks"] = saturated[n].tolist()
-            estimates = getattr(block.controller, "estimates", lambda: None)()
-            if estimates is not None:  # an adaptive controller's, tick by tick
+            estimates = block.controller.estimates(self.loop.state, n) if isinstance(block.controller, Controller) \
+                else None
+            if estimates is not None:  # an adaptive controller's: tick by tick, or a kernel's at the end
                 log.parameter_estimate = estimates.values[:rows].copy()
                 log.meta.update(parameter_names=list(estimates.names), estimates=estimates.summary)
             if self.plant.notes:

@@ -12,7 +12,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from framework.config import from_dict
+from framework.config import from_dict, with_child
 from framework.control_loop import ControlLoop
 from framework.kernels import observers
 from framework.kernels.observers import TAYLOR, TOSM
@@ -208,9 +208,13 @@ def test_targets_under_armature_damping_and_dry_friction(robot):
 def test_a_frozen_reading_on_an_arm_with_adapted_gains(realistic_plant):
     """A 50 ms freeze of the encoder at t = 2 s on ur5 (proposed controller, TOSM observer with adapted gains):
     the gains rise while it lasts (it looks like a plant the observer cannot follow), but the run does not
-    diverge and the worst joint's tracking RMS stays within 1.5 × the fault-free run's (measured 1.21 × with
-    ideal sensing at 10 kHz, 1.13 × with the realistic plant at 1 kHz; docs/errors.md)."""
+    diverge and the worst joint's tracking RMS stays within 1.5 × the fault-free run's (measured 1.13 × with
+    ideal sensing at 10 kHz, 1.02 × with the realistic plant at 1 kHz; docs/errors.md). The controller's structured
+    adaptation is off: its subject is the observer's gains (tests/test_adaptation.py has the same freeze with
+    it)."""
     config = with_overrides(config_for(robot="ur5"), 5.0)
+    config = dataclasses.replace(config, controller=with_child(config.controller, "proposed", dataclasses.replace(
+        config.controller.proposed, payload=False, drives=False)))
     if realistic_plant:
         config = realistic(config)
     frozen = dataclasses.replace(config, sensor=dataclasses.replace(config.sensor, stuck_start=2.0,

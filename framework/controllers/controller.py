@@ -18,7 +18,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..layout import Rows
+from ..layout import Rows, State
 from ..observers.observer import Estimate
 
 
@@ -58,8 +58,9 @@ class Controller:
         """Write the controller's parameters into scenario row n of the parameters (built-in controllers)."""
         raise NotImplementedError(f"{type(self).__name__} has neither a kernel nor a Python step")
 
-    def estimates(self) -> ParameterEstimates | None:
-        """The parameters it estimated on line, tick by tick (None: it estimates none)."""
+    def estimates(self, state: State | None = None, n: int = 0) -> ParameterEstimates | None:
+        """The parameters it estimated on line (None: it estimates none): a Python controller's tick by tick, a
+        kernel controller's at the end of scenario n's run, read from the run's ``state``."""
         return None
 
     def reset(self) -> None:

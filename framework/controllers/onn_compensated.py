@@ -9,6 +9,10 @@ added to CTC's reference acceleration, τ = RNEA(q, q̇̂, a_ref + f_ONN)
 (``output="acceleration"``), which makes the same η and Γ mean the same
 thing on a 1 kg arm and on a 30 kg one. Kernel: ``front`` and ``torque`` in
 framework/kernels/controllers.py, and framework/kernels/onn.py.
+
+Its n-DOF default also adapts what a description leaves out and has a structure, the payload's ten inertial
+parameters and each joint's drive terms, on Pinocchio's regressor (framework/controllers/adaptation.py,
+``[controller.proposed]``); the ONN learns what is left. The paper's config switches that off: the paper's law.
 """
 
 from __future__ import annotations
@@ -21,14 +25,16 @@ from numpy.typing import ArrayLike
 from ..config import OUTPUTS
 from ..exceptions import ConfigError
 from ..kernels.onn import PER_JOINT, SINGLE
-from ..layout import KF, PF, Rows
+from ..layout import KF, PF, Rows, State
 from ..onn import OrthogonalNeuralNetwork, PerJointNetworks, network_from_config
 from ..registry import CONTROLLERS
+from .adaptation import AdaptationSection, StructuredAdaptation
 from .computed_torque import ComputedTorqueController
-from .controller import Controller
+from .controller import Controller, ParameterEstimates
 
 
-@CONTROLLERS.register("proposed", "CTC + ONN, eq. (15): the paper's proposed controller", default=True)
+@CONTROLLERS.register("proposed", "CTC + ONN, eq. (15): the paper's proposed controller", default=True,
+                      section=AdaptationSection)
 class OnnCompensatedController(Controller):
     """Computed torque control with an on-line ONN compensation term.
 
@@ -48,6 +54,7 @@ class OnnCompensatedController(Controller):
         sliding_gain: ArrayLike,
         output: str = "torque",
         reference_velocity_input: bool = False,
+        adaptation: StructuredAdaptation | None = None,
     ):
         if output not in OUTPUTS:
             raise ConfigError(f'ONN output "{output}" is not one of {list(OUTPUTS)}')
@@ -59,6 +66,7 @@ class OnnCompensatedController(Controller):
         # Inputs per joint: (e, ė) as in eq. (16), or (e, ė, q̇_d) so the network can
         # represent forces that depend on the joint's speed (friction) and not only on errors.
         self.inputs_per_joint = 3 if reference_velocity_input else 2
+        self.adaptation = adaptation
 
     @classmethod
     def from_config(cls, scenario: Any) -> OnnCompensatedController:
@@ -68,7 +76,8 @@ class OnnCompensatedController(Controller):
         network = network_from_config(onn, scenario.nominal_model.nv, scenario.peak_velocity)
         return cls(ComputedTorqueController.from_config(scenario), network,
                    scenario.per_joint(onn.sliding_gain, "onn.sliding_gain"), output=onn.output,
-                   reference_velocity_input=onn.reference_velocity_input)
+                   reference_velocity_input=onn.reference_velocity_input,
+                   adaptation=StructuredAdaptation.from_config(scenario))
 
     def write(self, params: Rows, n: int, control_period: float) -> None:
         self.computed_torque.write(params, n, control_period)
@@ -83,3 +92,11 @@ class OnnCompensatedController(Controller):
         params.I[KF.TENSOR, n] = network.basis.name == "tensor"  # the kernel's gather-free path
         T[PF.LEARNING, n] = control_period * network.learning_rate  # dt η per joint
         params.P[PF.LEAK, n] = control_period * network.leakage
+        if self.adaptation is not None:
+            self.adaptation.write(params, n, control_period)
+
+    def estimates(self, state: State | None = None, n: int = 0) -> ParameterEstimates | None:
+        """The structured adaptation's estimate at the end of scenario n's run in ``state`` (None: no adaptation)."""
+        if self.adaptation is None or state is None:
+            return None
+        return self.adaptation.estimates(state, n)

@@ -69,6 +69,7 @@ from numpy.typing import ArrayLike
 
 from ..config import PerJoint, positive
 from ..exceptions import ConfigError
+from ..layout import State
 from ..model import RobotModel
 from ..observers.observer import Estimate
 from ..registry import CONTROLLERS
@@ -253,7 +254,7 @@ class SlotineLiController(Controller):
             self.theta = self.project(self.theta + dt * (self.gain @ (Y.T @ s)))
         return tau
 
-    def estimates(self) -> ParameterEstimates:
+    def estimates(self, state: State | None = None, n: int = 0) -> ParameterEstimates:
         """θ̂ at each tick (the value its torque used), the parameters' names, and the payload's mass: the
         description's, the last estimate, and the plant's."""
         values = np.array(self._history) if self._history else np.zeros((0, self.layout.size))

@@ -7,9 +7,12 @@ learning, and a_ref + f_ONN for the acceleration output; where the model
 states joint damping b and friction F, their compensation at the reference
 velocity q̇_r = θ q̇_d + λ e, c = b q̇_r + F tanh(q̇_r / ε) (framework/
 controllers/dissipation.py says why), plus its joint springs at the measured
-position, k (y − q_s). After RNEA (``torque``): τ = RNEA(y, x̂2, a_ref)
-+ c (+ f_ONN for the torque output), then saturated to ±limit, the saturated
-ticks counted per joint; and τ − c, the torque the observer's ABA sees.
+position, k (y − q_s); where the proposed controller adapts the payload and
+the drives (framework/kernels/adaptation.py), their torque Y Δθ̂ at a_ref.
+After RNEA (``torque``): τ = RNEA(y, x̂2, a_ref) + c (+ f_ONN for the torque
+output) (+ Y Δθ̂), then saturated to ±limit, the saturated ticks counted per
+joint; and τ − c, the torque the observer's ABA sees; then, on a tick not
+saturated, the adaptation's update.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from __future__ import annotations
 import math
 
 from ..layout import GF, KF, PF, SF
+from .adaptation import adapt, adapted_torque
 from .jit import kernel
 from .lie import difference
 from .onn import NO_NETWORK, nodes, output_and_learning
@@ -49,8 +53,12 @@ def front(S, G, P, K, R, k, indices, table, psi, W):
         subtract_z = K[KF.SUBTRACT_Z, n, 0] != 0
         known = K[KF.JOINT_FRICTION, n, 0] != 0
         pd = K[KF.PD, n, 0] != 0
+        adaptive = K[KF.ADAPT_PAYLOAD, n, 0] != 0 or K[KF.ADAPT_DRIVES, n, 0] != 0
         for j in range(nv):
             e = difference(K, n, j, S[SF.Y, n], R[k, 0])
+            if adaptive:  # the reference velocity the drive terms are taken at
+                S[SF.REFERENCE_VELOCITY, n, j] = P[PF.DISSIPATION_SHARE, n, j] * R[k, 1, j] + \
+                    P[PF.DISSIPATION_GAIN, n, j] * e
             if known:  # the model's own joint torques: dissipation, and springs (on vector-space joints)
                 reference = P[PF.DISSIPATION_SHARE, n, j] * R[k, 1, j] + P[PF.DISSIPATION_GAIN, n, j] * e
                 spring = P[PF.STIFFNESS, n, j] * (S[SF.Y, n, K[KF.IQ, n, j]] - P[PF.REST_POSITION, n, j])
@@ -79,6 +87,8 @@ def front(S, G, P, K, R, k, indices, table, psi, W):
             if K[KF.ACCELERATION_OUTPUT, n, 0] != 0:
                 for j in range(nv):
                     S[SF.ACMD, n, j] = S[SF.ACMD, n, j] + S[SF.OUT, n, j]
+        if adaptive:
+            adapted_torque(S, P, K, n, S[SF.ACMD, n])
 
 
 @kernel
@@ -99,14 +109,21 @@ def torque(S, G, P, K, rnea):
         add_output = (K[KF.NETWORK, n, 0] != NO_NETWORK and K[KF.ACCELERATION_OUTPUT, n, 0] == 0) or \
             K[KF.PD, n, 0] != 0
         known = K[KF.JOINT_FRICTION, n, 0] != 0
+        adaptive = K[KF.ADAPT_PAYLOAD, n, 0] != 0 or K[KF.ADAPT_DRIVES, n, 0] != 0
+        saturated = False
         for j in range(nv):
             friction = S[SF.DISSIPATION, n, j] if known else 0.0
             tau = rnea[n * nv + j] + friction
             if add_output:
                 tau = tau + S[SF.OUT, n, j]
+            if adaptive:
+                tau = tau + S[SF.ADAPTED, n, j]
             bound = P[PF.LIMIT, n, j]
             if abs(tau) > bound:
                 G[GF.SATURATED, n, j] += 1
                 tau = bound if tau > bound else -bound
+                saturated = True
             S[SF.TAU, n, j] = tau
             S[SF.TAU_NET, n, j] = tau - friction
+        if adaptive and not saturated:  # a saturated tick says nothing of the parameters: the estimate is held
+            adapt(S, P, K, n, S[SF.ACMD, n])
