@@ -45,7 +45,7 @@ from .limits import limit_report
 from .log import SimulationLog, check_finite
 from .memory import SHARE, available_bytes, check_fits, run_bytes
 from .packing import check_batch, uses_kernel
-from .plants import RigidBodyPlant, plant_for
+from .plants import RigidBodyPlant, engine_of, plant_for
 from .plants.backend import PlantBackend
 from .plants.rigid_body import substeps_per_tick
 from .sensor import NOISE_BLOCK, Sampler
@@ -170,7 +170,7 @@ class Simulation:
         R[:, 0], R[:, 1, :model.nv], R[:, 2, :model.nv] = self.reference_q, reference.velocity, reference.acceleration
         # The framework's own plant shares the closed loop's packed state (one struct for the whole tick, as
         # MuJoCo's mjData); another backend keeps its own, and the loop and the sensor theirs.
-        shared = State(self.size, model.nq, model.nv) if section.engine == RigidBodyPlant.name else None
+        shared = State(self.size, model.nq, model.nv) if engine_of(section) == RigidBodyPlant.name else None
         self.loop = ControlLoop.of_blocks(blocks, control_period=control_period, reference=R, threads=threads,
                                           state=shared)
         self.plant: PlantBackend = plant_for(section, blocks, control_period=control_period, plant_step=plant_step,

@@ -23,14 +23,19 @@ for _module in pkgutil.iter_modules(__path__):  # every backend's file, so that 
     importlib.import_module(f"{__name__}.{_module.name}")
 
 
+def engine_of(section: PlantSection) -> str:
+    """The engine ``section`` names; unset, the default plant's (framework/config.py's plant_of decides for a
+    config)."""
+    return section.engine or PLANTS.defaults()[0]
+
+
 def plant_for(section: PlantSection, blocks: Sequence[Any], *, control_period: float, plant_step: float,
               threads: int = 1, state: Any = None) -> PlantBackend:
     """The backend ``section`` names, for each scenario's blocks (framework/blocks.py). ``state``: the closed
     loop's packed state, which the framework's own plant shares (the MuJoCo plant keeps its own)."""
-    engine = section.engine or PLANTS.defaults()[0]  # unset: framework/config.py's plant_of decides for a config
-    backend = PLANTS[engine]  # a ConfigError listing the plants for another name
+    backend = PLANTS[engine_of(section)]  # a ConfigError listing the plants for another name
     return backend.from_blocks(blocks, section, control_period=control_period, plant_step=plant_step,
                                threads=threads, state=state)
 
 
-__all__ = ["PLANTS", "MujocoPlant", "PlantBackend", "RigidBodyPlant", "plant_for"]
+__all__ = ["PLANTS", "MujocoPlant", "PlantBackend", "RigidBodyPlant", "engine_of", "plant_for"]

@@ -45,7 +45,7 @@ from ..mujoco_import import MESSAGES, mujoco_module
 from ..registry import PLANTS
 from ..uncertainty import Uncertainty
 from .backend import PlantBackend
-from .rigid_body import MAX_SUBSTEPS, STIFF_LIMIT, dissipation_stiffness
+from .rigid_body import MAX_SUBSTEPS, STIFF_LIMIT, stiffnesses
 
 #: The least principal moment of inertia of a moving body given to MuJoCo [kg·m²] (module docstring).
 INERTIA_FLOOR = 1e-10
@@ -173,7 +173,7 @@ class MujocoPlant(PlantBackend):
             terms = State(len(blocks), layout.nq, layout.nv)
             for n, block in enumerate(blocks):
                 block.uncertainty.write(terms.params, n)
-            stiffness = [dissipation_stiffness(b.plant_model, terms, n, timestep) for n, b in enumerate(blocks)]
+            stiffness = stiffnesses([b.plant_model for b in blocks], terms, timestep)
             worst, joint = max(stiffness)
             if worst > STIFF_LIMIT:
                 integrator, implicit = "implicitfast", True

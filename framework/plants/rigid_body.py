@@ -73,10 +73,35 @@ def substeps_per_tick(control_period: float, plant_step: float) -> int:
     return count
 
 
-def dissipation_stiffness(model: RobotModel, state: State, n: int, plant_step: float) -> tuple[float, int]:
-    """h λ_max(D^½ M(q)⁻¹ D^½), the largest over the neutral configuration and ``STIFFNESS_SAMPLES`` drawn within
-    the limits (seeded), D the slopes of scenario n's dissipation at rest (its uncertainty terms, written in
-    ``state``); and the joint of the largest (M⁻¹)_jj D_j there."""
+def stiffnesses(models: Sequence[RobotModel], state: State, plant_step: float) -> list[tuple[float, int]]:
+    """Per scenario n of ``state`` (on ``models[n]``): h λ_max(D^½ M(q)⁻¹ D^½), the largest over the neutral
+    configuration and ``STIFFNESS_SAMPLES`` drawn within the limits (seeded), D the slopes of scenario n's
+    dissipation at rest (its uncertainty terms, written in ``state``); and the joint of the largest (M⁻¹)_jj D_j
+    there. M⁻¹ at those configurations is computed once per model (the scenarios of a batch mostly share it)."""
+    inverses: dict[int, np.ndarray] = {}
+    results = []
+    for n, model in enumerate(models):
+        slopes = _slopes(model, state, n)
+        if not np.any(slopes > 0):
+            results.append((0.0, 0))
+            continue
+        if id(model) not in inverses:
+            rng = np.random.default_rng(0)
+            samples = [model.neutral()] + [model.random_configuration(rng) for _ in range(STIFFNESS_SAMPLES)]
+            inverses[id(model)] = np.array([model.mass_matrix_inverse(q) for q in samples])
+        inverse = inverses[id(model)]
+        root = np.sqrt(slopes)
+        largest = np.linalg.eigvalsh(root[:, None] * inverse * root[None, :]).max(axis=-1)
+        worst = int(np.argmax(largest))  # the first of the largest
+        if not largest[worst] > 0.0:
+            results.append((0.0, 0))
+            continue
+        results.append((plant_step * float(largest[worst]), int(np.argmax(np.diag(inverse[worst]) * slopes))))
+    return results
+
+
+def _slopes(model: RobotModel, state: State, n: int) -> np.ndarray:
+    """The slopes of scenario n's dissipation at rest, per joint."""
     from ..kernels.uncertainty import dissipation_slope
 
     saved = state.T[SF.VS, n].copy()
@@ -84,17 +109,7 @@ def dissipation_stiffness(model: RobotModel, state: State, n: int, plant_step: f
     S, G, P, K = state.arrays
     slopes = np.array([dissipation_slope(S, G, P, K, n, j) for j in range(model.nv)])
     state.T[SF.VS, n] = saved
-    if not np.any(slopes > 0):
-        return 0.0, 0
-    rng = np.random.default_rng(0)
-    root = np.sqrt(slopes)
-    worst, joint = 0.0, 0
-    for q in [model.neutral()] + [model.random_configuration(rng) for _ in range(STIFFNESS_SAMPLES)]:
-        inverse = model.mass_matrix_inverse(q)
-        largest = float(np.max(np.linalg.eigvalsh(root[:, None] * inverse * root[None, :])))
-        if largest > worst:
-            worst, joint = largest, int(np.argmax(np.diag(inverse) * slopes))
-    return plant_step * worst, joint
+    return slopes
 
 
 @PLANTS.register("pinocchio", "the framework's RK4 on Pinocchio", default=True)
@@ -134,7 +149,7 @@ class RigidBodyPlant(PlantBackend):
             uncertainty.write(self.state.params, n)
         S, G, P, K = self.state.arrays
         C, T = self.state.C, self.state.T
-        stiffness = [dissipation_stiffness(model, self.state, n, plant_step) for n, model in enumerate(models)]
+        stiffness = stiffnesses(models, self.state, plant_step)
         n_stiff = int(np.argmax([x[0] for x in stiffness]))
         worst, joint = stiffness[n_stiff]
         if integrator not in (None, "RK4", "implicitfast"):
