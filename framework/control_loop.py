@@ -27,7 +27,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -140,10 +139,9 @@ class ControlLoop:
         # The fast path's bindings (step), its measurement checked to be a contiguous float array first: a
         # compiled entry point checks no type.
         self._q_shape = (model.nq,) if self.size == 1 else (self.size, model.nq)
-        take = entry_point(tick_kernels.take_sample, S, G, P, K, zero, np.zeros(self._q_shape), self._row, 0,
-                           *self.network)
-        self._fast: tuple[Any, ...] = (S, G, P, K, self.observer_aba, take, self.rnea, self._torque, T[SF.TAU, 0],
-                                       self.network)
+        self._take = entry_point(tick_kernels.take_sample, S, G, P, K, zero, np.zeros(self._q_shape), self._row, 0,
+                                 *self.network)
+        self._bind_tick()
         self._ticks = -1  # reset() has not been called
         self._block_start = 0
         self._block = reference if reference is not None else self._row
@@ -217,8 +215,8 @@ class ControlLoop:
         state.C[SF.Y] = state.C[SF.X1] = state.C[SF.SAMPLE] = q
         state.T[SF.X2] = v
         self._ticks = 0
-        if self._table is None:
-            self._block_start = -REFERENCE_BLOCK
+        if self._table is None and not (self._block_start == 0 and self._block is not self._row):
+            self._block_start = -REFERENCE_BLOCK  # sampled at the first step (a block from t = 0 is kept)
 
     def stop(self, n: int) -> None:
         """Leave scenario n alone from now on (its plant diverged)."""
@@ -243,40 +241,51 @@ class ControlLoop:
         Returns:
             τ (nv; N × nv for N scenarios), a view valid until the next call where N > 1.
         """
-        k, block = self._ticks, self._block_start
-        if (t is None and reference is None and k > 0 and block <= k < block + len(self._block)
-                and type(position) is np.ndarray and position.shape == self._q_shape
-                and position.dtype is FLOAT and position.flags.c_contiguous):
+        k = self._ticks
+        row = k - self._block_start
+        block = self._block
+        if (k > 0 and 0 <= row < len(block) and t is None and reference is None and type(position) is np.ndarray
+                and position.shape == self._q_shape and position.dtype is FLOAT and position.flags.c_contiguous):
             # The usual call: the config's reference at k · control_period, an array measurement.
-            return self._tick(position, self._block, k - block)
+            return self._tick(position, block, row)
         if k < 0:
             raise InputError("call reset(q0) before the first step")
         q = np.ascontiguousarray(self._checked(position, self.model.nq, "position"))
         return self._tick(q, *self._reference(t, reference))
 
-    def _tick(self, q: np.ndarray, R: np.ndarray, row: int) -> np.ndarray:
-        """The controller side of one tick, in its order: the observer's internal steps from the last sample and
-        the torque held since (one ABA each on the model), the sample q taken in (the sampled observers, y ← q,
-        the controller's front for row ``row`` of the reference rows R), the controller's torque (one RNEA),
-        saturated. Returns τ."""
-        S, G, P, K, aba, take, rnea, torque, tau, network = self._fast
-        if self.python_observer:
-            self._python_observe(q, R, row)
-        elif self._ticks == 0:  # the sample at t = 0: the observer starts on it
-            C = self.state.C
-            C[SF.Y] = C[SF.X1] = C[SF.SAMPLE] = q
-            self.front(S, G, P, K, R, row, *network)
-        else:
-            for _ in self._early_steps:
-                self.observe(S, G, P, K, aba())
-            if take(S, G, P, K, aba(), q, R, row, *network) >= 0:
-                self._checked(q, self.model.nq, "position")  # names the joint whose reading is not finite
-        if self.python_controller:
-            torque(S, G, P, K, self._python_torque(R, row))
-        else:
-            torque(S, G, P, K, rnea())
-        self._ticks += 1
-        return tau.copy() if self.size == 1 else self.state.T[SF.TAU]
+    def _bind_tick(self) -> None:
+        """``_tick(q, R, row)``: the controller side of one tick, in its order: the observer's internal steps from
+        the last sample and the torque held since (one ABA each on the model), the sample q taken in (the sampled
+        observers, y ← q, the controller's front for row ``row`` of the reference rows R), the controller's
+        torque (one RNEA), saturated. Returns τ. A closure bound once to the state's arrays and the compiled
+        entry points: a call makes few attribute lookups."""
+        S, G, P, K = self.state.arrays
+        C, T = self.state.C, self.state.T
+        indices, table, psi, W = self.network
+        aba, rnea, observe, front, torque = self.observer_aba, self.rnea, self.observe, self.front, self._torque
+        take, early_steps, nq = self._take, self._early_steps, self.model.nq
+        python_observer, python_controller = self.python_observer, self.python_controller
+        tau, taus, single = T[SF.TAU, 0], T[SF.TAU], self.size == 1
+
+        def tick(q: np.ndarray, R: np.ndarray, row: int) -> np.ndarray:
+            if python_observer:
+                self._python_observe(q, R, row)
+            elif self._ticks == 0:  # the sample at t = 0: the observer starts on it
+                C[SF.Y] = C[SF.X1] = C[SF.SAMPLE] = q
+                front(S, G, P, K, R, row, indices, table, psi, W)
+            else:
+                for _ in early_steps:
+                    observe(S, G, P, K, aba())
+                if take(S, G, P, K, aba(), q, R, row, indices, table, psi, W) >= 0:
+                    self._checked(q, nq, "position")  # names the joint whose reading is not finite
+            if python_controller:
+                torque(S, G, P, K, self._python_torque(R, row))
+            else:
+                torque(S, G, P, K, rnea())  # type: ignore[misc]  # (None only for a controller in Python)
+            self._ticks += 1
+            return tau.copy() if single else taus
+
+        self._tick = tick
 
     def _python_observe(self, q: np.ndarray, R: np.ndarray, row: int) -> None:
         """The slot of an observer written in Python (N = 1): reset on the first sample, then updated with each

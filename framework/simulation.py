@@ -229,17 +229,18 @@ class Simulation:
     def _ticks(self, tick: _Tick, progress: Progress | None, monitor: Monitor | None) -> None:
         """Every tick k, in the order the module docstring writes it, whatever runs its phases (``tick``)."""
         report_every = max(1, self.ticks // 200)
+        control, record, advance, sense = tick.control, tick.record, tick.advance, tick.sense
         k = 0
         try:
             for k in range(self.ticks):
-                tick.control(k)  # the observer's steps, the sample y_k taken in, τ_k = the controller's, saturated
-                tick.record(k)  # log row k
+                control(k)  # the observer's steps, the sample y_k taken in, τ_k = the controller's, saturated
+                record(k)  # log row k
                 if monitor is not None:
                     monitor(self.times[k], tick.first_position(), self.reference_q[k])
-                unbounded = tick.advance(k)  # the plant holds τ_k for one control period
+                unbounded = advance(k)  # the plant holds τ_k for one control period
                 if unbounded and not self._report_divergence(k):
                     break
-                tick.sense(k + 1, unbounded)  # the sensor's sample y_{k+1}
+                sense(k + 1, unbounded)  # the sensor's sample y_{k+1}
                 if progress is not None and (k + 1) % report_every == 0:
                     progress(report_every)
         except KeyboardInterrupt:
@@ -361,65 +362,67 @@ class _FusedTick(_Tick):
     ``advance``: the plant's period (``RigidBodyPlant.period``) with the observer's internal steps beside the
     first stage of its last step, and its last combination with sample k+1, the sampled observers and the
     controller's front for tick k+1; ``sense``: that sample, where the combination left it to be taken after a
-    divergence was reported. Bit for bit :class:`_LoopTick`'s numbers (tests/test_batches.py)."""
+    divergence was reported. Bit for bit :class:`_LoopTick`'s numbers (tests/test_batches.py).
+
+    The phases are closures bound once to the state's arrays and the compiled entry points (a tick makes no
+    attribute lookups and builds no argument tuples: a call costs about as much as the kernel it calls)."""
 
     def __init__(self, sim: Simulation):
         loop, plant, sampler = sim.loop, sim.plant, sim.sampler
         assert isinstance(plant, RigidBodyPlant) and loop.rnea is not None
-        self.loop, self.plant, self.sampler, self.R, self.L = loop, plant, sampler, sim.R, sim.L
-        S, G, P, K = self.arrays = loop.state.arrays
-        self.network = network = loop.network
-        self.readings, self.noise = sampler.readings, sampler.noise
-        self.ideal, self.noisy = sampler.ideal, sampler.noisy
-        self.rnea, self.observer_aba, self.observe = loop.rnea, loop.observer_aba, loop.observe
-        a = plant.aba()
+        self.q_first = loop.state.S[SF.Q, 0]
+        S, G, P, K = loop.state.arrays
         R, L = sim.R, sim.L
-        self._apply_torque = entry_point(tick_kernels.apply_torque, S, G, P, K, a, L, 0, R, 0.0)
-        self._observe_and_stage = entry_point(tick_kernels.observe_and_stage, S, G, P, K, a, a, 0.0)
-        self._finish = entry_point(tick_kernels.finish_tick, S, G, P, K, self.readings, self.noise, 0, 0, R, 0,
-                                   *network)
-        if self.ideal:
-            self._end = entry_point(tick_kernels.end_tick_ideal, S, G, P, K, a, R, 0, *network)
-        else:
-            self._end = entry_point(tick_kernels.end_tick, S, G, P, K, a, self.readings, self.noise, 0, 0, R, 0,
-                                    *network)
-        self.early_observer_steps = range(max(loop.internal_steps - 1, 0))
-        self.first_stage = self._observer_beside_stage if loop.internal_steps > 0 else None
-        self.q_first = S[SF.Q, 0]
-        self.k = 0
-        loop.front(S, G, P, K, R, 0, *network)  # tick 0's sample is in (run): its front, as loop.step's first forms it
+        indices, table, psi, W = loop.network
+        readings, noise, ideal, noisy = sampler.readings, sampler.noise, sampler.ideal, sampler.noisy
+        rnea, observer_aba, observe, period = loop.rnea, loop.observer_aba, loop.observe, plant.period
+        a = plant.aba()
+        apply_torque = entry_point(tick_kernels.apply_torque, S, G, P, K, a, L, 0, R, 0.0)
+        observe_and_stage = entry_point(tick_kernels.observe_and_stage, S, G, P, K, a, a, 0.0)
+        finish = entry_point(tick_kernels.finish_tick, S, G, P, K, readings, noise, 0, 0, R, 0, indices, table,
+                             psi, W)
+        end = (entry_point(tick_kernels.end_tick_ideal, S, G, P, K, a, R, 0, indices, table, psi, W) if ideal else
+               entry_point(tick_kernels.end_tick, S, G, P, K, a, readings, noise, 0, 0, R, 0, indices, table, psi,
+                           W))
+        early_observer_steps = range(max(loop.internal_steps - 1, 0))
+        sample = 1  # the sample the period's last combination takes: k + 1
 
-    def control(self, k: int) -> None:
-        self.k = k
-        self._apply_torque(*self.arrays, self.rnea(), self.L, k, self.R, self.plant.time)
+        def control(k: int) -> None:
+            nonlocal sample
+            sample = k + 1
+            apply_torque(S, G, P, K, rnea(), L, k, R, plant.time)
 
-    def advance(self, k: int) -> int:
-        return self.plant.period(self.first_stage, self._combine_and_sample)
+        def observer_beside_stage(a: np.ndarray, t: float) -> None:
+            """The observer reads y_k, x̂ and τ_k only: its internal steps run before the plant's last step."""
+            for _ in early_observer_steps:
+                observe(S, G, P, K, observer_aba())
+            observe_and_stage(S, G, P, K, observer_aba(), a, t)
 
-    def _observer_beside_stage(self, a: np.ndarray, t: float) -> None:
-        """The observer reads y_k, x̂ and τ_k only: its internal steps run before the plant's last step."""
-        arrays = self.arrays
-        for _ in self.early_observer_steps:
-            self.observe(*arrays, self.observer_aba())
-        self._observe_and_stage(*arrays, self.observer_aba(), a, t)
+        def combine_and_sample(a: np.ndarray) -> int:
+            """The period's last combination and, if every scenario stayed bounded, sample k+1 and the next
+            front."""
+            i = sample
+            sampler.samples = i + 1
+            if ideal:
+                return end(S, G, P, K, a, R, i, indices, table, psi, W)
+            row = i % NOISE_BLOCK
+            if row == 0 and noisy:
+                sampler.draw_noise()
+            return end(S, G, P, K, a, readings, noise, i, row, R, i, indices, table, psi, W)
 
-    def _combine_and_sample(self, a: np.ndarray) -> int:
-        """The period's last combination and, if every scenario stayed bounded, sample k+1 and the next front."""
-        i = self.k + 1
-        self.sampler.samples = i + 1
-        indices, table, psi, weights = self.network
-        if self.ideal:
-            return int(self._end(*self.arrays, a, self.R, i, indices, table, psi, weights))
-        row = i % NOISE_BLOCK
-        if row == 0 and self.noisy:
-            self.sampler.draw_noise()
-        return int(self._end(*self.arrays, a, self.readings, self.noise, i, row, self.R, i, indices, table, psi,
-                             weights))
+        first_stage = observer_beside_stage if loop.internal_steps > 0 else None
 
-    def sense(self, i: int, unbounded: int) -> None:
-        if unbounded:  # the combination left the sample to be taken once the divergence was reported
-            sample, row = (-1, 0) if self.ideal else (i, i % NOISE_BLOCK)
-            self._finish(*self.arrays, self.readings, self.noise, sample, row, self.R, i, *self.network)
+        def advance(k: int) -> int:
+            return period(first_stage, combine_and_sample)
+
+        def sense(i: int, unbounded: int) -> None:
+            if unbounded:  # the combination left the sample to be taken once the divergence was reported
+                taken, row = (-1, 0) if ideal else (i, i % NOISE_BLOCK)
+                finish(S, G, P, K, readings, noise, taken, row, R, i, indices, table, psi, W)
+
+        self.control, self.advance, self.sense = control, advance, sense  # type: ignore[method-assign]
+        # tick 0's sample is in (run): its front, as loop.step's first forms it
+        loop.front(S, G, P, K, R, 0, indices, table, psi, W)
 
     def first_position(self) -> np.ndarray:
         return self.q_first.copy()

@@ -181,6 +181,8 @@ class RigidBodyPlant(PlantBackend):
         self.stage = entry_point(rk4_kernels.rk4_stage, S, G, P, K, a, 0, 0.0)
         self._last_of_step = entry_point(rk4_kernels.rk4_last_stage, S, G, P, K, a, 0.0)
         self._combine = entry_point(rk4_kernels.rk4_combine, S, G, P, K, a)
+        self._arrays = (S, G, P, K)
+        self._steps, self._last_step = range(self.substeps), self.substeps - 1
         self._time = 0.0
 
     @classmethod
@@ -214,11 +216,11 @@ class RigidBodyPlant(PlantBackend):
         ``first_stage(a, t)``, the last step's first stage from the acceleration a at its time t (with the
         observer's internal steps, which read only y_k, x̂ and τ_k), and ``last_combination(a)``, the last
         combination (with the next sample taken in). Unset: the plant's own ``rk4_stage`` and ``rk4_combine``."""
-        S, G, P, K = self.state.arrays
+        S, G, P, K = self._arrays
         aba, stage, h = self.aba, self.stage, self.plant_step
         t = self._time
-        last = self.substeps - 1
-        for step in range(self.substeps):  # stages at t, t + h/2, t + h/2, t + h
+        last = self._last_step
+        for step in self._steps:  # stages at t, t + h/2, t + h/2, t + h
             t_half = t + 0.5 * h
             t = t + h
             if step == last and first_stage is not None:
