@@ -37,7 +37,6 @@ from .dynamics import Dynamics
 from .exceptions import InputError
 from .joints import write_joints
 from .kernels import controllers as controller_kernels
-from .kernels import observers as observer_kernels
 from .kernels import tick as tick_kernels
 from .kernels.jit import entry_point
 from .layout import GF, PF, SF, State
@@ -132,14 +131,16 @@ class ControlLoop:
         self._table = reference  # the whole run's reference rows, or None: sampled in blocks from the trajectory
         self._row = np.zeros((1, 3, model.nq))
         # The kernels' entry points: the observer's internal step, the controller's front (errors, network).
-        self.observe = entry_point(observer_kernels.sliding_mode_step, S, G, P, K, zero)
+        # The ones a tick calls take the state's packed buffers (kernels/tick.py).
+        F, I = state.packed
+        self.observe = entry_point(tick_kernels.observe, F, I, zero)
         self.front = entry_point(controller_kernels.front, S, G, P, K, self._row, 0, *self.network)
-        self._torque = entry_point(controller_kernels.torque, S, G, P, K, zero)
+        self._torque = entry_point(tick_kernels.saturated_torque, F, I, zero)
         self._early_steps = range(max(self.internal_steps - 1, 0))
         # The fast path's bindings (step), its measurement checked to be a contiguous float array first: a
         # compiled entry point checks no type.
         self._q_shape = (model.nq,) if self.size == 1 else (self.size, model.nq)
-        self._take = entry_point(tick_kernels.take_sample, S, G, P, K, zero, np.zeros(self._q_shape), self._row, 0,
+        self._take = entry_point(tick_kernels.take_sample, F, I, zero, np.zeros(self._q_shape), self._row, 0,
                                  *self.network)
         self._bind_tick()
         self._ticks = -1  # reset() has not been called
@@ -260,6 +261,7 @@ class ControlLoop:
         torque (one RNEA), saturated. Returns τ. A closure bound once to the state's arrays and the compiled
         entry points: a call makes few attribute lookups."""
         S, G, P, K = self.state.arrays
+        F, I = self.state.packed
         C, T = self.state.C, self.state.T
         indices, table, psi, W = self.network
         aba, rnea, observe, front, torque = self.observer_aba, self.rnea, self.observe, self.front, self._torque
@@ -275,13 +277,13 @@ class ControlLoop:
                 front(S, G, P, K, R, row, indices, table, psi, W)
             else:
                 for _ in early_steps:
-                    observe(S, G, P, K, aba())
-                if take(S, G, P, K, aba(), q, R, row, indices, table, psi, W) >= 0:
+                    observe(F, I, aba())
+                if take(F, I, aba(), q, R, row, indices, table, psi, W) >= 0:
                     self._checked(q, nq, "position")  # names the joint whose reading is not finite
             if python_controller:
-                torque(S, G, P, K, self._python_torque(R, row))
+                torque(F, I, self._python_torque(R, row))
             else:
-                torque(S, G, P, K, rnea())  # type: ignore[misc]  # (None only for a controller in Python)
+                torque(F, I, rnea())  # type: ignore[misc]  # (None only for a controller in Python)
             self._ticks += 1
             return tau.copy() if single else taus
 

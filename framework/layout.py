@@ -108,18 +108,26 @@ _EVOLVING = {module: (_owned(SF, FLOAT_OWNERS, module), _owned(GF, INTEGER_OWNER
              for module in KERNEL_MODULES}
 
 
+#: The state's fields come first in the packed buffers of :class:`State` (``packed``), the parameters' after them.
+STATE_FLOATS, STATE_INTEGERS = len(SF), len(GF)
+
+
 class Rows:
-    """A float array (fields, N, nq) and an integer array (fields, N, nv) of N scenarios, zero-filled.
+    """A float array ``S`` (fields, N, nq) and an integer array ``G`` (fields, N, nv) of N scenarios, zero-filled
+    (or the given ones).
 
     Views for Python code, indexed by the fields: ``C`` (fields, N, nq) and ``T`` (fields, N, nv) of the floats
     ``S``, ``P`` (fields, N) their scalars; ``J`` (fields, N, nv) is the integers ``G`` themselves and ``I``
     (fields, N) their scalars.
     """
 
-    def __init__(self, floats: int, integers: int, size: int, nq: int, nv: int):
+    def __init__(self, floats: int, integers: int, size: int, nq: int, nv: int,
+                 arrays: tuple[np.ndarray, np.ndarray] | None = None):
         self.size, self.nq, self.nv = size, nq, nv
-        self.S = np.zeros((floats, size, nq))
-        self.G = np.zeros((integers, size, nv), dtype=np.int64)
+        self.S: np.ndarray
+        self.G: np.ndarray
+        self.S, self.G = arrays if arrays is not None else (
+            np.zeros((floats, size, nq)), np.zeros((integers, size, nv), dtype=np.int64))
         self.C, self.T, self.P = self.S, self.S[:, :, :nv], self.S[:, :, 0]
         self.J, self.I = self.G, self.G[:, :, 0]
 
@@ -128,6 +136,10 @@ class State(Rows):
     """What N scenarios of one joint layout (nq, nv) evolve (S, G: fields SF, GF), and their parameters
     (``params``, a :class:`Rows` of fields PF, KF), zero-filled.
 
+    The floats S and P are the two ends of one buffer, the integers G and K of another (``packed``): an entry
+    point of the kernels that takes these two instead of the four (kernels/tick.py) costs two arrays to unbox
+    where it would cost four.
+
     Args:
         size: Number of scenarios N ≥ 1.
         nq: Configuration width.
@@ -135,8 +147,11 @@ class State(Rows):
     """
 
     def __init__(self, size: int, nq: int, nv: int):
-        super().__init__(len(SF), len(GF), size, nq, nv)
-        self.params = Rows(len(PF), len(KF), size, nq, nv)
+        floats = np.zeros((len(SF) + len(PF), size, nq))
+        integers = np.zeros((len(GF) + len(KF), size, nv), dtype=np.int64)
+        self.packed = (floats, integers)
+        super().__init__(len(SF), len(GF), size, nq, nv, (floats[:STATE_FLOATS], integers[:STATE_INTEGERS]))
+        self.params = Rows(len(PF), len(KF), size, nq, nv, (floats[STATE_FLOATS:], integers[STATE_INTEGERS:]))
         self._P, self._K = self.params.S.view(), self.params.G.view()
         self._P.flags.writeable = self._K.flags.writeable = False  # what the kernels get: theirs to read only
 

@@ -372,31 +372,30 @@ class _FusedTick(_Tick):
         assert isinstance(plant, RigidBodyPlant) and loop.rnea is not None
         self.q_first = loop.state.S[SF.Q, 0]
         S, G, P, K = loop.state.arrays
+        F, I = loop.state.packed
         R, L = sim.R, sim.L
         indices, table, psi, W = loop.network
         readings, noise, ideal, noisy = sampler.readings, sampler.noise, sampler.ideal, sampler.noisy
         rnea, observer_aba, observe, period = loop.rnea, loop.observer_aba, loop.observe, plant.period
         a = plant.aba()
-        apply_torque = entry_point(tick_kernels.apply_torque, S, G, P, K, a, L, 0, R, 0.0)
-        observe_and_stage = entry_point(tick_kernels.observe_and_stage, S, G, P, K, a, a, 0.0)
-        finish = entry_point(tick_kernels.finish_tick, S, G, P, K, readings, noise, 0, 0, R, 0, indices, table,
-                             psi, W)
-        end = (entry_point(tick_kernels.end_tick_ideal, S, G, P, K, a, R, 0, indices, table, psi, W) if ideal else
-               entry_point(tick_kernels.end_tick, S, G, P, K, a, readings, noise, 0, 0, R, 0, indices, table, psi,
-                           W))
+        apply_torque = entry_point(tick_kernels.apply_torque, F, I, a, L, 0, R, 0.0)
+        observe_and_stage = entry_point(tick_kernels.observe_and_stage, F, I, a, a, 0.0)
+        finish = entry_point(tick_kernels.finish_tick, F, I, readings, noise, 0, 0, R, 0, indices, table, psi, W)
+        end = (entry_point(tick_kernels.end_tick_ideal, F, I, a, R, 0, indices, table, psi, W) if ideal else
+               entry_point(tick_kernels.end_tick, F, I, a, readings, noise, 0, 0, R, 0, indices, table, psi, W))
         early_observer_steps = range(max(loop.internal_steps - 1, 0))
         sample = 1  # the sample the period's last combination takes: k + 1
 
         def control(k: int) -> None:
             nonlocal sample
             sample = k + 1
-            apply_torque(S, G, P, K, rnea(), L, k, R, plant.time)
+            apply_torque(F, I, rnea(), L, k, R, plant.time)
 
         def observer_beside_stage(a: np.ndarray, t: float) -> None:
             """The observer reads y_k, x̂ and τ_k only: its internal steps run before the plant's last step."""
             for _ in early_observer_steps:
-                observe(S, G, P, K, observer_aba())
-            observe_and_stage(S, G, P, K, observer_aba(), a, t)
+                observe(F, I, observer_aba())
+            observe_and_stage(F, I, observer_aba(), a, t)
 
         def combine_and_sample(a: np.ndarray) -> int:
             """The period's last combination and, if every scenario stayed bounded, sample k+1 and the next
@@ -404,11 +403,11 @@ class _FusedTick(_Tick):
             i = sample
             sampler.samples = i + 1
             if ideal:
-                return end(S, G, P, K, a, R, i, indices, table, psi, W)
+                return end(F, I, a, R, i, indices, table, psi, W)
             row = i % NOISE_BLOCK
             if row == 0 and noisy:
                 sampler.draw_noise()
-            return end(S, G, P, K, a, readings, noise, i, row, R, i, indices, table, psi, W)
+            return end(F, I, a, readings, noise, i, row, R, i, indices, table, psi, W)
 
         first_stage = observer_beside_stage if loop.internal_steps > 0 else None
 
@@ -418,7 +417,7 @@ class _FusedTick(_Tick):
         def sense(i: int, unbounded: int) -> None:
             if unbounded:  # the combination left the sample to be taken once the divergence was reported
                 taken, row = (-1, 0) if ideal else (i, i % NOISE_BLOCK)
-                finish(S, G, P, K, readings, noise, taken, row, R, i, indices, table, psi, W)
+                finish(F, I, readings, noise, taken, row, R, i, indices, table, psi, W)
 
         self.control, self.advance, self.sense = control, advance, sense  # type: ignore[method-assign]
         # tick 0's sample is in (run): its front, as loop.step's first forms it

@@ -18,6 +18,8 @@ from typing import Any
 
 from numba import njit, typeof
 from numba.core import config as _numba_config
+from numba.core.imputils import impl_ret_borrowed
+from numba.extending import intrinsic
 
 numba_config: Any = _numba_config  # its settings are set at run time: no types to check
 
@@ -53,3 +55,14 @@ def entry_point(dispatcher: Any, *example: Any) -> Any:
     """The kernel's compiled function for the types of ``example``: a call to it skips numba's per-call type
     dispatch (about 0.15 µs of a 0.3 µs call). It must then only be given arguments of those types."""
     return dispatcher.compile(tuple(typeof(x) for x in example))
+
+
+@intrinsic
+def read_only(typingctx: Any, array: Any) -> Any:
+    """``array`` typed read-only: the same memory, through which numba refuses to compile a write (the
+    parameters split off a packed buffer, framework/layout.py, typed as ``State.arrays`` gives them)."""
+    result = array.copy(readonly=True)
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        return impl_ret_borrowed(context, builder, result, args[0])
+    return result(array), codegen

@@ -5,6 +5,10 @@ The controller side (framework/control_loop.py) takes a new sample in with ``tak
 sliding-mode observer's last internal step, then the sample ``take_in``: the sampled observers, y ← the
 sample, the controller's front) and forms τ with ``controllers.torque``; a tick's log row is ``record``.
 
+Every entry point here that a tick calls takes the state's two packed buffers (F, I: ``State.packed``,
+framework/layout.py) where the kernels it calls take (S, G, P, K), ``unpacked`` splitting them: two arrays to
+unbox instead of four, at each of a tick's calls.
+
 Where the plant is the framework's RK4 on the same packed state (framework/simulation.py), one tick k
 calls the same arithmetic fused across the blocks, fewer calls between the Pinocchio calls:
 
@@ -18,18 +22,25 @@ calls the same arithmetic fused across the blocks, fewer calls between the Pinoc
 
 from __future__ import annotations
 
-from ..layout import GF, LOG_E, LOG_Q, LOG_TAU, LOG_V, LOG_X2, LOG_Y, LOG_Z, SF
+from ..layout import GF, LOG_E, LOG_Q, LOG_TAU, LOG_V, LOG_X2, LOG_Y, LOG_Z, SF, STATE_FLOATS, STATE_INTEGERS
 from .controllers import front, torque
-from .jit import kernel
+from .jit import kernel, read_only
 from .lie import difference
 from .observers import sampled_step, sliding_mode_step
-from .rk4 import rk4_begin, rk4_combine, rk4_stage
+from .rk4 import rk4_begin, rk4_combine, rk4_last_stage, rk4_stage
 from .sensor import sample
 
 #: The closed loop's own fields (framework/layout.py): the sample y_k that the observer and the controller
 #: read, the control period; whether a scenario stopped (it diverged: the kernels leave it alone).
 FLOAT_FIELDS = (("state", "Y"), ("parameter", "CONTROL_PERIOD"))
 INTEGER_FIELDS = (("state", "STOPPED"),)
+
+
+@kernel
+def unpacked(F, I):
+    """(S, G, P, K) of the packed buffers F and I (``State.packed``), P and K read-only as ``State.arrays``
+    gives them."""
+    return F[:STATE_FLOATS], I[:STATE_INTEGERS], read_only(F[STATE_FLOATS:]), read_only(I[STATE_INTEGERS:])
 
 
 @kernel
@@ -51,18 +62,48 @@ def record(S, G, P, K, L, k, R, q, v):
 
 
 @kernel
-def apply_torque(S, G, P, K, rnea, L, k, R, t):
+def apply_torque(F, I, rnea, L, k, R, t):
     """τ_k (controllers.torque), log row k of every live scenario, and the first RK4 stage at time t."""
+    S, G, P, K = unpacked(F, I)
     torque(S, G, P, K, rnea)
     record(S, G, P, K, L, k, R, S[SF.Q], S[SF.V])
     rk4_begin(S, G, P, K, t)
 
 
 @kernel
-def observe_and_stage(S, G, P, K, f, a, t):
+def observe_and_stage(F, I, f, a, t):
     """The sliding-mode observer's last internal step, then the plant's first RK4 stage (disjoint fields)."""
+    S, G, P, K = unpacked(F, I)
     sliding_mode_step(S, G, P, K, f)
     rk4_stage(S, G, P, K, a, 0, t)
+
+
+@kernel
+def observe(F, I, f):
+    """The sliding-mode observer's internal step (observers.sliding_mode_step)."""
+    S, G, P, K = unpacked(F, I)
+    sliding_mode_step(S, G, P, K, f)
+
+
+@kernel
+def stage(F, I, a, index, t):
+    """The plant's RK4 stage ``index`` (rk4.rk4_stage)."""
+    S, G, P, K = unpacked(F, I)
+    rk4_stage(S, G, P, K, a, index, t)
+
+
+@kernel
+def last_stage(F, I, a, t):
+    """The fourth stage of a step another step follows (rk4.rk4_last_stage)."""
+    S, G, P, K = unpacked(F, I)
+    return rk4_last_stage(S, G, P, K, a, t)
+
+
+@kernel
+def saturated_torque(F, I, rnea):
+    """τ from the RNEA result, saturated (controllers.torque)."""
+    S, G, P, K = unpacked(F, I)
+    torque(S, G, P, K, rnea)
 
 
 @kernel
@@ -80,9 +121,16 @@ def take_in(S, G, P, K, R, k, indices, table, psi, W):
 
 
 @kernel
-def finish_tick(S, G, P, K, readings, noise, i, row, R, k, indices, table, psi, W):
+def finish_tick(F, I, readings, noise, i, row, R, k, indices, table, psi, W):
     """Sample i (the new tick's; i < 0: every scenario's sensor is ideal, the sample is q itself) into
     S[SAMPLE], then taken in (``take_in``) with the front for tick k."""
+    S, G, P, K = unpacked(F, I)
+    sample_and_take_in(S, G, P, K, readings, noise, i, row, R, k, indices, table, psi, W)
+
+
+@kernel
+def sample_and_take_in(S, G, P, K, readings, noise, i, row, R, k, indices, table, psi, W):
+    """``finish_tick`` on the unpacked arrays."""
     if i >= 0:
         sample(S, G, P, K, readings, noise, i, row)
     else:
@@ -93,30 +141,33 @@ def finish_tick(S, G, P, K, readings, noise, i, row, R, k, indices, table, psi, 
 
 
 @kernel
-def end_tick(S, G, P, K, a, readings, noise, i, row, R, k, indices, table, psi, W):
+def end_tick(F, I, a, readings, noise, i, row, R, k, indices, table, psi, W):
     """The tick's last RK4 combination; if every live scenario stayed bounded, finish_tick. Returns the
     number of scenarios that did not (then finish_tick is the caller's, once it has reported them)."""
+    S, G, P, K = unpacked(F, I)
     unbounded = rk4_combine(S, G, P, K, a)
     if unbounded == 0:
-        finish_tick(S, G, P, K, readings, noise, i, row, R, k, indices, table, psi, W)
+        sample_and_take_in(S, G, P, K, readings, noise, i, row, R, k, indices, table, psi, W)
     return unbounded
 
 
 @kernel
-def end_tick_ideal(S, G, P, K, a, R, k, indices, table, psi, W):
+def end_tick_ideal(F, I, a, R, k, indices, table, psi, W):
     """end_tick where every scenario's sensor is ideal (fewer arguments: this call is on every tick)."""
+    S, G, P, K = unpacked(F, I)
     unbounded = rk4_combine(S, G, P, K, a)
     if unbounded == 0:
-        finish_tick(S, G, P, K, W, W, -1, 0, R, k, indices, table, psi, W)
+        sample_and_take_in(S, G, P, K, W, W, -1, 0, R, k, indices, table, psi, W)
     return unbounded
 
 
 @kernel
-def take_sample(S, G, P, K, f, q, R, k, indices, table, psi, W):
+def take_sample(F, I, f, q, R, k, indices, table, psi, W):
     """The controller side's update for new measurements q (one row of nq per scenario, or one configuration
     where N = 1): the sliding-mode observer's last internal step (f: its ABA), then q as the sample, the sampled
     observers, y ← q, and the controller's front for row k of R. Returns n nq + i for the first entry i of a
     live scenario n's q that is not finite (nothing is changed then), or −1."""
+    S, G, P, K = unpacked(F, I)
     size, width = S.shape[1], S.shape[2]
     rows = q.reshape((size, width))
     for n in range(size):

@@ -41,6 +41,7 @@ from ..dynamics import Dynamics
 from ..exceptions import ConfigError
 from ..joints import joint_layout, write_joints
 from ..kernels import rk4 as rk4_kernels
+from ..kernels import tick as tick_kernels
 from ..kernels.jit import entry_point
 from ..layout import GF, PF, SF, State
 from ..model import RobotModel
@@ -178,10 +179,11 @@ class RigidBodyPlant(PlantBackend):
             self.aba = Dynamics(self.models, threads).forward(C[SF.QS], T[SF.VS], T[SF.TE])
         a = self.aba()
         self._begin = entry_point(rk4_kernels.rk4_begin, S, G, P, K, 0.0)
-        self.stage = entry_point(rk4_kernels.rk4_stage, S, G, P, K, a, 0, 0.0)
-        self._last_of_step = entry_point(rk4_kernels.rk4_last_stage, S, G, P, K, a, 0.0)
+        F, I = self.state.packed  # the stages' entry points take the packed buffers (kernels/tick.py)
+        self.stage = entry_point(tick_kernels.stage, F, I, a, 0, 0.0)
+        self._last_of_step = entry_point(tick_kernels.last_stage, F, I, a, 0.0)
         self._combine = entry_point(rk4_kernels.rk4_combine, S, G, P, K, a)
-        self._arrays = (S, G, P, K)
+        self._packed = (F, I)
         self._steps, self._last_step = range(self.substeps), self.substeps - 1
         self._time = 0.0
 
@@ -216,7 +218,7 @@ class RigidBodyPlant(PlantBackend):
         ``first_stage(a, t)``, the last step's first stage from the acceleration a at its time t (with the
         observer's internal steps, which read only y_k, x̂ and τ_k), and ``last_combination(a)``, the last
         combination (with the next sample taken in). Unset: the plant's own ``rk4_stage`` and ``rk4_combine``."""
-        S, G, P, K = self._arrays
+        F, I = self._packed
         aba, stage, h = self.aba, self.stage, self.plant_step
         t = self._time
         last = self._last_step
@@ -226,15 +228,15 @@ class RigidBodyPlant(PlantBackend):
             if step == last and first_stage is not None:
                 first_stage(aba(), t_half)
             else:
-                stage(S, G, P, K, aba(), 0, t_half)
-            stage(S, G, P, K, aba(), 1, t_half)
-            stage(S, G, P, K, aba(), 2, t)
+                stage(F, I, aba(), 0, t_half)
+            stage(F, I, aba(), 1, t_half)
+            stage(F, I, aba(), 2, t)
             if step < last:
-                self._last_of_step(S, G, P, K, aba(), t)  # combine, and begin the next step
+                self._last_of_step(F, I, aba(), t)  # combine, and begin the next step
         self._time = t
         if last_combination is not None:
             return last_combination(aba())
-        return int(self._combine(S, G, P, K, aba()))
+        return int(self._combine(*self.state.arrays, aba()))
 
     def _implicit_steps(self) -> int:
         """One control period of semi-implicit steps (module docstring); the number of scenarios that left the
