@@ -70,7 +70,7 @@ ROBOTS = Path(__file__).resolve().parents[1] / "robots"
 ROBOT_NAMES = ("paper_2dof", "ur5", "panda")
 
 #: Targets.
-TARGET_STEP_RATIO = 1.6  # full tick / its bare Pinocchio calls
+TARGET_STEP_RATIO = 1.5  # full tick / its bare Pinocchio calls
 TARGET_REPRODUCTION_S = 10.0  # on 2 cores
 TARGET_BATCH_RATIO = 2.0  # batched tick per scenario / the parallel calls it makes, per scenario
 

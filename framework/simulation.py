@@ -397,22 +397,31 @@ class _FusedTick(_Tick):
                 observe(F, I, observer_aba())
             observe_and_stage(F, I, observer_aba(), a, t)
 
+        def observer_step_beside_stage(a: np.ndarray, t: float) -> None:
+            """``observer_beside_stage`` for an observer of one internal step."""
+            observe_and_stage(F, I, observer_aba(), a, t)
+
         def combine_and_sample(a: np.ndarray) -> int:
             """The period's last combination and, if every scenario stayed bounded, sample k+1 and the next
             front."""
             i = sample
             sampler.samples = i + 1
-            if ideal:
-                return end(F, I, a, R, i, indices, table, psi, W)
             row = i % NOISE_BLOCK
             if row == 0 and noisy:
                 sampler.draw_noise()
             return end(F, I, a, readings, noise, i, row, R, i, indices, table, psi, W)
 
-        first_stage = observer_beside_stage if loop.internal_steps > 0 else None
+        def combine_and_sample_ideal(a: np.ndarray) -> int:
+            """``combine_and_sample`` where every sensor is ideal."""
+            sampler.samples = sample + 1
+            return end(F, I, a, R, sample, indices, table, psi, W)
+
+        combine = combine_and_sample_ideal if ideal else combine_and_sample
+        first_stage = (None if loop.internal_steps == 0 else
+                       observer_step_beside_stage if loop.internal_steps == 1 else observer_beside_stage)
 
         def advance(k: int) -> int:
-            return period(first_stage, combine_and_sample)
+            return period(first_stage, combine)
 
         def sense(i: int, unbounded: int) -> None:
             if unbounded:  # the combination left the sample to be taken once the divergence was reported

@@ -129,6 +129,8 @@ class RigidBodyPlant(PlantBackend):
             unless the dissipation is stiff for the step (module docstring).
     """
 
+    #: Time since reset [s]: a plain attribute (the fused tick reads it every tick).
+    time: float = 0.0
 
     def __init__(self, models: Sequence[RobotModel], uncertainties: Sequence[Uncertainty], *,
                  control_period: float, plant_step: float, threads: int = 1, state: State | None = None,
@@ -185,7 +187,7 @@ class RigidBodyPlant(PlantBackend):
         self._combine = entry_point(rk4_kernels.rk4_combine, S, G, P, K, a)
         self._packed = (F, I)
         self._steps, self._last_step = range(self.substeps), self.substeps - 1
-        self._time = 0.0
+        self.time = 0.0
 
     @classmethod
     def from_blocks(cls, blocks: Sequence[Any], section: PlantSection, *, control_period: float,
@@ -199,13 +201,13 @@ class RigidBodyPlant(PlantBackend):
     def reset(self, positions: np.ndarray, velocities: np.ndarray) -> None:
         self.state.clear("rk4")
         self.state.C[SF.Q], self.state.T[SF.V] = positions, velocities
-        self._time = 0.0
+        self.time = 0.0
 
     def step(self, torques: np.ndarray) -> int:
         self.state.T[SF.TAU] = torques  # (a copy onto itself where the loop shares the state)
         if self.implicit:
             return self._implicit_steps()
-        self._begin(*self.state.arrays, self._time)
+        self._begin(*self.state.arrays, self.time)
         return self.period()
 
     def period(self, first_stage: Callable[[np.ndarray, float], None] | None = None,
@@ -220,7 +222,7 @@ class RigidBodyPlant(PlantBackend):
         combination (with the next sample taken in). Unset: the plant's own ``rk4_stage`` and ``rk4_combine``."""
         F, I = self._packed
         aba, stage, h = self.aba, self.stage, self.plant_step
-        t = self._time
+        t = self.time
         last = self._last_step
         for step in self._steps:  # stages at t, t + h/2, t + h/2, t + h
             t_half = t + 0.5 * h
@@ -233,7 +235,7 @@ class RigidBodyPlant(PlantBackend):
             stage(F, I, aba(), 2, t)
             if step < last:
                 self._last_of_step(F, I, aba(), t)  # combine, and begin the next step
-        self._time = t
+        self.time = t
         if last_combination is not None:
             return last_combination(aba())
         return int(self._combine(*self.state.arrays, aba()))
@@ -244,7 +246,7 @@ class RigidBodyPlant(PlantBackend):
         S, G, P, K = self.state.arrays
         stiff = self.state.T[SF.STIFF_ARMATURE]
         h = self.plant_step
-        t = self._time
+        t = self.time
         unbounded = 0
         for _ in range(self.substeps):
             self._implicit_begin(S, G, P, K, t, h)
@@ -252,7 +254,7 @@ class RigidBodyPlant(PlantBackend):
                 np.add(self._armature[n], stiff[n], out=view)
             unbounded = int(self._implicit_end(S, G, P, K, self.aba(), h))
             t = t + h
-        self._time = t
+        self.time = t
         return unbounded
 
     def positions(self) -> np.ndarray:
@@ -263,7 +265,3 @@ class RigidBodyPlant(PlantBackend):
 
     def stop(self, n: int) -> None:
         self.state.I[GF.STOPPED, n] = 1
-
-    @property
-    def time(self) -> float:
-        return self._time
