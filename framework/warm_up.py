@@ -17,7 +17,8 @@ def compiled() -> bool:
     """Whether numba's cache holds the tick's kernels (True if the cache cannot be inspected)."""
     try:
         for kernel in (tick.apply_torque, tick.end_tick_ideal, tick.end_tick, tick.observe_and_stage, tick.record,
-                       tick.take_sample, rk4.rk4_stage, observers.sliding_mode_step, controllers.front, sensor.sample):
+                       tick.take_sample, tick.stage, rk4.rk4_stage, observers.sliding_mode_step, controllers.front,
+                       sensor.sample):
             if not os.path.exists(kernel._cache._cache_file._index_path):
                 return False
     except AttributeError:  # another numba's internals: no message, the run compiles what it needs
