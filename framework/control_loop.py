@@ -140,6 +140,7 @@ class ControlLoop:
         # The fast path's bindings (step), its measurement checked to be a contiguous float array first: a
         # compiled entry point checks no type.
         self._q_shape = (model.nq,) if self.size == 1 else (self.size, model.nq)
+        self._q_strides = np.zeros(self._q_shape).strides  # a C-contiguous measurement's
         self._take = entry_point(tick_kernels.take_sample, F, I, zero, np.zeros(self._q_shape), self._row, 0,
                                  *self.network)
         self._bind_tick()
@@ -246,7 +247,8 @@ class ControlLoop:
         row = k - self._block_start
         block = self._block
         if (k > 0 and 0 <= row < len(block) and t is None and reference is None and type(position) is np.ndarray
-                and position.shape == self._q_shape and position.dtype is FLOAT and position.flags.c_contiguous):
+                and position.shape == self._q_shape and position.dtype is FLOAT
+                and position.strides == self._q_strides):  # C-contiguous (a cheaper test than its flag)
             # The usual call: the config's reference at k · control_period, an array measurement.
             return self._tick(position, block, row)
         if k < 0:
