@@ -364,8 +364,8 @@ class _FusedTick(_Tick):
     controller's front for tick k+1; ``sense``: that sample, where the combination left it to be taken after a
     divergence was reported. Bit for bit :class:`_LoopTick`'s numbers (tests/test_batches.py).
 
-    The phases are closures bound once to the state's arrays and the compiled entry points (a tick makes no
-    attribute lookups and builds no argument tuples: a call costs about as much as the kernel it calls)."""
+    The phases are closures bound once to the state's packed buffers and the compiled entry points: a tick looks
+    up two attributes (the plant's time, the sampler's count) and builds no argument tuple."""
 
     def __init__(self, sim: Simulation):
         loop, plant, sampler = sim.loop, sim.plant, sim.sampler
