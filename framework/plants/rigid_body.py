@@ -41,6 +41,7 @@ from ..dynamics import Dynamics
 from ..exceptions import ConfigError
 from ..joints import joint_layout, write_joints
 from ..kernels import rk4 as rk4_kernels
+from ..kernels import tick as tick_kernels
 from ..kernels.jit import entry_point
 from ..layout import GF, PF, SF, State
 from ..model import RobotModel
@@ -73,10 +74,35 @@ def substeps_per_tick(control_period: float, plant_step: float) -> int:
     return count
 
 
-def dissipation_stiffness(model: RobotModel, state: State, n: int, plant_step: float) -> tuple[float, int]:
-    """h λ_max(D^½ M(q)⁻¹ D^½), the largest over the neutral configuration and ``STIFFNESS_SAMPLES`` drawn within
-    the limits (seeded), D the slopes of scenario n's dissipation at rest (its uncertainty terms, written in
-    ``state``); and the joint of the largest (M⁻¹)_jj D_j there."""
+def stiffnesses(models: Sequence[RobotModel], state: State, plant_step: float) -> list[tuple[float, int]]:
+    """Per scenario n of ``state`` (on ``models[n]``): h λ_max(D^½ M(q)⁻¹ D^½), the largest over the neutral
+    configuration and ``STIFFNESS_SAMPLES`` drawn within the limits (seeded), D the slopes of scenario n's
+    dissipation at rest (its uncertainty terms, written in ``state``); and the joint of the largest (M⁻¹)_jj D_j
+    there. M⁻¹ at those configurations is computed once per model (the scenarios of a batch mostly share it)."""
+    inverses: dict[int, np.ndarray] = {}
+    results = []
+    for n, model in enumerate(models):
+        slopes = _slopes(model, state, n)
+        if not np.any(slopes > 0):
+            results.append((0.0, 0))
+            continue
+        if id(model) not in inverses:
+            rng = np.random.default_rng(0)
+            samples = [model.neutral()] + [model.random_configuration(rng) for _ in range(STIFFNESS_SAMPLES)]
+            inverses[id(model)] = np.array([model.mass_matrix_inverse(q) for q in samples])
+        inverse = inverses[id(model)]
+        root = np.sqrt(slopes)
+        largest = np.linalg.eigvalsh(root[:, None] * inverse * root[None, :]).max(axis=-1)
+        worst = int(np.argmax(largest))  # the first of the largest
+        if not largest[worst] > 0.0:
+            results.append((0.0, 0))
+            continue
+        results.append((plant_step * float(largest[worst]), int(np.argmax(np.diag(inverse[worst]) * slopes))))
+    return results
+
+
+def _slopes(model: RobotModel, state: State, n: int) -> np.ndarray:
+    """The slopes of scenario n's dissipation at rest, per joint."""
     from ..kernels.uncertainty import dissipation_slope
 
     saved = state.T[SF.VS, n].copy()
@@ -84,17 +110,7 @@ def dissipation_stiffness(model: RobotModel, state: State, n: int, plant_step: f
     S, G, P, K = state.arrays
     slopes = np.array([dissipation_slope(S, G, P, K, n, j) for j in range(model.nv)])
     state.T[SF.VS, n] = saved
-    if not np.any(slopes > 0):
-        return 0.0, 0
-    rng = np.random.default_rng(0)
-    root = np.sqrt(slopes)
-    worst, joint = 0.0, 0
-    for q in [model.neutral()] + [model.random_configuration(rng) for _ in range(STIFFNESS_SAMPLES)]:
-        inverse = model.mass_matrix_inverse(q)
-        largest = float(np.max(np.linalg.eigvalsh(root[:, None] * inverse * root[None, :])))
-        if largest > worst:
-            worst, joint = largest, int(np.argmax(np.diag(inverse) * slopes))
-    return plant_step * worst, joint
+    return slopes
 
 
 @PLANTS.register("pinocchio", "the framework's RK4 on Pinocchio", default=True)
@@ -113,6 +129,8 @@ class RigidBodyPlant(PlantBackend):
             unless the dissipation is stiff for the step (module docstring).
     """
 
+    #: Time since reset [s]: a plain attribute (the fused tick reads it every tick).
+    time: float = 0.0
 
     def __init__(self, models: Sequence[RobotModel], uncertainties: Sequence[Uncertainty], *,
                  control_period: float, plant_step: float, threads: int = 1, state: State | None = None,
@@ -134,7 +152,7 @@ class RigidBodyPlant(PlantBackend):
             uncertainty.write(self.state.params, n)
         S, G, P, K = self.state.arrays
         C, T = self.state.C, self.state.T
-        stiffness = [dissipation_stiffness(model, self.state, n, plant_step) for n, model in enumerate(models)]
+        stiffness = stiffnesses(models, self.state, plant_step)
         n_stiff = int(np.argmax([x[0] for x in stiffness]))
         worst, joint = stiffness[n_stiff]
         if integrator not in (None, "RK4", "implicitfast"):
@@ -163,10 +181,13 @@ class RigidBodyPlant(PlantBackend):
             self.aba = Dynamics(self.models, threads).forward(C[SF.QS], T[SF.VS], T[SF.TE])
         a = self.aba()
         self._begin = entry_point(rk4_kernels.rk4_begin, S, G, P, K, 0.0)
-        self.stage = entry_point(rk4_kernels.rk4_stage, S, G, P, K, a, 0, 0.0)
-        self._last_of_step = entry_point(rk4_kernels.rk4_last_stage, S, G, P, K, a, 0.0)
+        F, I = self.state.packed  # the stages' entry points take the packed buffers (kernels/tick.py)
+        self.stage = entry_point(tick_kernels.stage, F, I, a, 0, 0.0)
+        self._last_of_step = entry_point(tick_kernels.last_stage, F, I, a, 0.0)
         self._combine = entry_point(rk4_kernels.rk4_combine, S, G, P, K, a)
-        self._time = 0.0
+        self._packed = (F, I)
+        self._steps, self._last_step = range(self.substeps), self.substeps - 1
+        self.time = 0.0
 
     @classmethod
     def from_blocks(cls, blocks: Sequence[Any], section: PlantSection, *, control_period: float,
@@ -180,13 +201,13 @@ class RigidBodyPlant(PlantBackend):
     def reset(self, positions: np.ndarray, velocities: np.ndarray) -> None:
         self.state.clear("rk4")
         self.state.C[SF.Q], self.state.T[SF.V] = positions, velocities
-        self._time = 0.0
+        self.time = 0.0
 
     def step(self, torques: np.ndarray) -> int:
         self.state.T[SF.TAU] = torques  # (a copy onto itself where the loop shares the state)
         if self.implicit:
             return self._implicit_steps()
-        self._begin(*self.state.arrays, self._time)
+        self._begin(*self.state.arrays, self.time)
         return self.period()
 
     def period(self, first_stage: Callable[[np.ndarray, float], None] | None = None,
@@ -199,25 +220,25 @@ class RigidBodyPlant(PlantBackend):
         ``first_stage(a, t)``, the last step's first stage from the acceleration a at its time t (with the
         observer's internal steps, which read only y_k, x̂ and τ_k), and ``last_combination(a)``, the last
         combination (with the next sample taken in). Unset: the plant's own ``rk4_stage`` and ``rk4_combine``."""
-        S, G, P, K = self.state.arrays
+        F, I = self._packed
         aba, stage, h = self.aba, self.stage, self.plant_step
-        t = self._time
-        last = self.substeps - 1
-        for step in range(self.substeps):  # stages at t, t + h/2, t + h/2, t + h
+        t = self.time
+        last = self._last_step
+        for step in self._steps:  # stages at t, t + h/2, t + h/2, t + h
             t_half = t + 0.5 * h
             t = t + h
             if step == last and first_stage is not None:
                 first_stage(aba(), t_half)
             else:
-                stage(S, G, P, K, aba(), 0, t_half)
-            stage(S, G, P, K, aba(), 1, t_half)
-            stage(S, G, P, K, aba(), 2, t)
+                stage(F, I, aba(), 0, t_half)
+            stage(F, I, aba(), 1, t_half)
+            stage(F, I, aba(), 2, t)
             if step < last:
-                self._last_of_step(S, G, P, K, aba(), t)  # combine, and begin the next step
-        self._time = t
+                self._last_of_step(F, I, aba(), t)  # combine, and begin the next step
+        self.time = t
         if last_combination is not None:
             return last_combination(aba())
-        return int(self._combine(S, G, P, K, aba()))
+        return int(self._combine(*self.state.arrays, aba()))
 
     def _implicit_steps(self) -> int:
         """One control period of semi-implicit steps (module docstring); the number of scenarios that left the
@@ -225,7 +246,7 @@ class RigidBodyPlant(PlantBackend):
         S, G, P, K = self.state.arrays
         stiff = self.state.T[SF.STIFF_ARMATURE]
         h = self.plant_step
-        t = self._time
+        t = self.time
         unbounded = 0
         for _ in range(self.substeps):
             self._implicit_begin(S, G, P, K, t, h)
@@ -233,7 +254,7 @@ class RigidBodyPlant(PlantBackend):
                 np.add(self._armature[n], stiff[n], out=view)
             unbounded = int(self._implicit_end(S, G, P, K, self.aba(), h))
             t = t + h
-        self._time = t
+        self.time = t
         return unbounded
 
     def positions(self) -> np.ndarray:
@@ -244,7 +265,3 @@ class RigidBodyPlant(PlantBackend):
 
     def stop(self, n: int) -> None:
         self.state.I[GF.STOPPED, n] = 1
-
-    @property
-    def time(self) -> float:
-        return self._time
