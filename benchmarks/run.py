@@ -4,6 +4,10 @@
 
 Measures, in this one process, with time.perf_counter:
 
+The proposed controller is timed without its structured adaptation of the payload and the drives
+(``[controller.proposed] payload = false, drives = false``: the paper's config has it off anyway), so that the
+ratios below measure the tick itself; the adaptation's own cost is its ratio in 1 (``adapted``).
+
 1. for the paper arm, ``ur5`` and ``panda`` (robots/*.toml), per control tick:
    * *bare*: the rigid-body calls one tick makes, called directly in a
      tight loop on states taken from a run: per plant substep 4 ABA (RK4),
@@ -15,6 +19,8 @@ Measures, in this one process, with time.perf_counter:
      Pinocchio calls. Both are timed in interleaved rounds (each round
      times each once), so that a slow spell of a shared machine falls on
      both alike;
+   * *adapted*: the same run with the structured adaptation on (the n-DOF default; the paper arm has it off),
+     against *full*: what the adaptation adds to the tick (target ≤ 1.3);
    * *unfused*: the same run with the tick unfused (``Simulation.run(fused=False)``: the loop as
      framework/simulation.py writes it, the reference the fused tick equals bit for bit), to show what the
      fused kernels save;
@@ -60,7 +66,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from framework.config import load_config
+from framework.config import load_config, with_child
 from framework.scenario import Scenario
 from framework.simulation import run_scenario, simulate, substeps_per_tick, tick_count
 from framework.studies.reproduce import reproduce
@@ -73,6 +79,7 @@ ROBOT_NAMES = ("paper_2dof", "ur5", "panda")
 TARGET_STEP_RATIO = 1.5  # full tick / its bare Pinocchio calls
 TARGET_REPRODUCTION_S = 10.0  # on 2 cores
 TARGET_BATCH_RATIO = 2.0  # batched tick per scenario / the parallel calls it makes, per scenario
+TARGET_ADAPTATION_RATIO = 1.3  # the tick with the structured adaptation / without it
 
 #: The batch variants: name → section overrides.
 BATCH_VARIANTS = {
@@ -97,11 +104,21 @@ def machine() -> dict:
             "load_average_at_start": list(os.getloadavg())}
 
 
-def config_of(name: str, duration: float | None = None, sections: dict | None = None):
+def config_of(name: str, duration: float | None = None, sections: dict | None = None, adapted: bool = False):
+    """robots/NAME.toml, its structured adaptation off unless ``adapted`` (module docstring)."""
     config = load_config(ROBOTS / f"{name}.toml")
     simulation = dataclasses.replace(config.simulation, **({"duration": duration} if duration is not None else {}))
     changes = {key: dataclasses.replace(getattr(config, key), **values) for key, values in (sections or {}).items()}
-    return dataclasses.replace(config, simulation=simulation, **changes)
+    config = dataclasses.replace(config, simulation=simulation, **changes)
+    if not adapted:
+        config = without_adaptation(config)
+    return config
+
+
+def without_adaptation(config):
+    """The config with the proposed controller's structured adaptation off."""
+    section = dataclasses.replace(config.controller.proposed, payload=False, drives=False)
+    return dataclasses.replace(config, controller=with_child(config.controller, "proposed", section))
 
 
 # -- 1. single step ---------------------------------------------------------------
@@ -154,11 +171,13 @@ def single_step(name: str, quick: bool) -> dict:
     bare_rounds, rounds = (20, 4) if quick else (60, 12)
     sim = scenario.config.simulation
     ticks = tick_count(duration, sim.control_period)
+    adapted_scenario = Scenario(config_of(name, duration, adapted=True), scenario.true_model, scenario.nominal_model)
     run_scenario(scenario, "proposed", "tosm")  # warm up (and compile)
+    run_scenario(adapted_scenario, "proposed", "tosm")
 
-    def full() -> float:
+    def full(which: Scenario = scenario) -> float:
         start = time.perf_counter()
-        run_scenario(scenario, "proposed", "tosm")
+        run_scenario(which, "proposed", "tosm")
         return (time.perf_counter() - start) / ticks
 
     def unfused() -> float:
@@ -169,16 +188,20 @@ def single_step(name: str, quick: bool) -> dict:
         return (time.perf_counter() - start) / ticks
 
     unfused()  # warm up its kernels
-    measured: dict[str, list[float]] = {"bare": [], "full": [], "unfused": []}
+    measured: dict[str, list[float]] = {"bare": [], "full": [], "unfused": [], "adapted": []}
     for _ in range(rounds):
         measured["bare"].append(bare_tick(scenario, states, bare_rounds))
         measured["full"].append(full())
         measured["unfused"].append(unfused())
-    (bare, bare_median), (tick, tick_median), (loose, loose_median) = (
+        measured["adapted"].append(full(adapted_scenario))
+    (bare, bare_median), (tick, tick_median), (loose, loose_median), (adapted, adapted_median) = (
         (min(v), statistics.median(v)) for v in measured.values())
     onn = scenario.config.onn
+    adapts = adapted_scenario.build("proposed", "tosm").controller.adaptation is not None
     return {"bare_us": 1e6 * bare, "bare_us_median": 1e6 * bare_median,
             "full_us": 1e6 * tick, "full_us_median": 1e6 * tick_median,
+            "adapted_us": 1e6 * adapted, "adapted_us_median": 1e6 * adapted_median, "adapts": adapts,
+            "adapted_to_full_ratio": adapted / tick, "adapted_to_full_ratio_median": adapted_median / tick_median,
             "unfused_us": 1e6 * loose, "unfused_us_median": 1e6 * loose_median,
             "full_to_bare_ratio": tick / bare, "full_to_bare_ratio_median": tick_median / bare_median,
             "unfused_to_bare_ratio": loose / bare,
@@ -291,7 +314,7 @@ def batch(name: str, size: int, quick: bool) -> dict:
 def control_loop(name: str, quick: bool) -> dict:
     from framework import ControlLoop
 
-    loop = ControlLoop.from_config(ROBOTS / f"{name}.toml", controller="proposed", observer="tosm")
+    loop = ControlLoop.from_config(config_of(name), controller="proposed", observer="tosm")
     rng = np.random.default_rng(0)
     model = loop.model
     samples = [model.random_configuration(rng) for _ in range(64)]
@@ -426,12 +449,16 @@ def table(report: dict) -> str:
              "all figures: minimum over repeats",
              "",
              "1. one closed-loop tick (proposed controller, TOSM observer) [µs]",
-             f"{'robot':<12}{'bare':>8}{'full':>8}{'full/bare':>11}{'unfused':>9}{'unfused/bare':>14}"]
+             f"{'robot':<12}{'bare':>8}{'full':>8}{'full/bare':>11}{'unfused':>9}{'unfused/bare':>14}"
+             f"{'adapted':>9}{'adapted/full':>14}"]
     for name, row in report["single_step"].items():
+        adapted = (f"{row['adapted_us']:>9.2f}{row['adapted_to_full_ratio']:>14.2f}" if row["adapts"]
+                   else f"{'(off)':>9}{'':>14}")
         lines.append(f"{name:<12}{row['bare_us']:>8.2f}{row['full_us']:>8.2f}{row['full_to_bare_ratio']:>11.2f}"
-                     f"{row['unfused_us']:>9.2f}{row['unfused_to_bare_ratio']:>14.2f}")
+                     f"{row['unfused_us']:>9.2f}{row['unfused_to_bare_ratio']:>14.2f}{adapted}")
     lines.append(f"   (target ≤ {TARGET_STEP_RATIO:g}; bare = the tick's ABA and RNEA calls alone; unfused = the same "
-                 "tick, the loop as simulation.py writes it)")
+                 "tick, the loop as simulation.py writes it; adapted = with the structured adaptation, target "
+                 f"adapted/full ≤ {TARGET_ADAPTATION_RATIO:g})")
     rep = report["reproduction"]
     lines += ["", f"2. paper reproduction (4 runs of {rep['run_length_s']:g} s"
                   f"{', SHORTENED by --quick' if rep['shortened'] else ''}, {rep['workers']} workers): "
