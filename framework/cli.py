@@ -99,7 +99,7 @@ def _kernels_ready(*configs: Config) -> None:
 
         for config in configs:
             Scenario.from_config(config).trajectory  # noqa: B018 (its checks are the point)
-        print("compiling the simulation kernels (once after installing, 10–30 s)...", file=sys.stderr,
+        print("compiling the simulation kernels (once after installing, 20–60 s)...", file=sys.stderr,
               flush=True)
         warm_up()
 

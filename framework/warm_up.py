@@ -1,6 +1,6 @@
 """Compile the kernels ahead of a run, and tell whether numba's on-disk cache already holds them.
 
-The first run after installing compiles every kernel (10–30 s); later
+The first run after installing compiles every kernel (20–60 s); later
 runs load them from numba's cache. A command line that knows this can say
 so before its progress bar starts, and compiling in the parent process before
 forking workers lets the workers share the result instead of each compiling.

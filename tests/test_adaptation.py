@@ -10,7 +10,7 @@ import pinocchio as pin
 import pytest
 
 from framework.config import load_config, with_child
-from framework.controllers.adaptation import chain_geometry, chain_issue, kernel_disagreement
+from framework.controllers.adaptation import chain_geometry, kernel_disagreement, payload_obstacle
 from framework.identification.regressor import parameters_of_pseudo_inertia, pseudo_inertia
 from framework.kernels import adaptation as kernels
 from framework.model import RobotModel
@@ -46,7 +46,7 @@ def test_the_kernels_payload_torque_and_gradient_are_pinocchios_regressor(name):
     """Y_p Δπ and Y_pᵀ s from the kernel's chain (revolute, unaligned, continuous and prismatic joints) equal
     ``computeJointTorqueRegressor``'s to 1e-10 of the torque's scale, at seeded random states."""
     model = odd_chain() if name == "odd" else load_example_robot("ur5", (), False)
-    assert chain_issue(model) is None
+    assert payload_obstacle(model) is None
     assert kernel_disagreement(model, *chain_geometry(model), samples=8, seed=5) < 1e-10
 
 
@@ -57,7 +57,7 @@ def test_a_branched_tree_adapts_no_payload_and_says_why():
     for side in ("left", "right"):
         j = model.addJoint(root, pin.JointModelRY(), pin.SE3.Identity(), side)
         model.appendBodyToJoint(j, pin.Inertia.Random(), pin.SE3.Identity())
-    assert "branched tree" in chain_issue(RobotModel(model))
+    assert "branched tree" in payload_obstacle(RobotModel(model))
 
 
 def test_the_projection_is_the_nearest_positive_semidefinite_pseudo_inertia_with_its_mass_in_range():

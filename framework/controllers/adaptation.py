@@ -93,7 +93,7 @@ CHAIN_JOINTS = frozenset(f"JointModel{kind}" for kind in (
     "PX", "PY", "PZ", "PrismaticUnaligned"))
 
 
-def chain_issue(model: RobotModel) -> str | None:
+def payload_obstacle(model: RobotModel) -> str | None:
     """Why the kernel cannot take this robot's payload columns (None: it can): not a serial chain, or a joint on
     it that is not one revolute or prismatic degree of freedom."""
     pm = model.model
@@ -160,14 +160,14 @@ class StructuredAdaptation:
             return None
         model = scenario.nominal_model
         nv = model.nv
-        issue = chain_issue(model) if section.payload else None
+        obstacle = payload_obstacle(model) if section.payload else None
         placements, axes, prismatic = chain_geometry(model)
-        if section.payload and issue is None:
+        if section.payload and obstacle is None:
             disagreement = kernel_disagreement(model, placements, axes, prismatic)
             if disagreement > KERNEL_AGREEMENT:
-                issue = (f"its kernel's payload torque differs from Pinocchio's regressor by {disagreement:.2g} of "
+                obstacle = (f"its kernel's payload torque differs from Pinocchio's regressor by {disagreement:.2g} of "
                          f"the torque's scale on this chain")
-        payload = section.payload and issue is None
+        payload = section.payload and obstacle is None
         regressor = Regressor(model, friction_smoothing=1.0, payload=payload)  # its drive columns are not used
         envelope, compensation = scenario.envelope, scenario.compensation
         k_v = scenario.per_joint(config.controller.kd, "controller.kd")
@@ -204,8 +204,8 @@ class StructuredAdaptation:
                    section.drives, gain[regressor.layout.drives].reshape(3, nv), drive_high, room,
                    placements, axes, prismatic, np.asarray(pm.gravity.linear, dtype=float).copy(),
                    pm.names[regressor.body], plant,
-                   None if issue is None else f"{config.name}: the proposed controller adapts the drive terms only: "
-                                              f"{issue}")
+                   None if obstacle is None else f"{config.name}: the proposed controller adapts the drive terms only: "
+                                              f"{obstacle}")
 
     @property
     def payload_slice(self) -> slice:
