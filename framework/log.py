@@ -30,6 +30,9 @@ class SimulationLog:
     meta: dict[str, Any] = field(default_factory=dict)
     #: An adaptive controller's parameter estimates (T, p), their names in ``meta["parameter_names"]``; or None.
     parameter_estimate: np.ndarray | None = None
+    #: The times of ``parameter_estimate``'s rows [s] where they are not every tick's (a kernel controller's
+    #: estimates, kept every few ticks and at the end); None: every tick's, ``time``.
+    parameter_estimate_time: np.ndarray | None = None
 
     @staticmethod
     def array_names() -> tuple[str, ...]:
@@ -51,6 +54,8 @@ class SimulationLog:
         if self.parameter_estimate is not None:
             arrays["parameter_estimate"] = self.parameter_estimate
             arrays["parameter_names"] = np.array(self.meta.get("parameter_names", []))
+            arrays["parameter_estimate_time"] = self.time if self.parameter_estimate_time is None \
+                else self.parameter_estimate_time
         np.savez(
             path,
             **arrays,

@@ -100,6 +100,8 @@ def torque_figure(logs: Mapping[str, SimulationLog], path: Path) -> None:
 def decimate(log: SimulationLog, every: int) -> SimulationLog:
     """Every ``every``-th row, to keep figures light (metrics use the full log)."""
     kept = {name: getattr(log, name)[::every] for name in log.array_names()}
-    estimate = None if log.parameter_estimate is None else log.parameter_estimate[::every]
+    estimate, times = log.parameter_estimate, log.parameter_estimate_time
+    if estimate is not None and times is None:  # tick by tick: decimated with the series
+        estimate = estimate[::every]
     return SimulationLog(**kept, joint_names=log.joint_names, diverged=log.diverged, meta=log.meta,
-                         parameter_estimate=estimate)
+                         parameter_estimate=estimate, parameter_estimate_time=times)

@@ -216,6 +216,9 @@ class Simulation:
         self.L = np.empty((7, self.ticks, self.size, model.nq))
         self.diverged: list[SimulationDiverged | None] = [None] * self.size
         self.last_tick = np.full(self.size, self.ticks - 1)
+        # a controller whose kernel adapts parameters: its state rows every few ticks (its estimates' series)
+        adaptive = any(getattr(b.controller, "adaptation", None) is not None for b in blocks)
+        self.estimate_rows: list[tuple[int, np.ndarray]] | None = [] if adaptive else None
         interrupted = False
         try:
             self._ticks(_FusedTick(self) if fused and self.fusable else _LoopTick(self), progress, monitor)
@@ -230,10 +233,14 @@ class Simulation:
         """Every tick k, in the order the module docstring writes it, whatever runs its phases (``tick``)."""
         report_every = max(1, self.ticks // 200)
         control, record, advance, sense = tick.control, tick.record, tick.advance, tick.sense
+        estimates, estimated = self.estimate_rows, slice(SF.PAYLOAD0, SF.DRIVE2 + 1)
+        S = self.loop.state.S
         k = 0
         try:
             for k in range(self.ticks):
                 control(k)  # the observer's steps, the sample y_k taken in, τ_k = the controller's, saturated
+                if estimates is not None and (k % report_every == 0 or k == self.ticks - 1):
+                    estimates.append((k, S[estimated].copy()))  # the kernel's estimates after tick k's update
                 record(k)  # log row k
                 if monitor is not None:
                     monitor(self.times[k], tick.first_position(), self.reference_q[k])
@@ -292,7 +299,15 @@ class Simulation:
                 log.meta["saturated_ticks"] = saturated[n].tolist()
             estimates = block.controller.estimates(self.loop.state, n) if isinstance(block.controller, Controller) \
                 else None
-            if estimates is not None:  # an adaptive controller's: tick by tick, or a kernel's at the end
+            adaptation = getattr(block.controller, "adaptation", None)
+            if estimates is not None and adaptation is not None:
+                # a kernel's: every few ticks, and its last tick's (the state as the run left it)
+                kept = [(k, snapshot) for k, snapshot in (self.estimate_rows or []) if k < rows - 1]
+                series = adaptation.series([snapshot for _, snapshot in kept], n)
+                log.parameter_estimate = np.vstack([series, estimates.values])
+                log.parameter_estimate_time = self.times[[k for k, _ in kept] + [rows - 1]].copy()
+                log.meta.update(parameter_names=list(estimates.names), estimates=estimates.summary)
+            elif estimates is not None:  # a Python controller's, tick by tick
                 log.parameter_estimate = estimates.values[:rows].copy()
                 log.meta.update(parameter_names=list(estimates.names), estimates=estimates.summary)
             if self.plant.notes:

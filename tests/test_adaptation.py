@@ -110,6 +110,9 @@ def test_an_unknown_payload_is_learned_and_tracked_better_than_without_the_adapt
     log = run_scenario(with_adaptation, "proposed", "true")
     plain = run_scenario(without, "proposed", "true")
     estimates = log.meta["estimates"]
+    times = log.parameter_estimate_time  # the estimates' series: every 1/200 of the run, and its last tick
+    assert len(times) == len(log.parameter_estimate) == 201 and np.all(np.diff(times) > 0)
+    assert times[-1] == log.time[-1] and log.parameter_estimate[-1, 0] == estimates["estimated_mass"]
     start = abs(estimates["plant_mass"] - estimates["model_mass"])
     assert abs(estimates["plant_mass"] - estimates["estimated_mass"]) <= 0.7 * start
     late = log.time >= 2.0

@@ -43,9 +43,10 @@ commanded acceleration q̈_cmd = q̈_d + K_v ė + K_e e (+ f_ONN for the acceler
 * On a tick whose torque is saturated the estimate is held: the plant did not get the torque whose error would
   be measured.
 
-The observer's model is not changed by the estimate (it sees τ − c, as without the adaptation). The estimate at
-the run's end is in its log (``parameter_estimate``, with ``parameter_names``) and metrics.json (the payload
-body's mass: the description's, the estimate, the plant's).
+The observer's model is not changed by the estimate (it sees τ − c, as without the adaptation). The estimate's
+series, every 1/200 of the run and at its last tick, is in its log (``parameter_estimate`` at
+``parameter_estimate_time``, with ``parameter_names``: framework/simulation.py keeps the kernel's state rows),
+and metrics.json has the payload body's mass: the description's, the estimate at the end, the plant's.
 """
 
 from __future__ import annotations
@@ -234,6 +235,17 @@ class StructuredAdaptation:
             T[PF.DRIVE_GAIN0 + c, n] = control_period * self.drive_gain[c] if self.drives else 0.0
             T[PF.DRIVE_LOW0 + c, n] = -drives[c]
             T[PF.DRIVE_HIGH0 + c, n] = self.drive_high[c] - drives[c]
+
+    def series(self, rows: list[np.ndarray], n: int) -> np.ndarray:
+        """θ̂ of scenario n from snapshots of the state's adaptation fields (each (13, N, nq): PAYLOAD0 … DRIVE2),
+        one row per snapshot (len(rows), p)."""
+        nv = len(self.prismatic)
+        theta = np.tile(self.prior, (len(rows), 1))
+        for i, S in enumerate(rows):
+            if self.payload:
+                theta[i, :10] += S[:10, n, 0]
+            theta[i, self.payload_slice.stop:] += S[10:13, n, :nv].reshape(3 * nv)
+        return theta
 
     def estimates(self, state: State, n: int) -> ParameterEstimates:
         """θ̂ of scenario n at the end of its run (one row), its names, and the payload body's mass: the
