@@ -175,7 +175,7 @@ class StructuredAdaptation:
         period = config.simulation.control_period
         pm = model.model
         described = float(pm.inertias[regressor.body].mass) if payload else 0.0
-        low = 0.1 * described if section.min_mass is None else section.min_mass
+        low = max(0.1 * described, 1e-9) if section.min_mass is None else section.min_mass
         high = described + model.total_mass if section.max_mass is None else section.max_mass
         if payload and not 0 < low <= high:
             from ..exceptions import ConfigError
