@@ -233,7 +233,7 @@ def _track(args: argparse.Namespace) -> int:
     for note in metrics["notes"]:
         print(f"note: {note}", file=sys.stderr)
     print(f"wrote {args.out}/metrics.json, tracking_error.png, velocity_error.png, torque.png"
-          + _series_written(args.series))
+          + (", payload_mass.png" if metrics.get("estimates") else "") + _series_written(args.series))
     return _exit_code(metrics, args.out)
 
 

@@ -97,6 +97,31 @@ def torque_figure(logs: Mapping[str, SimulationLog], path: Path) -> None:
     per_joint_figure(logs, lambda log: log.torque, "N·m", path, "Joint torque")
 
 
+def payload_mass_figure(logs: Mapping[str, SimulationLog], path: Path) -> None:
+    """The payload body's mass as each adaptive run estimated it over time, beside the controller's model's
+    (dashed) and the plant's (dotted), for the runs whose estimates name it (``payload.m``)."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(9, 3.6))
+    fig.subplots_adjust(left=0.9 / 9, right=1 - 0.2 / 9, top=1 - 0.5 / 3.6, bottom=0.55 / 3.6)
+    for label, log in logs.items():
+        names = log.meta.get("parameter_names", [])
+        found = log.meta.get("estimates", {})
+        if log.parameter_estimate is None or "payload.m" not in names:
+            continue
+        times = log.time if log.parameter_estimate_time is None else log.parameter_estimate_time
+        line, = ax.plot(times, log.parameter_estimate[:, names.index("payload.m")], lw=1.2, label=label)
+        ax.axhline(found.get("model_mass", np.nan), color=line.get_color(), ls="--", lw=0.8)
+        if found.get("plant_mass") is not None:
+            ax.axhline(found["plant_mass"], color=line.get_color(), ls=":", lw=1.0)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("payload body's mass [kg]")
+    ax.set_title("Payload body's mass: estimated (solid), the model's (dashed), the plant's (dotted)")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize="small")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def decimate(log: SimulationLog, every: int) -> SimulationLog:
     """Every ``every``-th row, to keep figures light (metrics use the full log)."""
     kept = {name: getattr(log, name)[::every] for name in log.array_names()}

@@ -146,8 +146,14 @@ def test_short_track_run_through_cli(tmp_path, robot):
         assert len(metrics["tracking"][controller]["rms"]) == nv
         assert all(np.isfinite(metrics["tracking"][controller]["rms"]))
     assert len(metrics["velocity"]["tosm"]["rms"]) == nv
-    for name in ("tracking_error.png", "velocity_error.png", "torque.png", "ctc_tosm.npz", "proposed_tosm.npz"):
+    for name in ("tracking_error.png", "velocity_error.png", "torque.png", "payload_mass.png", "ctc_tosm.npz",
+                 "proposed_tosm.npz"):
         assert (out / name).is_file()
+    # the proposed controller's structured adaptation: the payload body's mass, its series in the .npz
+    assert metrics["estimates"]["proposed_tosm"]["plant_mass"] > 0
+    series = np.load(out / "proposed_tosm.npz")
+    rows, names = len(series["parameter_estimate_time"]), len(series["parameter_names"])
+    assert series["parameter_estimate"].shape == (rows, names)
 
 
 def test_unknown_robot_name_lists_close_matches(capsys):

@@ -16,7 +16,14 @@ from ..exceptions import InputError
 from ..log import SimulationLog
 from ..metrics import tracking_metrics, velocity_metrics, window_start
 from ..observers import OBSERVERS
-from ..plots import decimate, prepare_figures, torque_figure, tracking_error_figure, velocity_error_figure
+from ..plots import (
+    decimate,
+    payload_mass_figure,
+    prepare_figures,
+    torque_figure,
+    tracking_error_figure,
+    velocity_error_figure,
+)
 from ..scenario import Scenario, check_names
 from .reproduce import settings_of
 from .runner import (
@@ -262,5 +269,7 @@ def track(config: Config, out: Path, controllers: Sequence[str] = CONTROLLERS.de
     figures = [(draw, (light, out / name), out / name) for draw, name in (
         (tracking_error_figure, "tracking_error.png"), (velocity_error_figure, "velocity_error.png"),
         (torque_figure, "torque.png"))]
+    if estimates:  # an adaptive run's payload mass over time
+        figures.append((payload_mass_figure, (light, out / "payload_mass.png"), out / "payload_mass.png"))
     metrics["figures_left_out"] = [path.name for path in draw_figures(figures)]  # (after a stop, past its budget)
     return metrics
