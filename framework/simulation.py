@@ -37,6 +37,7 @@ from .blocks import Blocks
 from .config import PlantSection
 from .control_loop import ControlLoop
 from .controllers import CONTROLLERS, Controller
+from .controllers.adaptation import ESTIMATED
 from .exceptions import DIVERGENCE_BOUND, BatchError, ConfigError, SimulationDiverged
 from .kernels import tick as tick_kernels
 from .kernels.jit import entry_point
@@ -233,14 +234,14 @@ class Simulation:
         """Every tick k, in the order the module docstring writes it, whatever runs its phases (``tick``)."""
         report_every = max(1, self.ticks // 200)
         control, record, advance, sense = tick.control, tick.record, tick.advance, tick.sense
-        estimates, estimated = self.estimate_rows, slice(SF.PAYLOAD0, SF.DRIVE2 + 1)
+        estimates = self.estimate_rows
         S = self.loop.state.S
         k = 0
         try:
             for k in range(self.ticks):
                 control(k)  # the observer's steps, the sample y_k taken in, τ_k = the controller's, saturated
                 if estimates is not None and (k % report_every == 0 or k == self.ticks - 1):
-                    estimates.append((k, S[estimated].copy()))  # the kernel's estimates after tick k's update
+                    estimates.append((k, S[ESTIMATED].copy()))  # the kernel's estimates after tick k's update
                 record(k)  # log row k
                 if monitor is not None:
                     monitor(self.times[k], tick.first_position(), self.reference_q[k])
@@ -306,6 +307,8 @@ class Simulation:
                 series = adaptation.series([snapshot for _, snapshot in kept], n)
                 log.parameter_estimate = np.vstack([series, estimates.values])
                 log.parameter_estimate_time = self.times[[k for k, _ in kept] + [rows - 1]].copy()
+                if adaptation.note:  # why the payload is not adapted where it was asked for
+                    log.meta["notes"] = log.meta.get("notes", []) + [adaptation.note]
                 log.meta.update(parameter_names=list(estimates.names), estimates=estimates.summary)
             elif estimates is not None:  # a Python controller's, tick by tick
                 log.parameter_estimate = estimates.values[:rows].copy()

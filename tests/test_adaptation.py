@@ -77,13 +77,13 @@ def test_the_projection_is_the_nearest_positive_semidefinite_pseudo_inertia_with
             continue
         expected_J *= min(max(mass, low), high) / mass
         projected = pi.copy()
-        kernels.project(projected, low, high)
+        kernels.project(projected, low, high, np.empty((4, 4)), np.empty((4, 4)))
         assert np.max(np.abs(pseudo_inertia(projected) - expected_J)) < 1e-9 * max(1.0, np.abs(expected_J).max())
     A = rng.normal(size=(4, 4))
     consistent = parameters_of_pseudo_inertia(A @ A.T + 0.1 * np.eye(4))  # positive definite: a body
     consistent *= 1.0 / consistent[0]  # scaled, still one: 1 kg, in range
     kept = consistent.copy()
-    assert not kernels.project(kept, low, high)
+    assert not kernels.project(kept, low, high, np.empty((4, 4)), np.empty((4, 4)))
     assert np.array_equal(kept, consistent)
 
 

@@ -58,11 +58,14 @@ import numpy as np
 import pinocchio as pin
 
 from ..config import positive
+from ..joints import write_joints
 from ..layout import KF, PF, SF, Rows, State
 from ..model import RobotModel
 from .controller import ParameterEstimates
 from .dissipation import STIFFNESS_FRACTION
 
+#: The state's adaptation fields, Δπ then Δa, Δb, ΔF (framework/kernels/adaptation.py): what a run's estimate is.
+ESTIMATED = slice(SF.PAYLOAD0, SF.DRIVE2 + 1)
 #: Columns whose mean square along the reference is at most this share of the largest are not adapted.
 UNEXCITED = 1e-12
 #: Reference rows the gain is normalised on.
@@ -217,12 +220,7 @@ class StructuredAdaptation:
         """The adaptation's parameters into scenario row n (the gains times the control period)."""
         T, P_ = params.T, params.P
         nv = len(self.prismatic)
-        for m in range(12):
-            T[PF.PLACE0 + m, n] = self.placements[:, m]
-        for m in range(3):
-            T[PF.AXIS0 + m, n] = self.axes[:, m]
-            P_[PF.GRAVITY0 + m, n] = self.gravity[m]
-        params.J[KF.PRISMATIC, n, :nv] = self.prismatic
+        write_chain(params, n, self.placements, self.axes, self.prismatic, self.gravity)
         params.I[KF.ADAPT_PAYLOAD, n], params.I[KF.ADAPT_DRIVES, n] = self.payload, self.drives
         if self.payload:
             for k in range(10):
@@ -250,16 +248,24 @@ class StructuredAdaptation:
     def estimates(self, state: State, n: int) -> ParameterEstimates:
         """θ̂ of scenario n at the end of its run (one row), its names, and the payload body's mass: the
         description's, the estimate, the plant's."""
-        nv = len(self.prismatic)
-        theta = self.prior.copy()
-        if self.payload:
-            theta[:10] += state.P[SF.PAYLOAD0:SF.PAYLOAD0 + 10, n]
-        theta[self.payload_slice.stop:] += state.T[SF.DRIVE0:SF.DRIVE0 + 3, n].reshape(3 * nv)
+        theta = self.series([state.S[ESTIMATED]], n)
         summary: dict[str, Any] = {}
         if self.payload:
             summary = {"payload_joint": self.payload_joint, "model_mass": float(self.prior[0]),
-                       "estimated_mass": float(theta[0]), "plant_mass": self.plant_mass}
-        return ParameterEstimates(self.names, theta[None, :], summary)
+                       "estimated_mass": float(theta[0, 0]), "plant_mass": self.plant_mass}
+        return ParameterEstimates(self.names, theta, summary)
+
+
+def write_chain(params: Rows, n: int, placements: np.ndarray, axes: np.ndarray, prismatic: np.ndarray,
+                gravity: np.ndarray) -> None:
+    """The chain's geometry (``chain_geometry``) and the gravity into scenario row n of the kernels' parameters."""
+    T, P_ = params.T, params.P
+    for m in range(12):
+        T[PF.PLACE0 + m, n] = placements[:, m]
+    for m in range(3):
+        T[PF.AXIS0 + m, n] = axes[:, m]
+        P_[PF.GRAVITY0 + m, n] = gravity[m]
+    params.J[KF.PRISMATIC, n, :len(prismatic)] = prismatic
 
 
 def added_inertia_room(inertia: np.ndarray, k_v: np.ndarray, period: float) -> np.ndarray:
@@ -308,20 +314,10 @@ def kernel_disagreement(model: RobotModel, placements: np.ndarray, axes: np.ndar
     regressor = Regressor(model, payload=True)
     nq, nv = model.nq, model.nv
     state = State(1, nq, nv)
-    T, P_ = state.params.T, state.params.P
-    for m in range(12):
-        T[PF.PLACE0 + m, 0] = placements[:, m]
-    for m in range(3):
-        T[PF.AXIS0 + m, 0] = axes[:, m]
-        P_[PF.GRAVITY0 + m, 0] = model.model.gravity.linear[m]
-    state.params.J[KF.PRISMATIC, 0] = prismatic
-    state.params.I[KF.ADAPT_PAYLOAD, 0] = 1
     layout = model.model
-    for j in range(1, layout.njoints):
-        joint = layout.joints[j]
-        if joint.nv == 1:
-            state.params.J[KF.IQ, 0, joint.idx_v] = joint.idx_q
-            state.params.J[KF.CIRCLE, 0, joint.idx_v] = joint.nq == 2
+    write_chain(state.params, 0, placements, axes, prismatic, layout.gravity.linear)
+    write_joints(state.params, 0, model)
+    state.params.I[KF.ADAPT_PAYLOAD, 0] = 1
     rng = np.random.default_rng(seed)
     worst = 0.0
     S, G, P, K = state.arrays

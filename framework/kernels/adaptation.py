@@ -91,13 +91,12 @@ def motion_inverse(x, r00, r01, r02, r10, r11, r12, r20, r21, r22, tx, ty, tz):
 
 
 @kernel
-def chain_forward(S, P, K, n, velocity, acceleration, rates, v, a, w):
+def chain_forward(S, P, K, n, velocity, acceleration, rates, v, a, w, column):
     """The forward pass along the chain (module docstring) at the configuration S[SF.Y, n], joint velocities
     ``velocity``, accelerations ``acceleration`` and rates ``rates`` (rows of nv): each joint's placement in its
     parent's frame into S[LINK0..11, n, j], the last body's Jacobian's column j (in its frame) into S[JAC0..5, n, j],
-    and the last body's v, a (gravity included) and J rates into v, a, w."""
+    and the last body's v, a (gravity included) and J rates into v, a, w (``column``: 6 floats of work)."""
     nv = K.shape[2]
-    column = np.empty(6)
     v[:] = 0.0
     w[:] = 0.0
     a[0], a[1], a[2] = -P[PF.GRAVITY0, n, 0], -P[PF.GRAVITY1, n, 0], -P[PF.GRAVITY2, n, 0]
@@ -218,13 +217,13 @@ def adapted_torque(S, P, K, n, acceleration):
         S[SF.ADAPTED, n, j] = total
     if K[KF.ADAPT_PAYLOAD, n, 0] == 0:
         return
-    v, a, w, f = np.empty(6), np.empty(6), np.empty(6), np.empty(6)
-    chain_forward(S, P, K, n, S[SF.X2, n], acceleration, S[SF.SLIDE, n], v, a, w)
-    pi = np.empty(10)
+    work = np.empty(40 + nv)  # one allocation: v, a, J s, f, a Jacobian column, π, the joint torques
+    v, a, w, f, column, pi, torques = (work[0:6], work[6:12], work[12:18], work[18:24], work[24:30], work[30:40],
+                                       work[40:])
+    chain_forward(S, P, K, n, S[SF.X2, n], acceleration, S[SF.SLIDE, n], v, a, w, column)
     for k in range(10):
         pi[k] = S[SF.PAYLOAD0 + k, n, 0]
     f[:] = body_force(pi, v, a)
-    torques = np.empty(nv)
     chain_backward(S, P, K, n, f, torques)
     for j in range(nv):
         S[SF.ADAPTED, n, j] += torques[j]
@@ -250,11 +249,12 @@ def adapt(S, P, K, n, acceleration):
                 low, high = P[PF.DRIVE_LOW0 + c, n, j], P[PF.DRIVE_HIGH0 + c, n, j]
                 S[SF.DRIVE0 + c, n, j] = low if x < low else (high if x > high else x)
     if K[KF.ADAPT_PAYLOAD, n, 0] != 0:
-        pi = np.empty(10)
+        work = np.empty(42)  # one allocation: π, and the projection's two 4 × 4 matrices
+        pi, J, L = work[:10], work[10:26].reshape((4, 4)), work[26:42].reshape((4, 4))
         for k in range(10):
             S[SF.PAYLOAD0 + k, n, 0] += P[PF.PAYLOAD_GAIN0 + k, n, 0] * S[SF.GRADIENT0 + k, n, 0]
             pi[k] = P[PF.PRIOR0 + k, n, 0] + S[SF.PAYLOAD0 + k, n, 0]
-        if project(pi, P[PF.MASS_LOW, n, 0], P[PF.MASS_HIGH, n, 0]):
+        if project(pi, P[PF.MASS_LOW, n, 0], P[PF.MASS_HIGH, n, 0], J, L):
             for k in range(10):
                 S[SF.PAYLOAD0 + k, n, 0] = pi[k] - P[PF.PRIOR0 + k, n, 0]
         # the inertia Δπ adds to each joint here, ΔM_jj = J_jᵀ I(Δπ) J_j, within the joint's room beside its
@@ -291,10 +291,10 @@ def pseudo_inertia(pi, J):
 
 
 @kernel
-def positive_semidefinite(J):
+def positive_semidefinite(J, L):
     """Whether the symmetric 4 × 4 J has a Cholesky factorisation with positive pivots (then it is positive
     definite; a matrix on the boundary counts as not, and is projected, which leaves it as it is)."""
-    L = np.zeros((4, 4))
+    L[:, :] = 0.0  # the Cholesky factor (work)
     for i in range(4):
         for k in range(i + 1):
             total = J[i, k]
@@ -349,12 +349,11 @@ def nearest_positive_semidefinite(J):
 
 
 @kernel
-def project(pi, low, high):
+def project(pi, low, high, J, L):
     """π made physically consistent (its pseudo-inertia positive semidefinite) with its mass in [low, high], in
-    place; whether it changed."""
-    J = np.empty((4, 4))
+    place; whether it changed (J, L: 4 × 4 work)."""
     pseudo_inertia(pi, J)
-    if low <= pi[0] <= high and positive_semidefinite(J):
+    if low <= pi[0] <= high and positive_semidefinite(J, L):
         return False
     nearest_positive_semidefinite(J)
     mass = J[3, 3]

@@ -56,11 +56,10 @@ def front(S, G, P, K, R, k, indices, table, psi, W):
         adaptive = K[KF.ADAPT_PAYLOAD, n, 0] != 0 or K[KF.ADAPT_DRIVES, n, 0] != 0
         for j in range(nv):
             e = difference(K, n, j, S[SF.Y, n], R[k, 0])
-            if adaptive:  # the reference velocity the drive terms are taken at
-                S[SF.REFERENCE_VELOCITY, n, j] = P[PF.DISSIPATION_SHARE, n, j] * R[k, 1, j] + \
-                    P[PF.DISSIPATION_GAIN, n, j] * e
-            if known:  # the model's own joint torques: dissipation, and springs (on vector-space joints)
+            if adaptive or known:  # the reference velocity the compensation and the adapted drive terms take
                 reference = P[PF.DISSIPATION_SHARE, n, j] * R[k, 1, j] + P[PF.DISSIPATION_GAIN, n, j] * e
+                S[SF.REFERENCE_VELOCITY, n, j] = reference
+            if known:  # the model's own joint torques: dissipation, and springs (on vector-space joints)
                 spring = P[PF.STIFFNESS, n, j] * (S[SF.Y, n, K[KF.IQ, n, j]] - P[PF.REST_POSITION, n, j])
                 S[SF.DISSIPATION, n, j] = joint_friction(P, n, j, reference) + spring
             ed = R[k, 1, j] - S[SF.X2, n, j]
