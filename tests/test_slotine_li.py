@@ -193,3 +193,50 @@ def test_a_tick_whose_torque_the_limit_saturates_leaves_the_estimate_as_it_was(r
         before = controller.theta.copy()
         controller.step(q, Estimate(q, v, np.zeros(robot.nv)), reference, 1e-3)
         assert (not np.array_equal(controller.theta, before)) == moves
+
+
+def test_the_added_inertia_is_the_change_of_the_mass_matrix_diagonal_and_the_room_holds_it(robot):
+    """``added_inertia_rows`` against CRBA: A (θ − θ_description) equals the diagonal of M(q) of a model carrying
+    θ's payload body and armature minus the description's (to 1e-9 relative); and ``within_room`` leaves a wild
+    estimate within every joint's room at that q, physically consistent and within its bounds."""
+    rng = np.random.default_rng(11)
+    room = np.full(robot.nv, 1e-3)
+    controller = SlotineLiController(robot, 1.0, 1.0, 1.0, 0.05, (1e-3, 1e3), np.inf, inertia_room=room)
+    layout, pm = controller.layout, robot.model
+    for _ in range(4):
+        q = robot.random_configuration(rng)
+        theta = controller.project(controller.initial + rng.normal(scale=0.3, size=layout.size))
+        changed = pm.copy()
+        if layout.has_payload:
+            changed.inertias[controller.regressor.body] = pin.Inertia.FromDynamicParameters(theta[layout.payload])
+        changed.armature = theta[layout.drives][:robot.nv].copy()
+        expected = (np.diag(pin.crba(changed, changed.createData(), q))
+                    - np.diag(pin.crba(pm, pm.createData(), q)))
+        added = controller.added_inertia_rows(q) @ (theta - controller.initial)
+        np.testing.assert_allclose(added, expected, rtol=0, atol=1e-9 * max(1.0, float(np.abs(expected).max())))
+        held = controller.within_room(theta, q)
+        assert np.all(controller.added_inertia_rows(q) @ (held - controller.initial) <= room + 1e-12)
+        np.testing.assert_allclose(controller.project(held), held, rtol=0, atol=1e-10)
+
+
+@pytest.mark.slow
+def test_on_kinovas_benchmark_plant_a_quantised_encoder_does_not_drive_the_estimate_out_of_the_limits():
+    """kinova, the robustness benchmark's draw 0 with a 2¹⁶-count encoder at 1 kHz (its plant has 10⁻⁴ kg·m²
+    wrists and rotor inertias up to 0.13 kg·m²), 1.2 s: without the room the payload's estimated inertia passes
+    1 kg·m² by 0.7 s and joints 1, 4 and 6 pass 1.5 × their velocity limits (up to 5.7 ×); with it the run
+    stays within them and its payload estimate adds at most its room to any joint."""
+    from framework.studies.robustness import Settings, study_of
+
+    settings = Settings(("kinova",), 1, ("quantised-1k",), 1.2, controller="slotine-li")
+    study = study_of("kinova", "quantised-1k", settings)
+    scenario = Scenario.from_config(study.config(0))
+    log = run_scenario(scenario, "slotine-li", "tosm")
+    assert log.diverged is None
+    limits = scenario.nominal_model.velocity_limits
+    assert np.all(np.max(np.abs(log.velocity), axis=0) <= 1.5 * limits)
+    controller = SlotineLiController.from_config(scenario)
+    assert np.all(np.isfinite(controller.inertia_room))
+    for k in range(0, len(log.time), 100):
+        q = log.measured_position[k]
+        added = controller.added_inertia_rows(q) @ (log.parameter_estimate[k] - controller.initial)
+        assert np.all(added <= controller.inertia_room * (1 + 1e-9))

@@ -38,6 +38,13 @@ acceleration or velocity (none where the joint has no limit) and what the sample
 framework/controllers/dissipation.py bounds the described dissipation's compensation: a Λ T ≤ ½ M_j (the
 armature's share of the velocity feedback M̂ Λ ė, held over the period T), and b Λ and F Λ / ε each at most half
 of that file's stiffness budget ``STIFFNESS_FRACTION`` M_j K_v / T (a description stating more starts clipped).
+Then the inertia the estimate adds to each joint's diagonal of M(q) at the measured q, its armature's and its
+payload's change over the description's (``added_inertia_rows``, exact: tests/test_slotine_li.py checks it against
+CRBA), is kept within the room that holds the sampled velocity loop's gain T (M̂_j Λ + K_D) / M_j at most
+``LOOP_GAIN`` = 1 should the plant lack it (``inertia_room``): each joint over it has its excess taken off along
+its own parameters (a projection onto its half-space), and whatever is left scales the change back towards the
+description's. Without it a quantised encoder's noise drives the unexcited inertias of a light wrist's payload
+(kinova's, 10⁻⁴ kg·m²) to 1 kg·m² within a second, and the wrists run away.
 
 Gains: Λ = √K_e (the natural frequency of ``[controller] kp``, 15 rad/s by default) and K_D = M_j K_v (K_v:
 ``[controller] kd``, M_j the joint's least effective inertia along the reference): with the model exact the
@@ -80,6 +87,11 @@ from .dissipation import STIFFNESS_FRACTION
 UNEXCITED = 1e-12
 #: μ: the adaptation gain's ridge, a share of each parameter's own excitation (normalised_gain).
 RIDGE = 1.0
+#: The sampled velocity loop's gain T (M̂_j Λ + K_D) / M_j the estimate's added inertia may raise it to, should the
+#: plant lack the addition: 1 is where that loop, with one control period of lag (the sample-and-hold's and the
+#: observer's), reaches its stability limit (z² − z + g = 0 has its roots on the unit circle at g = 1). A net
+#: against a runaway, not a tuning: the law's estimates move freely below it.
+LOOP_GAIN = 1.0
 #: Reference samples the adaptation gain is normalised on.
 GAIN_SAMPLES = 200
 
@@ -115,11 +127,14 @@ class SlotineLiController(Controller):
         plant_payload_mass: The plant's last-body mass [kg], reported beside the estimate (never used).
         torque_limit: The loop's torque limit per joint [N·m or N] (None: none): a tick whose torque exceeds it
             leaves the estimate as it is (the plant did not get that torque, so its error says nothing of θ).
+        inertia_room: The inertia the estimate may add to each joint, armature and payload together, over the
+            description's [kg·m² or kg] (None: no bound; module docstring).
     """
 
     def __init__(self, model: RobotModel, slope: ArrayLike, kd: ArrayLike, adaptation_gain: ArrayLike,
                  friction_smoothing: ArrayLike, mass_range: tuple[float, float], drive_bounds: ArrayLike,
-                 plant_payload_mass: float | None = None, torque_limit: ArrayLike | None = None):
+                 plant_payload_mass: float | None = None, torque_limit: ArrayLike | None = None,
+                 inertia_room: ArrayLike | None = None):
         from ..identification.regressor import Regressor
 
         nv = model.nv
@@ -146,6 +161,10 @@ class SlotineLiController(Controller):
                               f"[{low}, {high}]", key="controller.slotine_li")
         if np.any(np.isnan(self.drive_bounds) | (self.drive_bounds < 0)):
             raise ConfigError(f"Slotine-Li's drive bounds must be ≥ 0, got {self.drive_bounds.tolist()}")
+        self.inertia_room = np.full(nv, np.inf) if inertia_room is None else np.broadcast_to(
+            np.asarray(inertia_room, dtype=float), (nv,)).copy()
+        if np.any(np.isnan(self.inertia_room) | (self.inertia_room < 0)):
+            raise ConfigError(f"Slotine-Li's inertia room must be ≥ 0 per joint, got {self.inertia_room.tolist()}")
         self.plant_payload_mass = plant_payload_mass
         self.torque_limit = None if torque_limit is None else np.broadcast_to(
             np.asarray(torque_limit, dtype=float), (nv,)).copy()
@@ -196,13 +215,14 @@ class SlotineLiController(Controller):
         smoothing = scenario.compensation.smoothing
         bounds = np.minimum(bounds, np.concatenate([0.5 * envelope.inertia / (slope * period), 0.5 * budget / slope,
                                                     0.5 * budget * smoothing / slope]))
+        room = inertia_room(envelope.inertia, kd, slope, period)
         times = np.linspace(0.0, config.simulation.duration, GAIN_SAMPLES)
         sample = scenario.trajectory.sample(times)
         reference = (model.configurations(sample.position), sample.velocity, sample.acceleration)
         gain = normalised_gain(model, reference, kd, section.adaptation_time, smoothing, slope)
         plant = scenario.true_model.model.inertias[regressor.body].mass if regressor.payload else None
         return cls(model, slope, kd, gain, smoothing, (max(low, 1e-12), max(high, 1e-12)), bounds,
-                   None if plant is None else float(plant), scenario.torque_limit())
+                   None if plant is None else float(plant), scenario.torque_limit(), room)
 
     # -- the law ----------------------------------------------------------------------------
     def regressor_matrix(self, q: np.ndarray, v: np.ndarray, v_r: np.ndarray,
@@ -251,8 +271,61 @@ class SlotineLiController(Controller):
         tau = known + Y @ self.theta + self.kd * s
         self._history.append(self.theta)
         if self.torque_limit is None or np.all(np.abs(tau) <= self.torque_limit):
-            self.theta = self.project(self.theta + dt * (self.gain @ (Y.T @ s)))
+            self.theta = self.within_room(self.project(self.theta + dt * (self.gain @ (Y.T @ s))), q)
         return tau
+
+    def added_inertia_rows(self, q: np.ndarray) -> np.ndarray:
+        """A (nv, p): A (θ − θ_description) is the inertia θ adds to each joint's diagonal of M(q) [kg·m² or kg]:
+        its armature's change plus S_jᵀ I(Δπ) S_j, S_j the payload body's Jacobian column in its joint's frame and
+        I(Δπ) the spatial inertia of the change of its ten parameters, m |u|² − 2 h·(w × u) + wᵀ I_o w for
+        S_j = (u, w) (linear in them)."""
+        layout, nv = self.layout, self.model.nv
+        A = np.zeros((nv, layout.size))
+        A[np.arange(nv), layout.drives.start + np.arange(nv)] = 1.0
+        if layout.has_payload:
+            J = pin.computeJointJacobian(self._model, self._data, q, self.regressor.body)
+            u, w = J[:3].T, J[3:].T
+            x, y, z = w[:, 0], w[:, 1], w[:, 2]
+            A[:, layout.payload] = np.column_stack([np.sum(u * u, axis=1), -2.0 * np.cross(w, u),
+                                                    x * x, 2 * x * y, y * y, 2 * x * z, 2 * y * z, z * z])
+        return A
+
+    def within_room(self, theta: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """θ with each joint's added inertia (``added_inertia_rows``) within its room at q: each joint over it has
+        its excess taken off along diag(Γ) a_j (the projection onto its half-space in the metric of diag(Γ)⁻¹:
+        only the parameters that add to that joint change, each by its own gain's share) and θ projected again,
+        twice over; whatever is left over then scales the change of the payload's parameters and of the armatures
+        by the largest factor in [0, 1] that holds every joint (a convex combination with the description's
+        values, so the body stays physically consistent and within its bounds)."""
+        room = self.inertia_room
+        if not np.any(np.isfinite(room)):
+            return theta
+        A = self.added_inertia_rows(q)
+        for _ in range(2):
+            delta = theta - self.initial
+            added = A @ delta
+            over = np.flatnonzero(added > room)
+            if len(over) == 0:
+                return theta
+            for j in over:
+                direction = np.diag(self.gain) * A[j]
+                size = float(A[j] @ direction)
+                if size > 0.0:
+                    excess = float(A[j] @ delta) - room[j]
+                    if excess > 0.0:
+                        delta = delta - (excess / size) * direction
+            theta = self.project(self.initial + delta)
+        added = A @ (theta - self.initial)
+        over = added > room
+        if not np.any(over):
+            return theta
+        factor = float(np.min(room[over] / added[over]))
+        layout, nv = self.layout, self.model.nv
+        inertial = np.r_[np.arange(layout.payload.start, layout.payload.stop),
+                         np.arange(layout.drives.start, layout.drives.start + nv)]
+        theta = theta.copy()
+        theta[inertial] = self.initial[inertial] + factor * (theta[inertial] - self.initial[inertial])
+        return theta
 
     def estimates(self, state: State | None = None, n: int = 0) -> ParameterEstimates:
         """θ̂ at each tick (the value its torque used), the parameters' names, and the payload's mass: the
@@ -265,6 +338,15 @@ class SlotineLiController(Controller):
                        "estimated_mass": float(values[-1, mass]) if len(values) else float(self.initial[mass]),
                        "plant_mass": self.plant_payload_mass}
         return ParameterEstimates(self.layout.names, values, summary)
+
+
+def inertia_room(inertia: np.ndarray, kd: np.ndarray, slope: np.ndarray, period: float) -> np.ndarray:
+    """The inertia the estimate may add to each joint [kg·m² or kg]: as much as keeps the sampled velocity loop's
+    gain T (M̂_j Λ + K_D) / M_j within ``LOOP_GAIN`` should the plant lack it (M̂_j = M_j + the addition, M_j the
+    joint's least effective inertia): ((``LOOP_GAIN`` / T − K_D / M_j) / Λ − 1) M_j, none where T (Λ M_j + K_D)
+    alone reaches it."""
+    inertia, kd, slope = (np.asarray(x, dtype=float) for x in (inertia, kd, slope))
+    return np.maximum((LOOP_GAIN / period - kd / inertia) / slope - 1.0, 0.0) * inertia
 
 
 def normalised_gain(model: RobotModel, reference: tuple[np.ndarray, np.ndarray, np.ndarray], kd: np.ndarray,
