@@ -463,6 +463,10 @@ def _robustness(args: argparse.Namespace) -> int:
                 for robot, r in identification.items()]
         print(_format_table(["identified models", "draws", "torque residual, worst joint: median (max)",
                              "condition number", "tool mass error (draws)", "armature error (joints)"], rows))
+        for robot, r in identification.items():
+            for failed in r.get("not_identified", []):
+                print(f"note: {robot} draw {failed['draw']} was not identified ({failed['reason']}): both "
+                      "controllers ran it with the description's model")
     print(f"wrote {out}/robustness.json, robustness.png, worst/ ({len(result['worst'])} configs to replay with "
           "track --config) and each robot's and mode's study in ROBOT/MODE/")
     return 0

@@ -513,6 +513,29 @@ def test_identify_end_to_end_recovers_a_perturbed_plant_and_track_runs_with_it(t
     assert np.all(rms["identified"] <= 1.2 * rms["plant"])
 
 
+def test_identify_with_every_link_reports_the_plants_value_of_every_estimate(tmp_path):
+    """identify with every link unknown (``--all-links``) on the framework's plant: the report gives the plant's
+    value beside each of the 2 × 10 link parameters and 6 drive terms, the plant's own (its true model's inertias
+    and armature, the drawn damping and friction), and the overlay reads back with every link."""
+    from framework.identification.least_squares import FitSettings
+    from framework.studies.identify import ExcitationSettings, identify
+
+    config = tmp_path / "small.toml"
+    config.write_text(SMALL)
+    report = identify(load_config(config), tmp_path / "id", settings=FitSettings(bootstrap=0, links=True),
+                      excitation=ExcitationSettings(duration=4.0, period=2.0, candidates=2, refinements=0),
+                      show_progress=False)
+    scenario = Scenario.from_config(load_config(config))
+    true = scenario.true_model.model
+    names = list(report["estimates"])
+    assert len(names) == 2 * 10 + 3 * 2
+    expected = np.concatenate([true.inertias[j].toDynamicParameters() for j in (1, 2)])
+    found = np.array([report["estimates"][name]["plant"] for name in names[:20]])
+    np.testing.assert_allclose(found, expected, rtol=1e-12, atol=1e-15)
+    assert report["drives"]["armature"]["plant"] == pytest.approx(true.armature.tolist(), rel=1e-12)
+    assert len(read_overlay(tmp_path / "id" / "identified.toml").links) >= 1
+
+
 @pytest.mark.slow  # several command runs: the full suite's
 def test_identify_refuses_a_bad_log_by_name_and_writes_an_excitation_alone(tmp_path):
     config = tmp_path / "small.toml"
@@ -612,3 +635,33 @@ def test_robustness_runs_its_drawn_plants_against_their_identified_models(tmp_pa
     assert str(overlay) in base
     worst = (tmp_path / result["worst"][0]["config"]).read_text()
     assert str(overlay) in worst
+
+
+def test_a_draw_the_fit_cannot_identify_is_reported_and_runs_with_the_description(tmp_path, monkeypatch):
+    """--identified, two draws, the second's fit refused (as a joint its excitation never moves makes it): the
+    benchmark ends, that draw's report says why, its runs use the description's model (no overlay in its study),
+    the first draw's use its overlay, and robustness.json lists the second under not_identified."""
+    from framework.identification import least_squares
+    from framework.studies.robustness import Settings, overlay_path, robustness
+
+    real, calls = least_squares.fit, []
+
+    def fit_refusing_the_second(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise InputError("draw 1's excitation run: joint(s) ['joint2'] never move throughout a smoothing window")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(least_squares, "fit", fit_refusing_the_second)
+    settings = Settings(("double_pendulum",), 2, ("quantised-1k",), 0.5, identified=True)
+    result = robustness(settings, tmp_path, show_progress=False)
+    assert result["overall"]["draws"] == 2
+    found = result["identification"]["double_pendulum"]
+    assert found["draws"] == 1
+    assert found["not_identified"] == [{"draw": 1, "reason": "draw 1's excitation run: joint(s) ['joint2'] never "
+                                                               "move throughout a smoothing window"}]
+    assert overlay_path(tmp_path, "double_pendulum", 0).is_file()
+    assert not overlay_path(tmp_path, "double_pendulum", 1).is_file()
+    first, second = ((tmp_path / "double_pendulum" / "quantised-1k" / f"plant{i}" / "base.toml").read_text()
+                     for i in (0, 1))
+    assert str(overlay_path(tmp_path, "double_pendulum", 0)) in first and "overlay" not in second

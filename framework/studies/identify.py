@@ -250,7 +250,7 @@ def identify(config: Config, out: Path, *, log: Path | None = None, excitation: 
             every = series_every(config.simulation.control_period, series)
             (decimate(run, every) if every > 1 else run).save_npz(out / "excitation.npz")
         motion = from_log(run, description, "the excitation run")
-        plant = plant_parameters(scenario, Regressor(description, settings.friction_smoothing))
+        plant = plant_parameters(scenario, Regressor(description, settings.friction_smoothing, links=settings.links))
     started = time.perf_counter()
     fitted = fit(description, motion, settings)
     timings["fit_s"] = time.perf_counter() - started

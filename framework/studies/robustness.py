@@ -33,7 +33,11 @@ on that plant in the ``IDENTIFICATION_MODE`` sensing, the fit of every link's pa
 payload's and the drives', since every link of a drawn plant is drawn; the overlay written to
 ``DIR/ROBOT/identified/plantI.toml``), and both controllers then run with that model overlay, so that the
 benchmark measures the controllers on models identified as a user would identify the arm; each draw is its own
-study there (``DIR/ROBOT/MODE/plantI/``), as its overlay is its own.
+study there (``DIR/ROBOT/MODE/plantI/``), as its overlay is its own. A draw that its excitation run cannot
+identify (a joint the run never moves, a motion that leaves a base parameter unexcited: the fit's own error) is a
+result, not the benchmark's end: its report (``plantI.json``) says why, the run says so, both controllers run
+that draw with the description's model (what its user is left with), and ``robustness.json``'s
+``identification`` lists it under ``not_identified``.
 
 The ratio checks count the draws where CTC's run stayed sound (a draw where
 CTC diverges or leaves the limits has no baseline; it fails *sound*). ``TARGETS`` are the shares to reach.
@@ -146,8 +150,19 @@ def draw_config(robot: str, mode: str, seed: int, settings: Settings, out: Path)
     config = study_of(robot, mode, settings).config(seed)
     if not settings.identified:
         return config
-    return dataclasses.replace(config, robot=dataclasses.replace(config.robot,
-                                                                 overlay=str(overlay_path(out, robot, seed))))
+    overlay = overlay_path(out, robot, seed)
+    if not overlay.is_file() and not_identified(out, robot, seed) is not None:
+        return config  # the fit could not identify this draw: the description's model (module docstring)
+    return dataclasses.replace(config, robot=dataclasses.replace(config.robot, overlay=str(overlay)))
+
+
+def not_identified(out: Path, robot: str, seed: int) -> str | None:
+    """Why draw ``seed`` of ``robot`` could not be identified, as its report says (None: it was, or is not yet)."""
+    path = overlay_path(out, robot, seed).with_suffix(".json")
+    if not path.is_file():
+        return None
+    report = read_json(path, "draw's identification report")
+    return report.get("not_identified") if isinstance(report, dict) else None
 
 
 def identify_draws(robot: str, settings: Settings, out: Path, show_progress: bool = True) -> None:
@@ -159,7 +174,7 @@ def identify_draws(robot: str, settings: Settings, out: Path, show_progress: boo
     from ..scenario import Scenario, load_robot
     from .identify import ExcitationSettings, design_report, excite, plant_parameters, write_identified
 
-    todo = [i for i in range(settings.draws) if not overlay_path(out, robot, i).is_file()]
+    todo = [i for i in range(settings.draws) if not overlay_path(out, robot, i).with_suffix(".json").is_file()]
     if not todo:
         return
     folder = overlay_path(out, robot, 0).parent
@@ -180,8 +195,15 @@ def identify_draws(robot: str, settings: Settings, out: Path, show_progress: boo
     logs = excite(scenarios, reference, excitation)
     regressor = Regressor(description, fitting.friction_smoothing, links=True)
     for i, scenario, log in zip(todo, scenarios, logs, strict=True):
-        motion = from_log(log, description, f"draw {i}'s excitation run")
-        fitted = fit(description, motion, fitting)
+        try:
+            motion = from_log(log, description, f"draw {i}'s excitation run")
+            fitted = fit(description, motion, fitting)
+        except InputError as error:  # the draw's result: it runs with the description's model (module docstring)
+            write_json(folder / f"plant{i}.json", {"robot": robot, "draw": i, "not_identified": str(error)})
+            if show_progress:
+                print(f"robustness: {robot} draw {i} not identified ({error}); both controllers run it with the "
+                      "description's model", flush=True)
+            continue
         report = write_identified(folder, f"{robot} draw {i}", description, fitted, motion,
                                   plant_parameters(scenario, regressor), fitting, stem=f"plant{i}")
         write_json(folder / f"plant{i}.json", report)
@@ -190,15 +212,19 @@ def identify_draws(robot: str, settings: Settings, out: Path, show_progress: boo
 def _identification_summary(settings: Settings, out: Path) -> dict[str, Any]:
     """Per robot, over its draws: the fit's worst joint's torque residual (a share of its torque RMS), the condition
     number, and, of the parameters the data alone set (the others are parts of base combinations), the tool mass's
-    and each armature's error against the drawn plant's."""
+    and each armature's error against the drawn plant's; and the draws it could not identify, each with why."""
     summary: dict[str, Any] = {}
     for robot in settings.robots:
         residual, condition, tool, armature = [], [], [], []
+        failed: list[dict[str, Any]] = []
         for i in range(settings.draws):
             path = overlay_path(out, robot, i).with_suffix(".json")
             if not path.is_file():
                 continue
             report = read_json(path, "draw's identification report")
+            if "not_identified" in report:
+                failed.append({"draw": i, "reason": report["not_identified"]})
+                continue
             residual.append(max(r / t for r, t in zip(report["residual_rms"], report["torque_rms"]) if t > 0))
             condition.append(report["condition_number"])
             estimates, errors = report["estimates"], report.get("plant_errors", {})
@@ -214,7 +240,8 @@ def _identification_summary(settings: Settings, out: Path) -> dict[str, Any]:
                           "residual_share_max": max(residual) if residual else None,
                           "condition_number_median": median(condition),
                           "tool_mass_error_median": median(tool), "tool_mass_identified_alone": len(tool),
-                          "armature_error_median": median(armature), "armatures_identified_alone": len(armature)}
+                          "armature_error_median": median(armature), "armatures_identified_alone": len(armature),
+                          "not_identified": failed}
     return summary
 
 
