@@ -279,11 +279,21 @@ def _identify(args: argparse.Namespace) -> int:
     print(_format_table(["drive terms", *joints], rows))
     links = report.get("links")
     if links:
-        rows = [["identified mass [kg]", *(_g(link["mass"], ".4g") for link in links.values())],
+        from .identification.least_squares import IDENTIFIED_ALONE
+
+        alone = {joint: report["estimates"].get(f"link.{joint}.m", {}).get("identifiable", 1.0) > IDENTIFIED_ALONE
+                 for joint in links}
+        rows = [["identified mass [kg]", *(_g(link["mass"], ".4g") if alone[joint] else "(combination)"
+                                           for joint, link in links.items())],
                 ["described mass [kg]", *(_g(link["described_mass"], ".4g") for link in links.values())]]
         if all("plant_mass" in link for link in links.values()):
             rows.append(["the plant's mass [kg]", *(_g(link["plant_mass"], ".4g") for link in links.values())])
         print(_format_table(["links", *links], rows))
+        if not all(alone.values()):
+            print("note: a mass marked (combination) enters the torques only in base combinations with other "
+                  "parameters: the data set those combinations, not the mass itself (its value in "
+                  "identification.json and identified.toml is one of many that give the same torques)",
+                  file=sys.stderr)
     payload = report.get("payload")
     if payload is not None:
         spread = payload["spread"]["mass"]

@@ -536,6 +536,34 @@ def test_identify_with_every_link_reports_the_plants_value_of_every_estimate(tmp
     assert len(read_overlay(tmp_path / "id" / "identified.toml").links) >= 1
 
 
+def test_identify_prints_a_link_mass_only_where_the_data_set_it_alone(tmp_path, capsys):
+    """identify --all-links on a log: the links table prints a mass where the report's identifiable share is above
+    IDENTIFIED_ALONE, "(combination)" elsewhere, with a note saying what that means."""
+    from framework.cli import main
+    from framework.identification.least_squares import IDENTIFIED_ALONE
+    from framework.studies.identify import ExcitationSettings, identify
+
+    config = tmp_path / "small.toml"
+    config.write_text(SMALL)
+    identify(load_config(config), tmp_path / "run", excitation=ExcitationSettings(duration=4.0, period=2.0,
+                                                                                 candidates=2, refinements=0),
+             show_progress=False)
+    capsys.readouterr()
+    assert main(["identify", "--config", str(config), "--log", str(tmp_path / "run" / "excitation.npz"),
+                 "--all-links", "--bootstrap", "0", "--out", str(tmp_path / "id")]) == 0
+    printed = capsys.readouterr()
+    report = json.loads((tmp_path / "id" / "identification.json").read_text())
+    (line,) = [x for x in printed.out.splitlines() if x.startswith("identified mass")]
+    cells = line.split()[3:]
+    alone = [report["estimates"][f"link.{joint}.m"]["identifiable"] > IDENTIFIED_ALONE for joint in report["links"]]
+    assert len(cells) == len(alone) >= 1
+    for cell, joint, known in zip(cells, report["links"], alone):
+        assert (cell == "(combination)") != known
+        if known:
+            assert float(cell) == pytest.approx(report["links"][joint]["mass"], rel=1e-3)
+    assert ("(combination) enters the torques only in base combinations" in printed.err) == (not all(alone))
+
+
 @pytest.mark.slow  # several command runs: the full suite's
 def test_identify_refuses_a_bad_log_by_name_and_writes_an_excitation_alone(tmp_path):
     config = tmp_path / "small.toml"

@@ -42,6 +42,9 @@ RANK_TOLERANCE = 1e-9
 #: The weight of the description's values along what the data cannot tell apart, relative to the data's mean
 #: information per base direction (small: it only anchors those directions).
 PRIOR_WEIGHT = 1e-10
+#: A parameter whose share of the base (its row's squared norm in the base's orthonormal basis, ``Fit.identifiable``)
+#: exceeds this is set by the data alone; below it, only in combinations with others.
+IDENTIFIED_ALONE = 0.999
 #: A joint's equation is left out where its speed is below this share of its peak (module docstring).
 STICK_FRACTION = 0.05
 

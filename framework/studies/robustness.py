@@ -213,6 +213,8 @@ def _identification_summary(settings: Settings, out: Path) -> dict[str, Any]:
     """Per robot, over its draws: the fit's worst joint's torque residual (a share of its torque RMS), the condition
     number, and, of the parameters the data alone set (the others are parts of base combinations), the tool mass's
     and each armature's error against the drawn plant's; and the draws it could not identify, each with why."""
+    from ..identification.least_squares import IDENTIFIED_ALONE
+
     summary: dict[str, Any] = {}
     for robot in settings.robots:
         residual, condition, tool, armature = [], [], [], []
@@ -228,10 +230,11 @@ def _identification_summary(settings: Settings, out: Path) -> dict[str, Any]:
             residual.append(max(r / t for r, t in zip(report["residual_rms"], report["torque_rms"]) if t > 0))
             condition.append(report["condition_number"])
             estimates, errors = report["estimates"], report.get("plant_errors", {})
-            if errors.get("added_mass_relative") is not None and estimates["payload.m"]["identifiable"] > 0.999:
+            mass_alone = estimates["payload.m"]["identifiable"] > IDENTIFIED_ALONE
+            if errors.get("added_mass_relative") is not None and mass_alone:
                 tool.append(abs(errors["added_mass_relative"]))
             armature += [abs(x) for x, joint in zip(errors.get("armature_relative", []), report["joints"])
-                         if x is not None and estimates[f"armature.{joint}"]["identifiable"] > 0.999]
+                         if x is not None and estimates[f"armature.{joint}"]["identifiable"] > IDENTIFIED_ALONE]
 
         def median(values: list[float]) -> float | None:
             return float(np.median(values)) if values else None
