@@ -56,6 +56,14 @@ class BatchError(InputError):
     """Scenarios that cannot run in one batch (they differ in structure), or a joint or block with no kernel."""
 
 
+class StillJoints(InputError):
+    """A motion to identify from in which some joints never move: nothing in it sets their drive terms."""
+
+    def __init__(self, message: str, joints: tuple[str, ...]):
+        super().__init__(message)
+        self.joints = joints
+
+
 #: A state component beyond this magnitude counts as diverged [rad, rad/s or m, m/s].
 DIVERGENCE_BOUND = 1e6
 

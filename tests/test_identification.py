@@ -564,6 +564,26 @@ def test_identify_prints_a_link_mass_only_where_the_data_set_it_alone(tmp_path, 
     assert ("(combination) enters the torques only in base combinations" in printed.err) == (not all(alone))
 
 
+@pytest.mark.slow  # a 20 s excitation of a 6-joint arm
+def test_an_excitation_that_leaves_a_joint_still_is_refused_naming_it_and_what_moves_it(tmp_path):
+    """kinova's robustness draw 1 (quantised, 1 kHz), whose drawn joint 4 has a rotor inertia and a dry friction
+    that CTC with the description's model never overcomes: identify refuses the run naming that joint and, the
+    motion being its own excitation run, says which controller did not move it and that the proposed controller
+    adapts the armature and friction on line; StillJoints carries the joint."""
+    from framework.exceptions import StillJoints
+    from framework.identification.least_squares import FitSettings
+    from framework.studies.identify import identify
+    from framework.studies.robustness import Settings, study_of
+
+    config = study_of("kinova", "quantised-1k", Settings(("kinova",), 2, ("quantised-1k",), 5.0)).config(1)
+    with pytest.raises(StillJoints) as refused:  # every link unknown, as robustness --identified fits it
+        identify(config, tmp_path / "id", settings=FitSettings(bootstrap=0, links=True), show_progress=False)
+    assert refused.value.joints == ("j2s6s200_joint_4",)
+    message = str(refused.value)
+    assert "['j2s6s200_joint_4'] never move" in message and "the ctc controller did not move them" in message
+    assert "--controller proposed" in message
+
+
 @pytest.mark.slow  # several command runs: the full suite's
 def test_identify_refuses_a_bad_log_by_name_and_writes_an_excitation_alone(tmp_path):
     config = tmp_path / "small.toml"

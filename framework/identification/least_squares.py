@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..exceptions import InputError
+from ..exceptions import InputError, StillJoints
 from ..model import RobotModel
 from .consistency import is_consistent, project
 from .motion import MIN_SAMPLES, Motion
@@ -208,8 +208,8 @@ def solve(regressor: Regressor, q: np.ndarray, v: np.ndarray, a: np.ndarray, tau
     kept = moving.reshape(T * nv)
     if not np.all(np.any(moving, axis=0)):
         still = [model.dof_names[j] for j in np.flatnonzero(~np.any(moving, axis=0))]
-        raise InputError(f"{source}: joint(s) {still} never move throughout a smoothing window: nothing to "
-                         "identify their drives from")
+        raise StillJoints(f"{source}: joint(s) {still} never move throughout a smoothing window: nothing to "
+                          "identify their drives from", tuple(still))
     W = Y.reshape(T * nv, p)[kept]
     joint_of = np.tile(np.arange(nv), T)[kept]
     sample_of = np.repeat(np.arange(T), nv)[kept]

@@ -29,7 +29,7 @@ import numpy as np
 
 from ..config import Config, check, check_for_robot, plant_of
 from ..controllers import CONTROLLERS
-from ..exceptions import InputError
+from ..exceptions import InputError, StillJoints
 from ..identification import excitation as excitation_design
 from ..identification.least_squares import Fit, FitSettings, fit
 from ..identification.motion import Motion, from_log, read_motion
@@ -252,7 +252,15 @@ def identify(config: Config, out: Path, *, log: Path | None = None, excitation: 
         motion = from_log(run, description, "the excitation run")
         plant = plant_parameters(scenario, Regressor(description, settings.friction_smoothing, links=settings.links))
     started = time.perf_counter()
-    fitted = fit(description, motion, settings)
+    try:
+        fitted = fit(description, motion, settings)
+    except StillJoints as error:
+        if log is not None:
+            raise
+        # our own excitation run: say what moves such a joint
+        raise StillJoints(f"{error} (the {controller} controller did not move them along the excitation on this "
+                          "plant, which may have far more inertia or friction there than the description states: "
+                          "--controller proposed adapts the armature and friction on line)", error.joints) from None
     timings["fit_s"] = time.perf_counter() - started
     report = write_identified(out, config.name, description, fitted, motion, plant, settings)
     if designed_report is not None:
