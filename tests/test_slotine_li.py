@@ -240,3 +240,25 @@ def test_on_kinovas_benchmark_plant_a_quantised_encoder_does_not_drive_the_estim
         q = log.measured_position[k]
         added = controller.added_inertia_rows(q) @ (log.parameter_estimate[k] - controller.initial)
         assert np.all(added <= controller.inertia_room * (1 + 1e-9))
+
+
+def test_the_drive_terms_start_at_the_described_dissipation_taken_at_the_compensations_velocity():
+    """xarm7 states a damping (2–10 N·m·s/rad) and friction on every joint, more on some than the sampled loop
+    holds at Λ: the estimate starts at the description's damping and friction on every joint (none clipped),
+    because the drive terms are taken at the compensation's q̇_c = θ q̇_d + λ e, whose λ and θ are
+    framework/controllers/dissipation.py's; on a robot that states none (ur5) they are Λ and 1 (q̇_r)."""
+    from framework.api import robot_config
+
+    scenario = Scenario.from_config(robot_config("xarm7", duration=2.0))
+    controller = SlotineLiController.from_config(scenario)
+    layout, model = controller.layout, scenario.nominal_model.model
+    nv = scenario.nominal_model.nv
+    drives = controller.initial[layout.drives].reshape(3, nv)
+    np.testing.assert_allclose(drives[1], model.damping, rtol=1e-12)
+    np.testing.assert_allclose(drives[2], model.friction, rtol=1e-12)
+    assert np.any(model.damping * controller.slope > controller.drive_bounds[nv:2 * nv] * controller.drive_gain)
+    np.testing.assert_allclose(controller.drive_gain, scenario.compensation.gain)
+    np.testing.assert_allclose(controller.drive_share, scenario.compensation.share)
+    ur5 = SlotineLiController.from_config(Scenario.from_config(robot_config("ur5", duration=2.0)))
+    np.testing.assert_array_equal(ur5.drive_gain, ur5.slope)
+    np.testing.assert_array_equal(ur5.drive_share, np.ones(ur5.model.nv))

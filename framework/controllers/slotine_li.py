@@ -23,8 +23,12 @@ w, so C(q, v) w = [c(v + w) − c(v − w)] / 4 with c(v) = C(q, v) v, and
 
 (gravity cancels in the difference): three regressor calls a tick. With q̇_r = q̇̂ it is RNEA's regressor;
 tests/test_slotine_li.py checks Y θ against RNEA, and C(q, v) w against Pinocchio's ``computeCoriolisMatrix``.
-The drive terms are taken at q̇_r, which depends on positions only (as framework/controllers/dissipation.py
-compensates the described dissipation, and for its reason); ε per joint is that compensation's.
+The drive terms are taken at the described dissipation's compensation's reference velocity
+q̇_c = θ q̇_d + λ e (framework/controllers/dissipation.py: its λ, θ and ε per joint), which depends on positions
+only, for that file's reason, on a joint whose description states damping or friction (q̇_r itself, θ = 1 and
+λ = Λ, elsewhere): where the described values do not fit the sampled loop at Λ, that file lowers λ (and θ) rather
+than the damping and friction, so the estimate starts from the description's values, as CTC's compensation takes
+them.
 
 Without the parameter error the loop is M ṡ + (C + K_D) s = 0 and V = ½ sᵀ M s + ½ θ̃ᵀ Γ⁻¹ θ̃ decreases
 (V̇ = −sᵀ K_D s with the law above), so s → 0 and e → 0; θ̂ → θ only along a persistently exciting motion.
@@ -36,8 +40,9 @@ positive semidefinite matrix in the Frobenius norm) and is then scaled so that t
 [0, its bound]: the least of the term that alone would reach the joint's effort limit at the reference's peak
 acceleration or velocity (none where the joint has no limit) and what the sampled loop holds, as
 framework/controllers/dissipation.py bounds the described dissipation's compensation: a Λ T ≤ ½ M_j (the
-armature's share of the velocity feedback M̂ Λ ė, held over the period T), and b Λ and F Λ / ε each at most half
-of that file's stiffness budget ``STIFFNESS_FRACTION`` M_j K_v / T (a description stating more starts clipped).
+armature's share of the velocity feedback M̂ Λ ė, held over the period T), and b λ and F λ / ε each at most half
+of that file's stiffness budget ``STIFFNESS_FRACTION`` M_j K_v / T, or the description's damping and friction
+where they are more (that file's λ, ε and θ make those fit the budget together).
 Then the inertia the estimate adds to each joint's diagonal of M(q) at the measured q, its armature's and its
 payload's change over the description's (``added_inertia_rows``, exact: tests/test_slotine_li.py checks it against
 CRBA), is kept within the room that holds the sampled velocity loop's gain T (M̂_j Λ + K_D) / M_j at most
@@ -129,12 +134,15 @@ class SlotineLiController(Controller):
             leaves the estimate as it is (the plant did not get that torque, so its error says nothing of θ).
         inertia_room: The inertia the estimate may add to each joint, armature and payload together, over the
             description's [kg·m² or kg] (None: no bound; module docstring).
+        drive_gain: λ of the drive terms' velocity q̇_c = θ q̇_d + λ e per joint [1/s] (None: Λ).
+        drive_share: θ of that velocity per joint (None: 1).
     """
 
     def __init__(self, model: RobotModel, slope: ArrayLike, kd: ArrayLike, adaptation_gain: ArrayLike,
                  friction_smoothing: ArrayLike, mass_range: tuple[float, float], drive_bounds: ArrayLike,
                  plant_payload_mass: float | None = None, torque_limit: ArrayLike | None = None,
-                 inertia_room: ArrayLike | None = None):
+                 inertia_room: ArrayLike | None = None, drive_gain: ArrayLike | None = None,
+                 drive_share: ArrayLike | None = None):
         from ..identification.regressor import Regressor
 
         nv = model.nv
@@ -147,9 +155,14 @@ class SlotineLiController(Controller):
         gain = np.asarray(adaptation_gain, dtype=float)
         self.gain = np.diag(np.broadcast_to(gain, (p,))) if gain.ndim < 2 else gain.reshape(p, p).copy()
         self.smoothing = np.broadcast_to(np.asarray(friction_smoothing, dtype=float), (nv,)).copy()
+        self.drive_gain = self.slope.copy() if drive_gain is None else np.broadcast_to(
+            np.asarray(drive_gain, dtype=float), (nv,)).copy()
+        self.drive_share = np.ones(nv) if drive_share is None else np.broadcast_to(
+            np.asarray(drive_share, dtype=float), (nv,)).copy()
         self.drive_bounds = np.broadcast_to(np.asarray(drive_bounds, dtype=float), (3 * nv,)).copy()
         self.mass_range = (float(mass_range[0]), float(mass_range[1]))
-        for name, values in (("slope", self.slope), ("kd", self.kd), ("friction smoothing", self.smoothing)):
+        for name, values in (("slope", self.slope), ("kd", self.kd), ("friction smoothing", self.smoothing),
+                             ("drive gain", self.drive_gain)):
             if not np.all(np.isfinite(values) & (values > 0)):
                 raise ConfigError(f"Slotine-Li's {name} must be finite and > 0 per joint, got {values.tolist()}")
         if not (np.all(np.isfinite(self.gain)) and np.allclose(self.gain, self.gain.T)
@@ -213,26 +226,37 @@ class SlotineLiController(Controller):
         period = config.simulation.control_period
         budget = STIFFNESS_FRACTION * envelope.inertia * k_v / period
         smoothing = scenario.compensation.smoothing
-        bounds = np.minimum(bounds, np.concatenate([0.5 * envelope.inertia / (slope * period), 0.5 * budget / slope,
-                                                    0.5 * budget * smoothing / slope]))
+        # the drive terms' velocity: the compensation's where the description states damping or friction, q̇_r
+        # (λ = Λ, θ = 1) elsewhere (module docstring)
+        compensation = scenario.compensation
+        described = (compensation.damping != 0) | (compensation.friction != 0)
+        lam = np.where(described, compensation.gain, slope)
+        share = np.where(described, compensation.share, 1.0)
+        bounds = np.minimum(bounds, np.concatenate([0.5 * envelope.inertia / (slope * period), 0.5 * budget / lam,
+                                                    0.5 * budget * smoothing / lam]))
+        # a description's damping and friction stay whole: the compensation's λ, ε and θ make them fit the loop
+        nv = model.nv
+        bounds[nv:] = np.maximum(bounds[nv:], np.concatenate([compensation.damping, compensation.friction]))
         room = inertia_room(envelope.inertia, kd, slope, period)
         times = np.linspace(0.0, config.simulation.duration, GAIN_SAMPLES)
         sample = scenario.trajectory.sample(times)
         reference = (model.configurations(sample.position), sample.velocity, sample.acceleration)
-        gain = normalised_gain(model, reference, kd, section.adaptation_time, smoothing, slope)
+        gain = normalised_gain(model, reference, kd, section.adaptation_time, smoothing, slope, share)
         plant = scenario.true_model.model.inertias[regressor.body].mass if regressor.payload else None
         return cls(model, slope, kd, gain, smoothing, (max(low, 1e-12), max(high, 1e-12)), bounds,
-                   None if plant is None else float(plant), scenario.torque_limit(), room)
+                   None if plant is None else float(plant), scenario.torque_limit(), room, lam, share)
 
     # -- the law ----------------------------------------------------------------------------
-    def regressor_matrix(self, q: np.ndarray, v: np.ndarray, v_r: np.ndarray,
-                         a_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Y(q, v, q̇_r, q̈_r) (nv, p) and τ_known (nv,) of the module docstring [N·m or N per unit of θ]."""
+    def regressor_matrix(self, q: np.ndarray, v: np.ndarray, v_r: np.ndarray, a_r: np.ndarray,
+                         v_c: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Y(q, v, q̇_r, q̈_r) (nv, p) and τ_known (nv,) of the module docstring [N·m or N per unit of θ], the
+        drive terms at q̇_c (None: q̇_r)."""
         m, d, zero = self._model, self._data, np.zeros(self.model.nv)
         full = pin.computeJointTorqueRegressor(m, d, q, zero, a_r).copy()
         full += 0.25 * (pin.computeJointTorqueRegressor(m, d, q, v + v_r, zero)
                         - pin.computeJointTorqueRegressor(m, d, q, v - v_r, zero))
-        drives = np.hstack([np.diag(a_r), np.diag(v_r), np.diag(np.tanh(v_r / self.smoothing))])
+        v_c = v_r if v_c is None else v_c
+        drives = np.hstack([np.diag(a_r), np.diag(v_c), np.diag(np.tanh(v_c / self.smoothing))])
         Y = np.hstack([full[:, self._columns], drives])
         return Y, full @ self._known
 
@@ -267,7 +291,8 @@ class SlotineLiController(Controller):
         v_r = reference.velocity + self.slope * e
         a_r = reference.acceleration + self.slope * (reference.velocity - v)
         s = v_r - v
-        Y, known = self.regressor_matrix(q, v, v_r, a_r)
+        v_c = self.drive_share * reference.velocity + self.drive_gain * e
+        Y, known = self.regressor_matrix(q, v, v_r, a_r, v_c)
         tau = known + Y @ self.theta + self.kd * s
         self._history.append(self.theta)
         if self.torque_limit is None or np.all(np.abs(tau) <= self.torque_limit):
@@ -350,11 +375,12 @@ def inertia_room(inertia: np.ndarray, kd: np.ndarray, slope: np.ndarray, period:
 
 
 def normalised_gain(model: RobotModel, reference: tuple[np.ndarray, np.ndarray, np.ndarray], kd: np.ndarray,
-                    adaptation_time: float, friction_smoothing: ArrayLike, slope: ArrayLike) -> np.ndarray:
+                    adaptation_time: float, friction_smoothing: ArrayLike, slope: ArrayLike,
+                    share: ArrayLike = 1.0) -> np.ndarray:
     """Γ = S (D̃ + μ 1)⁻¹ S / T_a: D = the mean of Yᵀ K_D⁻¹ Y over the reference's rows, each taken on the
     reference (q_d, q̇_d, q̇_d, q̈_d) and at rest on it (q_d, 0, q̇_d, q̈_d + Λ q̇_d, what the regressor sees
-    when the arm starts from rest); S = diag(D)^(-1/2), D̃ = S D S, μ = ``RIDGE``; zero rows and columns for the
-    parameters whose columns vanish there (module docstring)."""
+    when the arm starts from rest; the drive terms at θ q̇_d); S = diag(D)^(-1/2), D̃ = S D S, μ = ``RIDGE``;
+    zero rows and columns for the parameters whose columns vanish there (module docstring)."""
     if not (np.isfinite(adaptation_time) and adaptation_time > 0):
         raise ConfigError(f"the adaptation time must be finite and > 0 [s], got {adaptation_time}",
                           key="controller.slotine_li.adaptation_time")
@@ -365,8 +391,9 @@ def normalised_gain(model: RobotModel, reference: tuple[np.ndarray, np.ndarray, 
     weight = 1.0 / np.asarray(kd, dtype=float)
     slope, rest = np.asarray(slope, dtype=float), np.zeros(model.nv)
     for k in range(len(q)):
-        for Y, _ in (controller.regressor_matrix(q[k], v[k], v[k], a[k]),
-                     controller.regressor_matrix(q[k], rest, v[k], a[k] + slope * v[k])):
+        v_c = np.asarray(share, dtype=float) * v[k]  # the drive terms' velocity with e = 0
+        for Y, _ in (controller.regressor_matrix(q[k], v[k], v[k], a[k], v_c),
+                     controller.regressor_matrix(q[k], rest, v[k], a[k] + slope * v[k], v_c)):
             D += Y.T @ (weight[:, None] * Y)
     D /= max(2 * len(q), 1)
     d = np.diag(D).copy()
