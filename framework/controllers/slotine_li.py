@@ -31,7 +31,10 @@ than the damping and friction, so the estimate starts from the description's val
 them.
 
 Without the parameter error the loop is M ṡ + (C + K_D) s = 0 and V = ½ sᵀ M s + ½ θ̃ᵀ Γ⁻¹ θ̃ decreases
-(V̇ = −sᵀ K_D s with the law above), so s → 0 and e → 0; θ̂ → θ only along a persistently exciting motion.
+(V̇ = −sᵀ K_D s with the law above), so s → 0 and e → 0; θ̂ → θ only along a persistently exciting motion. The
+drive terms, taken at q̇_r or q̇_c rather than at the plant's velocity, differ from the plant's dissipation by
+b (q̇_c − q̇) + F (tanh(q̇_c / ε) − sign q̇): a torque of the error, which dissipation.py's analysis bounds; the
+proof above covers the rest.
 
 The adaptation is an explicit Euler step each control period, then a projection, cheap enough for every step:
 the payload's pseudo-inertia (regressor.pseudo_inertia) has its negative eigenvalues set to zero (the nearest
