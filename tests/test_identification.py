@@ -686,9 +686,9 @@ def test_robustness_runs_its_drawn_plants_against_their_identified_models(tmp_pa
 
 
 def test_a_draw_the_fit_cannot_identify_is_reported_and_runs_with_the_description(tmp_path, monkeypatch):
-    """--identified, two draws, the second's fit refused (as a joint its excitation never moves makes it): the
-    benchmark ends, that draw's report says why, its runs use the description's model (no overlay in its study),
-    the first draw's use its overlay, and robustness.json lists the second under not_identified."""
+    """--identified, two draws, the second's fit refused (as a motion that leaves a base parameter unexcited makes
+    it): the benchmark ends, that draw's report says why, its runs use the description's model (no overlay in its
+    study), the first draw's use its overlay, and robustness.json lists the second under not_identified."""
     from framework.identification import least_squares
     from framework.studies.robustness import Settings, overlay_path, robustness
 
@@ -697,7 +697,7 @@ def test_a_draw_the_fit_cannot_identify_is_reported_and_runs_with_the_descriptio
     def fit_refusing_the_second(*args, **kwargs):
         calls.append(1)
         if len(calls) == 2:
-            raise InputError("draw 1's excitation run: joint(s) ['joint2'] never move throughout a smoothing window")
+            raise InputError("draw 1's excitation run: the motion does not excite the base parameters")
         return real(*args, **kwargs)
 
     monkeypatch.setattr(least_squares, "fit", fit_refusing_the_second)
@@ -706,10 +706,42 @@ def test_a_draw_the_fit_cannot_identify_is_reported_and_runs_with_the_descriptio
     assert result["overall"]["draws"] == 2
     found = result["identification"]["double_pendulum"]
     assert found["draws"] == 1
-    assert found["not_identified"] == [{"draw": 1, "reason": "draw 1's excitation run: joint(s) ['joint2'] never "
-                                                               "move throughout a smoothing window"}]
+    assert found["not_identified"] == [{"draw": 1, "reason": "draw 1's excitation run: the motion does not excite "
+                                                               "the base parameters"}]
     assert overlay_path(tmp_path, "double_pendulum", 0).is_file()
     assert not overlay_path(tmp_path, "double_pendulum", 1).is_file()
     first, second = ((tmp_path / "double_pendulum" / "quantised-1k" / f"plant{i}" / "base.toml").read_text()
                      for i in (0, 1))
     assert str(overlay_path(tmp_path, "double_pendulum", 0)) in first and "overlay" not in second
+
+
+def test_a_draw_whose_ctc_excitation_leaves_a_joint_still_is_excited_again_under_the_proposed_controller(
+        tmp_path, monkeypatch):
+    """--identified, two draws, the fit of draw 1's CTC excitation refused as StillJoints: that draw alone is excited
+    again under the proposed controller, whose run is fitted and written as its overlay (nothing under
+    not_identified)."""
+    from framework.exceptions import StillJoints
+    from framework.identification import least_squares
+    from framework.studies import identify as identify_module
+    from framework.studies.robustness import Settings, overlay_path, robustness
+
+    real_fit, real_excite, calls, excited = least_squares.fit, identify_module.excite, [], []
+
+    def fit_refusing_the_second(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise StillJoints("draw 1's excitation run: joint(s) ['joint2'] never move", ("joint2",))
+        return real_fit(*args, **kwargs)
+
+    def recorded_excite(scenarios, reference, excitation, controller="ctc", *args, **kwargs):
+        excited.append((controller, len(scenarios)))
+        return real_excite(scenarios, reference, excitation, controller, *args, **kwargs)
+
+    monkeypatch.setattr(least_squares, "fit", fit_refusing_the_second)
+    monkeypatch.setattr(identify_module, "excite", recorded_excite)
+    result = robustness(Settings(("double_pendulum",), 2, ("quantised-1k",), 0.5, identified=True), tmp_path,
+                        show_progress=False)
+    assert excited == [("ctc", 2), ("proposed", 1)] and len(calls) == 3
+    assert result["identification"]["double_pendulum"]["not_identified"] == []
+    assert result["identification"]["double_pendulum"]["draws"] == 2
+    assert overlay_path(tmp_path, "double_pendulum", 1).is_file()

@@ -34,9 +34,10 @@ payload's and the drives', since every link of a drawn plant is drawn; the overl
 ``DIR/ROBOT/identified/plantI.toml``), and both controllers then run with that model overlay, so that the
 benchmark measures the controllers on models identified as a user would identify the arm; each draw is its own
 study there (``DIR/ROBOT/MODE/plantI/``), as its overlay is its own. A draw that its excitation run cannot
-identify (a joint the run never moves, a motion that leaves a base parameter unexcited: the fit's own error) is a
-result, not the benchmark's end: its report (``plantI.json``) says why, the run says so, both controllers run
-that draw with the description's model (what its user is left with), and ``robustness.json``'s
+identify is excited again under the proposed controller where CTC's run left a joint still (``identify``'s own
+advice), and is otherwise (a joint neither run moves, a motion that leaves a base parameter unexcited: the fit's
+own error) a result, not the benchmark's end: its report (``plantI.json``) says why, the run says so, both
+controllers run that draw with the description's model (what its user is left with), and ``robustness.json``'s
 ``identification`` lists it under ``not_identified``.
 
 The ratio checks count the draws where CTC's run stayed sound (a draw where
@@ -58,7 +59,7 @@ from typing import Any
 import numpy as np
 
 from ..config import Config, PerturbationSection, plant_of, to_toml
-from ..exceptions import InputError
+from ..exceptions import InputError, StillJoints
 from ..json_files import read_json, write_json
 from ..memory import check_fits
 from ..registry import CONTROLLERS as REGISTERED
@@ -88,6 +89,9 @@ TARGETS = {"sound": 1.0, "every_joint": 0.95, "median_joint": 0.90, "velocity": 
 CONTROLLERS = REGISTERED.defaults()
 #: The worst draws written as configs.
 WORST = 10
+#: ``--identified``: the controllers an excitation runs under, the second only for a draw the first leaves a joint
+#: still in (the proposed controller adapts the armature and friction that keep it there).
+EXCITATION_CONTROLLERS = ("ctc", "proposed")
 #: ``--identified``: each drawn plant is identified once, in this sensing mode, from identify's default excitation
 #: (20 s), its fit without the bootstrap (the benchmark needs the estimate, not its spread).
 IDENTIFICATION_MODE = "quantised-1k"
@@ -192,18 +196,33 @@ def identify_draws(robot: str, settings: Settings, out: Path, show_progress: boo
     scenarios = [Scenario.from_config(study.config(i)) for i in todo]
     if show_progress:
         print(f"robustness: identifying {len(todo)} drawn plants of {robot}", flush=True)
-    logs = excite(scenarios, reference, excitation)
     regressor = Regressor(description, fitting.friction_smoothing, links=True)
-    for i, scenario, log in zip(todo, scenarios, logs, strict=True):
+
+    def fitted_or_error(i: int, log: Any, controller: str) -> Any:
         try:
-            motion = from_log(log, description, f"draw {i}'s excitation run")
-            fitted = fit(description, motion, fitting)
-        except InputError as error:  # the draw's result: it runs with the description's model (module docstring)
-            write_json(folder / f"plant{i}.json", {"robot": robot, "draw": i, "not_identified": str(error)})
+            motion = from_log(log, description, f"draw {i}'s excitation run under {controller}")
+            return motion, fit(description, motion, fitting)
+        except InputError as error:
+            return error
+
+    results = dict(zip(todo, (fitted_or_error(i, log, EXCITATION_CONTROLLERS[0])
+                              for i, log in zip(todo, excite(scenarios, reference, excitation), strict=True))))
+    # a joint the first controller's run leaves still: the excitation again under the one that adapts the drives
+    still = [i for i in todo if isinstance(results[i], StillJoints)]
+    if still:
+        again = excite([scenarios[todo.index(i)] for i in still], reference, excitation, EXCITATION_CONTROLLERS[1])
+        for i, log in zip(still, again, strict=True):
+            retried = fitted_or_error(i, log, EXCITATION_CONTROLLERS[1])
+            results[i] = retried if not isinstance(retried, InputError) else results[i]
+    for i, scenario in zip(todo, scenarios, strict=True):
+        result = results[i]
+        if isinstance(result, InputError):  # the draw's result: it runs with the description's model
+            write_json(folder / f"plant{i}.json", {"robot": robot, "draw": i, "not_identified": str(result)})
             if show_progress:
-                print(f"robustness: {robot} draw {i} not identified ({error}); both controllers run it with the "
+                print(f"robustness: {robot} draw {i} not identified ({result}); both controllers run it with the "
                       "description's model", flush=True)
             continue
+        motion, fitted = result
         report = write_identified(folder, f"{robot} draw {i}", description, fitted, motion,
                                   plant_parameters(scenario, regressor), fitting, stem=f"plant{i}")
         write_json(folder / f"plant{i}.json", report)
