@@ -240,7 +240,7 @@ class Simulation:
         try:
             for k in range(self.ticks):
                 control(k)  # the observer's steps, the sample y_k taken in, τ_k = the controller's, saturated
-                if estimates is not None and (k % report_every == 0 or k == self.ticks - 1):
+                if estimates is not None and k % report_every == 0:  # (the last row: the state as the run left it)
                     estimates.append((k, S[ESTIMATED].copy()))  # the kernel's estimates after tick k's update
                 record(k)  # log row k
                 if monitor is not None:

@@ -745,3 +745,21 @@ def test_a_draw_whose_ctc_excitation_leaves_a_joint_still_is_excited_again_under
     assert result["identification"]["double_pendulum"]["not_identified"] == []
     assert result["identification"]["double_pendulum"]["draws"] == 2
     assert overlay_path(tmp_path, "double_pendulum", 1).is_file()
+
+
+def test_the_identification_summary_of_a_robot_without_a_payload_counts_its_armatures(tmp_path):
+    """A draw's report without payload parameters (a branched tree identifies none): the summary counts its
+    armatures the data set alone and leaves the tool mass out, instead of failing on the missing payload.m."""
+    from framework.studies.robustness import Settings, _identification_summary, overlay_path
+
+    settings = Settings(("baxter",), 1, ("quantised-1k",), 0.5, identified=True)
+    path = overlay_path(tmp_path, "baxter", 0).with_suffix(".json")
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps({
+        "joints": ["a", "b"], "residual_rms": [0.1, 0.2], "torque_rms": [1.0, 2.0], "condition_number": 30.0,
+        "estimates": {"armature.a": {"identifiable": 1.0}, "armature.b": {"identifiable": 0.5}},
+        "plant_errors": {"added_mass_relative": None, "armature_relative": [0.02, 0.03]}}))
+    found = _identification_summary(settings, tmp_path)["baxter"]
+    assert found["draws"] == 1 and found["tool_mass_identified_alone"] == 0
+    assert found["armatures_identified_alone"] == 1 and found["armature_error_median"] == pytest.approx(0.02)
+    assert found["residual_share_max"] == pytest.approx(0.1)

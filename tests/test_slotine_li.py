@@ -214,6 +214,7 @@ def test_the_added_inertia_is_the_change_of_the_mass_matrix_diagonal_and_the_roo
                     - np.diag(pin.crba(pm, pm.createData(), q)))
         added = controller.added_inertia_rows(q) @ (theta - controller.initial)
         np.testing.assert_allclose(added, expected, rtol=0, atol=1e-9 * max(1.0, float(np.abs(expected).max())))
+        assert np.any(added > room)  # the wild estimate is over the room: within_room has work to do
         held = controller.within_room(theta, q)
         assert np.all(controller.added_inertia_rows(q) @ (held - controller.initial) <= room + 1e-12)
         np.testing.assert_allclose(controller.project(held), held, rtol=0, atol=1e-10)
@@ -257,6 +258,7 @@ def test_the_drive_terms_start_at_the_described_dissipation_taken_at_the_compens
     np.testing.assert_allclose(drives[1], model.damping, rtol=1e-12)
     np.testing.assert_allclose(drives[2], model.friction, rtol=1e-12)
     assert np.any(model.damping * controller.slope > controller.drive_bounds[nv:2 * nv] * controller.drive_gain)
+    assert np.any(controller.drive_gain < controller.slope)  # the compensation lowered λ below Λ somewhere
     np.testing.assert_allclose(controller.drive_gain, scenario.compensation.gain)
     np.testing.assert_allclose(controller.drive_share, scenario.compensation.share)
     ur5 = SlotineLiController.from_config(Scenario.from_config(robot_config("ur5", duration=2.0)))

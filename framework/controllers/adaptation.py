@@ -169,8 +169,8 @@ class StructuredAdaptation:
         if section.payload and obstacle is None:
             disagreement = kernel_disagreement(model, placements, axes, prismatic)
             if disagreement > KERNEL_AGREEMENT:
-                obstacle = (f"its kernel's payload torque differs from Pinocchio's regressor by {disagreement:.2g} of "
-                         f"the torque's scale on this chain")
+                obstacle = (f"its kernel's payload torque differs from Pinocchio's regressor by {disagreement:.2g} "
+                            f"of the torque's scale on this chain")
         payload = section.payload and obstacle is None
         regressor = Regressor(model, friction_smoothing=1.0, payload=payload)  # its drive columns are not used
         envelope, compensation = scenario.envelope, scenario.compensation
@@ -208,8 +208,8 @@ class StructuredAdaptation:
                    section.drives, gain[regressor.layout.drives].reshape(3, nv), drive_high, room,
                    placements, axes, prismatic, np.asarray(pm.gravity.linear, dtype=float).copy(),
                    pm.names[regressor.body], plant,
-                   None if obstacle is None else f"{config.name}: the proposed controller adapts the drive terms only: "
-                                              f"{obstacle}")
+                   None if obstacle is None else
+                   f"{config.name}: the proposed controller adapts the drive terms only: {obstacle}")
 
     @property
     def payload_slice(self) -> slice:

@@ -181,6 +181,7 @@ class SlotineLiController(Controller):
             np.asarray(inertia_room, dtype=float), (nv,)).copy()
         if np.any(np.isnan(self.inertia_room) | (self.inertia_room < 0)):
             raise ConfigError(f"Slotine-Li's inertia room must be ≥ 0 per joint, got {self.inertia_room.tolist()}")
+        self._bounded = bool(np.any(np.isfinite(self.inertia_room)))  # within_room has a room to hold
         self.plant_payload_mass = plant_payload_mass
         self.torque_limit = None if torque_limit is None else np.broadcast_to(
             np.asarray(torque_limit, dtype=float), (nv,)).copy()
@@ -191,6 +192,10 @@ class SlotineLiController(Controller):
                                       else np.zeros(10) for j in range(1, pm.njoints)])
         self._columns = self.regressor._columns
         self.initial = self.project(self.regressor.parameters())
+        # within_room's fixed parts: Γ's diagonal (its projection's metric) and where the inertial parameters sit
+        self._gain_diagonal = np.diag(self.gain).copy()
+        self._inertial = np.r_[np.arange(self.layout.payload.start, self.layout.payload.stop),
+                               np.arange(self.layout.drives.start, self.layout.drives.start + nv)]
         self.theta = self.initial.copy()
         self._history: list[np.ndarray] = []
 
@@ -326,7 +331,7 @@ class SlotineLiController(Controller):
         by the largest factor in [0, 1] that holds every joint (a convex combination with the description's
         values, so the body stays physically consistent and within its bounds)."""
         room = self.inertia_room
-        if not np.any(np.isfinite(room)):
+        if not self._bounded:
             return theta
         A = self.added_inertia_rows(q)
         for _ in range(2):
@@ -336,7 +341,7 @@ class SlotineLiController(Controller):
             if len(over) == 0:
                 return theta
             for j in over:
-                direction = np.diag(self.gain) * A[j]
+                direction = self._gain_diagonal * A[j]
                 size = float(A[j] @ direction)
                 if size > 0.0:
                     excess = float(A[j] @ delta) - room[j]
@@ -348,9 +353,7 @@ class SlotineLiController(Controller):
         if not np.any(over):
             return theta
         factor = float(np.min(room[over] / added[over]))
-        layout, nv = self.layout, self.model.nv
-        inertial = np.r_[np.arange(layout.payload.start, layout.payload.stop),
-                         np.arange(layout.drives.start, layout.drives.start + nv)]
+        inertial = self._inertial
         theta = theta.copy()
         theta[inertial] = self.initial[inertial] + factor * (theta[inertial] - self.initial[inertial])
         return theta

@@ -255,9 +255,9 @@ def identify(config: Config, out: Path, *, log: Path | None = None, excitation: 
     try:
         fitted = fit(description, motion, settings)
     except StillJoints as error:
-        if log is not None:
+        if log is not None or controller == "proposed":
             raise
-        # our own excitation run: say what moves such a joint
+        # our own excitation run under a controller that does not adapt the drives: say what moves such a joint
         raise StillJoints(f"{error} (the {controller} controller did not move them along the excitation on this "
                           "plant, which may have far more inertia or friction there than the description states: "
                           "--controller proposed adapts the armature and friction on line)", error.joints) from None

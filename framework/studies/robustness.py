@@ -205,17 +205,20 @@ def identify_draws(robot: str, settings: Settings, out: Path, show_progress: boo
         except InputError as error:
             return error
 
-    results = dict(zip(todo, (fitted_or_error(i, log, EXCITATION_CONTROLLERS[0])
-                              for i, log in zip(todo, excite(scenarios, reference, excitation), strict=True))))
-    # a joint the first controller's run leaves still: the excitation again under the one that adapts the drives
-    still = [i for i in todo if isinstance(results[i], StillJoints)]
-    if still:
-        again = excite([scenarios[todo.index(i)] for i in still], reference, excitation, EXCITATION_CONTROLLERS[1])
-        for i, log in zip(still, again, strict=True):
-            retried = fitted_or_error(i, log, EXCITATION_CONTROLLERS[1])
-            results[i] = retried if not isinstance(retried, InputError) else results[i]
-    for i, scenario in zip(todo, scenarios, strict=True):
-        result = results[i]
+    results: dict[int, Any] = {}
+    remaining = list(range(len(todo)))  # the draws to excite under the next controller
+    for controller in EXCITATION_CONTROLLERS:
+        logs = excite([scenarios[r] for r in remaining], reference, excitation, controller)
+        for r, log in zip(remaining, logs, strict=True):
+            result = fitted_or_error(todo[r], log, controller)
+            if r not in results or not isinstance(result, InputError):  # the first error is the one reported
+                results[r] = result
+        # a joint this controller's run leaves still: the excitation again under the next (module docstring)
+        remaining = [r for r in remaining if isinstance(results[r], StillJoints)]
+        if not remaining:
+            break
+    for r, (i, scenario) in enumerate(zip(todo, scenarios, strict=True)):
+        result = results[r]
         if isinstance(result, InputError):  # the draw's result: it runs with the description's model
             write_json(folder / f"plant{i}.json", {"robot": robot, "draw": i, "not_identified": str(result)})
             if show_progress:
@@ -249,8 +252,8 @@ def _identification_summary(settings: Settings, out: Path) -> dict[str, Any]:
             residual.append(max(r / t for r, t in zip(report["residual_rms"], report["torque_rms"]) if t > 0))
             condition.append(report["condition_number"])
             estimates, errors = report["estimates"], report.get("plant_errors", {})
-            mass_alone = estimates["payload.m"]["identifiable"] > IDENTIFIED_ALONE
-            if errors.get("added_mass_relative") is not None and mass_alone:
+            if (errors.get("added_mass_relative") is not None
+                    and estimates["payload.m"]["identifiable"] > IDENTIFIED_ALONE):
                 tool.append(abs(errors["added_mass_relative"]))
             armature += [abs(x) for x, joint in zip(errors.get("armature_relative", []), report["joints"])
                          if x is not None and estimates[f"armature.{joint}"]["identifiable"] > IDENTIFIED_ALONE]
